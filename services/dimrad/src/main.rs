@@ -1,0 +1,2 @@
+//! `dimrad`: the DimRad command line.
+fn main() {}

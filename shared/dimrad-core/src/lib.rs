@@ -1,0 +1,12 @@
+//! DimRad's bottom layer: pure algorithms and codecs with no I/O of their own.
+//!
+//! Every process of the system (radar reader, DSP worker, the `dimrad` CLI) and
+//! every test and benchmark uses these pieces; the processes own the ports,
+//! sockets and files and hand bytes to the codecs here.
+//!
+//! - [`radar_config`]: a TI mmWave CLI `.cfg` parsed into a typed configuration,
+//!   with the derived radar parameters (range resolution, maximum range, ...).
+//! - [`tlv`]: the mmWave SDK demo's UART data-port frames: a streaming,
+//!   resynchronising, allocation-free decoder and an encoder for SDK 2.x and 3.x.
+//! - [`dca1000`]: raw ADC frames as the DCA1000 EVM records and streams them.
+//! - [`geometry`]: the sensor-frame conventions (chip points to range/angle).
