@@ -1,0 +1,367 @@
+//! Reassembling raw-mode UDP packets into frames.
+//!
+//! The byte count in each packet says where its payload belongs in the
+//! stream, and the stream is frames back to back, so frame `i` is stream
+//! bytes `i · frame_bytes ..`. The assembler keeps a small window of
+//! consecutive frames open, each with a byte-granular coverage bitmap, so
+//! reordering within the window, duplicates and payloads that straddle a
+//! frame boundary need no special cases: a frame is complete exactly when
+//! every one of its bytes has been covered.
+
+use thiserror::Error;
+
+use super::codec::{decode_frame, DecodeFrameError};
+use super::cube::RawCube;
+use super::layout::RawFrameLayout;
+use super::udp::{parse_packet, PacketError, RawPacket};
+
+/// Frames a [`FrameAssembler`] usually keeps open: enough to absorb the
+/// reordering of a switched Ethernet link, at two frames of added latency for
+/// a frame that lost a packet.
+pub const DEFAULT_FRAME_SLOTS: usize = 3;
+/// Most frames a [`FrameAssembler`] may keep open.
+pub const MAX_FRAME_SLOTS: usize = 8;
+
+const BITS_PER_WORD: usize = u64::BITS as usize;
+
+/// Why [`FrameAssembler::new`] refused to build an assembler.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+pub enum AssemblerCreateError {
+    /// The number of open frames is zero or above [`MAX_FRAME_SLOTS`].
+    #[error("{slots} frame slots requested, expected 1..={}", MAX_FRAME_SLOTS)]
+    FrameSlotsOutOfRange {
+        /// The rejected value.
+        slots: usize,
+    },
+}
+
+/// What [`FrameAssembler::push`] did with a packet.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PacketDisposition {
+    /// At least one payload byte was new and has been placed.
+    Accepted,
+    /// Every payload byte had already been received; nothing changed.
+    Duplicate,
+    /// The payload starts before the oldest open frame; dropped.
+    Late,
+}
+
+/// Counters of a [`FrameAssembler`] since its creation.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct AssemblerStats {
+    /// Packets pushed (parsed datagrams, whatever their disposition).
+    pub packets_received: u64,
+    /// Sequence numbers skipped and not filled by a reordered packet within
+    /// the window. A packet dropped as late stays counted here: its data was
+    /// not used.
+    pub packets_lost: u64,
+    /// Packets that brought no new byte.
+    pub duplicates: u64,
+    /// Packets dropped because they start before the oldest open frame.
+    pub late_dropped: u64,
+    /// Datagrams [`FrameAssembler::push_datagram`] could not parse.
+    pub malformed_datagrams: u64,
+    /// Frames emitted with every byte received.
+    pub frames_complete: u64,
+    /// Frames emitted with at least one byte missing.
+    pub frames_incomplete: u64,
+    /// Frames that received no byte at all before a later frame did; they are
+    /// not emitted (a consumer sees the gap in frame indices).
+    pub frames_without_data: u64,
+}
+
+/// A frame the assembler finished, lent to the caller's callback.
+#[derive(Debug, Clone, Copy)]
+pub struct AssembledFrame<'a> {
+    index: u64,
+    missing_bytes: usize,
+    bytes: &'a [u8],
+}
+
+impl AssembledFrame<'_> {
+    /// Frame number in the stream, from 0 at byte count 0.
+    pub fn index(&self) -> u64 {
+        self.index
+    }
+
+    /// Whether every byte of the frame was received.
+    pub fn is_complete(&self) -> bool {
+        self.missing_bytes == 0
+    }
+
+    /// Bytes of the frame that no packet delivered (they read as zero).
+    pub fn missing_bytes(&self) -> usize {
+        self.missing_bytes
+    }
+
+    /// The frame in `adc_data.bin` format; missing bytes are zero.
+    pub fn bytes(&self) -> &[u8] {
+        self.bytes
+    }
+
+    /// Decodes the frame into `cube`, which must have the assembler's layout.
+    pub fn decode_into(&self, cube: &mut RawCube) -> Result<(), DecodeFrameError> {
+        decode_frame(self.bytes, cube)
+    }
+}
+
+/// One open frame: its bytes and which of them have arrived.
+#[derive(Debug)]
+struct FrameSlot {
+    frame_index: Option<u64>,
+    bytes: Box<[u8]>,
+    coverage: Box<[u64]>,
+    received_bytes: usize,
+    emitted: bool,
+}
+
+impl FrameSlot {
+    fn new(frame_bytes: usize) -> Self {
+        Self {
+            frame_index: None,
+            bytes: vec![0; frame_bytes].into_boxed_slice(),
+            coverage: vec![0; frame_bytes.div_ceil(BITS_PER_WORD)].into_boxed_slice(),
+            received_bytes: 0,
+            emitted: false,
+        }
+    }
+
+    fn holds_data_of(&self, frame_index: u64) -> bool {
+        self.frame_index == Some(frame_index) && self.received_bytes > 0
+    }
+
+    fn reset(&mut self, frame_index: u64) {
+        self.frame_index = Some(frame_index);
+        self.bytes.fill(0);
+        self.coverage.fill(0);
+        self.received_bytes = 0;
+        self.emitted = false;
+    }
+
+    /// Copies `data` to `offset` and returns how many of its bytes are new.
+    fn place(&mut self, offset: usize, data: &[u8]) -> usize {
+        self.bytes[offset..offset + data.len()].copy_from_slice(data);
+        let new_bytes = mark_covered(&mut self.coverage, offset, offset + data.len());
+        self.received_bytes += new_bytes;
+        new_bytes
+    }
+
+    fn emit(
+        &mut self,
+        index: u64,
+        stats: &mut AssemblerStats,
+        on_frame: &mut impl FnMut(AssembledFrame<'_>),
+    ) {
+        let missing_bytes = self.bytes.len() - self.received_bytes;
+        if missing_bytes == 0 {
+            stats.frames_complete += 1;
+        } else {
+            stats.frames_incomplete += 1;
+        }
+        self.emitted = true;
+        on_frame(AssembledFrame {
+            index,
+            missing_bytes,
+            bytes: &self.bytes,
+        });
+    }
+}
+
+/// Sets bits `start..end` of `words` and returns how many were clear.
+fn mark_covered(words: &mut [u64], start: usize, end: usize) -> usize {
+    let mut newly_set = 0;
+    let mut bit = start;
+    while bit < end {
+        let offset = bit % BITS_PER_WORD;
+        let width = (BITS_PER_WORD - offset).min(end - bit);
+        let mask = (u64::MAX >> (BITS_PER_WORD - width)) << offset;
+        let word = &mut words[bit / BITS_PER_WORD];
+        newly_set += (mask & !*word).count_ones() as usize;
+        *word |= mask;
+        bit += width;
+    }
+    newly_set
+}
+
+/// Reassembles the raw-mode UDP stream into frames, allocation-free after
+/// creation.
+///
+/// Frames `base .. base + slots` are open. A frame is emitted, through the
+/// callback of [`FrameAssembler::push`], as soon as it is complete — so
+/// frames may be emitted out of order when an older one waits for a packet —
+/// or, marked incomplete, when data arrives for a frame beyond the window and
+/// the window moves past it. Missing bytes are never hidden: a frame with any
+/// hole is reported incomplete with the number of bytes missing.
+///
+/// The stream is taken to start at byte count 0 (the DCA1000 restarts it for
+/// each recording). Sequence-number wrap-around (after 2³² packets) is not
+/// handled.
+#[derive(Debug)]
+pub struct FrameAssembler {
+    layout: RawFrameLayout,
+    frame_bytes: u64,
+    slots: Box<[FrameSlot]>,
+    base_frame: u64,
+    newest_frame_with_data: Option<u64>,
+    highest_sequence: u32,
+    stats: AssemblerStats,
+}
+
+impl FrameAssembler {
+    /// An assembler for frames of `layout` keeping `frame_slots` frames open
+    /// (1..=[`MAX_FRAME_SLOTS`], typically [`DEFAULT_FRAME_SLOTS`]); all
+    /// memory is reserved here.
+    pub fn new(layout: RawFrameLayout, frame_slots: usize) -> Result<Self, AssemblerCreateError> {
+        if !(1..=MAX_FRAME_SLOTS).contains(&frame_slots) {
+            return Err(AssemblerCreateError::FrameSlotsOutOfRange { slots: frame_slots });
+        }
+        Ok(Self {
+            layout,
+            frame_bytes: layout.frame_bytes() as u64,
+            slots: (0..frame_slots)
+                .map(|_| FrameSlot::new(layout.frame_bytes()))
+                .collect(),
+            base_frame: 0,
+            newest_frame_with_data: None,
+            highest_sequence: 0,
+            stats: AssemblerStats::default(),
+        })
+    }
+
+    /// The layout the assembler was created with.
+    pub fn layout(&self) -> RawFrameLayout {
+        self.layout
+    }
+
+    /// Counters since creation.
+    pub fn stats(&self) -> AssemblerStats {
+        self.stats
+    }
+
+    /// Parses `datagram` and pushes it; a datagram that does not parse is
+    /// counted in [`AssemblerStats::malformed_datagrams`] and returned as the
+    /// error.
+    pub fn push_datagram(
+        &mut self,
+        datagram: &[u8],
+        on_frame: impl FnMut(AssembledFrame<'_>),
+    ) -> Result<PacketDisposition, PacketError> {
+        match parse_packet(datagram) {
+            Ok(packet) => Ok(self.push(&packet, on_frame)),
+            Err(error) => {
+                self.stats.malformed_datagrams += 1;
+                Err(error)
+            }
+        }
+    }
+
+    /// Places one packet's payload and calls `on_frame` for every frame this
+    /// finishes (none, one, or several when the window moves).
+    pub fn push(
+        &mut self,
+        packet: &RawPacket<'_>,
+        mut on_frame: impl FnMut(AssembledFrame<'_>),
+    ) -> PacketDisposition {
+        debug_assert!(packet.byte_count <= super::udp::MAX_BYTE_COUNT);
+        self.stats.packets_received += 1;
+        let arrived_out_of_order = packet.sequence <= self.highest_sequence;
+        if !arrived_out_of_order {
+            self.stats.packets_lost += u64::from(packet.sequence - self.highest_sequence - 1);
+            self.highest_sequence = packet.sequence;
+        }
+        if packet.byte_count < self.base_frame * self.frame_bytes {
+            self.stats.late_dropped += 1;
+            return PacketDisposition::Late;
+        }
+
+        let window = self.slots.len() as u64;
+        let mut position = packet.byte_count;
+        let mut rest = packet.payload;
+        let mut new_bytes = 0;
+        while !rest.is_empty() {
+            let frame = position / self.frame_bytes;
+            let offset = (position % self.frame_bytes) as usize;
+            let (piece, after) = rest.split_at(rest.len().min(self.layout.frame_bytes() - offset));
+            if frame >= self.base_frame + window {
+                self.advance_to(frame + 1 - window, &mut on_frame);
+            }
+            let slot = &mut self.slots[(frame % window) as usize];
+            if slot.frame_index != Some(frame) {
+                slot.reset(frame);
+            }
+            let placed = slot.place(offset, piece);
+            if placed > 0 {
+                self.newest_frame_with_data = self.newest_frame_with_data.max(Some(frame));
+            }
+            if slot.received_bytes == slot.bytes.len() && !slot.emitted {
+                slot.emit(frame, &mut self.stats, &mut on_frame);
+            }
+            new_bytes += placed;
+            position += piece.len() as u64;
+            rest = after;
+        }
+
+        if new_bytes == 0 {
+            self.stats.duplicates += 1;
+            PacketDisposition::Duplicate
+        } else {
+            if arrived_out_of_order {
+                // It fills a gap counted when a later packet overtook it.
+                self.stats.packets_lost = self.stats.packets_lost.saturating_sub(1);
+            }
+            PacketDisposition::Accepted
+        }
+    }
+
+    /// Finishes every open frame up to the newest one that received data, as
+    /// at the end of a stream: frames still missing bytes are emitted as
+    /// incomplete. Packets for those frames count as late afterwards.
+    pub fn flush(&mut self, mut on_frame: impl FnMut(AssembledFrame<'_>)) {
+        if let Some(newest) = self.newest_frame_with_data {
+            if newest >= self.base_frame {
+                self.advance_to(newest + 1, &mut on_frame);
+            }
+        }
+    }
+
+    /// Moves the window to start at `new_base`, finishing the frames it leaves.
+    fn advance_to(&mut self, new_base: u64, on_frame: &mut impl FnMut(AssembledFrame<'_>)) {
+        let window = self.slots.len() as u64;
+        let open_end = self.base_frame + window;
+        for frame in self.base_frame..new_base.min(open_end) {
+            let slot = &mut self.slots[(frame % window) as usize];
+            if !slot.holds_data_of(frame) {
+                self.stats.frames_without_data += 1;
+            } else if !slot.emitted {
+                slot.emit(frame, &mut self.stats, on_frame);
+            }
+        }
+        self.stats.frames_without_data += new_base.saturating_sub(open_end);
+        self.base_frame = new_base;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn coverage_counts_only_newly_set_bits_across_words() {
+        let mut words = [0u64; 3];
+        assert_eq!(mark_covered(&mut words, 3, 130), 127);
+        assert_eq!(mark_covered(&mut words, 0, 192), 65);
+        assert_eq!(words, [u64::MAX; 3]);
+        assert_eq!(mark_covered(&mut words, 60, 70), 0);
+    }
+
+    #[test]
+    fn slot_counts_are_validated() {
+        let layout = RawFrameLayout::new(4, 1, 1, 1).unwrap();
+        assert_eq!(
+            FrameAssembler::new(layout, 0).unwrap_err(),
+            AssemblerCreateError::FrameSlotsOutOfRange { slots: 0 }
+        );
+        assert!(FrameAssembler::new(layout, MAX_FRAME_SLOTS + 1).is_err());
+        assert!(FrameAssembler::new(layout, DEFAULT_FRAME_SLOTS).is_ok());
+    }
+}
