@@ -141,3 +141,18 @@ fn derived_json_has_the_conventions_keys() {
     }
     assert_eq!(json["raw_frame_bytes"], 36_864);
 }
+
+#[test]
+fn the_shipped_profile_has_the_table_i_raw_frame_layout() {
+    let cfg = dimrad_core::radar_config::RadarConfig::parse(
+        include_str!("../../../config/iwr1642_dimrad.cfg"),
+        "config/iwr1642_dimrad.cfg",
+    )
+    .unwrap();
+    let layout = cfg.raw_frame_layout().unwrap();
+    assert_eq!(layout.samples_per_chirp(), 144);
+    assert_eq!(layout.rx_channels(), 4);
+    assert_eq!(layout.tx_channels(), 2);
+    assert_eq!(layout.loops(), 8);
+    assert_eq!(layout.frame_bytes() as u64, cfg.derived().raw_frame_bytes);
+}

@@ -33,6 +33,8 @@ mod error;
 
 use num_complex::Complex;
 
+use crate::dca1000::{LayoutError, RawFrameLayout};
+
 use args::{Args, CommandSpec, Location};
 pub use derived::{DerivedParams, PHYSICAL_SPEED_OF_LIGHT_M_PER_S, SDK_SPEED_OF_LIGHT_M_PER_S};
 pub use error::{CfgError, CfgErrorKind, CfgWarning, NumberKind};
@@ -323,6 +325,34 @@ impl RadarConfig {
     pub fn tx_order(&self) -> &[usize] {
         &self.tx_order
     }
+
+    /// The shape of one raw ADC frame as the DCA1000 records it: samples per
+    /// chirp, enabled RX, chirps per loop (TDM), loops. Fails when the
+    /// profile is outside what the raw-capture path supports (real-valued
+    /// ADC output, an odd sample count, more than 3 chirps per loop, ...).
+    pub fn raw_frame_layout(&self) -> Result<RawFrameLayout, RawLayoutError> {
+        if !self.adc.output_fmt.is_complex() {
+            return Err(RawLayoutError::RealAdcOutput);
+        }
+        RawFrameLayout::new(
+            self.profile().num_adc_samples as usize,
+            self.channels.rx_count() as usize,
+            self.tx_order.len(),
+            self.frame.num_loops as usize,
+        )
+        .map_err(RawLayoutError::Layout)
+    }
+}
+
+/// Why a configuration has no raw ADC frame layout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum RawLayoutError {
+    /// adcCfg selects real-valued output; DCA1000 capture is complex only.
+    #[error("adcCfg selects real ADC output; raw capture needs complex output (adcOutputFmt 1 or 2)")]
+    RealAdcOutput,
+    /// The dimensions do not make a valid raw frame.
+    #[error("{0}")]
+    Layout(LayoutError),
 }
 
 const PROFILE: CommandSpec = CommandSpec {
