@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 use dimrad_core::geometry::BoardOrientation;
 use dimrad_core::tlv::{DecoderLimits, DecoderStats, TlvStreamDecoder, UartFrame};
+use serde::Serialize;
 use serde_json::json;
 
 /// Arguments of `dimrad tlv`.
@@ -54,7 +55,9 @@ pub fn run(args: &TlvArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         decoder.push(&chunk[..read], |frame| {
             if write_result.is_ok() {
                 write_result = if args.json {
-                    writeln!(out, "{}", frame_json(frame))
+                    frame_json(frame)
+                        .map_err(std::io::Error::from)
+                        .and_then(|line| writeln!(out, "{line}"))
                 } else {
                     writeln!(out, "{}", frame_line(frame, orientation))
                 };
@@ -79,18 +82,42 @@ pub fn run(args: &TlvArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     Ok(())
 }
 
-fn frame_json(frame: &UartFrame) -> serde_json::Value {
-    let points: Vec<_> = frame
-        .points
-        .iter()
-        .map(|point| json!({"x": point.x_m, "y": point.y_m, "z": point.z_m, "v": point.velocity_mps}))
-        .collect();
-    json!({
-        "frame_number": frame.header.frame_number,
-        "version": frame.header.version.to_string(),
-        "platform": format!("{:#x}", frame.header.platform),
-        "tlv_types": frame.tlv_types,
-        "points": points,
+/// One line of `dimrad tlv --json` (conventions §4.2).
+#[derive(Serialize)]
+struct FrameJson<'a> {
+    frame_number: u32,
+    version: String,
+    platform: String,
+    tlv_types: &'a [u32],
+    points: Vec<PointJson>,
+}
+
+/// A point in the chip's own frame: metres and m/s (`v` is null for SDK 2.x,
+/// which reports a Doppler index instead).
+#[derive(Serialize)]
+struct PointJson {
+    x: f32,
+    y: f32,
+    z: f32,
+    v: Option<f32>,
+}
+
+fn frame_json(frame: &UartFrame) -> serde_json::Result<String> {
+    serde_json::to_string(&FrameJson {
+        frame_number: frame.header.frame_number,
+        version: frame.header.version.to_string(),
+        platform: format!("{:#x}", frame.header.platform),
+        tlv_types: &frame.tlv_types,
+        points: frame
+            .points
+            .iter()
+            .map(|point| PointJson {
+                x: point.x_m,
+                y: point.y_m,
+                z: point.z_m,
+                v: point.velocity_mps,
+            })
+            .collect(),
     })
 }
 

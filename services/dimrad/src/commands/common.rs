@@ -1,0 +1,46 @@
+//! Input helpers shared by the subcommands.
+
+use std::path::Path;
+
+use anyhow::Context;
+use dimrad_core::radar_config::RadarConfig;
+
+/// Reads and parses a TI mmWave `.cfg`; the error names the file (and the
+/// line, from the parser). Warnings are returned with the configuration for
+/// the caller to show.
+pub fn read_radar_config(path: &Path) -> anyhow::Result<RadarConfig> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("cannot read radar configuration {}", path.display()))?;
+    Ok(RadarConfig::parse(&text, &path.display().to_string())?)
+}
+
+/// Writes the parser's warnings to `err`, naming the file and lines; warnings
+/// with the same message (commands the host passes through without
+/// interpreting them, say) share one line.
+pub fn warn_about_config(
+    path: &Path,
+    config: &RadarConfig,
+    err: &mut dyn std::io::Write,
+) -> std::io::Result<()> {
+    let mut messages: Vec<&str> = Vec::new();
+    for warning in config.warnings() {
+        if !messages.contains(&warning.message.as_str()) {
+            messages.push(&warning.message);
+        }
+    }
+    for message in messages {
+        let commands: Vec<String> = config
+            .warnings()
+            .iter()
+            .filter(|warning| warning.message == message)
+            .map(|warning| format!("{} (line {})", warning.command, warning.line))
+            .collect();
+        writeln!(
+            err,
+            "warning: {}: {}: {message}",
+            path.display(),
+            commands.join(", ")
+        )?;
+    }
+    Ok(())
+}
