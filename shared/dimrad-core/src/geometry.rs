@@ -34,6 +34,21 @@ pub struct PolarTarget {
     pub angle_rad: f32,
 }
 
+/// One detection of the radar, as the DSP chain (or the chip's point cloud)
+/// reports it: range and angle of arrival in the chip frame, before any IMU
+/// correction, with its strength.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct RadarTarget {
+    /// Distance from the radar in metres.
+    pub range_m: f32,
+    /// Angle of arrival from the boresight in radians, positive up.
+    pub angle_rad: f32,
+    /// Received power in dB (arbitrary but consistent reference).
+    pub power_db: f32,
+    /// Power over the local noise estimate, dB.
+    pub snr_db: f32,
+}
+
 /// Converts a point in the chip's frame (metres) to range and angle.
 pub fn chip_point_to_polar(xyz_m: [f32; 3], orientation: BoardOrientation) -> PolarTarget {
     let [x, y, z] = xyz_m;

@@ -1,0 +1,479 @@
+//! The radar's inclination γ, its rate and the gait phase from the IMU, and
+//! γ at any radar frame's time.
+//!
+//! [`InclinationFilter`] is a complementary filter: the gyroscope's pitch
+//! rate (dγ/dt = −gy, conventions §3.4) integrated, pulled toward the
+//! accelerometer's gravity direction γ = atan2(ax, az) with time constant
+//! [`ImuFilterConfig::time_constant_s`]. While the shank accelerates (the
+//! specific force differs from g by more than
+//! [`ImuFilterConfig::accel_trust_band_mps2`], as in swing) the accelerometer
+//! is ignored and the gyroscope alone carries γ. The gyro bias is estimated
+//! whenever the sensor rests. [`InclinationHistory`] keeps the recent
+//! estimates and interpolates γ at a frame's time; a missing or stale IMU is
+//! an error, never a constant.
+//!
+//! ```
+//! use dimrad_dimensioning::inclination::{ImuFilterConfig, ImuSample, InclinationFilter};
+//!
+//! let mut filter = InclinationFilter::new(ImuFilterConfig::default());
+//! let gamma = (-20f32).to_radians();
+//! let at_rest = ImuSample {
+//!     t_s: 0.0,
+//!     accel_mps2: [9.81 * gamma.sin(), 0.0, 9.81 * gamma.cos()],
+//!     gyro_radps: [0.0; 3],
+//! };
+//! let estimate = filter.update(&at_rest);
+//! assert!((estimate.gamma_rad - gamma).abs() < 1e-6);
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+/// Standard gravity, m/s².
+pub const STANDARD_GRAVITY_MPS2: f32 = 9.806_65;
+
+/// One IMU sample in the sensor frame (conventions §3.4).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ImuSample {
+    /// Time on the radar frames' clock, s.
+    pub t_s: f64,
+    /// Specific force (ax, ay, az), m/s².
+    pub accel_mps2: [f32; 3],
+    /// Angular rate (gx, gy, gz), rad/s, right-handed about the sensor axes.
+    pub gyro_radps: [f32; 3],
+}
+
+/// Stance (foot on the ground, shank turning slowly) or swing.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GaitPhase {
+    /// The foot is on the ground.
+    #[default]
+    Stance,
+    /// The leg swings forward.
+    Swing,
+}
+
+/// Settings of the inclination filter and gait-phase detector.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImuFilterConfig {
+    /// Complementary-filter time constant, s: how slowly the accelerometer
+    /// corrects the integrated gyroscope.
+    pub time_constant_s: f32,
+    /// The accelerometer is trusted only while |‖a‖ − g| is below this, m/s².
+    pub accel_trust_band_mps2: f32,
+    /// The sensor rests when |gy − bias| stays below this, rad/s …
+    pub rest_rate_radps: f32,
+    /// … and |‖a‖ − g| below this, m/s² …
+    pub rest_accel_band_mps2: f32,
+    /// … for at least this long, s; then the gyro bias is re-estimated.
+    pub rest_min_duration_s: f32,
+    /// Swing starts when |dγ/dt| exceeds this, rad/s.
+    pub swing_enter_rate_radps: f32,
+    /// Swing ends when |dγ/dt| falls below this, rad/s.
+    pub swing_exit_rate_radps: f32,
+    /// A gap between samples longer than this restarts the filter from the
+    /// accelerometer, s.
+    pub max_gap_s: f32,
+}
+
+impl Default for ImuFilterConfig {
+    /// τ = 0.5 s; accelerometer trusted within ±1.5 m/s² of g; rest below
+    /// 0.05 rad/s and ±0.3 m/s² for 0.5 s; swing above 2.0 rad/s (≈ 115 °/s),
+    /// back to stance below 1.2 rad/s; gaps over 0.2 s restart the filter.
+    fn default() -> Self {
+        Self {
+            time_constant_s: 0.5,
+            accel_trust_band_mps2: 1.5,
+            rest_rate_radps: 0.05,
+            rest_accel_band_mps2: 0.3,
+            rest_min_duration_s: 0.5,
+            swing_enter_rate_radps: 2.0,
+            swing_exit_rate_radps: 1.2,
+            max_gap_s: 0.2,
+        }
+    }
+}
+
+/// The filter's state after one sample.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct InclinationEstimate {
+    /// Time of the sample, s.
+    pub t_s: f64,
+    /// γ, rad.
+    pub gamma_rad: f32,
+    /// dγ/dt (bias removed), rad/s: the tibia's angular rate in the sagittal plane.
+    pub rate_radps: f32,
+    /// Stance or swing.
+    pub phase: GaitPhase,
+}
+
+/// Complementary filter for γ with gyro-bias estimation at rest and a
+/// hysteresis gait-phase detector.
+#[derive(Debug, Clone)]
+pub struct InclinationFilter {
+    config: ImuFilterConfig,
+    last: Option<InclinationEstimate>,
+    gyro_bias_radps: f32,
+    rest: RestWindow,
+    restarts: u64,
+}
+
+/// Running mean of gy over the current rest interval.
+#[derive(Debug, Clone, Copy, Default)]
+struct RestWindow {
+    since_s: Option<f64>,
+    gy_sum: f64,
+    samples: u32,
+}
+
+impl InclinationFilter {
+    /// A filter that starts from the first sample's accelerometer.
+    pub fn new(config: ImuFilterConfig) -> Self {
+        Self {
+            config,
+            last: None,
+            gyro_bias_radps: 0.0,
+            rest: RestWindow::default(),
+            restarts: 0,
+        }
+    }
+
+    /// The current gyro bias estimate of gy, rad/s (0 until the sensor has
+    /// rested once).
+    pub fn gyro_bias_radps(&self) -> f32 {
+        self.gyro_bias_radps
+    }
+
+    /// How often a gap or a step back in time restarted the filter.
+    pub fn restarts(&self) -> u64 {
+        self.restarts
+    }
+
+    /// Takes one sample; returns the new estimate.
+    pub fn update(&mut self, sample: &ImuSample) -> InclinationEstimate {
+        let [ax, _, az] = sample.accel_mps2;
+        let gamma_accel_rad = ax.atan2(az);
+        let accel_error_mps2 = (norm(sample.accel_mps2) - STANDARD_GRAVITY_MPS2).abs();
+        let gy = sample.gyro_radps[1];
+        self.track_rest(sample.t_s, gy, accel_error_mps2);
+        let rate_radps = -(gy - self.gyro_bias_radps);
+
+        let gamma_rad = match self.last {
+            Some(last) if self.is_continuous(last.t_s, sample.t_s) => {
+                let dt_s = (sample.t_s - last.t_s) as f32;
+                let predicted = last.gamma_rad + rate_radps * dt_s;
+                if accel_error_mps2 < self.config.accel_trust_band_mps2 {
+                    let alpha = self.config.time_constant_s / (self.config.time_constant_s + dt_s);
+                    alpha * predicted + (1.0 - alpha) * gamma_accel_rad
+                } else {
+                    predicted
+                }
+            }
+            Some(_) => {
+                self.restarts += 1;
+                gamma_accel_rad
+            }
+            None => gamma_accel_rad,
+        };
+        let previous_phase = self.last.map_or(GaitPhase::Stance, |last| last.phase);
+        let phase = match previous_phase {
+            GaitPhase::Stance if rate_radps.abs() > self.config.swing_enter_rate_radps => {
+                GaitPhase::Swing
+            }
+            GaitPhase::Swing if rate_radps.abs() < self.config.swing_exit_rate_radps => {
+                GaitPhase::Stance
+            }
+            unchanged => unchanged,
+        };
+        let estimate = InclinationEstimate {
+            t_s: sample.t_s,
+            gamma_rad,
+            rate_radps,
+            phase,
+        };
+        self.last = Some(estimate);
+        estimate
+    }
+
+    fn is_continuous(&self, last_t_s: f64, t_s: f64) -> bool {
+        t_s > last_t_s && t_s - last_t_s <= f64::from(self.config.max_gap_s)
+    }
+
+    fn track_rest(&mut self, t_s: f64, gy: f32, accel_error_mps2: f32) {
+        let resting = (gy - self.gyro_bias_radps).abs() < self.config.rest_rate_radps
+            && accel_error_mps2 < self.config.rest_accel_band_mps2;
+        if !resting {
+            self.rest = RestWindow::default();
+            return;
+        }
+        let since_s = *self.rest.since_s.get_or_insert(t_s);
+        self.rest.gy_sum += f64::from(gy);
+        self.rest.samples += 1;
+        if t_s - since_s >= f64::from(self.config.rest_min_duration_s) {
+            self.gyro_bias_radps = (self.rest.gy_sum / f64::from(self.rest.samples)) as f32;
+        }
+    }
+}
+
+fn norm(v: [f32; 3]) -> f32 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// Why γ is not available at a requested time.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum InclinationLookupError {
+    /// No IMU sample has arrived yet.
+    #[error("no IMU data")]
+    NoData,
+    /// The newest IMU sample is older than the requested time by more than
+    /// the allowed staleness.
+    #[error("IMU data is stale: the newest sample is {age_s:.3} s older than the frame")]
+    Stale {
+        /// How far the newest sample lies before the requested time, s.
+        age_s: f64,
+    },
+    /// The requested time lies before the oldest sample kept.
+    #[error("the frame is {before_s:.3} s older than the IMU history kept")]
+    BeforeHistory {
+        /// How far before the oldest kept sample, s.
+        before_s: f64,
+    },
+}
+
+/// A bounded history of inclination estimates, to find γ at a radar frame's
+/// acquisition time by linear interpolation.
+#[derive(Debug, Clone)]
+pub struct InclinationHistory {
+    /// Ring buffer; `start` is the oldest entry once full.
+    entries: Vec<InclinationEstimate>,
+    start: usize,
+    capacity: usize,
+    stale_after_s: f64,
+}
+
+impl InclinationHistory {
+    /// Room for `capacity` estimates (at 200 Hz, 400 keep 2 s); a frame
+    /// later than the newest estimate by more than `stale_after_s` is stale.
+    pub fn new(capacity: usize, stale_after_s: f64) -> Self {
+        let capacity = capacity.max(2);
+        Self {
+            entries: Vec::with_capacity(capacity),
+            start: 0,
+            capacity,
+            stale_after_s,
+        }
+    }
+
+    /// Adds the newest estimate (times must increase; an older one is ignored).
+    pub fn push(&mut self, estimate: InclinationEstimate) {
+        if self
+            .newest()
+            .is_some_and(|newest| estimate.t_s <= newest.t_s)
+        {
+            return;
+        }
+        if self.entries.len() < self.capacity {
+            self.entries.push(estimate);
+        } else {
+            self.entries[self.start] = estimate;
+            self.start = (self.start + 1) % self.capacity;
+        }
+    }
+
+    /// Forgets everything (a new recording, a restarted sensor).
+    pub fn clear(&mut self) {
+        self.entries.clear();
+        self.start = 0;
+    }
+
+    fn get(&self, index: usize) -> InclinationEstimate {
+        self.entries[(self.start + index) % self.entries.len()]
+    }
+
+    /// The newest estimate kept.
+    pub fn newest(&self) -> Option<InclinationEstimate> {
+        (!self.entries.is_empty()).then(|| self.get(self.entries.len() - 1))
+    }
+
+    /// γ, rate and phase at time `t_s`: interpolated between the two
+    /// estimates around it (phase of the nearer one); up to `stale_after_s`
+    /// past the newest estimate, the newest one's γ extrapolated with its rate.
+    pub fn at(&self, t_s: f64) -> Result<InclinationEstimate, InclinationLookupError> {
+        let newest = self.newest().ok_or(InclinationLookupError::NoData)?;
+        if t_s >= newest.t_s {
+            let age_s = t_s - newest.t_s;
+            if age_s > self.stale_after_s {
+                return Err(InclinationLookupError::Stale { age_s });
+            }
+            return Ok(InclinationEstimate {
+                t_s,
+                gamma_rad: newest.gamma_rad + newest.rate_radps * age_s as f32,
+                ..newest
+            });
+        }
+        let oldest = self.get(0);
+        if t_s < oldest.t_s {
+            return Err(InclinationLookupError::BeforeHistory {
+                before_s: oldest.t_s - t_s,
+            });
+        }
+        // Binary search for the first estimate later than t_s.
+        let (mut low, mut high) = (0, self.entries.len() - 1);
+        while low + 1 < high {
+            let middle = (low + high) / 2;
+            if self.get(middle).t_s <= t_s {
+                low = middle;
+            } else {
+                high = middle;
+            }
+        }
+        let (before, after) = (self.get(low), self.get(high));
+        let weight = ((t_s - before.t_s) / (after.t_s - before.t_s)) as f32;
+        let lerp = |a: f32, b: f32| a + (b - a) * weight;
+        Ok(InclinationEstimate {
+            t_s,
+            gamma_rad: lerp(before.gamma_rad, after.gamma_rad),
+            rate_radps: lerp(before.rate_radps, after.rate_radps),
+            phase: if weight < 0.5 {
+                before.phase
+            } else {
+                after.phase
+            },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn resting_at(t_s: f64, gamma_rad: f32, gy: f32) -> ImuSample {
+        ImuSample {
+            t_s,
+            accel_mps2: [
+                STANDARD_GRAVITY_MPS2 * gamma_rad.sin(),
+                0.0,
+                STANDARD_GRAVITY_MPS2 * gamma_rad.cos(),
+            ],
+            gyro_radps: [0.0, gy, 0.0],
+        }
+    }
+
+    #[test]
+    fn the_gyro_alone_tracks_a_rotation_during_acceleration() {
+        let mut filter = InclinationFilter::new(ImuFilterConfig::default());
+        filter.update(&resting_at(0.0, 0.0, 0.0));
+        // Nose up at 1 rad/s (gy = −1) for 0.2 s, with 8 m/s² of linear
+        // acceleration: the accelerometer must be ignored.
+        let mut estimate = InclinationEstimate::default();
+        for step in 1..=40 {
+            let mut sample = resting_at(step as f64 * 0.005, 0.0, -1.0);
+            sample.accel_mps2[0] += 8.0;
+            estimate = filter.update(&sample);
+        }
+        assert!(
+            (estimate.gamma_rad - 0.2).abs() < 1e-4,
+            "{}",
+            estimate.gamma_rad
+        );
+        assert!((estimate.rate_radps - 1.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_accelerometer_pulls_the_estimate_with_the_time_constant() {
+        let config = ImuFilterConfig::default();
+        let mut filter = InclinationFilter::new(config);
+        filter.update(&resting_at(0.0, 0.0, 0.0));
+        // The true γ jumps to 0.1 rad without gyro signal (a pure tilt the
+        // gyro missed): after one time constant ~63 % of the step is corrected.
+        let dt_s = 0.005;
+        let steps = (f64::from(config.time_constant_s) / dt_s).round() as usize;
+        let mut estimate = InclinationEstimate::default();
+        for step in 1..=steps {
+            estimate = filter.update(&resting_at(step as f64 * dt_s, 0.1, 0.0));
+        }
+        let corrected = estimate.gamma_rad / 0.1;
+        assert!((corrected - 0.632).abs() < 0.02, "{corrected}");
+    }
+
+    #[test]
+    fn gyro_bias_is_estimated_at_rest_and_removed() {
+        let mut filter = InclinationFilter::new(ImuFilterConfig::default());
+        for step in 0..400 {
+            filter.update(&resting_at(step as f64 * 0.005, -0.35, 0.02));
+        }
+        assert!((filter.gyro_bias_radps() - 0.02).abs() < 1e-6);
+        let estimate = filter.update(&resting_at(2.0, -0.35, 0.02));
+        assert!(estimate.rate_radps.abs() < 1e-6);
+        assert!((estimate.gamma_rad + 0.35).abs() < 1e-3);
+    }
+
+    #[test]
+    fn fast_rotation_is_swing_with_hysteresis() {
+        let mut filter = InclinationFilter::new(ImuFilterConfig::default());
+        let phase_at = |filter: &mut InclinationFilter, t_s: f64, gy: f32| {
+            filter.update(&resting_at(t_s, 0.0, gy)).phase
+        };
+        assert_eq!(phase_at(&mut filter, 0.0, 0.0), GaitPhase::Stance);
+        assert_eq!(phase_at(&mut filter, 0.005, -3.0), GaitPhase::Swing);
+        assert_eq!(
+            phase_at(&mut filter, 0.010, -1.5),
+            GaitPhase::Swing,
+            "hysteresis"
+        );
+        assert_eq!(phase_at(&mut filter, 0.015, -1.0), GaitPhase::Stance);
+    }
+
+    #[test]
+    fn a_gap_restarts_from_the_accelerometer() {
+        let mut filter = InclinationFilter::new(ImuFilterConfig::default());
+        filter.update(&resting_at(0.0, 0.0, 0.0));
+        let estimate = filter.update(&resting_at(5.0, 0.3, 0.0));
+        assert!((estimate.gamma_rad - 0.3).abs() < 1e-6);
+        assert_eq!(filter.restarts(), 1);
+    }
+
+    fn estimate(t_s: f64, gamma_rad: f32) -> InclinationEstimate {
+        InclinationEstimate {
+            t_s,
+            gamma_rad,
+            rate_radps: 1.0,
+            phase: GaitPhase::Stance,
+        }
+    }
+
+    #[test]
+    fn history_interpolates_and_reports_missing_or_stale_data() {
+        let mut history = InclinationHistory::new(4, 0.05);
+        assert_eq!(history.at(0.0), Err(InclinationLookupError::NoData));
+        for step in 0..10 {
+            history.push(estimate(step as f64 * 0.01, step as f32 * 0.01));
+        }
+        // Kept: t = 0.06 … 0.09.
+        let mid = history.at(0.075).unwrap();
+        assert!((mid.gamma_rad - 0.075).abs() < 1e-6);
+        let exact = history.at(0.06).unwrap();
+        assert!((exact.gamma_rad - 0.06).abs() < 1e-6);
+        let extrapolated = history.at(0.12).unwrap();
+        assert!((extrapolated.gamma_rad - (0.09 + 0.03)).abs() < 1e-6);
+        assert!(matches!(
+            history.at(0.2),
+            Err(InclinationLookupError::Stale { age_s }) if (age_s - 0.11).abs() < 1e-9
+        ));
+        assert!(matches!(
+            history.at(0.01),
+            Err(InclinationLookupError::BeforeHistory { .. })
+        ));
+        history.clear();
+        assert_eq!(history.at(0.07), Err(InclinationLookupError::NoData));
+    }
+
+    #[test]
+    fn history_ignores_estimates_that_go_back_in_time() {
+        let mut history = InclinationHistory::new(8, 0.05);
+        history.push(estimate(1.0, 0.1));
+        history.push(estimate(0.5, 0.9));
+        assert_eq!(history.newest().unwrap().t_s, 1.0);
+    }
+}

@@ -1,0 +1,30 @@
+//! DimRad's master-controller part (paper Sec. II-C, II-D): from a radar
+//! frame's target list and the IMU to the stair's depth and height.
+//!
+//! - [`inclination`]: γ, its rate and the gait phase from accelerometer and
+//!   gyroscope; γ at any radar frame's time from a bounded history.
+//! - [`corners`]: the IMU correction θᵗ = γ + θ, Cartesian corners, and the
+//!   search for a pair of consecutive stair corners.
+//! - [`network`]: the 6 → 16 → 8 → 2 enhancement network, its model file,
+//!   and allocation-free inference; [`training`]: Adam on mean squared error.
+//! - [`fusion`]: one estimate from all frames of an approach.
+//! - [`pipeline`]: the per-frame chain the live worker and `dimrad replay`
+//!   share.
+//!
+//! Everything per frame works on preallocated, fixed-size data.
+
+pub mod corners;
+pub mod fusion;
+pub mod inclination;
+pub mod network;
+pub mod pipeline;
+pub mod training;
+
+/// A stair's depth and height, cm.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct StairDimensions {
+    /// Horizontal distance between consecutive corners (the going), cm.
+    pub depth_cm: f32,
+    /// Vertical distance between consecutive corners (the rise), cm.
+    pub height_cm: f32,
+}
