@@ -10,8 +10,10 @@
 //!   resynchronising, allocation-free decoder and an encoder for SDK 2.x and 3.x.
 //! - [`dca1000`]: raw ADC frames as the DCA1000 EVM records and streams them.
 //! - [`geometry`]: the sensor-frame conventions (chip points to range/angle).
+//! - [`imu`]: the IMU sample type.
 
 pub mod dca1000;
 pub mod geometry;
+pub mod imu;
 pub mod radar_config;
 pub mod tlv;

@@ -28,19 +28,10 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use dimrad_core::imu::ImuSample;
+
 /// Standard gravity, m/s².
 pub const STANDARD_GRAVITY_MPS2: f32 = 9.806_65;
-
-/// One IMU sample in the sensor frame (conventions §3.4).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ImuSample {
-    /// Time on the radar frames' clock, s.
-    pub t_s: f64,
-    /// Specific force (ax, ay, az), m/s².
-    pub accel_mps2: [f32; 3],
-    /// Angular rate (gx, gy, gz), rad/s, right-handed about the sensor axes.
-    pub gyro_radps: [f32; 3],
-}
 
 /// Stance (foot on the ground, shank turning slowly) or swing.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
