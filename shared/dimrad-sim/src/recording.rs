@@ -1,0 +1,173 @@
+//! A simulated approach written as a recording directory (conventions
+//! §3.5): `radar.cfg`, `adc_data.bin`, `imu.csv`, `meta.toml`, plus the
+//! simulator's own `truth.jsonl` (one line per radar frame) and `sim.toml`
+//! (the parameters and seed that reproduce it).
+//!
+//! ```no_run
+//! use dimrad_sim::params::SimParams;
+//! use dimrad_sim::recording::write_recording;
+//! use dimrad_sim::simulation::DEFAULT_CFG;
+//!
+//! let summary = write_recording("out/approach".as_ref(), DEFAULT_CFG, &SimParams::default(), 1)?;
+//! println!("{} frames, {} IMU samples", summary.frames, summary.imu_samples);
+//! # Ok::<(), dimrad_sim::recording::RecordingError>(())
+//! ```
+
+use std::fs::{self, File};
+use std::io::{self, BufWriter, Write};
+use std::path::Path;
+
+use dimrad_core::dca1000::{AdcFileWriter, AdcWriteError};
+use serde::Serialize;
+
+use crate::params::SimParams;
+use crate::simulation::{Simulation, SimulationError};
+
+/// Why a recording could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// The simulation could not be set up.
+    #[error(transparent)]
+    Simulation(#[from] SimulationError),
+    /// A file could not be created or written.
+    #[error("writing the recording failed: {0}")]
+    Io(#[from] io::Error),
+    /// The raw ADC frames could not be written.
+    #[error(transparent)]
+    Adc(#[from] AdcWriteError),
+    /// A JSON line could not be serialised.
+    #[error("serialising the ground truth failed: {0}")]
+    Json(#[from] serde_json::Error),
+    /// A TOML file could not be serialised.
+    #[error("serialising TOML failed: {0}")]
+    Toml(#[from] toml::ser::Error),
+}
+
+/// What a written recording holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RecordingSummary {
+    /// Radar frames.
+    pub frames: u32,
+    /// IMU samples.
+    pub imu_samples: u64,
+    /// I/Q values clipped by the ADC, over all frames.
+    pub clipped_values: u64,
+}
+
+/// The sinks a simulated recording streams into.
+#[derive(Debug)]
+pub struct RecordingSinks<A, I, T> {
+    /// `adc_data.bin`.
+    pub adc: A,
+    /// `imu.csv`.
+    pub imu: I,
+    /// `truth.jsonl`.
+    pub truth: T,
+}
+
+/// Runs `simulation` to its end, frame by frame, writing the raw ADC frames,
+/// the IMU samples up to the end of the last frame and the truth lines.
+pub fn stream_recording<A: Write, I: Write, T: Write>(
+    simulation: &mut Simulation,
+    sinks: RecordingSinks<A, I, T>,
+) -> Result<RecordingSummary, RecordingError> {
+    let RecordingSinks {
+        adc,
+        mut imu,
+        mut truth,
+    } = sinks;
+    let mut cube = simulation.new_cube();
+    let mut adc = AdcFileWriter::new(adc, cube.layout());
+    let mut summary = RecordingSummary::default();
+    let frame_period_s = simulation.frame_period_s();
+    writeln!(imu, "t_s,ax,ay,az,gx,gy,gz")?;
+    while let Some(frame) = simulation.next_frame(&mut cube) {
+        adc.write_frame(&cube)?;
+        serde_json::to_writer(&mut truth, &frame)?;
+        truth.write_all(b"\n")?;
+        summary.frames += 1;
+        summary.clipped_values += frame.clipped_values;
+        // The IMU samples of [frame start, next frame start); the margin keeps
+        // a sample that falls on the boundary (in exact arithmetic) out.
+        let frame_end_s = frame.t_s + frame_period_s - 1e-9;
+        while simulation.next_imu_t_s() < frame_end_s {
+            let sample = simulation.next_imu_sample();
+            let [ax, ay, az] = sample.accel_mps2;
+            let [gx, gy, gz] = sample.gyro_radps;
+            writeln!(
+                imu,
+                "{:.4},{ax:.5},{ay:.5},{az:.5},{gx:.6},{gy:.6},{gz:.6}",
+                sample.t_s
+            )?;
+            summary.imu_samples += 1;
+        }
+    }
+    adc.into_inner().flush()?;
+    imu.flush()?;
+    truth.flush()?;
+    Ok(summary)
+}
+
+/// `meta.toml` (conventions §3.5).
+#[derive(Debug, Serialize)]
+struct Meta {
+    mount_height_cm: f64,
+    mount_tilt_deg: f64,
+    truth: MetaTruth,
+}
+
+#[derive(Debug, Serialize)]
+struct MetaTruth {
+    depth_cm: f64,
+    height_cm: f64,
+}
+
+/// `sim.toml`: everything needed to generate the recording again.
+#[derive(Debug, Serialize)]
+struct Provenance<'a> {
+    seed: u64,
+    params: &'a SimParams,
+}
+
+/// Writes the recording of `params` with the radar of `cfg_text` and
+/// randomness from `seed` into `dir` (created if missing; existing files of
+/// the same names are replaced).
+pub fn write_recording(
+    dir: &Path,
+    cfg_text: &str,
+    params: &SimParams,
+    seed: u64,
+) -> Result<RecordingSummary, RecordingError> {
+    let mut simulation = Simulation::new(
+        cfg_text,
+        &dir.join("radar.cfg").display().to_string(),
+        params,
+        seed,
+    )?;
+    fs::create_dir_all(dir)?;
+    fs::write(dir.join("radar.cfg"), cfg_text)?;
+    let meta = Meta {
+        mount_height_cm: params.walker.mount_height_m * 100.0,
+        mount_tilt_deg: params.walker.mount_tilt_deg,
+        truth: MetaTruth {
+            depth_cm: params.stairs.depth_m * 100.0,
+            height_cm: params.stairs.height_m * 100.0,
+        },
+    };
+    fs::write(dir.join("meta.toml"), toml::to_string(&meta)?)?;
+    fs::write(
+        dir.join("sim.toml"),
+        toml::to_string(&Provenance { seed, params })?,
+    )?;
+    let create = |name: &str| -> io::Result<BufWriter<File>> {
+        Ok(BufWriter::new(File::create(dir.join(name))?))
+    };
+    stream_recording(
+        &mut simulation,
+        RecordingSinks {
+            adc: create("adc_data.bin")?,
+            imu: create("imu.csv")?,
+            truth: create("truth.jsonl")?,
+        },
+    )
+}
