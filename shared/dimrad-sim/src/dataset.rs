@@ -350,7 +350,7 @@ pub enum DatasetError {
         /// The recording's directory name.
         name: String,
         /// What went wrong.
-        source: RecordingError,
+        source: Box<RecordingError>,
     },
     /// The manifest could not be written.
     #[error("writing the dataset manifest failed: {0}")]
@@ -424,7 +424,7 @@ pub fn write_dataset(
         let recording = write_recording(&out.join(&spec.name), cfg_text, &params, spec.seed)
             .map_err(|source| DatasetError::Recording {
                 name: spec.name.clone(),
-                source,
+                source: Box::new(source),
             })?;
         serde_json::to_writer(
             &mut manifest,
