@@ -114,6 +114,16 @@ pub struct WalkerSpec {
     pub amplitude_scale: f64,
 }
 
+impl WalkerSpec {
+    /// Whether the two walkers are the same but for their names.
+    pub fn same_body(&self, other: &WalkerSpec) -> bool {
+        (self.mount_height_m, self.mount_tilt_deg, self.speed_mps)
+            == (other.mount_height_m, other.mount_tilt_deg, other.speed_mps)
+            && (self.cadence_steps_per_min, self.amplitude_scale)
+                == (other.cadence_steps_per_min, other.amplitude_scale)
+    }
+}
+
 /// One recording of a split: which staircase, which walker, and the
 /// complete parameters and seed.
 #[derive(Debug, Clone, PartialEq)]
@@ -243,7 +253,7 @@ impl DatasetPlan {
     }
 
     /// `per_staircase` recordings of every staircase of `split`, the walkers
-    /// of the split taken in turn; every [`PERSON_EVERY`]th recording has
+    /// of the split taken in turn; every fourth recording has
     /// another person walking toward the walker.
     pub fn recordings(&self, split: Split, per_staircase: u32) -> Vec<RecordingSpec> {
         let walkers = self.walkers(split);
@@ -496,9 +506,7 @@ mod tests {
             }
             for test in plan.walkers(Split::Test) {
                 assert!(!plan.walkers(Split::Train).iter().any(|train| {
-                    train.mount_height_m == test.mount_height_m
-                        && train.speed_mps == test.speed_mps
-                        && train.cadence_steps_per_min == test.cadence_steps_per_min
+                    train.mount_height_m == test.mount_height_m && train.speed_mps == test.speed_mps
                 }));
             }
             let train = plan.recordings(Split::Train, 2);

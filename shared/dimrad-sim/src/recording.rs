@@ -146,12 +146,14 @@ pub fn write_recording(
     )?;
     fs::create_dir_all(dir)?;
     fs::write(dir.join("radar.cfg"), cfg_text)?;
+    // To 0.1 mm: metres to centimetres without binary noise (0.28 m → 28.0).
+    let cm = |m: f64| (m * 1e4).round() / 100.0;
     let meta = Meta {
-        mount_height_cm: params.walker.mount_height_m * 100.0,
+        mount_height_cm: cm(params.walker.mount_height_m),
         mount_tilt_deg: params.walker.mount_tilt_deg,
         truth: MetaTruth {
-            depth_cm: params.stairs.depth_m * 100.0,
-            height_cm: params.stairs.height_m * 100.0,
+            depth_cm: cm(params.stairs.depth_m),
+            height_cm: cm(params.stairs.height_m),
         },
     };
     fs::write(dir.join("meta.toml"), toml::to_string(&meta)?)?;

@@ -435,8 +435,8 @@ mod tests {
             .find(|s| s.kind == ScattererKind::FloorGhost(CornerKind::Nosing))
             .unwrap();
         assert!(scene.is_visible([-2.0, 0.45], ghost, ghost.position_m));
-        // Standing at the riser, the bounce point would be behind the radar's
-        // plumb line but in front of... the riser itself: x_b ≥ 0 is not floor.
+        // Right at the riser, the bounce toward step 2's nosing would fall on
+        // the first tread (x ≥ 0), which is not floor: no ghost.
         assert!(!scene.is_visible([-0.01, 0.45], ghost, [0.3, -0.32, 0.0]));
     }
 }

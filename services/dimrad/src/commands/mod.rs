@@ -5,6 +5,7 @@ use std::io::Write;
 
 use clap::Subcommand;
 
+mod sim;
 mod tlv;
 
 /// The subcommands of `dimrad`.
@@ -13,6 +14,8 @@ pub enum Command {
     /// Decode a UART data-port capture (uart.dat): one line per frame and a
     /// summary of what was skipped.
     Tlv(tlv::TlvArgs),
+    /// Simulate recordings or datasets (radar raw ADC, IMU, ground truth).
+    Sim(sim::SimArgs),
 }
 
 impl Command {
@@ -20,6 +23,7 @@ impl Command {
     pub fn run(&self, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
         match self {
             Self::Tlv(args) => tlv::run(args, out, err),
+            Self::Sim(args) => sim::run(args, out, err),
         }
     }
 }

@@ -1,0 +1,222 @@
+//! `dimrad sim recording|dataset`: writes simulated recordings (conventions
+//! §3.5, plus truth.jsonl) with the physics simulator of `dimrad-sim`.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use dimrad_sim::dataset::{write_dataset, DatasetOptions, Split};
+use dimrad_sim::params::{Material, SimParams};
+use dimrad_sim::recording::write_recording;
+
+/// The default radar profile (paper Table I), built in so the command runs
+/// from any directory.
+const DEFAULT_CFG: &str = include_str!("../../../../config/iwr1642_dimrad.cfg");
+
+/// Arguments of `dimrad sim`.
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// What to simulate.
+    #[command(subcommand)]
+    pub command: SimCommand,
+}
+
+/// The subcommands of `dimrad sim`.
+#[derive(Debug, clap::Subcommand)]
+pub enum SimCommand {
+    /// One approach toward one staircase, as a recording directory.
+    Recording(SimRecordingArgs),
+    /// A train or test split with the paper's protocol: a directory of
+    /// recordings and dataset.jsonl.
+    Dataset(SimDatasetArgs),
+}
+
+/// Options shared by both subcommands.
+#[derive(Debug, clap::Args)]
+pub struct OutputArgs {
+    /// Output directory; must be empty or absent unless --force.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of every random draw: the same seed gives the same bytes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Radar configuration (.cfg) instead of the built-in Table I profile.
+    #[arg(long)]
+    pub cfg: Option<PathBuf>,
+    /// Write into a non-empty output directory, replacing files of the same names.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Arguments of `dimrad sim recording`.
+#[derive(Debug, clap::Args)]
+pub struct SimRecordingArgs {
+    /// Output, seed and radar configuration.
+    #[command(flatten)]
+    pub output: OutputArgs,
+    /// All simulation parameters from a TOML file (see docs/simulator.md);
+    /// the options below override it.
+    #[arg(long)]
+    pub params: Option<PathBuf>,
+    /// Step depth (going), cm.
+    #[arg(long)]
+    pub depth_cm: Option<f64>,
+    /// Step height (rise), cm.
+    #[arg(long)]
+    pub height_cm: Option<f64>,
+    /// Number of steps (risers), at least 3.
+    #[arg(long)]
+    pub steps: Option<u32>,
+    /// Stair material: concrete, wood, ceramic or carpet.
+    #[arg(long)]
+    pub material: Option<Material>,
+    /// Per-sample SNR of a 1 m² target at 1 m, dB.
+    #[arg(long)]
+    pub snr_db: Option<f64>,
+    /// Mount height h_i, cm.
+    #[arg(long)]
+    pub mount_height_cm: Option<f64>,
+    /// Walking speed, m/s.
+    #[arg(long)]
+    pub speed_mps: Option<f64>,
+    /// Cadence, steps per minute.
+    #[arg(long)]
+    pub cadence: Option<f64>,
+    /// Another person walks toward the walker (a moving target).
+    #[arg(long)]
+    pub person: bool,
+    /// Record only this many frames instead of the whole approach.
+    #[arg(long)]
+    pub frames: Option<u32>,
+}
+
+/// Arguments of `dimrad sim dataset`.
+#[derive(Debug, clap::Args)]
+pub struct SimDatasetArgs {
+    /// Output, seed and radar configuration.
+    #[command(flatten)]
+    pub output: OutputArgs,
+    /// Which split: train (35 lab + 10 environment staircases, 8 walkers)
+    /// or test (8 environment staircases, 2 walkers).
+    #[arg(long)]
+    pub split: Split,
+    /// Recordings per staircase, each with the next walker of the split.
+    #[arg(long, default_value_t = 1)]
+    pub recordings: u32,
+    /// Frames per recording instead of the whole approach.
+    #[arg(long)]
+    pub frames: Option<u32>,
+}
+
+/// Runs `dimrad sim`.
+pub fn run(args: &SimArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    match &args.command {
+        SimCommand::Recording(args) => recording(args, out),
+        SimCommand::Dataset(args) => dataset(args, out, err),
+    }
+}
+
+fn recording(args: &SimRecordingArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let cfg_text = prepare(&args.output)?;
+    let mut params: SimParams = match &args.params {
+        Some(path) => toml::from_str(&read(path)?)
+            .with_context(|| format!("invalid parameters in {}", path.display()))?,
+        None => SimParams::default(),
+    };
+    let cm = |value: Option<f64>| value.map(|cm| cm / 100.0);
+    let set = |field: &mut f64, value: Option<f64>| {
+        if let Some(value) = value {
+            *field = value;
+        }
+    };
+    set(&mut params.stairs.depth_m, cm(args.depth_cm));
+    set(&mut params.stairs.height_m, cm(args.height_cm));
+    set(&mut params.radar.snr_db, args.snr_db);
+    set(&mut params.walker.mount_height_m, cm(args.mount_height_cm));
+    set(&mut params.walker.speed_mps, args.speed_mps);
+    set(&mut params.walker.cadence_steps_per_min, args.cadence);
+    if let Some(steps) = args.steps {
+        params.stairs.steps = steps;
+    }
+    if let Some(material) = args.material {
+        params.stairs.material = material;
+    }
+    if args.person {
+        params.person.get_or_insert_with(Default::default);
+    }
+    if args.frames.is_some() {
+        params.walker.frames = args.frames;
+    }
+    let dir = &args.output.out;
+    let summary = write_recording(dir, &cfg_text, &params, args.output.seed)
+        .with_context(|| format!("cannot write the recording {}", dir.display()))?;
+    writeln!(
+        out,
+        "{}: {} frames, {} IMU samples, {} clipped ADC values",
+        dir.display(),
+        summary.frames,
+        summary.imu_samples,
+        summary.clipped_values
+    )?;
+    Ok(())
+}
+
+fn dataset(args: &SimDatasetArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    let cfg_text = prepare(&args.output)?;
+    let options = DatasetOptions {
+        recordings_per_staircase: args.recordings,
+        frames: args.frames,
+    };
+    let dir = &args.output.out;
+    let mut progress = |done: usize, total: usize, name: &str| {
+        let _ = write!(err, "\r[{done:>4}/{total}] {name:<48}");
+        if done == total {
+            let _ = writeln!(err);
+        }
+    };
+    let summary = write_dataset(
+        dir,
+        &cfg_text,
+        args.split,
+        args.output.seed,
+        options,
+        &mut progress,
+    )
+    .with_context(|| format!("cannot write the dataset {}", dir.display()))?;
+    writeln!(
+        out,
+        "{}: {} {} recordings, {} frames, {} clipped ADC values",
+        dir.display(),
+        summary.recordings,
+        args.split.name(),
+        summary.frames,
+        summary.clipped_values
+    )?;
+    Ok(())
+}
+
+/// Checks the output directory and returns the radar configuration text.
+fn prepare(output: &OutputArgs) -> anyhow::Result<String> {
+    let occupied = match fs::read_dir(&output.out) {
+        Ok(mut entries) => entries.next().is_some(),
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => false,
+        Err(error) => {
+            return Err(error).with_context(|| format!("cannot read {}", output.out.display()))
+        }
+    };
+    if occupied && !output.force {
+        bail!(
+            "{} is not empty; pass --force to write into it",
+            output.out.display()
+        );
+    }
+    match &output.cfg {
+        Some(path) => read(path),
+        None => Ok(DEFAULT_CFG.to_owned()),
+    }
+}
+
+fn read(path: &Path) -> anyhow::Result<String> {
+    fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+}
