@@ -9,10 +9,8 @@ use anyhow::{bail, Context};
 use dimrad_sim::dataset::{write_dataset, DatasetOptions, Split};
 use dimrad_sim::params::{Material, SimParams};
 use dimrad_sim::recording::write_recording;
-
-/// The default radar profile (paper Table I), built in so the command runs
-/// from any directory.
-const DEFAULT_CFG: &str = include_str!("../../../../config/iwr1642_dimrad.cfg");
+// The Table I profile, built in (include_str!) so the command runs from any directory.
+use dimrad_sim::simulation::DEFAULT_CFG;
 
 /// Arguments of `dimrad sim`.
 #[derive(Debug, clap::Args)]
