@@ -8,6 +8,7 @@ use clap::Subcommand;
 mod adc;
 mod cfg;
 mod common;
+mod sim;
 mod tlv;
 
 /// The subcommands of `dimrad`.
@@ -22,6 +23,8 @@ pub enum Command {
     /// Per-frame statistics of a DCA1000 raw capture (adc_data.bin):
     /// per-channel RMS, clipped samples, partial frames.
     Adc(adc::AdcArgs),
+    /// Simulate recordings or datasets (radar raw ADC, IMU, ground truth).
+    Sim(sim::SimArgs),
 }
 
 impl Command {
@@ -31,6 +34,7 @@ impl Command {
             Self::Cfg(args) => cfg::run(args, out, err),
             Self::Tlv(args) => tlv::run(args, out, err),
             Self::Adc(args) => adc::run(args, out, err),
+            Self::Sim(args) => sim::run(args, out, err),
         }
     }
 }
