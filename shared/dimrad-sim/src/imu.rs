@@ -22,6 +22,8 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::gait::Trajectory;
+use dimrad_core::imu::ImuSample;
+
 use crate::params::ImuParams;
 
 /// Standard gravity, m/s².
@@ -32,9 +34,10 @@ const RATE_STEP_S: f64 = 1e-4;
 /// Step of the second difference for acceleration, s.
 const ACCEL_STEP_S: f64 = 1e-3;
 
-/// One IMU sample (conventions §3.4).
+/// One simulated IMU sample in double precision (conventions §3.4); the
+/// sensor delivers it as an [`ImuSample`] ([`SimulatedImuSample::to_sample`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ImuSample {
+pub struct SimulatedImuSample {
     /// Time on the radar frame clock, s.
     pub t_s: f64,
     /// Specific force (ax, ay, az) in the sensor frame, m/s².
@@ -43,8 +46,19 @@ pub struct ImuSample {
     pub gyro_radps: [f64; 3],
 }
 
+impl SimulatedImuSample {
+    /// The sample as the sensor delivers it (single precision).
+    pub fn to_sample(&self) -> ImuSample {
+        ImuSample {
+            t_s: self.t_s,
+            accel_mps2: self.accel_mps2.map(|a| a as f32),
+            gyro_radps: self.gyro_radps.map(|g| g as f32),
+        }
+    }
+}
+
 /// The noise-free sample of a sensor moving along `trajectory`, at `t_s`.
-pub fn ideal_sample(trajectory: &dyn Trajectory, t_s: f64) -> ImuSample {
+pub fn ideal_sample(trajectory: &dyn Trajectory, t_s: f64) -> SimulatedImuSample {
     let [before, now, after] =
         [t_s - ACCEL_STEP_S, t_s, t_s + ACCEL_STEP_S].map(|t| trajectory.pose(t));
     let accel_world = [0, 1].map(|axis| {
@@ -56,7 +70,7 @@ pub fn ideal_sample(trajectory: &dyn Trajectory, t_s: f64) -> ImuSample {
     let gamma_rate_radps = (trajectory.pose(t_s + RATE_STEP_S).gamma_rad
         - trajectory.pose(t_s - RATE_STEP_S).gamma_rad)
         / (2.0 * RATE_STEP_S);
-    ImuSample {
+    SimulatedImuSample {
         t_s,
         accel_mps2: [
             force[0] * cos_g + force[1] * sin_g,
@@ -99,7 +113,7 @@ impl<R: Rng> ImuSimulator<R> {
     }
 
     /// The next sample along `trajectory`; the bias walks one sample period.
-    pub fn next_sample(&mut self, trajectory: &dyn Trajectory) -> ImuSample {
+    pub fn next_sample(&mut self, trajectory: &dyn Trajectory) -> SimulatedImuSample {
         let mut sample = ideal_sample(trajectory, self.next_t_s());
         let rng = &mut self.rng;
         let p = &self.params;

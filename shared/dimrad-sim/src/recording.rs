@@ -18,6 +18,10 @@ use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
 use dimrad_core::dca1000::{AdcFileWriter, AdcWriteError};
+use dimrad_recording::imu_csv::{write_imu_csv_header, write_imu_csv_sample};
+use dimrad_recording::{
+    RecordingMeta, TruthDimensions, ADC_DATA_FILE, IMU_CSV_FILE, META_FILE, RADAR_CFG_FILE,
+};
 use serde::Serialize;
 
 use crate::params::SimParams;
@@ -80,7 +84,7 @@ pub fn stream_recording<A: Write, I: Write, T: Write>(
     let mut adc = AdcFileWriter::new(adc, cube.layout());
     let mut summary = RecordingSummary::default();
     let frame_period_s = simulation.frame_period_s();
-    writeln!(imu, "t_s,ax,ay,az,gx,gy,gz")?;
+    write_imu_csv_header(&mut imu)?;
     while let Some(frame) = simulation.next_frame(&mut cube) {
         adc.write_frame(&cube)?;
         serde_json::to_writer(&mut truth, &frame)?;
@@ -91,14 +95,7 @@ pub fn stream_recording<A: Write, I: Write, T: Write>(
         // a sample that falls on the boundary (in exact arithmetic) out.
         let frame_end_s = frame.t_s + frame_period_s - 1e-9;
         while simulation.next_imu_t_s() < frame_end_s {
-            let sample = simulation.next_imu_sample();
-            let [ax, ay, az] = sample.accel_mps2;
-            let [gx, gy, gz] = sample.gyro_radps;
-            writeln!(
-                imu,
-                "{:.4},{ax:.5},{ay:.5},{az:.5},{gx:.6},{gy:.6},{gz:.6}",
-                sample.t_s
-            )?;
+            write_imu_csv_sample(&mut imu, &simulation.next_imu_sample())?;
             summary.imu_samples += 1;
         }
     }
@@ -109,19 +106,6 @@ pub fn stream_recording<A: Write, I: Write, T: Write>(
 }
 
 /// `meta.toml` (conventions §3.5).
-#[derive(Debug, Serialize)]
-struct Meta {
-    mount_height_cm: f64,
-    mount_tilt_deg: f64,
-    truth: MetaTruth,
-}
-
-#[derive(Debug, Serialize)]
-struct MetaTruth {
-    depth_cm: f64,
-    height_cm: f64,
-}
-
 /// `sim.toml`: everything needed to generate the recording again.
 #[derive(Debug, Serialize)]
 struct Provenance<'a> {
@@ -140,23 +124,23 @@ pub fn write_recording(
 ) -> Result<RecordingSummary, RecordingError> {
     let mut simulation = Simulation::new(
         cfg_text,
-        &dir.join("radar.cfg").display().to_string(),
+        &dir.join(RADAR_CFG_FILE).display().to_string(),
         params,
         seed,
     )?;
     fs::create_dir_all(dir)?;
-    fs::write(dir.join("radar.cfg"), cfg_text)?;
+    fs::write(dir.join(RADAR_CFG_FILE), cfg_text)?;
     // To 0.1 mm: metres to centimetres without binary noise (0.28 m → 28.0).
     let cm = |m: f64| (m * 1e4).round() / 100.0;
-    let meta = Meta {
+    let meta = RecordingMeta {
         mount_height_cm: cm(params.walker.mount_height_m),
         mount_tilt_deg: params.walker.mount_tilt_deg,
-        truth: MetaTruth {
+        truth: Some(TruthDimensions {
             depth_cm: cm(params.stairs.depth_m),
             height_cm: cm(params.stairs.height_m),
-        },
+        }),
     };
-    fs::write(dir.join("meta.toml"), toml::to_string(&meta)?)?;
+    fs::write(dir.join(META_FILE), meta.to_toml())?;
     fs::write(
         dir.join("sim.toml"),
         toml::to_string(&Provenance { seed, params })?,
@@ -167,8 +151,8 @@ pub fn write_recording(
     stream_recording(
         &mut simulation,
         RecordingSinks {
-            adc: create("adc_data.bin")?,
-            imu: create("imu.csv")?,
+            adc: create(ADC_DATA_FILE)?,
+            imu: create(IMU_CSV_FILE)?,
             truth: create("truth.jsonl")?,
         },
     )

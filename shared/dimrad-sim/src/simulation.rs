@@ -33,7 +33,9 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::Serialize;
 
 use crate::gait::{Gait, GaitError, RadarPose, Trajectory};
-use crate::imu::{ImuSample, ImuSimulator};
+use dimrad_core::imu::ImuSample;
+
+use crate::imu::ImuSimulator;
 use crate::params::SimParams;
 use crate::radar::{AdcSynthesizer, Echo, SynthesizerError};
 use crate::scene::{Corner, CornerKind, Scene};
@@ -267,7 +269,7 @@ impl Simulation {
 
     /// The next IMU sample (sample i at i / rate on the frame clock).
     pub fn next_imu_sample(&mut self) -> ImuSample {
-        self.imu.next_sample(&self.gait)
+        self.imu.next_sample(&self.gait).to_sample()
     }
 
     /// Time of the IMU sample [`Simulation::next_imu_sample`] returns next, s.

@@ -6,6 +6,8 @@ use std::path::PathBuf;
 
 use dimrad_core::dca1000::{AdcFileReader, RawCube};
 use dimrad_core::radar_config::RadarConfig;
+use dimrad_recording::imu_csv::read_imu_csv;
+use dimrad_recording::Recording;
 use dimrad_sim::dataset::{write_dataset, DatasetOptions, Split};
 use dimrad_sim::gait::Gait;
 use dimrad_sim::params::SimParams;
@@ -159,27 +161,20 @@ fn a_recording_parses_back_with_plausible_levels() {
     let gamma_deg = lines[0]["gamma_deg"].as_f64().unwrap();
     assert!((-80.0..10.0).contains(&gamma_deg));
 
-    let imu = fs::read_to_string(dir.0.join("imu.csv")).unwrap();
-    let mut rows = imu.lines();
-    assert_eq!(rows.next(), Some("t_s,ax,ay,az,gx,gy,gz"));
-    let first: Vec<f64> = rows
-        .next()
-        .unwrap()
-        .split(',')
-        .map(|v| v.parse().unwrap())
-        .collect();
-    assert_eq!(first.len(), 7);
-    assert_eq!(first[0], 0.0);
-    assert_eq!(rows.count(), 79);
-
-    let meta: toml::Table = fs::read_to_string(dir.0.join("meta.toml"))
-        .unwrap()
-        .parse()
+    // The recording reads back through the project's own readers.
+    let recording = Recording::open(&dir.0).unwrap();
+    let imu_file = fs::File::open(recording.imu_csv.as_ref().unwrap()).unwrap();
+    let samples: Vec<_> = read_imu_csv(std::io::BufReader::new(imu_file), "imu.csv")
+        .collect::<Result<_, _>>()
         .unwrap();
-    assert_eq!(meta["mount_height_cm"].as_float(), Some(45.0));
-    assert_eq!(meta["mount_tilt_deg"].as_float(), Some(-20.0));
-    assert_eq!(meta["truth"]["depth_cm"].as_float(), Some(30.0));
-    assert_eq!(meta["truth"]["height_cm"].as_float(), Some(16.0));
+    assert_eq!(samples.len(), 80);
+    assert_eq!(samples[0].t_s, 0.0);
+    assert!((samples[1].t_s - 0.005).abs() < 1e-12);
+
+    assert_eq!(recording.meta.mount_height_cm, 45.0);
+    assert_eq!(recording.meta.mount_tilt_deg, -20.0);
+    let truth = recording.meta.truth.unwrap();
+    assert_eq!((truth.depth_cm, truth.height_cm), (30.0, 16.0));
 }
 
 fn files(dir: &TempDir) -> Vec<(String, Vec<u8>)> {
