@@ -1,0 +1,85 @@
+//! `dimrad sim`: recordings and datasets that the project's own readers
+//! (`dimrad cfg`, `dimrad adc`) accept, with plausible levels and no clipping.
+
+use dimrad_system_tests::dimrad;
+
+#[test]
+fn a_simulated_recording_reads_back_with_dimrad_adc() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("approach");
+    let sim = dimrad(&[
+        "sim",
+        "recording",
+        "--out",
+        out.to_str().unwrap(),
+        "--depth-cm",
+        "28",
+        "--height-cm",
+        "17",
+        "--seed",
+        "5",
+    ]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    let cfg = out.join("radar.cfg");
+    assert_eq!(dimrad(&["cfg", cfg.to_str().unwrap()]).code, 0);
+    let adc = dimrad(&[
+        "adc",
+        out.join("adc_data.bin").to_str().unwrap(),
+        "--cfg",
+        cfg.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(adc.code, 0, "{}", adc.stderr);
+    let lines = adc.json_lines();
+    let summary = &lines.last().unwrap()["summary"];
+    let frames = summary["frames"].as_u64().unwrap();
+    assert!(
+        (25..=60).contains(&frames),
+        "an approach of about 4 s at 10 Hz: {frames}"
+    );
+    assert_eq!(
+        summary["clipped_samples"], 0,
+        "no clipping at the default SNR"
+    );
+    assert_eq!(summary["partial_frame_bytes"], 0);
+    for rms in summary["mean_rms_per_channel"].as_array().unwrap() {
+        let rms = rms.as_f64().unwrap();
+        assert!(
+            (20.0..5000.0).contains(&rms),
+            "mean RMS {rms} counts: above the noise, far below full scale"
+        );
+    }
+    let meta = std::fs::read_to_string(out.join("meta.toml")).unwrap();
+    assert!(
+        meta.contains("depth_cm = 28.0") && meta.contains("height_cm = 17.0"),
+        "{meta}"
+    );
+}
+
+#[test]
+fn a_simulated_test_split_is_a_dataset_of_readable_recordings() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("test-split");
+    let sim = dimrad(&[
+        "sim",
+        "dataset",
+        "--out",
+        out.to_str().unwrap(),
+        "--split",
+        "test",
+        "--seed",
+        "2",
+        "--recordings",
+        "1",
+        "--frames",
+        "3",
+    ]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    let recordings = dimrad_recording::find_recordings(&out).unwrap();
+    assert_eq!(recordings.len(), 8, "8 test staircases, one recording each");
+    for recording in &recordings {
+        let opened = dimrad_recording::Recording::open(recording).unwrap();
+        assert!(opened.adc_data.is_some() && opened.imu_csv.is_some());
+        assert!(opened.meta.truth.is_some());
+    }
+}
