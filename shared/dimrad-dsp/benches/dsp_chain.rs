@@ -1,0 +1,45 @@
+//! Per-frame time of the DSP chain on a Table I cube (144 samples, 8 loops,
+//! 2 TX, 4 RX) with five stair-like scatterers: the fast zero-Doppler path
+//! (`process`) and the full 3D-FFT path (`process_full`: range FFT of every
+//! chirp, Doppler FFT over the loops, angle FFT at every range and Doppler
+//! bin), side by side in one group.
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use std::hint::black_box;
+
+use common::{noise_rms_for, synthesize, table_i, Scatterer};
+use criterion::{criterion_group, criterion_main, Criterion};
+use dimrad_dsp::{DspChain, DspConfig};
+
+fn dsp_chain(c: &mut Criterion) {
+    let radar = table_i();
+    // Corners of a staircase seen from below and in front, one moving target.
+    let scene = [
+        Scatterer::at(1.20, -22.0),
+        Scatterer::at(1.38, -12.0),
+        Scatterer::at(1.61, -3.0),
+        Scatterer::at(1.85, 5.0),
+        Scatterer::at(2.60, 15.0).moving(1.2),
+    ];
+    let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 15.0), 1);
+    let mut chain = DspChain::new(&radar, &DspConfig::default()).unwrap();
+    let found = chain.process(&cube, None).len();
+    assert!(found >= 3, "only {found} targets in the bench scene");
+
+    let mut group = c.benchmark_group("dsp_chain");
+    group.bench_function("fast_zero_doppler", |b| {
+        b.iter(|| black_box(chain.process(black_box(&cube), None).len()))
+    });
+    group.bench_function("fast_zero_doppler_host_velocity", |b| {
+        b.iter(|| black_box(chain.process(black_box(&cube), Some(-0.6)).len()))
+    });
+    group.bench_function("full_3d_fft", |b| {
+        b.iter(|| black_box(chain.process_full(black_box(&cube), None).len()))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, dsp_chain);
+criterion_main!(benches);

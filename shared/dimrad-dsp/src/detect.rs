@@ -1,0 +1,135 @@
+//! The detection back end shared by both paths: stationary slice →
+//! accumulated range profile → range CFAR → angle FFT at the detected bins →
+//! angle peaks → target list.
+
+use num_complex::Complex;
+use rustfft::FftPlanner;
+
+use crate::angle::{find_peaks, AngleFft};
+use crate::cfar::{Cfar, CfarConfigError};
+use crate::config::DspConfig;
+use crate::interp::quadratic_peak;
+use crate::targets::{Target, TargetList};
+
+/// Range bins in metres and the bins searched.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct RangeAxis {
+    /// Metres per range bin, f_s·c / (2·S·N_fft).
+    pub(crate) bin_m: f64,
+    /// Subtracted from every range (compRangeBiasAndRxChanPhase), m.
+    pub(crate) bias_m: f64,
+    /// First and last range bin searched (both have neighbours).
+    pub(crate) first_bin: usize,
+    pub(crate) last_bin: usize,
+}
+
+impl RangeAxis {
+    pub(crate) fn range_m(&self, bin: f64) -> f64 {
+        bin * self.bin_m - self.bias_m
+    }
+}
+
+/// Everything the detection stages need, allocated at creation.
+#[derive(Debug)]
+pub(crate) struct Detector {
+    pub(crate) axis: RangeAxis,
+    angle_threshold_db: f32,
+    angle_dynamic_range_db: f32,
+    channels: usize,
+    pub(crate) cfar: Cfar,
+    pub(crate) angle_fft: AngleFft,
+    /// Σ over channels of |slice|², per range bin.
+    pub(crate) profile: Box<[f32]>,
+    angle_spectrum: Box<[Complex<f32>]>,
+    angle_power_db: Box<[f32]>,
+    pub(crate) targets: TargetList,
+    pub(crate) range_detections: usize,
+}
+
+fn to_db(power: f32) -> f32 {
+    10.0 * power.max(f32::MIN_POSITIVE).log10()
+}
+
+impl Detector {
+    /// A detector for slices of `channels` × `range_bins` (allocates;
+    /// start-up). The configuration's sizes have been checked by the caller.
+    pub(crate) fn new(
+        planner: &mut FftPlanner<f32>,
+        axis: RangeAxis,
+        channels: usize,
+        range_bins: usize,
+        config: &DspConfig,
+    ) -> Result<Self, CfarConfigError> {
+        let angle_fft_size = config.angle_fft_size;
+        Ok(Self {
+            axis,
+            angle_threshold_db: config.angle_threshold_db,
+            angle_dynamic_range_db: config.angle_dynamic_range_db,
+            channels,
+            cfar: Cfar::new(config.range_cfar, range_bins)?,
+            angle_fft: AngleFft::new(planner, angle_fft_size, channels),
+            profile: vec![0.0; range_bins].into_boxed_slice(),
+            angle_spectrum: vec![Complex::new(0.0, 0.0); angle_fft_size].into_boxed_slice(),
+            angle_power_db: vec![0.0; angle_fft_size].into_boxed_slice(),
+            targets: TargetList::with_capacity(config.max_targets),
+            range_detections: 0,
+        })
+    }
+
+    /// Runs the detection on `slice`, `[array position][range bin]`.
+    pub(crate) fn run(&mut self, slice: &[Complex<f32>]) {
+        let bins = self.profile.len();
+        debug_assert_eq!(slice.len(), self.channels * bins);
+        self.profile.fill(0.0);
+        for channel in slice.chunks_exact(bins) {
+            for (power, value) in self.profile.iter_mut().zip(channel) {
+                *power += value.norm_sqr();
+            }
+        }
+        self.cfar.prepare(&self.profile);
+        self.targets.clear();
+        self.range_detections = 0;
+        let profile = &self.profile;
+        for bin in self.axis.first_bin..=self.axis.last_bin {
+            let centre = profile[bin];
+            if !(centre > profile[bin - 1] && centre >= profile[bin + 1]) {
+                continue;
+            }
+            let Some(cell) = self.cfar.test(profile, bin) else {
+                continue;
+            };
+            if !cell.detected {
+                continue;
+            }
+            self.range_detections += 1;
+            let peak = quadratic_peak(
+                to_db(profile[bin - 1]),
+                to_db(centre),
+                to_db(profile[bin + 1]),
+            );
+            let range_m = self.axis.range_m(bin as f64 + f64::from(peak.offset_bins)) as f32;
+            self.angle_fft
+                .transform_into(&mut self.angle_spectrum, |_, channel| {
+                    slice[channel * bins + bin]
+                });
+            for (power_db, value) in self.angle_power_db.iter_mut().zip(&*self.angle_spectrum) {
+                *power_db = to_db(value.norm_sqr());
+            }
+            let noise_db = to_db(cell.noise);
+            let (angle_fft, targets) = (&self.angle_fft, &mut self.targets);
+            find_peaks(
+                &self.angle_power_db,
+                noise_db + self.angle_threshold_db,
+                self.angle_dynamic_range_db,
+                |angle_peak| {
+                    targets.push(Target {
+                        range_m,
+                        angle_rad: angle_fft.angle_rad(angle_peak.bin),
+                        power_db: angle_peak.power_db,
+                        snr_db: angle_peak.power_db - noise_db,
+                    })
+                },
+            );
+        }
+    }
+}

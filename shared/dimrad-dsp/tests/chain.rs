@@ -1,0 +1,236 @@
+//! The chain on hand-built cubes: accuracy, resolution, the stationary
+//! filter, false alarms, and the fast path against the full 3D FFT.
+
+mod common;
+
+use common::{noise_rms_for, synthesize, table_i, Scatterer};
+use dimrad_core::dca1000::RawCube;
+use dimrad_dsp::{DspChain, DspConfig, Target};
+use num_complex::Complex;
+
+fn chain() -> DspChain {
+    DspChain::new(&table_i(), &DspConfig::default()).unwrap()
+}
+
+fn range_resolution_m() -> f64 {
+    table_i().derived().range_resolution_m
+}
+
+/// The strongest target within 10 cm of `range_m`, if any.
+fn target_near(targets: &[Target], range_m: f64, angle_deg: f64) -> Option<Target> {
+    targets
+        .iter()
+        .filter(|t| (f64::from(t.range_m) - range_m).abs() < 0.1)
+        .filter(|t| (f64::from(t.angle_rad).to_degrees() - angle_deg).abs() < 8.0)
+        .copied()
+        .next()
+}
+
+#[test]
+fn a_single_scatterer_is_found_within_a_quarter_range_resolution_and_1_5_degrees() {
+    let radar = table_i();
+    let mut chain = chain();
+    let cases = [
+        (0.5, 0.0),
+        (1.23, 25.0),
+        (2.0, -10.0),
+        (2.71, 7.3),
+        (3.3, -35.0),
+        (4.14, 12.5),
+        (5.2, 40.0),
+        (1.77, -48.0),
+    ];
+    for (seed, &(range_m, angle_deg)) in cases.iter().enumerate() {
+        let scatterer = Scatterer::at(range_m, angle_deg);
+        let cube = synthesize(
+            &radar,
+            &[scatterer],
+            noise_rms_for(1000.0, 20.0),
+            seed as u64,
+        );
+        let targets = chain.process(&cube, None);
+        let strongest = targets.as_slice()[0];
+        let range_error_m = f64::from(strongest.range_m) - range_m;
+        let angle_error_deg = f64::from(strongest.angle_rad).to_degrees() - angle_deg;
+        assert!(
+            range_error_m.abs() < range_resolution_m() / 4.0,
+            "{range_m} m, {angle_deg}°: range error {range_error_m:.4} m"
+        );
+        assert!(
+            angle_error_deg.abs() < 1.5,
+            "{range_m} m, {angle_deg}°: angle error {angle_error_deg:.2}°"
+        );
+        assert!(strongest.snr_db > 40.0, "{strongest:?}");
+    }
+}
+
+#[test]
+fn the_sign_of_the_angle_follows_the_conventions_on_a_cube_built_by_hand() {
+    // Range bin 64 exactly (1.5 m) on every channel, channel k advanced by
+    // +π·k·sin 30° = +k·π/2: a target 30° up.
+    let radar = table_i();
+    let layout = radar.raw_frame_layout().unwrap();
+    let mut cube = RawCube::new(layout);
+    for loop_index in 0..layout.loops() {
+        for k in 0..layout.virtual_channels() {
+            for (n, sample) in cube
+                .virtual_channel_mut(loop_index, k)
+                .iter_mut()
+                .enumerate()
+            {
+                let phase = 2.0 * std::f64::consts::PI * 64.0 * n as f64 / 256.0
+                    + std::f64::consts::FRAC_PI_2 * k as f64;
+                let value = Complex::from_polar(1000.0, phase);
+                *sample = Complex::new(value.re.round() as i16, value.im.round() as i16);
+            }
+        }
+    }
+    let mut chain = chain();
+    let strongest = chain.process(&cube, None).as_slice()[0];
+    assert!((strongest.range_m - 1.5).abs() < 0.005, "{strongest:?}");
+    assert!(
+        (strongest.angle_rad.to_degrees() - 30.0).abs() < 1.0,
+        "{strongest:?}"
+    );
+}
+
+#[test]
+fn two_scatterers_beyond_the_range_resolution_are_both_found() {
+    // Hann doubles the main lobe: 2.5 range resolutions (10.4 cm) apart.
+    let radar = table_i();
+    let separation_m = 2.5 * range_resolution_m();
+    let scene = [
+        Scatterer::at(2.0, 5.0),
+        Scatterer::at(2.0 + separation_m, 5.0),
+    ];
+    let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 20.0), 11);
+    let mut chain = chain();
+    let targets = chain.process(&cube, None).as_slice().to_vec();
+    for scatterer in scene {
+        let found = targets
+            .iter()
+            .any(|t| (f64::from(t.range_m) - scatterer.range_m).abs() < range_resolution_m() / 2.0);
+        assert!(found, "{scatterer:?} not in {targets:?}");
+    }
+}
+
+#[test]
+fn two_scatterers_beyond_the_angular_resolution_are_both_found() {
+    // The 8-channel array resolves about 1.78/8 rad = 12.7°: 22° apart.
+    let radar = table_i();
+    let scene = [Scatterer::at(2.5, -10.0), Scatterer::at(2.5, 12.0)];
+    let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 20.0), 12);
+    let mut chain = chain();
+    let targets = chain.process(&cube, None).as_slice().to_vec();
+    for scatterer in scene {
+        let found = targets.iter().any(|t| {
+            (f64::from(t.range_m) - 2.5).abs() < 0.02
+                && (f64::from(t.angle_rad).to_degrees() - scatterer.angle_deg).abs() < 2.0
+        });
+        assert!(found, "{scatterer:?} not in {targets:?}");
+    }
+}
+
+/// At 2 m/s the TDM loop phase turns 0.83 rad per loop, 1.05 turns over
+/// the 8 loops: the loop sum lands next to the first null of the Doppler
+/// response, 26 dB down. At 0 dB SNR per sample (≈ 29 dB for a stationary
+/// target after integration) that is below the CFAR threshold.
+#[test]
+fn a_target_moving_at_2_mps_is_absent_unless_the_host_velocity_matches() {
+    let radar = table_i();
+    let still = Scatterer::at(2.0, 0.0);
+    let moving = Scatterer::at(3.0, 10.0).moving(2.0);
+    let cube = synthesize(&radar, &[still, moving], noise_rms_for(1000.0, 0.0), 21);
+    let mut chain = chain();
+
+    let targets = chain.process(&cube, None).as_slice().to_vec();
+    assert!(target_near(&targets, 2.0, 0.0).is_some(), "{targets:?}");
+    assert!(target_near(&targets, 3.0, 10.0).is_none(), "{targets:?}");
+
+    let targets = chain.process(&cube, Some(2.0)).as_slice().to_vec();
+    let found = target_near(&targets, 3.0, 10.0).expect("moving target with compensation");
+    assert!(
+        (found.angle_rad.to_degrees() - 10.0).abs() < 1.5,
+        "{found:?}"
+    );
+    assert!(target_near(&targets, 2.0, 0.0).is_none(), "{targets:?}");
+}
+
+#[test]
+fn the_fast_zero_doppler_path_equals_the_full_fft_path() {
+    let radar = table_i();
+    let scene = [
+        Scatterer::at(1.1, -20.0),
+        Scatterer::at(2.4, 5.0).moving(0.4),
+        Scatterer::at(3.9, 30.0).moving(-1.5),
+    ];
+    let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 10.0), 31);
+    let mut chain = chain();
+    for velocity in [None, Some(0.4), Some(-1.5)] {
+        let fast_targets = chain.process(&cube, velocity).clone();
+        let fast = chain.stationary_slice().to_vec();
+        let full_targets = chain.process_full(&cube, velocity).clone();
+        let full = chain.stationary_slice();
+        let peak = fast.iter().map(|x| x.norm()).fold(0.0, f32::max);
+        for (a, b) in fast.iter().zip(full) {
+            assert!((a - b).norm() <= 1e-3 * peak, "{a} vs {b} (peak {peak})");
+        }
+        assert_eq!(fast_targets.len(), full_targets.len());
+        for (a, b) in fast_targets.iter().zip(&full_targets) {
+            assert!(
+                (a.range_m - b.range_m).abs() < 1e-4 && (a.angle_rad - b.angle_rad).abs() < 1e-4
+            );
+        }
+    }
+}
+
+#[test]
+fn the_full_path_puts_a_moving_target_in_its_doppler_bin() {
+    // v = k·v_res,TDM lands exactly in Doppler bin k; v_res,TDM = 1.90 m/s.
+    let radar = table_i();
+    let v_res = radar.derived().velocity_resolution_tdm_mps;
+    let cube = synthesize(&radar, &[Scatterer::at(2.0, 0.0).moving(v_res)], 0.0, 0);
+    let mut chain = chain();
+    chain.process_full(&cube, None);
+    let bins = chain.range_bins();
+    let loops = 8;
+    let range_bin = (2.0 / chain.range_of_bin_m(1.0)).round() as usize;
+    let doppler = &chain.range_doppler_map()[range_bin * loops..(range_bin + 1) * loops];
+    let strongest = (0..loops)
+        .max_by(|&a, &b| doppler[a].norm().total_cmp(&doppler[b].norm()))
+        .unwrap();
+    assert_eq!(strongest, 1);
+    assert_eq!(
+        chain.range_doppler_angle().len(),
+        loops * bins * chain.angle_bins()
+    );
+}
+
+#[test]
+fn the_range_angle_map_peaks_at_the_target() {
+    let radar = table_i();
+    let cube = synthesize(
+        &radar,
+        &[Scatterer::at(3.0, -20.0)],
+        noise_rms_for(1000.0, 20.0),
+        41,
+    );
+    let mut chain = chain();
+    chain.process(&cube, None);
+    let profile_peak = (0..chain.range_bins())
+        .max_by(|&a, &b| chain.range_profile()[a].total_cmp(&chain.range_profile()[b]))
+        .unwrap();
+    let map = chain.range_angle_map();
+    let (mut best, mut best_db) = ((0, 0), f32::NEG_INFINITY);
+    for row in 0..map.range_bins() {
+        for column in 0..map.angle_bins() {
+            if map.power_db(row, column) > best_db {
+                (best, best_db) = ((row, column), map.power_db(row, column));
+            }
+        }
+    }
+    assert_eq!(best.0, profile_peak);
+    assert!((map.range_m(best.0) - 3.0).abs() < 0.03);
+    assert!((map.angle_rad(best.1).to_degrees() + 20.0).abs() < 2.5);
+    assert_eq!(map.as_slice().len(), map.range_bins() * map.angle_bins());
+}
