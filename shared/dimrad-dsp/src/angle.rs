@@ -26,7 +26,7 @@ use std::sync::Arc;
 use num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 
-use crate::interp::quadratic_peak;
+use crate::interp::{quadratic_peak, to_db};
 
 /// A zero-padded angle FFT of one size over a fixed number of channels.
 pub struct AngleFft {
@@ -116,26 +116,23 @@ pub struct AnglePeak {
     pub power_db: f32,
 }
 
-/// Calls `emit` for every local maximum of the circular profile `power_db`
-/// (dB per bin, FFT order) that is above `floor_db` and within
-/// `dynamic_range_db` of the profile's highest bin.
+/// Calls `emit` for every local maximum of the circular profile `power`
+/// (linear power per bin, FFT order) above `floor` and above
+/// `dynamic_range_ratio` times the profile's highest bin; the peak is
+/// interpolated on the log magnitude (dB computed only at the peaks).
 pub fn find_peaks(
-    power_db: &[f32],
-    floor_db: f32,
-    dynamic_range_db: f32,
+    power: &[f32],
+    floor: f32,
+    dynamic_range_ratio: f32,
     mut emit: impl FnMut(AnglePeak),
 ) {
-    let n = power_db.len();
-    let highest = power_db.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let floor_db = floor_db.max(highest - dynamic_range_db);
+    let n = power.len();
+    let highest = power.iter().copied().fold(0.0, f32::max);
+    let floor = floor.max(highest * dynamic_range_ratio);
     for m in 0..n {
-        let (left, centre, right) = (
-            power_db[(m + n - 1) % n],
-            power_db[m],
-            power_db[(m + 1) % n],
-        );
-        if centre > left && centre >= right && centre > floor_db {
-            let peak = quadratic_peak(left, centre, right);
+        let (left, centre, right) = (power[(m + n - 1) % n], power[m], power[(m + 1) % n]);
+        if centre > left && centre >= right && centre > floor {
+            let peak = quadratic_peak(to_db(left), to_db(centre), to_db(right));
             emit(AnglePeak {
                 bin: m as f32 + peak.offset_bins,
                 power_db: peak.value,
@@ -163,13 +160,14 @@ mod tests {
 
     #[test]
     fn peak_search_keeps_peaks_above_the_floor_and_near_the_top() {
-        let mut profile = [0.0f32; 16];
-        profile[3] = 30.0;
-        profile[9] = 25.0;
-        profile[12] = 12.0; // above the floor, too far below the top
-        profile[15] = 31.0;
+        let mut profile = [1.0f32; 16];
+        profile[3] = 1000.0;
+        profile[9] = 300.0;
+        profile[12] = 20.0; // above the floor, more than 10 dB below the top
+        profile[6] = 5.0; // below the floor
+        profile[15] = 1200.0;
         let mut found = Vec::new();
-        find_peaks(&profile, 10.0, 10.0, |peak| {
+        find_peaks(&profile, 10.0, 0.1, |peak| {
             found.push(peak.bin.round() as usize)
         });
         assert_eq!(found, [3, 9, 15]);

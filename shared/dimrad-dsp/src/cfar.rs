@@ -32,8 +32,8 @@
 //! let mut profile = [1.0f32; 32];
 //! profile[16] = 20.0;
 //! cfar.prepare(&profile);
-//! assert!(cfar.test(&profile, 16).is_some_and(|cell| cell.detected));
-//! assert!(!cfar.test(&profile, 10).unwrap().detected);
+//! assert_eq!(cfar.detect(&profile, 16), Some(1.0)); // detected, noise 1.0
+//! assert_eq!(cfar.detect(&profile, 10), None);
 //! # Ok::<(), dimrad_dsp::cfar::CfarConfigError>(())
 //! ```
 
@@ -111,15 +111,6 @@ pub enum CfarConfigError {
     },
 }
 
-/// The verdict on one cell.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CfarCell {
-    /// The noise power estimated from the training cells.
-    pub noise: f32,
-    /// Whether the cell exceeds the threshold over `noise`.
-    pub detected: bool,
-}
-
 /// A CFAR detector for profiles of one length, with its scratch memory.
 #[derive(Debug, Clone)]
 pub struct Cfar {
@@ -161,7 +152,7 @@ impl Cfar {
     }
 
     /// Readies the detector for `profile` (for CA: its prefix sums, so each
-    /// cell then costs O(1)). Call once per profile before [`Cfar::test`].
+    /// cell then costs O(1)). Call once per profile before [`Cfar::detect`].
     ///
     /// # Panics
     /// If `profile` is longer than the length the detector was built for.
@@ -182,9 +173,11 @@ impl Cfar {
         }
     }
 
-    /// Tests cell `cell` of the profile last given to [`Cfar::prepare`];
-    /// `None` when no training cell lies inside the profile.
-    pub fn test(&mut self, profile: &[f32], cell: usize) -> Option<CfarCell> {
+    /// Tests cell `cell` of the profile last given to [`Cfar::prepare`]:
+    /// the noise estimate of its training cells if the cell exceeds the
+    /// threshold over it, `None` if it does not (or has no training cell
+    /// inside the profile).
+    pub fn detect(&mut self, profile: &[f32], cell: usize) -> Option<f32> {
         let reach = self.config.guard_cells + self.config.training_cells;
         let left = cell.saturating_sub(reach)..cell.saturating_sub(self.config.guard_cells);
         let right = (cell + self.config.guard_cells + 1).min(profile.len())
@@ -193,24 +186,32 @@ impl Cfar {
         if count == 0 {
             return None;
         }
-        let noise = match self.config.kind {
+        let power = profile[cell];
+        match self.config.kind {
             CfarKind::CellAveraging => {
                 let sum = self.prefix[left.end] - self.prefix[left.start] + self.prefix[right.end]
                     - self.prefix[right.start];
-                (sum / count as f64) as f32
+                let noise = (sum / count as f64) as f32;
+                (power > self.threshold_ratio * noise).then_some(noise)
             }
             CfarKind::OrderedStatistic => {
-                let cells = &mut self.sorted[..count];
-                cells[..left.len()].copy_from_slice(&profile[left.clone()]);
-                cells[left.len()..].copy_from_slice(&profile[right]);
+                // power > α · (rank+1)-th smallest  ⇔  at least rank + 1
+                // cells lie below power / α: decided without sorting, so
+                // only detected cells pay for the selection.
                 let rank = os_rank_index(self.config.os_rank, count);
-                *cells.select_nth_unstable_by(rank, f32::total_cmp).1
+                let limit = power / self.threshold_ratio;
+                let training = || profile[left.clone()].iter().chain(&profile[right.clone()]);
+                let below = training().filter(|&&cell_power| cell_power < limit).count();
+                if below <= rank {
+                    return None;
+                }
+                let cells = &mut self.sorted[..count];
+                for (slot, &cell_power) in cells.iter_mut().zip(training()) {
+                    *slot = cell_power;
+                }
+                Some(*cells.select_nth_unstable_by(rank, f32::total_cmp).1)
             }
-        };
-        Some(CfarCell {
-            noise,
-            detected: profile[cell] > self.threshold_ratio * noise,
-        })
+        }
     }
 }
 
@@ -364,7 +365,7 @@ mod tests {
             // Interior cells only: the formula assumes 16 training cells.
             for cell in 12..len - 12 {
                 tested += 1;
-                hits += u64::from(cfar.test(&profile, cell).unwrap().detected);
+                hits += u64::from(cfar.detect(&profile, cell).is_some());
             }
         }
         let mean = expected * tested as f64;
@@ -389,8 +390,18 @@ mod tests {
         profile[13] = 50.0;
         let mut os = Cfar::new(config, 32).unwrap();
         os.prepare(&profile);
-        assert!(os.test(&profile, 10).unwrap().detected);
-        assert_eq!(os.test(&profile, 10).unwrap().noise, 1.0);
+        assert_eq!(os.detect(&profile, 10), Some(1.0));
+        // Cell averaging would have masked it: mean (50 + 7·1) / 8 > 50 / 10.
+        let mut ca = Cfar::new(
+            CfarConfig {
+                kind: CfarKind::CellAveraging,
+                ..config
+            },
+            32,
+        )
+        .unwrap();
+        ca.prepare(&profile);
+        assert_eq!(ca.detect(&profile, 10), None);
     }
 
     #[test]
@@ -398,12 +409,10 @@ mod tests {
         let mut cfar = Cfar::new(config(CfarKind::CellAveraging, 10.0), 8).unwrap();
         let profile = [1.0f32, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 30.0];
         cfar.prepare(&profile);
-        let cell = cfar.test(&profile, 7).unwrap();
-        assert!(cell.detected);
-        assert_eq!(cell.noise, 1.0);
+        assert_eq!(cfar.detect(&profile, 7), Some(1.0));
         let mut tiny = Cfar::new(CfarConfig::default(), 1).unwrap();
-        tiny.prepare(&[1.0]);
-        assert_eq!(tiny.test(&[1.0], 0), None);
+        tiny.prepare(&[100.0]);
+        assert_eq!(tiny.detect(&[100.0], 0), None);
     }
 
     #[test]

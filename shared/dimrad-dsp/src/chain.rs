@@ -13,6 +13,7 @@ use crate::angle::AngleFft;
 use crate::cfar::CfarConfigError;
 use crate::config::DspConfig;
 use crate::detect::{Detector, RangeAxis};
+use crate::interp::to_db;
 use crate::range_fft::RangeFft;
 use crate::stationary::{sum_loops, DopplerCompensation, RangeDoppler};
 use crate::targets::TargetList;
@@ -313,7 +314,7 @@ impl DspChain {
         {
             for (column, power_db) in powers.iter_mut().enumerate() {
                 let power = spectrum[angle_fft.bin_of_column(column)].norm_sqr();
-                *power_db = 10.0 * power.max(f32::MIN_POSITIVE).log10();
+                *power_db = to_db(power);
             }
         }
         RangeAngleMap {

@@ -8,7 +8,7 @@ use rustfft::FftPlanner;
 use crate::angle::{find_peaks, AngleFft};
 use crate::cfar::{Cfar, CfarConfigError};
 use crate::config::DspConfig;
-use crate::interp::quadratic_peak;
+use crate::interp::{quadratic_peak, to_db};
 use crate::targets::{Target, TargetList};
 
 /// Range bins in metres and the bins searched.
@@ -33,21 +33,19 @@ impl RangeAxis {
 #[derive(Debug)]
 pub(crate) struct Detector {
     pub(crate) axis: RangeAxis,
-    angle_threshold_db: f32,
-    angle_dynamic_range_db: f32,
+    /// 10^(angle_threshold_db / 10).
+    angle_threshold_ratio: f32,
+    /// 10^(−angle_dynamic_range_db / 10).
+    angle_dynamic_range_ratio: f32,
     channels: usize,
     pub(crate) cfar: Cfar,
     pub(crate) angle_fft: AngleFft,
     /// Σ over channels of |slice|², per range bin.
     pub(crate) profile: Box<[f32]>,
     angle_spectrum: Box<[Complex<f32>]>,
-    angle_power_db: Box<[f32]>,
+    angle_power: Box<[f32]>,
     pub(crate) targets: TargetList,
     pub(crate) range_detections: usize,
-}
-
-fn to_db(power: f32) -> f32 {
-    10.0 * power.max(f32::MIN_POSITIVE).log10()
 }
 
 impl Detector {
@@ -63,14 +61,14 @@ impl Detector {
         let angle_fft_size = config.angle_fft_size;
         Ok(Self {
             axis,
-            angle_threshold_db: config.angle_threshold_db,
-            angle_dynamic_range_db: config.angle_dynamic_range_db,
+            angle_threshold_ratio: 10f32.powf(config.angle_threshold_db / 10.0),
+            angle_dynamic_range_ratio: 10f32.powf(-config.angle_dynamic_range_db / 10.0),
             channels,
             cfar: Cfar::new(config.range_cfar, range_bins)?,
             angle_fft: AngleFft::new(planner, angle_fft_size, channels),
             profile: vec![0.0; range_bins].into_boxed_slice(),
             angle_spectrum: vec![Complex::new(0.0, 0.0); angle_fft_size].into_boxed_slice(),
-            angle_power_db: vec![0.0; angle_fft_size].into_boxed_slice(),
+            angle_power: vec![0.0; angle_fft_size].into_boxed_slice(),
             targets: TargetList::with_capacity(config.max_targets),
             range_detections: 0,
         })
@@ -95,12 +93,9 @@ impl Detector {
             if !(centre > profile[bin - 1] && centre >= profile[bin + 1]) {
                 continue;
             }
-            let Some(cell) = self.cfar.test(profile, bin) else {
+            let Some(noise) = self.cfar.detect(profile, bin) else {
                 continue;
             };
-            if !cell.detected {
-                continue;
-            }
             self.range_detections += 1;
             let peak = quadratic_peak(
                 to_db(profile[bin - 1]),
@@ -112,15 +107,15 @@ impl Detector {
                 .transform_into(&mut self.angle_spectrum, |_, channel| {
                     slice[channel * bins + bin]
                 });
-            for (power_db, value) in self.angle_power_db.iter_mut().zip(&*self.angle_spectrum) {
-                *power_db = to_db(value.norm_sqr());
+            for (power, value) in self.angle_power.iter_mut().zip(&*self.angle_spectrum) {
+                *power = value.norm_sqr();
             }
-            let noise_db = to_db(cell.noise);
+            let noise_db = to_db(noise);
             let (angle_fft, targets) = (&self.angle_fft, &mut self.targets);
             find_peaks(
-                &self.angle_power_db,
-                noise_db + self.angle_threshold_db,
-                self.angle_dynamic_range_db,
+                &self.angle_power,
+                noise * self.angle_threshold_ratio,
+                self.angle_dynamic_range_ratio,
                 |angle_peak| {
                     targets.push(Target {
                         range_m,

@@ -42,6 +42,12 @@ pub fn quadratic_peak(left: f32, centre: f32, right: f32) -> InterpolatedPeak {
     }
 }
 
+/// 10·log10 of a linear power, dB; zero (and below) maps to the dB of the
+/// smallest positive f32 instead of −∞, so neighbours stay comparable.
+pub(crate) fn to_db(power: f32) -> f32 {
+    10.0 * power.max(f32::MIN_POSITIVE).log10()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

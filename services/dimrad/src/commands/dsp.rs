@@ -1,0 +1,140 @@
+//! `dimrad dsp RECORDING [--json] [--config dimrad.toml]`: runs the DSP chain
+//! on a recording's raw ADC capture, frame by frame, and prints each frame's
+//! stationary targets (conventions §4.4).
+
+use std::fs::File;
+use std::io::{BufReader, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use dimrad_core::dca1000::{AdcFileReader, RawCube};
+use dimrad_core::radar_config::RadarConfig;
+use dimrad_dsp::{DspChain, DspConfig, TargetList};
+use serde::Deserialize;
+use serde_json::json;
+
+/// The settings file shipped with DimRad, used when `--config` is not given.
+const DEFAULT_SETTINGS: &str = include_str!("../../../../config/dimrad.toml");
+
+/// Arguments of `dimrad dsp`.
+#[derive(Debug, clap::Args)]
+pub struct DspArgs {
+    /// The recording directory: radar.cfg and adc_data.bin.
+    pub recording: PathBuf,
+    /// One JSON object per frame (JSON Lines).
+    #[arg(long)]
+    pub json: bool,
+    /// Settings file (dimrad.toml) whose [dsp] section configures the chain;
+    /// default: the shipped config/dimrad.toml.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// The part of dimrad.toml this command reads; other sections belong to
+/// other stages.
+#[derive(Debug, Default, Deserialize)]
+struct Settings {
+    #[serde(default)]
+    dsp: DspConfig,
+}
+
+/// Runs `dimrad dsp`.
+pub fn run(args: &DspArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    let dsp_config = load_settings(args.config.as_deref())?;
+    let cfg_path = args.recording.join("radar.cfg");
+    let cfg_text = std::fs::read_to_string(&cfg_path)
+        .with_context(|| format!("cannot read {}", cfg_path.display()))?;
+    let radar = RadarConfig::parse(&cfg_text, &cfg_path.display().to_string())?;
+    let layout = radar
+        .raw_frame_layout()
+        .with_context(|| format!("{}: no raw ADC layout", cfg_path.display()))?;
+    let mut chain = DspChain::new(&radar, &dsp_config)
+        .with_context(|| format!("cannot build the DSP chain for {}", cfg_path.display()))?;
+
+    let adc_path = args.recording.join("adc_data.bin");
+    let file =
+        File::open(&adc_path).with_context(|| format!("cannot open {}", adc_path.display()))?;
+    let mut reader =
+        AdcFileReader::new(BufReader::new(file), layout, radar.derived().frame_period_s);
+    let mut cube = RawCube::new(layout);
+    while let Some(frame) = reader
+        .next_frame(&mut cube)
+        .with_context(|| format!("cannot read {}", adc_path.display()))?
+    {
+        let targets = chain.process(&cube, None);
+        if args.json {
+            writeln!(out, "{}", frame_json(frame.index, targets))?;
+        } else {
+            write_frame_table(out, frame.index, frame.t_s, targets)?;
+        }
+    }
+    if reader.trailing_partial_bytes() > 0 {
+        writeln!(
+            err,
+            "warning: {}: trailing partial frame of {} bytes ignored ({} bytes per frame)",
+            adc_path.display(),
+            reader.trailing_partial_bytes(),
+            layout.frame_bytes()
+        )?;
+    }
+    Ok(())
+}
+
+/// The `[dsp]` section of `path`, or of the shipped settings.
+fn load_settings(path: Option<&Path>) -> anyhow::Result<DspConfig> {
+    let settings: Settings = match path {
+        None => toml::from_str(DEFAULT_SETTINGS).context("the shipped config/dimrad.toml")?,
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read {}", path.display()))?;
+            toml::from_str(&text)
+                .with_context(|| format!("{}: invalid settings", path.display()))?
+        }
+    };
+    Ok(settings.dsp)
+}
+
+/// Conventions §4.4: `{"frame": 0, "targets": [{"range_m", "angle_deg",
+/// "power_db", "snr_db"}]}`, strongest first.
+fn frame_json(index: u64, targets: &TargetList) -> serde_json::Value {
+    let targets: Vec<serde_json::Value> = targets
+        .iter()
+        .map(|target| {
+            json!({
+                "range_m": target.range_m,
+                "angle_deg": target.angle_rad.to_degrees(),
+                "power_db": target.power_db,
+                "snr_db": target.snr_db,
+            })
+        })
+        .collect();
+    json!({ "frame": index, "targets": targets })
+}
+
+fn write_frame_table(
+    out: &mut dyn Write,
+    index: u64,
+    t_s: f64,
+    targets: &TargetList,
+) -> std::io::Result<()> {
+    write!(
+        out,
+        "frame {index} at {t_s:.3} s: {} targets",
+        targets.len()
+    )?;
+    if targets.dropped() > 0 {
+        write!(out, " ({} more did not fit the list)", targets.dropped())?;
+    }
+    writeln!(out)?;
+    for target in targets {
+        writeln!(
+            out,
+            "  range {:6.3} m  angle {:+6.1}°  power {:6.1} dB  SNR {:5.1} dB",
+            target.range_m,
+            target.angle_rad.to_degrees(),
+            target.power_db,
+            target.snr_db
+        )?;
+    }
+    Ok(())
+}
