@@ -120,6 +120,8 @@ pub struct Cfar {
     prefix: Box<[f64]>,
     /// OS: the training cells of the cell under test.
     sorted: Box<[f32]>,
+    /// OS: the estimate's index among all 2 × training cells.
+    full_rank: usize,
 }
 
 impl Cfar {
@@ -143,6 +145,7 @@ impl Cfar {
             threshold_ratio: 10f32.powf(config.threshold_db / 10.0),
             prefix: vec![0.0; profile_len + 1].into_boxed_slice(),
             sorted: vec![0.0; 2 * config.training_cells].into_boxed_slice(),
+            full_rank: os_rank_index(config.os_rank, 2 * config.training_cells),
         })
     }
 
@@ -198,7 +201,11 @@ impl Cfar {
                 // power > α · (rank+1)-th smallest  ⇔  at least rank + 1
                 // cells lie below power / α: decided without sorting, so
                 // only detected cells pay for the selection.
-                let rank = os_rank_index(self.config.os_rank, count);
+                let rank = if count == self.sorted.len() {
+                    self.full_rank
+                } else {
+                    os_rank_index(self.config.os_rank, count)
+                };
                 let limit = power / self.threshold_ratio;
                 let training = || profile[left.clone()].iter().chain(&profile[right.clone()]);
                 let below = training().filter(|&&cell_power| cell_power < limit).count();

@@ -58,6 +58,10 @@ impl DopplerCompensation {
     }
 }
 
+/// I and Q values per chunk of [`sum_loops`]'s integer path (1 KiB of
+/// partial sums on the stack).
+const LOOP_SUM_CHUNK: usize = 256;
+
 /// Sums the frame's loops sample by sample into `sum`, laid out like one loop
 /// of the cube, `[tx slot][rx][sample]`; with `compensation` (one phasor per
 /// chirp, [`DopplerCompensation`]) each chirp is rotated first.
@@ -69,18 +73,20 @@ pub fn sum_loops(cube: &RawCube, compensation: Option<&[Complex<f32>]>, sum: &mu
     let chirp_len = layout.rx_channels() * layout.samples_per_chirp();
     let loop_len = layout.tx_channels() * chirp_len;
     assert_eq!(sum.len(), loop_len, "loop sum buffer of the wrong size");
-    sum.fill(Complex::new(0.0, 0.0));
-    let loops = cube.as_slice().chunks_exact(loop_len);
     match compensation {
         None => {
-            for block in loops {
-                for (acc, x) in sum.iter_mut().zip(block) {
-                    acc.re += f32::from(x.re);
-                    acc.im += f32::from(x.im);
-                }
+            let values: &[i16] = bytemuck::cast_slice(cube.as_slice());
+            let sums: &mut [f32] = bytemuck::cast_slice_mut(sum);
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, as checked just above.
+                unsafe { sum_values_avx2(values, sums) };
+                return;
             }
+            sum_values(values, sums);
         }
         Some(phasors) => {
+            sum.fill(Complex::new(0.0, 0.0));
             assert_eq!(phasors.len(), layout.chirps_per_frame());
             let chirps = cube.as_slice().chunks_exact(chirp_len);
             for (chirp, (samples, &phasor)) in chirps.zip(phasors).enumerate() {
@@ -92,6 +98,36 @@ pub fn sum_loops(cube: &RawCube, compensation: Option<&[Complex<f32>]>, sum: &mu
             }
         }
     }
+}
+
+/// `sums[i]` = Σ over the loops of the I or Q value i of a loop: integer
+/// sums over the flat values, a chunk at a time so that the partial sums
+/// stay in L1 (or registers) while every loop's chunk is added.
+#[inline(always)]
+fn sum_values(values: &[i16], sums: &mut [f32]) {
+    let loop_values = sums.len();
+    for (chunk_index, sums) in sums.chunks_mut(LOOP_SUM_CHUNK).enumerate() {
+        let start = chunk_index * LOOP_SUM_CHUNK;
+        let mut partial = [0i32; LOOP_SUM_CHUNK];
+        let partial = &mut partial[..sums.len()];
+        for loop_start in (start..values.len()).step_by(loop_values) {
+            let block = &values[loop_start..loop_start + partial.len()];
+            for (lane, &value) in partial.iter_mut().zip(block) {
+                *lane += i32::from(value);
+            }
+        }
+        for (sum, &lane) in sums.iter_mut().zip(&*partial) {
+            *sum = lane as f32;
+        }
+    }
+}
+
+/// [`sum_values`] compiled for AVX2 (16 values per instruction instead of
+/// the baseline's 8): the largest single cost of the fast path.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn sum_values_avx2(values: &[i16], sums: &mut [f32]) {
+    sum_values(values, sums);
 }
 
 /// The full range–Doppler map of a frame: a range FFT of every chirp of
