@@ -87,6 +87,10 @@ fn json_lines_carry_each_frames_target_strongest_first() {
         .map(|line| serde_json::from_str(line).unwrap())
         .collect();
     assert_eq!(lines.len(), 3);
+    assert!(
+        out.starts_with(r#"{"frame":0,"targets":[{"range_m":"#),
+        "{out}"
+    );
     for (index, line) in lines.iter().enumerate() {
         assert_eq!(line["frame"], index);
         let targets = line["targets"].as_array().unwrap();

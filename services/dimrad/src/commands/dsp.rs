@@ -10,8 +10,7 @@ use anyhow::Context;
 use dimrad_core::dca1000::{AdcFileReader, RawCube};
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_dsp::{DspChain, DspConfig, TargetList};
-use serde::Deserialize;
-use serde_json::json;
+use serde::{Deserialize, Serialize};
 
 /// The settings file shipped with DimRad, used when `--config` is not given.
 const DEFAULT_SETTINGS: &str = include_str!("../../../../config/dimrad.toml");
@@ -63,7 +62,7 @@ pub fn run(args: &DspArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     {
         let targets = chain.process(&cube, None);
         if args.json {
-            writeln!(out, "{}", frame_json(frame.index, targets))?;
+            writeln!(out, "{}", frame_json(frame.index, targets)?)?;
         } else {
             write_frame_table(out, frame.index, frame.t_s, targets)?;
         }
@@ -94,21 +93,37 @@ fn load_settings(path: Option<&Path>) -> anyhow::Result<DspConfig> {
     Ok(settings.dsp)
 }
 
-/// Conventions §4.4: `{"frame": 0, "targets": [{"range_m", "angle_deg",
-/// "power_db", "snr_db"}]}`, strongest first.
-fn frame_json(index: u64, targets: &TargetList) -> serde_json::Value {
-    let targets: Vec<serde_json::Value> = targets
-        .iter()
-        .map(|target| {
-            json!({
-                "range_m": target.range_m,
-                "angle_deg": target.angle_rad.to_degrees(),
-                "power_db": target.power_db,
-                "snr_db": target.snr_db,
+/// One line of conventions §4.4, keys in the documented order.
+#[derive(Serialize)]
+struct FrameJson {
+    frame: u64,
+    targets: Vec<TargetJson>,
+}
+
+/// One target of [`FrameJson`]: metres, degrees (chip frame θ), dB.
+#[derive(Serialize)]
+struct TargetJson {
+    range_m: f32,
+    angle_deg: f32,
+    power_db: f32,
+    snr_db: f32,
+}
+
+/// `{"frame": 0, "targets": [{"range_m", "angle_deg", "power_db",
+/// "snr_db"}]}`, strongest first.
+fn frame_json(index: u64, targets: &TargetList) -> serde_json::Result<String> {
+    serde_json::to_string(&FrameJson {
+        frame: index,
+        targets: targets
+            .iter()
+            .map(|target| TargetJson {
+                range_m: target.range_m,
+                angle_deg: target.angle_rad.to_degrees(),
+                power_db: target.power_db,
+                snr_db: target.snr_db,
             })
-        })
-        .collect();
-    json!({ "frame": index, "targets": targets })
+            .collect(),
+    })
 }
 
 fn write_frame_table(
