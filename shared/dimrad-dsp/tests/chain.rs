@@ -234,3 +234,65 @@ fn the_range_angle_map_peaks_at_the_target() {
     assert!((map.angle_rad(best.1).to_degrees() + 20.0).abs() < 2.5);
     assert_eq!(map.as_slice().len(), map.range_bins() * map.angle_bins());
 }
+
+#[test]
+fn every_window_and_cfar_kind_finds_the_scatterer() {
+    use dimrad_dsp::cfar::{CfarConfig, CfarKind};
+    use dimrad_dsp::window::WindowKind;
+    let radar = table_i();
+    let cube = synthesize(
+        &radar,
+        &[Scatterer::at(2.2, -17.0)],
+        noise_rms_for(1000.0, 20.0),
+        51,
+    );
+    for range_window in [
+        WindowKind::Rectangular,
+        WindowKind::Hann,
+        WindowKind::Blackman,
+    ] {
+        for kind in [CfarKind::CellAveraging, CfarKind::OrderedStatistic] {
+            let config = DspConfig {
+                range_window,
+                range_cfar: CfarConfig {
+                    kind,
+                    ..CfarConfig::default()
+                },
+                range_fft_size: 512,
+                angle_fft_size: 128,
+                ..DspConfig::default()
+            };
+            let mut chain = DspChain::new(&radar, &config).unwrap();
+            let strongest = chain.process(&cube, None).as_slice()[0];
+            assert!(
+                (strongest.range_m - 2.2).abs() < 0.01
+                    && (strongest.angle_rad.to_degrees() + 17.0).abs() < 1.5,
+                "{range_window:?} {kind:?}: {strongest:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn without_a_window_scatterers_1_5_range_resolutions_apart_are_both_found() {
+    use dimrad_dsp::window::WindowKind;
+    let radar = table_i();
+    let separation_m = 1.5 * range_resolution_m();
+    let scene = [
+        Scatterer::at(3.0, 0.0),
+        Scatterer::at(3.0 + separation_m, 0.0),
+    ];
+    let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 20.0), 52);
+    let config = DspConfig {
+        range_window: WindowKind::Rectangular,
+        ..DspConfig::default()
+    };
+    let mut chain = DspChain::new(&radar, &config).unwrap();
+    let targets = chain.process(&cube, None).as_slice().to_vec();
+    for scatterer in scene {
+        let found = targets
+            .iter()
+            .any(|t| (f64::from(t.range_m) - scatterer.range_m).abs() < range_resolution_m() / 2.0);
+        assert!(found, "{scatterer:?} not in {targets:?}");
+    }
+}
