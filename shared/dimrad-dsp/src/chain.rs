@@ -64,8 +64,8 @@ pub enum DspBuildError {
         /// The configured farthest range, m.
         max_range_m: f64,
     },
-    /// An angle threshold is not a finite number.
-    #[error("{key} is {value_db} dB, expected a finite number")]
+    /// A threshold in dB is NaN or −∞.
+    #[error("{key} is {value_db} dB, expected a number (or inf)")]
     ThresholdNotFinite {
         /// The configuration key.
         key: &'static str,
@@ -147,8 +147,9 @@ impl DspChain {
         for (key, value_db) in [
             ("angle_threshold_db", config.angle_threshold_db),
             ("angle_dynamic_range_db", config.angle_dynamic_range_db),
+            ("range_sidelobe_db", config.range_sidelobe_db),
         ] {
-            if !value_db.is_finite() {
+            if value_db.is_nan() || value_db == f32::NEG_INFINITY {
                 return Err(DspBuildError::ThresholdNotFinite { key, value_db });
             }
         }
@@ -472,7 +473,7 @@ mod tests {
         ));
         assert!(matches!(
             build(DspConfig {
-                angle_threshold_db: f32::INFINITY,
+                angle_threshold_db: f32::NAN,
                 ..DspConfig::default()
             }),
             DspBuildError::ThresholdNotFinite {

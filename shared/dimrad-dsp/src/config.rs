@@ -34,6 +34,14 @@ pub struct DspConfig {
     pub max_range_m: f64,
     /// CFAR on the range profile accumulated over the virtual channels.
     pub range_cfar: CfarConfig,
+    /// A range peak is taken for a sidelobe and dropped when a cell within
+    /// the CFAR window (guard + training cells on each side) is more than
+    /// this many dB stronger. Default 25 dB: Hann's first sidelobe is 31 dB
+    /// down, so its sidelobes are dropped with margin for noise, while
+    /// neighbouring stair corners of similar strength are kept. For the
+    /// rectangular window (−13 dB sidelobes) about 10 dB drops those too;
+    /// `inf` disables the check.
+    pub range_sidelobe_db: f32,
     /// An angle peak must exceed the range CFAR's noise estimate at its range
     /// bin (the expected noise power of an angle bin) by this much, dB.
     /// Default 10 dB: a single-look false-alarm probability of e⁻¹⁰ ≈ 4.5e-5
@@ -57,6 +65,7 @@ impl Default for DspConfig {
             min_range_m: 0.2,
             max_range_m: f64::INFINITY,
             range_cfar: CfarConfig::default(),
+            range_sidelobe_db: 25.0,
             angle_threshold_db: 10.0,
             angle_dynamic_range_db: 10.0,
             max_targets: 32,

@@ -37,6 +37,10 @@ pub(crate) struct Detector {
     angle_threshold_ratio: f32,
     /// 10^(−angle_dynamic_range_db / 10).
     angle_dynamic_range_ratio: f32,
+    /// 10^(range_sidelobe_db / 10).
+    range_sidelobe_ratio: f32,
+    /// Cells on each side searched for a stronger neighbour.
+    range_sidelobe_reach: usize,
     channels: usize,
     pub(crate) cfar: Cfar,
     pub(crate) angle_fft: AngleFft,
@@ -63,6 +67,8 @@ impl Detector {
             axis,
             angle_threshold_ratio: 10f32.powf(config.angle_threshold_db / 10.0),
             angle_dynamic_range_ratio: 10f32.powf(-config.angle_dynamic_range_db / 10.0),
+            range_sidelobe_ratio: 10f32.powf(config.range_sidelobe_db / 10.0),
+            range_sidelobe_reach: config.range_cfar.guard_cells + config.range_cfar.training_cells,
             channels,
             cfar: Cfar::new(config.range_cfar, range_bins)?,
             angle_fft: AngleFft::new(planner, angle_fft_size, channels),
@@ -96,6 +102,12 @@ impl Detector {
             let Some(noise) = self.cfar.detect(profile, bin) else {
                 continue;
             };
+            let reach = bin.saturating_sub(self.range_sidelobe_reach)
+                ..(bin + self.range_sidelobe_reach + 1).min(bins);
+            let strongest_near = profile[reach].iter().copied().fold(0.0, f32::max);
+            if strongest_near > self.range_sidelobe_ratio * centre {
+                continue;
+            }
             self.range_detections += 1;
             let peak = quadratic_peak(
                 to_db(profile[bin - 1]),

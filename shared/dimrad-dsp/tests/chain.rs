@@ -49,6 +49,8 @@ fn a_single_scatterer_is_found_within_a_quarter_range_resolution_and_1_5_degrees
             seed as u64,
         );
         let targets = chain.process(&cube, None);
+        // No range or angle sidelobe, no false alarm: one target.
+        assert_eq!(targets.len(), 1, "{range_m} m, {angle_deg}°: {targets:?}");
         let strongest = targets.as_slice()[0];
         let range_error_m = f64::from(strongest.range_m) - range_m;
         let angle_error_deg = f64::from(strongest.angle_rad).to_degrees() - angle_deg;

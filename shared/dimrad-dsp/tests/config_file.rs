@@ -26,7 +26,7 @@ fn the_shipped_section_lists_every_key() {
         .lines()
         .filter(|line| !line.starts_with('#') && line.contains(" = "))
         .count();
-    assert_eq!(keys, 8 + 5, "8 [dsp] keys and 5 [dsp.range_cfar] keys");
+    assert_eq!(keys, 9 + 5, "9 [dsp] keys and 5 [dsp.range_cfar] keys");
 }
 
 #[test]
