@@ -40,11 +40,7 @@ where
         Err(parse_error) => {
             let stream: &mut dyn Write = if parse_error.use_stderr() { err } else { out };
             let _ = write!(stream, "{}", parse_error.render());
-            return if parse_error.use_stderr() {
-                EXIT_USAGE
-            } else {
-                0
-            };
+            return if parse_error.use_stderr() { EXIT_USAGE } else { 0 };
         }
     };
     match cli.command.run(out, err).and_then(|()| Ok(out.flush()?)) {

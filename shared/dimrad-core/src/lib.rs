@@ -11,6 +11,7 @@
 //! - [`dca1000`]: raw ADC frames as the DCA1000 EVM records and streams them.
 //! - [`geometry`]: the sensor-frame conventions (chip points to range/angle).
 
+
 pub mod dca1000;
 pub mod geometry;
 pub mod radar_config;

@@ -348,9 +348,7 @@ impl RadarConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum RawLayoutError {
     /// adcCfg selects real-valued output; DCA1000 capture is complex only.
-    #[error(
-        "adcCfg selects real ADC output; raw capture needs complex output (adcOutputFmt 1 or 2)"
-    )]
+    #[error("adcCfg selects real ADC output; raw capture needs complex output (adcOutputFmt 1 or 2)")]
     RealAdcOutput,
     /// The dimensions do not make a valid raw frame.
     #[error("{0}")]
