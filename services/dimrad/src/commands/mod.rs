@@ -9,6 +9,7 @@ mod adc;
 mod cfg;
 mod common;
 mod sim;
+mod dsp;
 mod tlv;
 
 /// The subcommands of `dimrad`.
@@ -17,6 +18,8 @@ pub enum Command {
     /// Print the radar parameters a TI mmWave .cfg implies (range and
     /// velocity resolution, maximum range, virtual antennas, ...).
     Cfg(cfg::CfgArgs),
+    /// Run the DSP chain on a recording's adc_data.bin: targets per frame.
+    Dsp(dsp::DspArgs),
     /// Decode a UART data-port capture (uart.dat): one line per frame and a
     /// summary of what was skipped.
     Tlv(tlv::TlvArgs),
@@ -32,6 +35,7 @@ impl Command {
     pub fn run(&self, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
         match self {
             Self::Cfg(args) => cfg::run(args, out, err),
+            Self::Dsp(args) => dsp::run(args, out, err),
             Self::Tlv(args) => tlv::run(args, out, err),
             Self::Adc(args) => adc::run(args, out, err),
             Self::Sim(args) => sim::run(args, out, err),
