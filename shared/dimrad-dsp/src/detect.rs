@@ -9,7 +9,7 @@ use crate::angle::{find_peaks, AngleFft};
 use crate::cfar::{Cfar, CfarConfigError};
 use crate::config::DspConfig;
 use crate::interp::{quadratic_peak, to_db};
-use crate::targets::{Target, TargetList};
+use crate::targets::{RadarTarget, TargetList};
 
 /// Range bins in metres and the bins searched.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -129,7 +129,7 @@ impl Detector {
                 noise * self.angle_threshold_ratio,
                 self.angle_dynamic_range_ratio,
                 |angle_peak| {
-                    targets.push(Target {
+                    targets.push(RadarTarget {
                         range_m,
                         angle_rad: angle_fft.angle_rad(angle_peak.bin),
                         power_db: angle_peak.power_db,

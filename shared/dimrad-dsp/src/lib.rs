@@ -32,4 +32,4 @@ pub mod window;
 
 pub use chain::{DspBuildError, DspChain, RangeAngleMap};
 pub use config::DspConfig;
-pub use targets::{Target, TargetList};
+pub use targets::{RadarTarget, TargetList};

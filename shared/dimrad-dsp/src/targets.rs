@@ -1,10 +1,11 @@
 //! The chain's output: a fixed-capacity list of targets, strongest first.
 //!
 //! ```
-//! use dimrad_dsp::targets::{Target, TargetList};
+//! use dimrad_core::geometry::RadarTarget;
+//! use dimrad_dsp::targets::TargetList;
 //!
 //! let mut list = TargetList::with_capacity(2);
-//! let target = |power_db| Target { range_m: 1.0, angle_rad: 0.0, power_db, snr_db: 20.0 };
+//! let target = |power_db| RadarTarget { range_m: 1.0, angle_rad: 0.0, power_db, snr_db: 20.0 };
 //! list.push(target(40.0));
 //! list.push(target(60.0));
 //! list.push(target(50.0));
@@ -13,26 +14,12 @@
 //! assert_eq!(list.dropped(), 1);
 //! ```
 
-/// One stationary target in the chip frame (conventions §1), before any IMU
-/// correction.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Target {
-    /// Distance from the radar, m, after the range-bias compensation.
-    pub range_m: f32,
-    /// Angle of arrival θ from the boresight, rad, positive toward +z (up).
-    pub angle_rad: f32,
-    /// Power of the angle-FFT peak, dB re one ADC count², through the
-    /// chain's window and FFT gains (relative, not calibrated).
-    pub power_db: f32,
-    /// Peak power over the noise power expected in an angle-FFT bin at this
-    /// range (the range CFAR's noise estimate), dB.
-    pub snr_db: f32,
-}
+pub use dimrad_core::geometry::RadarTarget;
 
 /// Targets of one frame, strongest first, in storage reserved at creation.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TargetList {
-    targets: Vec<Target>,
+    targets: Vec<RadarTarget>,
     capacity: usize,
     dropped: usize,
 }
@@ -55,7 +42,7 @@ impl TargetList {
 
     /// Inserts `target` in order of decreasing power. When the list is full,
     /// the weakest of the list and `target` is dropped and counted.
-    pub fn push(&mut self, target: Target) {
+    pub fn push(&mut self, target: RadarTarget) {
         let at = self
             .targets
             .partition_point(|kept| kept.power_db >= target.power_db);
@@ -70,12 +57,12 @@ impl TargetList {
     }
 
     /// The targets, strongest first.
-    pub fn as_slice(&self) -> &[Target] {
+    pub fn as_slice(&self) -> &[RadarTarget] {
         &self.targets
     }
 
     /// Iterates over the targets, strongest first.
-    pub fn iter(&self) -> std::slice::Iter<'_, Target> {
+    pub fn iter(&self) -> std::slice::Iter<'_, RadarTarget> {
         self.targets.iter()
     }
 
@@ -101,8 +88,8 @@ impl TargetList {
 }
 
 impl<'a> IntoIterator for &'a TargetList {
-    type Item = &'a Target;
-    type IntoIter = std::slice::Iter<'a, Target>;
+    type Item = &'a RadarTarget;
+    type IntoIter = std::slice::Iter<'a, RadarTarget>;
 
     fn into_iter(self) -> Self::IntoIter {
         self.iter()
@@ -113,8 +100,8 @@ impl<'a> IntoIterator for &'a TargetList {
 mod tests {
     use super::*;
 
-    fn target(power_db: f32) -> Target {
-        Target {
+    fn target(power_db: f32) -> RadarTarget {
+        RadarTarget {
             range_m: 1.0,
             angle_rad: 0.0,
             power_db,

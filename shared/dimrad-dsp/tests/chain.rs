@@ -5,7 +5,7 @@ mod common;
 
 use common::{noise_rms_for, synthesize, table_i, Scatterer};
 use dimrad_core::dca1000::RawCube;
-use dimrad_dsp::{DspChain, DspConfig, Target};
+use dimrad_dsp::{DspChain, DspConfig, RadarTarget};
 use num_complex::Complex;
 
 fn chain() -> DspChain {
@@ -17,7 +17,7 @@ fn range_resolution_m() -> f64 {
 }
 
 /// The strongest target within 10 cm of `range_m`, if any.
-fn target_near(targets: &[Target], range_m: f64, angle_deg: f64) -> Option<Target> {
+fn target_near(targets: &[RadarTarget], range_m: f64, angle_deg: f64) -> Option<RadarTarget> {
     targets
         .iter()
         .filter(|t| (f64::from(t.range_m) - range_m).abs() < 0.1)

@@ -8,8 +8,8 @@ use clap::Subcommand;
 mod adc;
 mod cfg;
 mod common;
-mod sim;
 mod dsp;
+mod sim;
 mod tlv;
 
 /// The subcommands of `dimrad`.
