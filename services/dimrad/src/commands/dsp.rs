@@ -4,16 +4,15 @@
 
 use std::fs::File;
 use std::io::{BufReader, Write};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::Context;
 use dimrad_core::dca1000::{AdcFileReader, RawCube};
 use dimrad_core::radar_config::RadarConfig;
-use dimrad_dsp::{DspChain, DspConfig, TargetList};
-use serde::{Deserialize, Serialize};
+use dimrad_dsp::{DspChain, TargetList};
+use serde::Serialize;
 
-/// The settings file shipped with DimRad, used when `--config` is not given.
-const DEFAULT_SETTINGS: &str = include_str!("../../../../config/dimrad.toml");
+use super::common::load_settings;
 
 /// Arguments of `dimrad dsp`.
 #[derive(Debug, clap::Args)]
@@ -29,17 +28,9 @@ pub struct DspArgs {
     pub config: Option<PathBuf>,
 }
 
-/// The part of dimrad.toml this command reads; other sections belong to
-/// other stages.
-#[derive(Debug, Default, Deserialize)]
-struct Settings {
-    #[serde(default)]
-    dsp: DspConfig,
-}
-
 /// Runs `dimrad dsp`.
 pub fn run(args: &DspArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
-    let dsp_config = load_settings(args.config.as_deref())?;
+    let dsp_config = load_settings(args.config.as_deref())?.dsp;
     let cfg_path = args.recording.join("radar.cfg");
     let cfg_text = std::fs::read_to_string(&cfg_path)
         .with_context(|| format!("cannot read {}", cfg_path.display()))?;
@@ -77,20 +68,6 @@ pub fn run(args: &DspArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         )?;
     }
     Ok(())
-}
-
-/// The `[dsp]` section of `path`, or of the shipped settings.
-fn load_settings(path: Option<&Path>) -> anyhow::Result<DspConfig> {
-    let settings: Settings = match path {
-        None => toml::from_str(DEFAULT_SETTINGS).context("the shipped config/dimrad.toml")?,
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read {}", path.display()))?;
-            toml::from_str(&text)
-                .with_context(|| format!("{}: invalid settings", path.display()))?
-        }
-    };
-    Ok(settings.dsp)
 }
 
 /// One line of conventions §4.4, keys in the documented order.

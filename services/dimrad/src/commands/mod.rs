@@ -9,6 +9,7 @@ mod adc;
 mod cfg;
 mod common;
 mod dsp;
+mod replay;
 mod sim;
 mod tlv;
 
@@ -26,6 +27,9 @@ pub enum Command {
     /// Per-frame statistics of a DCA1000 raw capture (adc_data.bin):
     /// per-channel RMS, clipped samples, partial frames.
     Adc(adc::AdcArgs),
+    /// Run the whole chain on one recording: targets, inclination, initial,
+    /// enhanced and fused depth and height per frame.
+    Replay(replay::ReplayArgs),
     /// Simulate recordings or datasets (radar raw ADC, IMU, ground truth).
     Sim(sim::SimArgs),
 }
@@ -39,6 +43,7 @@ impl Command {
             Self::Tlv(args) => tlv::run(args, out, err),
             Self::Adc(args) => adc::run(args, out, err),
             Self::Sim(args) => sim::run(args, out, err),
+            Self::Replay(args) => replay::run(args, out, err),
         }
     }
 }
