@@ -74,6 +74,36 @@ pub fn encode_frame(cube: &RawCube, out: &mut [u8]) -> Result<(), EncodeFrameErr
 
 /// Decodes without checking lengths; callers guarantee `bytes` holds exactly
 /// four bytes per sample and an even number of samples (layouts ensure it).
+/// Decodes a frame's bytes into a flat `[chirp][rx][sample]` slice of any
+/// storage (a [`RawCube`], or a frame in shared memory); `samples` must hold
+/// exactly a quarter as many samples as `bytes` has bytes.
+pub fn decode_samples_into(
+    bytes: &[u8],
+    samples: &mut [Complex<i16>],
+) -> Result<(), DecodeSamplesError> {
+    if bytes.len() != samples.len() * 4 || !samples.len().is_multiple_of(2) {
+        return Err(DecodeSamplesError {
+            bytes: bytes.len(),
+            samples: samples.len(),
+        });
+    }
+    decode_samples(bytes, samples);
+    Ok(())
+}
+
+/// Why [`decode_samples_into`] refused a buffer pair.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+#[error(
+    "{bytes} bytes cannot fill {samples} complex samples \
+     (expected 4 bytes per sample and an even number of samples)"
+)]
+pub struct DecodeSamplesError {
+    /// Length of the byte buffer.
+    pub bytes: usize,
+    /// Length of the sample buffer.
+    pub samples: usize,
+}
+
 pub(super) fn decode_samples(bytes: &[u8], samples: &mut [Complex<i16>]) {
     debug_assert_eq!(bytes.len(), samples.len() * 4);
     for (pair, group) in samples

@@ -67,7 +67,10 @@ pub use assembler::{
     AssembledFrame, AssemblerCreateError, AssemblerStats, FrameAssembler, PacketDisposition,
     DEFAULT_FRAME_SLOTS, MAX_FRAME_SLOTS,
 };
-pub use codec::{decode_frame, encode_frame, DecodeFrameError, EncodeFrameError};
+pub use codec::{
+    decode_frame, decode_samples_into, encode_frame, DecodeFrameError, DecodeSamplesError,
+    EncodeFrameError,
+};
 pub use cube::RawCube;
 pub use file::{AdcFileReader, AdcFileWriter, AdcReadError, AdcWriteError, FrameInfo};
 pub use layout::{

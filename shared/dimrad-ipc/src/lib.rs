@@ -1,0 +1,37 @@
+//! DimRad's inter-process contract: the payload types every process
+//! exchanges over iceoryx2 shared memory, the service names, node creation
+//! from `config/iceoryx2.toml`, the per-frame latency trace, and the small
+//! runtime pieces every service process shares (shutdown on SIGINT/SIGTERM,
+//! reconnect backoff).
+//!
+//! - [`payload`]: `#[repr(C)]` frame types with compile-time capacities and
+//!   layout versions; [`payload::check_cube_capacity`] checks a profile at
+//!   start-up.
+//! - [`trace`]: CLOCK_MONOTONIC stamps per pipeline [`trace::Stage`].
+//! - [`Ipc`]: one process's node; [`Ipc::publisher`] and [`Ipc::subscriber`]
+//!   open `{prefix}/{topic}` and its paired event service.
+//! - [`runtime`]: [`runtime::Shutdown`] and [`runtime::Backoff`].
+//!
+//! ```no_run
+//! use core::time::Duration;
+//! use dimrad_ipc::{payload::PointCloudFrame, trace::Stage, Ipc, IpcSettings};
+//!
+//! let settings = IpcSettings { service_prefix: "my-test".into(), ..IpcSettings::default() };
+//! let ipc = Ipc::open(&settings, "consumer")?;
+//! let mut frames = ipc.subscriber::<PointCloudFrame>()?;
+//! if frames.wait(Duration::from_millis(200))? {
+//!     while let Some(frame) = frames.receive()? {
+//!         let hop = frame.header.trace.get_ns(Stage::ReaderPublish).map(|t| frame.received_ns() - t);
+//!         println!("{} points, reader → me {hop:?} ns", frame.points().len());
+//!     }
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod node;
+pub mod payload;
+pub mod port;
+pub mod runtime;
+pub mod trace;
+
+pub use node::{Ipc, IpcOpenError, IpcSettings, DEFAULT_ICEORYX2_CONFIG, DEFAULT_SERVICE_PREFIX};

@@ -1,0 +1,158 @@
+//! Node creation from `config/iceoryx2.toml` and the service names of one
+//! DimRad deployment.
+
+use std::path::{Path, PathBuf};
+
+use iceoryx2::config::ConfigCreationError;
+use iceoryx2::node::NodeCreationFailure;
+use iceoryx2::prelude::*;
+use thiserror::Error;
+
+use crate::payload::Payload;
+use crate::port::{FramePublisher, FrameSubscriber, PortError};
+use crate::trace::Stage;
+
+/// The iceoryx2 configuration the processes load unless told otherwise,
+/// relative to the working directory (the repository, or the install dir).
+pub const DEFAULT_ICEORYX2_CONFIG: &str = "config/iceoryx2.toml";
+/// The service-name prefix of a normal run.
+pub const DEFAULT_SERVICE_PREFIX: &str = "dimrad";
+
+/// Where the iceoryx2 configuration comes from and which prefix separates
+/// this deployment's services from every other run on the machine (tests
+/// give each run a unique prefix).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct IpcSettings {
+    /// The iceoryx2 configuration file (sets iceoryx2's global prefix and
+    /// root path for DimRad).
+    pub iceoryx2_config: PathBuf,
+    /// The first component of every service name: `{prefix}/radar/cube`.
+    pub service_prefix: String,
+}
+
+impl Default for IpcSettings {
+    fn default() -> Self {
+        Self {
+            iceoryx2_config: PathBuf::from(DEFAULT_ICEORYX2_CONFIG),
+            service_prefix: DEFAULT_SERVICE_PREFIX.to_owned(),
+        }
+    }
+}
+
+/// Why [`Ipc::open`] failed.
+#[derive(Debug, Clone, Error)]
+pub enum IpcOpenError {
+    /// The configuration path is not a valid iceoryx2 file path (too long,
+    /// not UTF-8, or with characters iceoryx2 refuses).
+    #[error("iceoryx2 configuration path {path:?} is not usable by iceoryx2")]
+    BadConfigPath {
+        /// The path given.
+        path: PathBuf,
+    },
+    /// The configuration file could not be read or parsed.
+    #[error("iceoryx2 configuration {path:?} could not be loaded: {error:?}")]
+    Config {
+        /// The path given.
+        path: PathBuf,
+        /// iceoryx2's reason.
+        error: ConfigCreationError,
+    },
+    /// The service prefix is empty or contains a `/`.
+    #[error("service prefix {prefix:?} must be non-empty and free of '/'")]
+    BadPrefix {
+        /// The prefix given.
+        prefix: String,
+    },
+    /// The node name is not a valid iceoryx2 node name.
+    #[error("node name {name:?} is not a valid iceoryx2 node name")]
+    BadNodeName {
+        /// The name given.
+        name: String,
+    },
+    /// iceoryx2 could not create the node.
+    #[error("iceoryx2 node {name:?} could not be created: {error:?}")]
+    Node {
+        /// The node's name.
+        name: String,
+        /// iceoryx2's reason.
+        error: NodeCreationFailure,
+    },
+}
+
+/// One process's iceoryx2 node and the services of its deployment.
+///
+/// Signal handling is left to the process ([`crate::runtime::Shutdown`]):
+/// the node installs no handler of its own.
+#[derive(Debug)]
+pub struct Ipc {
+    node: Node<ipc::Service>,
+    service_prefix: String,
+}
+
+impl Ipc {
+    /// Loads the iceoryx2 configuration of `settings` and creates the node
+    /// `node_name` (e.g. `dimrad-radar-reader`).
+    pub fn open(settings: &IpcSettings, node_name: &str) -> Result<Self, IpcOpenError> {
+        let config = load_config(&settings.iceoryx2_config)?;
+        let prefix = &settings.service_prefix;
+        if prefix.is_empty() || prefix.contains('/') {
+            return Err(IpcOpenError::BadPrefix {
+                prefix: prefix.clone(),
+            });
+        }
+        let name = NodeName::new(node_name).map_err(|_| IpcOpenError::BadNodeName {
+            name: node_name.to_owned(),
+        })?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|error| IpcOpenError::Node {
+                name: node_name.to_owned(),
+                error,
+            })?;
+        Ok(Self {
+            node,
+            service_prefix: prefix.clone(),
+        })
+    }
+
+    /// The underlying iceoryx2 node (for WaitSets and services of later crates).
+    pub fn node(&self) -> &Node<ipc::Service> {
+        &self.node
+    }
+
+    /// The service prefix of this deployment.
+    pub fn service_prefix(&self) -> &str {
+        &self.service_prefix
+    }
+
+    /// The full name of `T`'s publish-subscribe service: `{prefix}/{T::TOPIC}`.
+    pub fn service_name<T: Payload>(&self) -> String {
+        format!("{}/{}", self.service_prefix, T::TOPIC)
+    }
+
+    /// A publisher of `T` that stamps `stage` in every frame's trace when it
+    /// sends it (the readers stamp [`Stage::ReaderPublish`]).
+    pub fn publisher<T: Payload>(&self, stage: Stage) -> Result<FramePublisher<T>, PortError> {
+        FramePublisher::create(&self.node, &self.service_name::<T>(), stage)
+    }
+
+    /// A subscriber of `T` with its wake-up listener.
+    pub fn subscriber<T: Payload>(&self) -> Result<FrameSubscriber<T>, PortError> {
+        FrameSubscriber::create(&self.node, &self.service_name::<T>())
+    }
+}
+
+fn load_config(path: &Path) -> Result<Config, IpcOpenError> {
+    let bad_path = || IpcOpenError::BadConfigPath {
+        path: path.to_owned(),
+    };
+    let text = path.to_str().ok_or_else(bad_path)?;
+    let file_path = FilePath::new(text.as_bytes()).map_err(|_| bad_path())?;
+    Config::from_file(&file_path).map_err(|error| IpcOpenError::Config {
+        path: path.to_owned(),
+        error,
+    })
+}
