@@ -9,11 +9,11 @@
 //! - [`tlv`]: the mmWave SDK demo's UART data-port frames: a streaming,
 //!   resynchronising, allocation-free decoder and an encoder for SDK 2.x and 3.x.
 //! - [`dca1000`]: raw ADC frames as the DCA1000 EVM records and streams them.
-//! - [`imu`]: the WitMotion WT901 serial protocol and `imu.csv`.
+//! - [`wt901`]: the WitMotion WT901 serial IMU protocol.
 //! - [`geometry`]: the sensor-frame conventions (chip points to range/angle).
 
 pub mod dca1000;
 pub mod geometry;
-pub mod imu;
 pub mod radar_config;
 pub mod tlv;
+pub mod wt901;

@@ -1,5 +1,7 @@
-//! The WitMotion WT901 binary protocol (as the WT901/JY901 family sends it
-//! over UART, default 9600 or 115200 baud).
+//! The WitMotion WT901 binary IMU protocol (as the WT901/JY901 family sends
+//! it over UART, default 9600 or 115200 baud): a streaming, resynchronising,
+//! allocation-free decoder into readings in the DimRad sensor frame, and an
+//! encoder (for the device emulator and the tests).
 //!
 //! Every packet is 11 bytes: `0x55`, a type byte, four little-endian `i16`
 //! and a checksum, the low byte of the sum of the first 10 bytes. Types:
@@ -16,6 +18,22 @@
 //! and its right-handed rates are ours (a nose-up pitch reads negative g_y).
 //! [`Wt901Mount::XForwardZDown`] is the module upside down (rotated 180°
 //! about X): y and z change sign, for rates and angles alike.
+
+//!
+//! ```
+//! use dimrad_core::wt901::{encode_wt901_packet, Wt901Decoder, Wt901Mount, Wt901PacketKind, Wt901Reading};
+//!
+//! let mut stream = vec![0x00, 0x13]; // garbage before the first packet
+//! stream.extend(encode_wt901_packet(Wt901PacketKind::Accel, [0, 0, 2048, 0])); // +1 g on z
+//! stream.extend(encode_wt901_packet(Wt901PacketKind::Gyro, [0, -164, 0, 0])); // ≈ −10 °/s about y
+//! let mut decoder = Wt901Decoder::new(Wt901Mount::default());
+//! let mut readings = Vec::new();
+//! decoder.push(&stream, |reading: &Wt901Reading| readings.push(*reading));
+//! assert_eq!(readings.len(), 1);
+//! assert!((readings[0].accel_mps2[2] - 9.80665).abs() < 1e-4);
+//! assert!(readings[0].gyro_radps[1] < 0.0); // a nose-up pitch rate
+//! assert_eq!(decoder.stats().skipped_bytes, 2);
+//! ```
 
 const G_MPS2: f32 = 9.806_65;
 
@@ -73,7 +91,7 @@ impl Wt901Mount {
 
 /// One IMU reading in the DimRad sensor frame and SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct ImuReading {
+pub struct Wt901Reading {
     /// Specific force, m/s².
     pub accel_mps2: [f32; 3],
     /// Angular rate, rad/s, right-handed about the sensor axes.
@@ -108,7 +126,7 @@ pub struct Wt901Decoder {
     mount: Wt901Mount,
     packet: [u8; WT901_PACKET_BYTES],
     filled: usize,
-    reading: ImuReading,
+    reading: Wt901Reading,
     fresh_accel: bool,
     fresh_gyro: bool,
     stats: Wt901Stats,
@@ -121,9 +139,9 @@ impl Wt901Decoder {
             mount,
             packet: [0; WT901_PACKET_BYTES],
             filled: 0,
-            reading: ImuReading {
+            reading: Wt901Reading {
                 angle_rad: [f32::NAN; 3],
-                ..ImuReading::default()
+                ..Wt901Reading::default()
             },
             fresh_accel: false,
             fresh_gyro: false,
@@ -145,7 +163,7 @@ impl Wt901Decoder {
     }
 
     /// Feeds bytes; calls `on_reading` for every reading they complete.
-    pub fn push(&mut self, bytes: &[u8], mut on_reading: impl FnMut(&ImuReading)) {
+    pub fn push(&mut self, bytes: &[u8], mut on_reading: impl FnMut(&Wt901Reading)) {
         self.stats.bytes_in += bytes.len() as u64;
         for &byte in bytes {
             if self.filled == 0 && byte != WT901_START_BYTE {
@@ -160,7 +178,7 @@ impl Wt901Decoder {
         }
     }
 
-    fn finish_packet(&mut self, on_reading: &mut impl FnMut(&ImuReading)) {
+    fn finish_packet(&mut self, on_reading: &mut impl FnMut(&Wt901Reading)) {
         let sum = self.packet[..10]
             .iter()
             .fold(0u8, |sum, &byte| sum.wrapping_add(byte));
@@ -234,7 +252,7 @@ pub fn encode_wt901_packet(kind: Wt901PacketKind, values: [i16; 4]) -> [u8; WT90
 mod tests {
     use super::*;
 
-    fn decode(stream: &[u8], mount: Wt901Mount) -> (Vec<ImuReading>, Wt901Stats) {
+    fn decode(stream: &[u8], mount: Wt901Mount) -> (Vec<Wt901Reading>, Wt901Stats) {
         let mut decoder = Wt901Decoder::new(mount);
         let mut readings = Vec::new();
         // Byte by byte, to cross every packet boundary.
