@@ -11,9 +11,11 @@
 //! - [`dca1000`]: raw ADC frames as the DCA1000 EVM records and streams them.
 //! - [`wt901`]: the WitMotion WT901 serial IMU protocol.
 //! - [`geometry`]: the sensor-frame conventions (chip points to range/angle).
+//! - [`imu`]: the IMU sample type.
 
 pub mod dca1000;
 pub mod geometry;
+pub mod imu;
 pub mod radar_config;
 pub mod tlv;
 pub mod wt901;
