@@ -323,6 +323,11 @@ pub struct ImuStreamStats {
     pub reconnects: u64,
 }
 
+/// [`ImuSample::gait_phase`] code: the foot is on the ground.
+pub const GAIT_STANCE: u32 = 0;
+/// [`ImuSample::gait_phase`] code: the leg swings forward.
+pub const GAIT_SWING: u32 = 1;
+
 /// One IMU sample in the sensor frame (conventions §1, §3.4).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
@@ -337,6 +342,13 @@ pub struct ImuSample {
     /// The sensor's own orientation estimate (roll, pitch, yaw about x, y, z
     /// of the sensor frame), rad; NaN for sources that have none (csv, sim).
     pub angle_rad: [f32; 3],
+    /// γ, the boresight's inclination above the horizontal (positive
+    /// nose-up), rad, from the reader's inclination filter.
+    pub gamma_rad: f32,
+    /// dγ/dt with the gyro bias removed, rad/s: the tibia's angular rate.
+    pub gamma_rate_radps: f32,
+    /// A [`GAIT_STANCE`] or [`GAIT_SWING`] code.
+    pub gait_phase: u32,
     /// Stream counters at the time of this sample.
     pub stats: ImuStreamStats,
 }
@@ -431,7 +443,7 @@ mod tests {
         assert_eq!(core::mem::size_of::<RadarPoint>(), 20);
         assert_eq!(
             core::mem::size_of::<ImuSample>(),
-            core::mem::size_of::<FrameHeader>() + 36 + 4 + 32
+            core::mem::size_of::<FrameHeader>() + 48 + 32
         );
     }
 

@@ -1,0 +1,170 @@
+//! The `dca1000` source: the raw-mode UDP stream reassembled into frames and
+//! published as raw cubes.
+
+use std::io::ErrorKind;
+use std::net::UdpSocket;
+use std::time::{Duration, Instant};
+
+use dimrad_core::dca1000::{AssemblerStats, FrameAssembler, RawFrameLayout};
+use dimrad_core::radar_config::RadarConfig;
+use dimrad_ipc::payload::{check_cube_capacity, CubeStreamStats, RadarCubeFrame, SourceKind};
+use dimrad_ipc::trace::{monotonic_ns, Stage};
+use dimrad_ipc::Ipc;
+
+use crate::frames::{fill_cube, FrameMeta};
+use crate::settings::RadarReaderSettings;
+use crate::{count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary};
+
+/// Largest UDP datagram.
+const MAX_DATAGRAM_BYTES: usize = 65_536;
+/// How long one receive may block (bounds the shutdown latency).
+const POLL_INTERVAL: Duration = Duration::from_millis(20);
+
+fn stream_stats(stats: AssemblerStats, reconnects: u64) -> CubeStreamStats {
+    CubeStreamStats {
+        packets_received: stats.packets_received,
+        packets_lost: stats.packets_lost,
+        frames_complete: stats.frames_complete,
+        frames_incomplete: stats.frames_incomplete,
+        frames_without_data: stats.frames_without_data,
+        malformed_datagrams: stats.malformed_datagrams,
+        reconnects,
+    }
+}
+
+/// Runs the DCA1000 source until shutdown; a socket that fails is opened
+/// again with backoff.
+pub(crate) fn run(
+    ipc: &Ipc,
+    radar: &RadarConfig,
+    layout: RawFrameLayout,
+    settings: &RadarReaderSettings,
+    options: &RunOptions,
+    summary: &mut RunSummary,
+) -> Result<(), ReaderError> {
+    let capacity = check_cube_capacity(layout)?;
+    let dca = &settings.dca1000;
+    let mut assembler =
+        FrameAssembler::new(layout, dca.frame_slots).map_err(|error| ReaderError::Recording {
+            path: "[radar_reader.dca1000] frame_slots".into(),
+            error: std::io::Error::new(ErrorKind::InvalidInput, error),
+        })?;
+    let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
+    let mut datagram = vec![0u8; MAX_DATAGRAM_BYTES].into_boxed_slice();
+    // A stream that pauses for two frame periods has ended (or stalled):
+    // its open frames are finished as they are.
+    let idle_flush = Duration::from_secs_f64(radar.derived().frame_period_s * 2.0);
+    let mut backoff = settings.reconnect.backoff();
+    let mut opened_before = false;
+    while !should_stop(options, summary) {
+        let socket = match UdpSocket::bind(dca.bind).and_then(|socket| {
+            socket.set_read_timeout(Some(POLL_INTERVAL))?;
+            Ok(socket)
+        }) {
+            Ok(socket) => socket,
+            Err(error) => {
+                let delay = backoff.next_delay();
+                tracing::warn!(
+                    "cannot receive on {}: {error}; retrying in {delay:?}",
+                    dca.bind
+                );
+                if !options.shutdown.sleep(delay) {
+                    break;
+                }
+                continue;
+            }
+        };
+        if opened_before {
+            summary.reconnects += 1;
+        }
+        opened_before = true;
+        backoff.reset();
+        tracing::info!("receiving raw frames ({layout}) on {}", dca.bind);
+        let mut last_packet = Instant::now();
+        let mut meter = AllocationMeter::default();
+        let error = loop {
+            if should_stop(options, summary) {
+                break None;
+            }
+            meter.begin(summary.frames_published);
+            let received = match socket.recv(&mut datagram) {
+                Ok(received) => received,
+                Err(error)
+                    if matches!(
+                        error.kind(),
+                        ErrorKind::WouldBlock | ErrorKind::TimedOut | ErrorKind::Interrupted
+                    ) =>
+                {
+                    if last_packet.elapsed() > idle_flush {
+                        let stats = stream_stats(assembler.stats(), summary.reconnects);
+                        assembler.flush(|frame| {
+                            publish(&mut publisher, capacity, frame, stats, summary)
+                        });
+                        last_packet = Instant::now();
+                    }
+                    meter.end(summary);
+                    continue;
+                }
+                Err(error) => break Some(error),
+            };
+            last_packet = Instant::now();
+            let stats = stream_stats(assembler.stats(), summary.reconnects);
+            // A malformed datagram is counted by the assembler, never fatal.
+            let _ = assembler.push_datagram(&datagram[..received], |frame| {
+                publish(&mut publisher, capacity, frame, stats, summary)
+            });
+            let totals = assembler.stats();
+            summary.udp_packets_received = totals.packets_received;
+            summary.udp_packets_lost = totals.packets_lost;
+            summary.frames_complete = totals.frames_complete;
+            summary.frames_incomplete = totals.frames_incomplete;
+            summary.udp_malformed_datagrams = totals.malformed_datagrams;
+            meter.end(summary);
+        };
+        match error {
+            None => break,
+            Some(error) => {
+                let delay = backoff.next_delay();
+                tracing::error!(
+                    "receiving on {} failed: {error}; reopening in {delay:?}",
+                    dca.bind
+                );
+                drop(socket);
+                if !options.shutdown.sleep(delay) {
+                    break;
+                }
+            }
+        }
+    }
+    let totals = assembler.stats();
+    summary.frames_complete = totals.frames_complete;
+    summary.frames_incomplete = totals.frames_incomplete;
+    Ok(())
+}
+
+fn publish(
+    publisher: &mut dimrad_ipc::port::FramePublisher<RadarCubeFrame>,
+    capacity: dimrad_ipc::payload::CubeCapacity,
+    frame: dimrad_core::dca1000::AssembledFrame<'_>,
+    stats: CubeStreamStats,
+    summary: &mut RunSummary,
+) {
+    let now_ns = monotonic_ns();
+    let meta = FrameMeta {
+        source: SourceKind::Dca1000,
+        frame_index: frame.index(),
+        t_ns: now_ns,
+        acquisition_complete_ns: now_ns,
+    };
+    let result = publisher.publish(|out| {
+        fill_cube(
+            out,
+            capacity,
+            frame.bytes(),
+            frame.missing_bytes(),
+            &meta,
+            stats,
+        )
+    });
+    count_publish(summary, result);
+}

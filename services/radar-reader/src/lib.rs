@@ -1,0 +1,226 @@
+//! The radar reader process (`dimrad-radar-reader`): reads one radar
+//! source and publishes its frames over iceoryx2 (docs/sensors.md).
+//!
+//! - [`settings`]: the `[radar_reader]` section of `config/dimrad.toml`.
+//! - [`run`]: the reader's main loop for the chosen source, until
+//!   SIGINT/SIGTERM (or the end of a replay), returning a [`RunSummary`].
+//!
+//! Sources: `uart` (IWR1642 CLI handshake, then TLV point clouds), `dca1000`
+//! (raw-mode UDP reassembled into raw cubes), `replay` (a recording's
+//! `adc_data.bin` or `uart.dat`, paced at the frame period). A live device
+//! that disappears is reconnected with backoff and configured again; the
+//! process only stops on a signal, a configuration the device rejects, or a
+//! device that never answers.
+
+mod dca1000;
+mod frames;
+mod replay;
+pub mod settings;
+mod uart;
+
+use std::path::{Path, PathBuf};
+
+use alloc_counter::allocations_on_this_thread;
+use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
+use dimrad_ipc::payload::CapacityError;
+use dimrad_ipc::port::{PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
+use serde::Serialize;
+use thiserror::Error;
+
+pub use settings::{RadarReaderSettings, SourceChoice};
+pub use uart::HandshakeError;
+
+/// The iceoryx2 node name of the reader.
+pub const NODE_NAME: &str = "dimrad-radar-reader";
+
+/// Frames published before the steady state begins (the first loans map
+/// shared memory and warm the allocator's caches).
+pub const WARMUP_FRAMES: u64 = 2;
+
+/// Why the reader stopped with an error.
+#[derive(Debug, Error)]
+pub enum ReaderError {
+    /// The radar configuration could not be read.
+    #[error("{}: {error}", path.display())]
+    ReadCfg {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The radar configuration is invalid.
+    #[error(transparent)]
+    Cfg(#[from] CfgError),
+    /// The configuration has no raw frame layout (real ADC output).
+    #[error("{}: {error}", path.display())]
+    RawLayout {
+        /// The configuration file.
+        path: PathBuf,
+        /// Why.
+        error: RawLayoutError,
+    },
+    /// The frames do not fit the payload capacities.
+    #[error(transparent)]
+    Capacity(#[from] CapacityError),
+    /// The iceoryx2 node could not be created.
+    #[error(transparent)]
+    Ipc(#[from] IpcOpenError),
+    /// A service could not be opened.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// The device rejected the configuration or did not answer.
+    #[error(transparent)]
+    Handshake(#[from] HandshakeError),
+    /// A recording could not be read.
+    #[error("{}: {error}", path.display())]
+    Recording {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// A replay was requested without a recording directory.
+    #[error("source replay needs a recording directory ([radar_reader.replay] recording or --recording)")]
+    NoRecording,
+}
+
+/// Counters of one run, printed as one JSON line when the reader stops.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct RunSummary {
+    /// Frames sent into shared memory.
+    pub frames_published: u64,
+    /// Frames that could not be published (no sample to loan).
+    pub publish_errors: u64,
+    /// Device reconnections (device loss, then configured again).
+    pub reconnects: u64,
+    /// Configuration handshakes completed.
+    pub configurations: u64,
+    /// Heap allocations on the per-frame path after [`WARMUP_FRAMES`],
+    /// iceoryx2's own loan allocation excluded (counted apart).
+    pub steady_state_allocations: u64,
+    /// iceoryx2 0.10's per-loan allocations in the same span.
+    pub iceoryx2_loan_allocations: u64,
+    /// UART: bytes read from the data port.
+    pub uart_bytes_in: u64,
+    /// UART: bytes skipped while resynchronising.
+    pub uart_skipped_bytes: u64,
+    /// UART: frames rejected as malformed.
+    pub uart_malformed_frames: u64,
+    /// UART: frames missing from the device's frame numbers.
+    pub uart_frames_lost: u64,
+    /// DCA1000: packets received.
+    pub udp_packets_received: u64,
+    /// DCA1000: packets lost.
+    pub udp_packets_lost: u64,
+    /// DCA1000: frames published with every byte.
+    pub frames_complete: u64,
+    /// DCA1000: frames published with bytes missing.
+    pub frames_incomplete: u64,
+    /// DCA1000: datagrams that were not raw-mode packets.
+    pub udp_malformed_datagrams: u64,
+    /// Replay: bytes of a partial last frame that were ignored.
+    pub replay_trailing_bytes: u64,
+}
+
+/// Measures the per-frame path's allocations once the warm-up is over.
+#[derive(Debug, Default)]
+pub(crate) struct AllocationMeter {
+    start: u64,
+    frames_at_start: u64,
+}
+
+impl AllocationMeter {
+    /// Marks the start of one turn of the per-frame loop.
+    pub(crate) fn begin(&mut self, frames_published: u64) {
+        self.start = allocations_on_this_thread();
+        self.frames_at_start = frames_published;
+    }
+
+    /// Adds the turn that began at [`AllocationMeter::begin`] to `summary`.
+    pub(crate) fn end(&self, summary: &mut RunSummary) {
+        if self.frames_at_start < WARMUP_FRAMES {
+            return;
+        }
+        let allocations = allocations_on_this_thread() - self.start;
+        let loans =
+            (summary.frames_published - self.frames_at_start) * ICEORYX2_ALLOCATIONS_PER_LOAN;
+        let loans = loans.min(allocations);
+        summary.iceoryx2_loan_allocations += loans;
+        summary.steady_state_allocations += allocations - loans;
+    }
+}
+
+/// Counts a publish result into `summary`; a failed publish is logged (not
+/// on the per-frame path: it is already an error).
+pub(crate) fn count_publish(summary: &mut RunSummary, result: Result<u64, PublishError>) {
+    match result {
+        Ok(_) => summary.frames_published += 1,
+        Err(PublishError::Notify(error)) => {
+            summary.frames_published += 1;
+            tracing::warn!("frame sent, but the wake-up event failed: {error:?}");
+        }
+        Err(error) => {
+            summary.publish_errors += 1;
+            tracing::error!("frame dropped: {error}");
+        }
+    }
+}
+
+/// Everything [`run`] needs besides the settings.
+#[derive(Debug)]
+pub struct RunOptions {
+    /// iceoryx2 configuration and service prefix.
+    pub ipc: IpcSettings,
+    /// Raised by SIGINT/SIGTERM.
+    pub shutdown: Shutdown,
+    /// Stop after this many published frames (0: run until shut down).
+    pub max_frames: u64,
+    /// Sensor-clock time (ns) of a replay's t = 0; `None`: now.
+    pub clock_origin_ns: Option<u64>,
+}
+
+fn read_cfg(path: &Path) -> Result<RadarConfig, ReaderError> {
+    let text = std::fs::read_to_string(path).map_err(|error| ReaderError::ReadCfg {
+        path: path.to_owned(),
+        error,
+    })?;
+    let config = RadarConfig::parse(&text, &path.display().to_string())?;
+    Ok(config)
+}
+
+/// Runs the reader until shutdown, the frame limit, or the end of a replay.
+pub fn run(
+    settings: &RadarReaderSettings,
+    options: &RunOptions,
+) -> Result<RunSummary, ReaderError> {
+    let ipc = Ipc::open(&options.ipc, NODE_NAME)?;
+    let mut summary = RunSummary::default();
+    match settings.source {
+        SourceChoice::Uart => {
+            let radar = read_cfg(&settings.radar_cfg)?;
+            uart::run(&ipc, &radar, settings, options, &mut summary)?;
+        }
+        SourceChoice::Dca1000 => {
+            let radar = read_cfg(&settings.radar_cfg)?;
+            let layout = radar
+                .raw_frame_layout()
+                .map_err(|error| ReaderError::RawLayout {
+                    path: settings.radar_cfg.clone(),
+                    error,
+                })?;
+            dca1000::run(&ipc, &radar, layout, settings, options, &mut summary)?;
+        }
+        SourceChoice::Replay => {
+            replay::run(&ipc, settings, options, &mut summary)?;
+        }
+    }
+    Ok(summary)
+}
+
+/// Whether the run should stop: shutdown requested or the frame limit hit.
+pub(crate) fn should_stop(options: &RunOptions, summary: &RunSummary) -> bool {
+    options.shutdown.is_requested()
+        || (options.max_frames > 0 && summary.frames_published >= options.max_frames)
+}

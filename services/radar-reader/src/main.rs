@@ -1,0 +1,160 @@
+//! `dimrad-radar-reader`: publishes the radar's frames over iceoryx2.
+//! Settings come from `[radar_reader]` of `config/dimrad.toml`, overridden
+//! by the options below; on exit it prints its counters as one JSON line.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use alloc_counter::CountingAllocator;
+use anyhow::Context;
+use clap::Parser;
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::IpcSettings;
+use radar_reader::settings::{load_section, ReplayFile};
+use radar_reader::{run, RadarReaderSettings, RunOptions, SourceChoice};
+
+// Counts allocations so that the reader can prove its steady state
+// allocates nothing (RunSummary::steady_state_allocations).
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+/// DimRad's radar reader.
+#[derive(Debug, Parser)]
+#[command(name = "dimrad-radar-reader", version)]
+struct Args {
+    /// The DimRad settings file ([radar_reader] and [ipc] sections).
+    #[arg(long, default_value = "config/dimrad.toml")]
+    config: PathBuf,
+    /// The source (overrides [radar_reader] source).
+    #[arg(long, value_enum)]
+    source: Option<SourceChoice>,
+    /// The radar .cfg sent to the device (overrides radar_cfg).
+    #[arg(long)]
+    radar_cfg: Option<PathBuf>,
+    /// The IWR1642's CLI port (overrides [radar_reader.uart] cli_port).
+    #[arg(long)]
+    cli_port: Option<PathBuf>,
+    /// The IWR1642's data port (overrides [radar_reader.uart] data_port).
+    #[arg(long)]
+    data_port: Option<PathBuf>,
+    /// CLI reply timeout in ms (overrides reply_timeout_ms).
+    #[arg(long)]
+    reply_timeout_ms: Option<u64>,
+    /// Data-port silence in ms that counts as device loss (overrides data_timeout_ms).
+    #[arg(long)]
+    data_timeout_ms: Option<u64>,
+    /// Address the DCA1000 stream arrives on (overrides [radar_reader.dca1000] bind).
+    #[arg(long)]
+    dca_bind: Option<SocketAddr>,
+    /// The recording to replay (overrides [radar_reader.replay] recording).
+    #[arg(long)]
+    recording: Option<PathBuf>,
+    /// Which capture of the recording to replay.
+    #[arg(long, value_enum)]
+    replay_file: Option<ReplayFile>,
+    /// Replay as fast as possible instead of at the frame period.
+    #[arg(long)]
+    no_pace: bool,
+    /// Stop after this many frames (default: run until SIGINT/SIGTERM).
+    #[arg(long, default_value_t = 0)]
+    frames: u64,
+    /// Sensor-clock time in ns of the replay's t = 0 (default: now).
+    #[arg(long)]
+    clock_origin_ns: Option<u64>,
+    /// Service-name prefix (overrides [ipc] service_prefix).
+    #[arg(long)]
+    ipc_prefix: Option<String>,
+    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
+    #[arg(long)]
+    iceoryx2_config: Option<PathBuf>,
+}
+
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
+struct IpcSection {
+    iceoryx2_config: Option<PathBuf>,
+    service_prefix: Option<String>,
+}
+
+fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
+    let (mut reader, ipc_section) = if args.config.exists() {
+        (
+            load_section::<RadarReaderSettings>(&args.config, "radar_reader")?,
+            load_section::<IpcSection>(&args.config, "ipc")?,
+        )
+    } else {
+        (RadarReaderSettings::default(), IpcSection::default())
+    };
+    let defaults = IpcSettings::default();
+    let ipc = IpcSettings {
+        iceoryx2_config: (args.iceoryx2_config.clone())
+            .or(ipc_section.iceoryx2_config)
+            .unwrap_or(defaults.iceoryx2_config),
+        service_prefix: (args.ipc_prefix.clone())
+            .or(ipc_section.service_prefix)
+            .unwrap_or(defaults.service_prefix),
+    };
+    if let Some(source) = args.source {
+        reader.source = source;
+    }
+    if let Some(path) = &args.radar_cfg {
+        reader.radar_cfg = path.clone();
+    }
+    if let Some(path) = &args.cli_port {
+        reader.uart.cli_port = path.clone();
+    }
+    if let Some(path) = &args.data_port {
+        reader.uart.data_port = path.clone();
+    }
+    if let Some(ms) = args.reply_timeout_ms {
+        reader.uart.reply_timeout_ms = ms;
+    }
+    if let Some(ms) = args.data_timeout_ms {
+        reader.uart.data_timeout_ms = ms;
+    }
+    if let Some(bind) = args.dca_bind {
+        reader.dca1000.bind = bind;
+    }
+    if let Some(path) = &args.recording {
+        reader.replay.recording = path.clone();
+    }
+    if let Some(file) = args.replay_file {
+        reader.replay.file = file;
+    }
+    if args.no_pace {
+        reader.replay.pace = false;
+    }
+    Ok((reader, ipc))
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            tracing::error!("{error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn real_main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let (reader, ipc) = settings(&args)?;
+    let options = RunOptions {
+        ipc,
+        shutdown: Shutdown::install()?,
+        max_frames: args.frames,
+        clock_origin_ns: args.clock_origin_ns,
+    };
+    let summary = run(&reader, &options).context("radar reader stopped")?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}

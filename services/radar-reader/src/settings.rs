@@ -1,0 +1,261 @@
+//! The reader's settings: the `[radar_reader]` section of
+//! `config/dimrad.toml` (docs/sensors.md lists every key and default), with
+//! command-line overrides applied by the binary.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use serde::Deserialize;
+use thiserror::Error;
+
+/// Which source the reader publishes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum SourceChoice {
+    /// The IWR1642's CLI and data serial ports: point clouds.
+    Uart,
+    /// The DCA1000's raw-mode UDP stream: raw cubes.
+    Dca1000,
+    /// A recording's `adc_data.bin` (cubes) or `uart.dat` (point clouds).
+    Replay,
+}
+
+/// Which file of a recording [`SourceChoice::Replay`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ReplayFile {
+    /// `adc_data.bin` if present, else `uart.dat`.
+    Auto,
+    /// `adc_data.bin`.
+    Adc,
+    /// `uart.dat`.
+    Uart,
+}
+
+/// `[radar_reader]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RadarReaderSettings {
+    /// The source.
+    pub source: SourceChoice,
+    /// The radar configuration sent to the device and used to size frames.
+    pub radar_cfg: PathBuf,
+    /// `[radar_reader.uart]`.
+    pub uart: UartSettings,
+    /// `[radar_reader.dca1000]`.
+    pub dca1000: Dca1000Settings,
+    /// `[radar_reader.replay]`.
+    pub replay: ReplaySettings,
+    /// `[radar_reader.reconnect]`.
+    pub reconnect: ReconnectSettings,
+}
+
+impl Default for RadarReaderSettings {
+    fn default() -> Self {
+        Self {
+            source: SourceChoice::Uart,
+            radar_cfg: PathBuf::from("config/iwr1642_dimrad.cfg"),
+            uart: UartSettings::default(),
+            dca1000: Dca1000Settings::default(),
+            replay: ReplaySettings::default(),
+            reconnect: ReconnectSettings::default(),
+        }
+    }
+}
+
+/// `[radar_reader.uart]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct UartSettings {
+    /// The CLI (configuration) port.
+    pub cli_port: PathBuf,
+    /// The data port.
+    pub data_port: PathBuf,
+    /// Baud rate of the CLI port.
+    pub cli_baud: u32,
+    /// Baud rate of the data port.
+    pub data_baud: u32,
+    /// How long the device may take to answer one CLI line.
+    pub reply_timeout_ms: u64,
+    /// Data-port silence after which the device counts as lost.
+    pub data_timeout_ms: u64,
+}
+
+impl Default for UartSettings {
+    fn default() -> Self {
+        Self {
+            cli_port: PathBuf::from("/dev/ttyACM0"),
+            data_port: PathBuf::from("/dev/ttyACM1"),
+            cli_baud: 115_200,
+            data_baud: 921_600,
+            reply_timeout_ms: 1000,
+            data_timeout_ms: 2000,
+        }
+    }
+}
+
+impl UartSettings {
+    /// [`UartSettings::reply_timeout_ms`] as a duration.
+    pub fn reply_timeout(&self) -> Duration {
+        Duration::from_millis(self.reply_timeout_ms)
+    }
+
+    /// [`UartSettings::data_timeout_ms`] as a duration.
+    pub fn data_timeout(&self) -> Duration {
+        Duration::from_millis(self.data_timeout_ms)
+    }
+}
+
+/// `[radar_reader.dca1000]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Dca1000Settings {
+    /// Address and port the data stream arrives on (the DCA1000 sends to
+    /// port 4098 of the host).
+    pub bind: SocketAddr,
+    /// Frames the reassembler keeps open for reordered packets.
+    pub frame_slots: usize,
+}
+
+impl Default for Dca1000Settings {
+    fn default() -> Self {
+        Self {
+            bind: SocketAddr::from(([0, 0, 0, 0], 4098)),
+            frame_slots: dimrad_core::dca1000::DEFAULT_FRAME_SLOTS,
+        }
+    }
+}
+
+/// `[radar_reader.replay]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReplaySettings {
+    /// The recording directory (conventions §3.5); its `radar.cfg` replaces
+    /// `radar_cfg`.
+    pub recording: PathBuf,
+    /// Which capture to replay.
+    pub file: ReplayFile,
+    /// Pace frames at the frame period (false: as fast as possible).
+    pub pace: bool,
+}
+
+impl Default for ReplaySettings {
+    fn default() -> Self {
+        Self {
+            recording: PathBuf::new(),
+            file: ReplayFile::Auto,
+            pace: true,
+        }
+    }
+}
+
+/// `[radar_reader.reconnect]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ReconnectSettings {
+    /// First delay after a device loss.
+    pub initial_backoff_ms: u64,
+    /// Longest delay between attempts.
+    pub max_backoff_ms: u64,
+}
+
+impl Default for ReconnectSettings {
+    fn default() -> Self {
+        Self {
+            initial_backoff_ms: 100,
+            max_backoff_ms: 2000,
+        }
+    }
+}
+
+impl ReconnectSettings {
+    /// The backoff these settings describe.
+    pub fn backoff(&self) -> dimrad_ipc::runtime::Backoff {
+        dimrad_ipc::runtime::Backoff::new(
+            Duration::from_millis(self.initial_backoff_ms),
+            Duration::from_millis(self.max_backoff_ms),
+        )
+    }
+}
+
+/// Why `config/dimrad.toml` could not be used.
+#[derive(Debug, Error)]
+pub enum SettingsError {
+    /// The file could not be read.
+    #[error("{}: {error}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The file or a section is malformed; the message names the key.
+    #[error("{}: [{section}]: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The section.
+        section: String,
+        /// TOML's message.
+        message: String,
+    },
+}
+
+/// Reads the section `section` (a dotted path such as `radar_reader`) of
+/// the TOML file at `path` into `T`; a missing section gives `T`'s defaults.
+/// Other sections are not looked at (they belong to other processes).
+pub fn load_section<T: serde::de::DeserializeOwned + Default>(
+    path: &Path,
+    section: &str,
+) -> Result<T, SettingsError> {
+    let text = std::fs::read_to_string(path).map_err(|error| SettingsError::Read {
+        path: path.to_owned(),
+        error,
+    })?;
+    let parse_error = |message: String| SettingsError::Parse {
+        path: path.to_owned(),
+        section: section.to_owned(),
+        message,
+    };
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| parse_error(e.to_string()))?;
+    let mut value = Some(toml::Value::Table(table));
+    for key in section.split('.') {
+        value = value.and_then(|v| v.as_table().and_then(|t| t.get(key)).cloned());
+    }
+    match value {
+        None => Ok(T::default()),
+        Some(value) => value
+            .try_into()
+            .map_err(|e: toml::de::Error| parse_error(e.message().trim().to_owned())),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_are_read_and_unknown_keys_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("dimrad.toml");
+        std::fs::write(
+            &path,
+            "[dsp]\nwhatever = 1\n[radar_reader]\nsource = \"dca1000\"\n[radar_reader.uart]\nreply_timeout_ms = 250\n",
+        )
+        .unwrap();
+        let settings: RadarReaderSettings = load_section(&path, "radar_reader").unwrap();
+        assert_eq!(settings.source, SourceChoice::Dca1000);
+        assert_eq!(settings.uart.reply_timeout_ms, 250);
+        assert_eq!(settings.uart.data_baud, 921_600);
+        std::fs::write(&path, "[radar_reader.uart]\nreply_timeout = 250\n").unwrap();
+        let error = load_section::<RadarReaderSettings>(&path, "radar_reader").unwrap_err();
+        assert!(
+            error.to_string().contains("unknown field `reply_timeout`"),
+            "{error}"
+        );
+        assert!(error.to_string().contains("[radar_reader]"), "{error}");
+    }
+}

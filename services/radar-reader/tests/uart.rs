@@ -1,0 +1,223 @@
+//! The `uart` source against a simulated IWR1642 on pseudo-terminals: the
+//! configuration handshake, frames decoded and published intact, garbage
+//! counted, a rejected line and a silent device as clear errors, and an
+//! unplugged device reconnected and configured again.
+
+mod common;
+
+use std::path::Path;
+use std::time::Duration;
+
+use common::{receive, repo_path, subscribe, unique_ipc, Reader};
+use dimrad_core::tlv::{encode_frame, DetectedPoint, EncodeFrame, SdkVersion};
+use dimrad_devices::iwr1642::{FrameBytes, Iwr1642Emulator, Iwr1642Options};
+use dimrad_ipc::payload::{PointCloudFrame, SourceKind};
+use dimrad_ipc::trace::Stage;
+
+/// The points of device frame `n`: 1 to 5 points with coordinates that
+/// identify the frame.
+fn points_of(n: u32) -> Vec<DetectedPoint> {
+    (0..(n % 5 + 1))
+        .map(|i| DetectedPoint {
+            x_m: n as f32 * 0.01,
+            y_m: 1.0 + i as f32 * 0.25,
+            z_m: -0.5,
+            velocity_mps: Some(i as f32 * 0.1),
+            ..DetectedPoint::default()
+        })
+        .collect()
+}
+
+/// SDK 3.x frames (float points, bit-exact through the wire), with
+/// `garbage` bytes before every frame.
+fn frames(garbage: usize) -> FrameBytes {
+    Box::new(move |n| {
+        let mut bytes = vec![0x5a; garbage];
+        let points = points_of(n);
+        let frame = EncodeFrame {
+            frame_number: n,
+            points: &points,
+            ..EncodeFrame::new(SdkVersion::from_word(0x0306_0000))
+        };
+        encode_frame(&frame, &mut bytes).expect("encodable frame");
+        bytes
+    })
+}
+
+fn options(garbage: usize) -> Iwr1642Options {
+    Iwr1642Options {
+        reject_command: None,
+        silent: false,
+        frame_period: Duration::from_millis(20),
+        data_baud: 921_600,
+        frames: frames(garbage),
+    }
+}
+
+fn uart_args<'a>(dir: &'a Path, extra: &[&'a str]) -> Vec<String> {
+    let mut args: Vec<String> = [
+        "--source",
+        "uart",
+        "--radar-cfg",
+        repo_path("config/iwr1642_dimrad.cfg").to_str().unwrap(),
+        "--cli-port",
+        dir.join("cli").to_str().unwrap(),
+        "--data-port",
+        dir.join("data").to_str().unwrap(),
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn start(ipc: &dimrad_ipc::IpcSettings, args: &[String]) -> Reader {
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    Reader::start(ipc, &args)
+}
+
+#[test]
+fn frames_are_configured_decoded_published_and_garbage_counted() {
+    let dir = tempfile::tempdir().unwrap();
+    let device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        options(7),
+    )
+    .unwrap();
+    let ipc = unique_ipc("uart");
+    let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
+    let reader = start(&ipc, &uart_args(dir.path(), &[]));
+    let mut last_number = None;
+    let received = receive(&mut subscriber, 20, Duration::from_secs(10), |frame| {
+        let number = frame.header.frame_index as u32;
+        assert_eq!(frame.header.source, SourceKind::Device as u32);
+        assert_eq!(frame.platform, 0xa1642);
+        let expected = points_of(number);
+        assert_eq!(frame.points().len(), expected.len());
+        for (got, want) in frame.points().iter().zip(&expected) {
+            assert_eq!((got.x_m, got.y_m, got.z_m), (want.x_m, want.y_m, want.z_m));
+            assert_eq!(Some(got.velocity_mps), want.velocity_mps);
+            assert!(got.snr_db.is_nan());
+        }
+        let trace = frame.header.trace;
+        assert!(trace
+            .between_ns(Stage::AcquisitionComplete, Stage::ReaderPublish)
+            .is_some());
+        if let Some(last) = last_number {
+            assert_eq!(number, last + 1, "consecutive device frames");
+        }
+        last_number = Some(number);
+    });
+    assert_eq!(received, 20);
+    let finished = reader.terminate();
+    assert_eq!(finished.code, Some(0), "{}", finished.stderr);
+    let summary = finished.summary();
+    // The whole configuration was sent, in order, then sensorStop on exit.
+    let commands = device.commands();
+    let cfg = std::fs::read_to_string(repo_path("config/iwr1642_dimrad.cfg")).unwrap();
+    let sent: Vec<&str> = cfg
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('%'))
+        .collect();
+    assert_eq!(&commands[..sent.len()], &sent[..]);
+    assert_eq!(commands.last().map(String::as_str), Some("sensorStop"));
+    assert_eq!(device.sensor_starts(), 1);
+    // 7 garbage bytes before every frame were skipped and counted.
+    let published = summary["frames_published"].as_u64().unwrap();
+    assert!(published >= 20);
+    assert!(summary["uart_skipped_bytes"].as_u64().unwrap() >= 7 * published);
+    assert_eq!(summary["uart_frames_lost"], 0);
+    assert_eq!(summary["steady_state_allocations"], 0, "{summary}");
+}
+
+#[test]
+fn a_rejected_line_stops_with_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        Iwr1642Options {
+            reject_command: Some("profileCfg".into()),
+            ..options(0)
+        },
+    )
+    .unwrap();
+    let ipc = unique_ipc("uart-reject");
+    let mut reader = start(&ipc, &uart_args(dir.path(), &[]));
+    let finished = reader.wait_exit(Duration::from_secs(10));
+    assert_eq!(finished.code, Some(2));
+    assert!(
+        finished.stderr.contains("iwr1642_dimrad.cfg:16: the device rejected `profileCfg 0 77 11 5 53 0 0 75 1 144 3000 0 0 30`: \"Error -1\""),
+        "{}",
+        finished.stderr
+    );
+    assert_eq!(device.sensor_starts(), 0);
+}
+
+#[test]
+fn a_silent_device_is_a_timeout_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let _device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        Iwr1642Options {
+            silent: true,
+            ..options(0)
+        },
+    )
+    .unwrap();
+    let ipc = unique_ipc("uart-silent");
+    let mut reader = start(&ipc, &uart_args(dir.path(), &["--reply-timeout-ms", "200"]));
+    let finished = reader.wait_exit(Duration::from_secs(10));
+    assert_eq!(finished.code, Some(2));
+    assert!(
+        finished
+            .stderr
+            .contains("iwr1642_dimrad.cfg:10: no answer to `sensorStop` within 200 ms"),
+        "{}",
+        finished.stderr
+    );
+}
+
+#[test]
+fn an_unplugged_device_is_reconnected_and_configured_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        options(0),
+    )
+    .unwrap();
+    let ipc = unique_ipc("uart-unplug");
+    let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
+    let mut reader = start(&ipc, &uart_args(dir.path(), &["--data-timeout-ms", "300"]));
+    assert_eq!(
+        receive(&mut subscriber, 5, Duration::from_secs(10), |_| {}),
+        5
+    );
+    device.unplug();
+    std::thread::sleep(Duration::from_millis(400));
+    assert!(
+        reader.is_running(),
+        "the reader must survive the device loss"
+    );
+    device.replug().unwrap();
+    let mut reconnects = 0;
+    let received = receive(&mut subscriber, 5, Duration::from_secs(10), |frame| {
+        reconnects = frame.stats.reconnects;
+    });
+    assert_eq!(received, 5);
+    assert_eq!(reconnects, 1);
+    assert_eq!(device.sensor_starts(), 2, "configuration resent");
+    let finished = reader.terminate();
+    assert_eq!(finished.code, Some(0), "{}", finished.stderr);
+    assert_eq!(finished.summary()["reconnects"], 1);
+    assert!(
+        finished.stderr.contains("radar lost"),
+        "{}",
+        finished.stderr
+    );
+}

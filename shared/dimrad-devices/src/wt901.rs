@@ -1,0 +1,82 @@
+//! A simulated WitMotion WT901 on a pseudo-terminal, streaming its packets
+//! at its output rate.
+
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use crate::pty::PtyDevice;
+use crate::Worker;
+
+/// Produces the bytes the module sends for output cycle `n` (from 0):
+/// usually its accel, gyro and angle packets
+/// ([`dimrad_core::wt901::encode_wt901_packet`]), possibly corrupted.
+pub type CycleBytes = Box<dyn FnMut(u64) -> Vec<u8> + Send>;
+
+/// The running module. Dropping it stops it and removes its path.
+pub struct Wt901Emulator {
+    port: Arc<Mutex<PtyDevice>>,
+    cycles: Arc<AtomicU64>,
+    _worker: Worker,
+}
+
+impl std::fmt::Debug for Wt901Emulator {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Wt901Emulator").finish_non_exhaustive()
+    }
+}
+
+impl Wt901Emulator {
+    /// Starts the module at `path`, sending `cycle_bytes(n)` every `period`
+    /// for `cycles` cycles (then it falls silent).
+    pub fn start(
+        path: &Path,
+        period: Duration,
+        cycles: u64,
+        mut cycle_bytes: CycleBytes,
+    ) -> std::io::Result<Self> {
+        let port = Arc::new(Mutex::new(PtyDevice::open(path)?));
+        let sent = Arc::new(AtomicU64::new(0));
+        let (shared_port, shared_sent) = (Arc::clone(&port), Arc::clone(&sent));
+        let worker = Worker::spawn("wt901-emulator", move |stop| {
+            let mut due = Instant::now() + period;
+            let mut n = 0;
+            while !stop.load(Ordering::Relaxed) && n < cycles {
+                let now = Instant::now();
+                if now < due {
+                    std::thread::sleep((due - now).min(Duration::from_millis(10)));
+                    continue;
+                }
+                due += period;
+                let bytes = cycle_bytes(n);
+                let mut port = shared_port.lock().unwrap_or_else(|p| p.into_inner());
+                if port.is_plugged() {
+                    let _ = port.write_lossy(&bytes);
+                    n += 1;
+                    shared_sent.store(n, Ordering::Relaxed);
+                }
+            }
+        });
+        Ok(Self {
+            port,
+            cycles: sent,
+            _worker: worker,
+        })
+    }
+
+    /// Output cycles sent so far (cycles while unplugged are not sent).
+    pub fn cycles_sent(&self) -> u64 {
+        self.cycles.load(Ordering::Relaxed)
+    }
+
+    /// Pulls the cable.
+    pub fn unplug(&self) {
+        self.port.lock().unwrap_or_else(|p| p.into_inner()).unplug();
+    }
+
+    /// Plugs it back in at the same path.
+    pub fn replug(&self) -> std::io::Result<()> {
+        self.port.lock().unwrap_or_else(|p| p.into_inner()).replug()
+    }
+}
