@@ -3,15 +3,17 @@
 
 #![allow(dead_code)] // each test file uses its own part of the helpers
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
+use dimrad_core::dca1000::{encode_frame, RawCube, RawFrameLayout};
+use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::payload::Payload;
 use dimrad_ipc::port::FrameSubscriber;
 use dimrad_ipc::{Ipc, IpcSettings};
+use num_complex::Complex;
 
 /// A path in the repository.
 pub fn repo_path(relative: &str) -> PathBuf {
@@ -62,26 +64,17 @@ impl Reader {
         let deadline = Instant::now() + timeout;
         let child = self.child.as_mut().expect("running");
         loop {
-            if let Some(status) = child.try_wait().expect("waiting") {
-                let mut child = self.child.take().expect("running");
-                let mut stdout = String::new();
-                let mut stderr = String::new();
-                child
-                    .stdout
+            if child.try_wait().expect("waiting").is_some() {
+                let output = self
+                    .child
                     .take()
-                    .unwrap()
-                    .read_to_string(&mut stdout)
-                    .unwrap();
-                child
-                    .stderr
-                    .take()
-                    .unwrap()
-                    .read_to_string(&mut stderr)
-                    .unwrap();
+                    .expect("running")
+                    .wait_with_output()
+                    .expect("output");
                 return Finished {
-                    code: status.code(),
-                    stdout,
-                    stderr,
+                    code: output.status.code(),
+                    stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+                    stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
                 };
             }
             assert!(
@@ -165,4 +158,35 @@ pub fn subscribe<T: Payload>(ipc: &IpcSettings) -> (Ipc, FrameSubscriber<T>) {
     let node = Ipc::open(ipc, "reader-test").expect("test node");
     let subscriber = node.subscriber::<T>().expect("subscriber");
     (node, subscriber)
+}
+
+/// The raw frame layout of the shipped profile.
+pub fn shipped_layout() -> RawFrameLayout {
+    let path = repo_path("config/iwr1642_dimrad.cfg");
+    let text = std::fs::read_to_string(&path).unwrap();
+    RadarConfig::parse(&text, "cfg")
+        .unwrap()
+        .raw_frame_layout()
+        .unwrap()
+}
+
+/// A cube whose every sample identifies frame, position and part.
+pub fn test_cube(layout: RawFrameLayout, frame: usize) -> RawCube {
+    let mut cube = RawCube::new(layout);
+    for (i, sample) in cube.as_mut_slice().iter_mut().enumerate() {
+        *sample = Complex::new(
+            (i as i16).wrapping_mul(3),
+            (frame as i16) * 100 - (i % 97) as i16,
+        );
+    }
+    cube
+}
+
+/// `frames` test cubes back to back, `adc_data.bin` format.
+pub fn stream_of(layout: RawFrameLayout, frames: usize) -> Vec<u8> {
+    let mut stream = vec![0u8; layout.frame_bytes() * frames];
+    for (frame, bytes) in stream.chunks_exact_mut(layout.frame_bytes()).enumerate() {
+        encode_frame(&test_cube(layout, frame), bytes).unwrap();
+    }
+    stream
 }
