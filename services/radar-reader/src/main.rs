@@ -10,8 +10,9 @@ use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::settings::{load_section, IpcSection};
 use dimrad_ipc::IpcSettings;
-use radar_reader::settings::{load_section, ReplayFile};
+use radar_reader::settings::ReplayFile;
 use radar_reader::{run, RadarReaderSettings, RunOptions, SourceChoice};
 
 // Counts allocations so that the reader can prove its steady state
@@ -70,13 +71,6 @@ struct Args {
     iceoryx2_config: Option<PathBuf>,
 }
 
-#[derive(Debug, Default, serde::Deserialize)]
-#[serde(default, deny_unknown_fields)]
-struct IpcSection {
-    iceoryx2_config: Option<PathBuf>,
-    service_prefix: Option<String>,
-}
-
 fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
     let (mut reader, ipc_section) = if args.config.exists() {
         (
@@ -86,15 +80,7 @@ fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
     } else {
         (RadarReaderSettings::default(), IpcSection::default())
     };
-    let defaults = IpcSettings::default();
-    let ipc = IpcSettings {
-        iceoryx2_config: (args.iceoryx2_config.clone())
-            .or(ipc_section.iceoryx2_config)
-            .unwrap_or(defaults.iceoryx2_config),
-        service_prefix: (args.ipc_prefix.clone())
-            .or(ipc_section.service_prefix)
-            .unwrap_or(defaults.service_prefix),
-    };
+    let ipc = ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref());
     if let Some(source) = args.source {
         reader.source = source;
     }

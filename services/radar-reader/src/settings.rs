@@ -3,11 +3,10 @@
 //! command-line overrides applied by the binary.
 
 use std::net::SocketAddr;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 use serde::Deserialize;
-use thiserror::Error;
 
 /// Which source the reader publishes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
@@ -179,63 +178,10 @@ impl ReconnectSettings {
     }
 }
 
-/// Why `config/dimrad.toml` could not be used.
-#[derive(Debug, Error)]
-pub enum SettingsError {
-    /// The file could not be read.
-    #[error("{}: {error}", path.display())]
-    Read {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        error: std::io::Error,
-    },
-    /// The file or a section is malformed; the message names the key.
-    #[error("{}: [{section}]: {message}", path.display())]
-    Parse {
-        /// The file.
-        path: PathBuf,
-        /// The section.
-        section: String,
-        /// TOML's message.
-        message: String,
-    },
-}
-
-/// Reads the section `section` (a dotted path such as `radar_reader`) of
-/// the TOML file at `path` into `T`; a missing section gives `T`'s defaults.
-/// Other sections are not looked at (they belong to other processes).
-pub fn load_section<T: serde::de::DeserializeOwned + Default>(
-    path: &Path,
-    section: &str,
-) -> Result<T, SettingsError> {
-    let text = std::fs::read_to_string(path).map_err(|error| SettingsError::Read {
-        path: path.to_owned(),
-        error,
-    })?;
-    let parse_error = |message: String| SettingsError::Parse {
-        path: path.to_owned(),
-        section: section.to_owned(),
-        message,
-    };
-    let table: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| parse_error(e.to_string()))?;
-    let mut value = Some(toml::Value::Table(table));
-    for key in section.split('.') {
-        value = value.and_then(|v| v.as_table().and_then(|t| t.get(key)).cloned());
-    }
-    match value {
-        None => Ok(T::default()),
-        Some(value) => value
-            .try_into()
-            .map_err(|e: toml::de::Error| parse_error(e.message().trim().to_owned())),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use dimrad_ipc::settings::load_section;
 
     #[test]
     fn keys_are_read_and_unknown_keys_named() {

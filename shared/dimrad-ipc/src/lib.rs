@@ -11,6 +11,7 @@
 //! - [`Ipc`]: one process's node; [`Ipc::publisher`] and [`Ipc::subscriber`]
 //!   open `{prefix}/{topic}` and its paired event service.
 //! - [`runtime`]: [`runtime::Shutdown`] and [`runtime::Backoff`].
+//! - [`settings`]: a process's section of `config/dimrad.toml`, and `[ipc]`.
 //!
 //! ```no_run
 //! use core::time::Duration;
@@ -32,6 +33,7 @@ mod node;
 pub mod payload;
 pub mod port;
 pub mod runtime;
+pub mod settings;
 pub mod trace;
 
 pub use node::{Ipc, IpcOpenError, IpcSettings, DEFAULT_ICEORYX2_CONFIG, DEFAULT_SERVICE_PREFIX};

@@ -1,0 +1,104 @@
+//! Loading one process's section of `config/dimrad.toml`, and the `[ipc]`
+//! section every process shares.
+//!
+//! ```
+//! use dimrad_ipc::settings::{load_section, IpcSection};
+//!
+//! let dir = std::env::temp_dir().join(format!("dimrad-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir)?;
+//! let path = dir.join("dimrad.toml");
+//! std::fs::write(&path, "[ipc]\nservice_prefix = \"bench\"\n")?;
+//! let ipc: IpcSection = load_section(&path, "ipc")?;
+//! assert_eq!(ipc.resolve(None, None).service_prefix, "bench");
+//! # std::fs::remove_dir_all(&dir)?;
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+use thiserror::Error;
+
+use crate::IpcSettings;
+
+/// Why `config/dimrad.toml` could not be used.
+#[derive(Debug, Error)]
+pub enum SettingsError {
+    /// The file could not be read.
+    #[error("{}: {error}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The file or a section is malformed; the message names the key.
+    #[error("{}: [{section}]: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The section.
+        section: String,
+        /// TOML's message.
+        message: String,
+    },
+}
+
+/// Reads the section `section` (a dotted path such as `radar_reader`) of
+/// the TOML file at `path` into `T`; a missing section gives `T`'s defaults.
+/// Other sections are not looked at (they belong to other processes).
+pub fn load_section<T: serde::de::DeserializeOwned + Default>(
+    path: &Path,
+    section: &str,
+) -> Result<T, SettingsError> {
+    let text = std::fs::read_to_string(path).map_err(|error| SettingsError::Read {
+        path: path.to_owned(),
+        error,
+    })?;
+    let parse_error = |message: String| SettingsError::Parse {
+        path: path.to_owned(),
+        section: section.to_owned(),
+        message,
+    };
+    let table: toml::Table = text
+        .parse()
+        .map_err(|e: toml::de::Error| parse_error(e.to_string()))?;
+    let mut value = Some(toml::Value::Table(table));
+    for key in section.split('.') {
+        value = value.and_then(|v| v.as_table().and_then(|t| t.get(key)).cloned());
+    }
+    match value {
+        None => Ok(T::default()),
+        Some(value) => value
+            .try_into()
+            .map_err(|e: toml::de::Error| parse_error(e.message().trim().to_owned())),
+    }
+}
+
+/// `[ipc]`: where the iceoryx2 configuration is and the service prefix.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IpcSection {
+    /// The iceoryx2 configuration file (default `config/iceoryx2.toml`).
+    pub iceoryx2_config: Option<PathBuf>,
+    /// The service-name prefix (default `dimrad`).
+    pub service_prefix: Option<String>,
+}
+
+impl IpcSection {
+    /// The settings in force: command-line values first, then this
+    /// section's, then the defaults.
+    pub fn resolve(&self, config: Option<&Path>, prefix: Option<&str>) -> IpcSettings {
+        let defaults = IpcSettings::default();
+        IpcSettings {
+            iceoryx2_config: config
+                .map(Path::to_owned)
+                .or_else(|| self.iceoryx2_config.clone())
+                .unwrap_or(defaults.iceoryx2_config),
+            service_prefix: prefix
+                .map(str::to_owned)
+                .or_else(|| self.service_prefix.clone())
+                .unwrap_or(defaults.service_prefix),
+        }
+    }
+}
