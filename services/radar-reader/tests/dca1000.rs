@@ -9,7 +9,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
 use common::{
-    receive, repo_path, shipped_layout, stream_of, subscribe, test_cube, unique_ipc, Reader,
+    receive, shipped_cfg, shipped_layout, start_reader, stream_of, subscribe, test_cube, unique_ipc,
 };
 use dimrad_devices::dca1000::{Dca1000Emulator, Dca1000Options, DEFAULT_PAYLOAD_BYTES};
 use dimrad_ipc::payload::{as_complex, RadarCubeFrame, SourceKind};
@@ -28,13 +28,13 @@ fn frames_arrive_bit_exact_and_a_lost_packet_is_flagged_and_counted() {
     let target = free_loopback_port();
     let ipc = unique_ipc("dca");
     let (_node, mut subscriber) = subscribe::<RadarCubeFrame>(&ipc);
-    let reader = Reader::start(
+    let reader = start_reader(
         &ipc,
         &[
             "--source",
             "dca1000",
             "--radar-cfg",
-            repo_path("config/iwr1642_dimrad.cfg").to_str().unwrap(),
+            &shipped_cfg(),
             "--dca-bind",
             &target.to_string(),
         ],

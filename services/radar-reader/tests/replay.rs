@@ -6,7 +6,7 @@ mod common;
 use std::time::{Duration, Instant};
 
 use common::{
-    receive, repo_path, shipped_layout, stream_of, subscribe, test_cube, unique_ipc, Reader,
+    receive, shipped_cfg, shipped_layout, start_reader, stream_of, subscribe, test_cube, unique_ipc,
 };
 use dimrad_core::tlv::{encode_frame, DetectedPoint, EncodeFrame, SdkVersion};
 use dimrad_ipc::payload::{as_complex, PointCloudFrame, RadarCubeFrame, SourceKind};
@@ -15,11 +15,7 @@ const ORIGIN_NS: u64 = 5_000_000_000;
 
 fn recording() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(
-        repo_path("config/iwr1642_dimrad.cfg"),
-        dir.path().join("radar.cfg"),
-    )
-    .unwrap();
+    std::fs::copy(shipped_cfg(), dir.path().join("radar.cfg")).unwrap();
     dir
 }
 
@@ -33,7 +29,7 @@ fn adc_data_is_replayed_at_the_frame_period_and_a_partial_frame_ignored() {
     let ipc = unique_ipc("replay-adc");
     let (_node, mut subscriber) = subscribe::<RadarCubeFrame>(&ipc);
     let start = Instant::now();
-    let mut reader = Reader::start(
+    let mut reader = start_reader(
         &ipc,
         &[
             "--source",
@@ -97,7 +93,7 @@ fn uart_dat_is_replayed_unpaced_with_frame_number_times() {
     std::fs::write(dir.path().join("uart.dat"), uart).unwrap();
     let ipc = unique_ipc("replay-uart");
     let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
-    let mut reader = Reader::start(
+    let mut reader = start_reader(
         &ipc,
         &[
             "--source",

@@ -8,7 +8,7 @@ mod common;
 use std::path::Path;
 use std::time::Duration;
 
-use common::{receive, repo_path, subscribe, unique_ipc, Reader};
+use common::{receive, shipped_cfg, start_reader, subscribe, unique_ipc};
 use dimrad_core::tlv::{encode_frame, DetectedPoint, EncodeFrame, SdkVersion};
 use dimrad_devices::iwr1642::{FrameBytes, Iwr1642Emulator, Iwr1642Options};
 use dimrad_ipc::payload::{PointCloudFrame, SourceKind};
@@ -59,7 +59,7 @@ fn uart_args<'a>(dir: &'a Path, extra: &[&'a str]) -> Vec<String> {
         "--source",
         "uart",
         "--radar-cfg",
-        repo_path("config/iwr1642_dimrad.cfg").to_str().unwrap(),
+        &shipped_cfg(),
         "--cli-port",
         dir.join("cli").to_str().unwrap(),
         "--data-port",
@@ -72,9 +72,12 @@ fn uart_args<'a>(dir: &'a Path, extra: &[&'a str]) -> Vec<String> {
     args
 }
 
-fn start(ipc: &dimrad_ipc::IpcSettings, args: &[String]) -> Reader {
+fn start(
+    ipc: &dimrad_ipc::IpcSettings,
+    args: &[String],
+) -> dimrad_devices::harness::ServiceProcess {
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    Reader::start(ipc, &args)
+    start_reader(ipc, &args)
 }
 
 #[test]
@@ -116,7 +119,7 @@ fn frames_are_configured_decoded_published_and_garbage_counted() {
     let summary = finished.summary();
     // The whole configuration was sent, in order, then sensorStop on exit.
     let commands = device.commands();
-    let cfg = std::fs::read_to_string(repo_path("config/iwr1642_dimrad.cfg")).unwrap();
+    let cfg = std::fs::read_to_string(shipped_cfg()).unwrap();
     let sent: Vec<&str> = cfg
         .lines()
         .map(str::trim)

@@ -8,12 +8,14 @@
 //!   `Done`, `Error`) and data port (TLV frames paced as 921600 baud would);
 //! - [`wt901::Wt901Emulator`]: a WitMotion WT901 streaming its packets;
 //! - [`dca1000::Dca1000Emulator`]: raw-mode UDP on loopback with optional
-//!   loss and reordering.
+//!   loss and reordering;
+//! - [`harness`]: a service binary run as a test's child process.
 //!
 //! No root is needed: pseudo-terminals and loopback sockets are open to
 //! every user.
 
 pub mod dca1000;
+pub mod harness;
 pub mod iwr1642;
 pub mod pty;
 pub mod wt901;

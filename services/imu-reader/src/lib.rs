@@ -1,0 +1,427 @@
+//! The IMU reader process (`dimrad-imu-reader`): reads the IMU, runs the
+//! inclination filter and gait-phase detector of `dimrad-dimensioning` on
+//! every sample, and publishes [`dimrad_ipc::payload::ImuSample`]s at the
+//! IMU rate (docs/sensors.md).
+//!
+//! Sources: `serial` (a WitMotion WT901, [`dimrad_core::wt901`]; a device
+//! that disappears is reopened with backoff), `csv` (a recording's
+//! `imu.csv`, paced at its own times or as fast as possible).
+
+use std::io::{ErrorKind, Read};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use alloc_counter::allocations_on_this_thread;
+use dimrad_core::imu::ImuSample as CoreSample;
+use dimrad_core::wt901::{Wt901Decoder, Wt901Mount};
+use dimrad_dimensioning::inclination::{GaitPhase, ImuFilterConfig, InclinationFilter};
+use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GAIT_SWING};
+use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
+use dimrad_ipc::runtime::{Backoff, Shutdown};
+use dimrad_ipc::trace::{monotonic_ns, Stage};
+use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
+use serde::{Deserialize, Serialize};
+use serialport::TTYPort;
+use thiserror::Error;
+
+/// The iceoryx2 node name of the reader.
+pub const NODE_NAME: &str = "dimrad-imu-reader";
+/// Samples published before the steady state begins.
+pub const WARMUP_SAMPLES: u64 = 2;
+/// How long one wait for the device may block (bounds shutdown latency).
+const POLL_INTERVAL: Duration = Duration::from_millis(20);
+
+/// Which source the reader publishes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum ImuSourceChoice {
+    /// A WitMotion WT901 on a serial port.
+    Serial,
+    /// A recording's `imu.csv`.
+    Csv,
+}
+
+/// How the WT901 sits on the plate ([`Wt901Mount`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum MountChoice {
+    /// Module X forward, Z up.
+    XForwardZUp,
+    /// Module X forward, Z down (upside down).
+    XForwardZDown,
+}
+
+/// `[imu_reader]` of `config/dimrad.toml`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ImuReaderSettings {
+    /// The source.
+    pub source: ImuSourceChoice,
+    /// The WT901's serial port.
+    pub port: PathBuf,
+    /// Its baud rate.
+    pub baud: u32,
+    /// How the module is mounted.
+    pub mount: MountChoice,
+    /// Serial silence after which the device counts as lost, ms.
+    pub data_timeout_ms: u64,
+    /// The `imu.csv` to replay.
+    pub csv: PathBuf,
+    /// Pace the csv at its sample times (false: as fast as possible).
+    pub pace: bool,
+    /// First delay after a device loss, ms.
+    pub initial_backoff_ms: u64,
+    /// Longest delay between attempts, ms.
+    pub max_backoff_ms: u64,
+    /// The inclination filter and gait-phase detector.
+    pub filter: ImuFilterConfig,
+}
+
+impl Default for ImuReaderSettings {
+    fn default() -> Self {
+        Self {
+            source: ImuSourceChoice::Serial,
+            port: PathBuf::from("/dev/ttyUSB0"),
+            baud: 115_200,
+            mount: MountChoice::XForwardZUp,
+            data_timeout_ms: 1000,
+            csv: PathBuf::new(),
+            pace: true,
+            initial_backoff_ms: 100,
+            max_backoff_ms: 2000,
+            filter: ImuFilterConfig::default(),
+        }
+    }
+}
+
+/// Why the reader stopped with an error.
+#[derive(Debug, Error)]
+pub enum ImuReaderError {
+    /// The iceoryx2 node could not be created.
+    #[error(transparent)]
+    Ipc(#[from] IpcOpenError),
+    /// The IMU service could not be opened.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// The csv replay was asked for without a file.
+    #[error("source csv needs a file ([imu_reader] csv or --csv)")]
+    NoCsv,
+    /// The csv could not be opened.
+    #[error("{}: {error}", path.display())]
+    OpenCsv {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The csv is malformed (the message names file and line).
+    #[error(transparent)]
+    Csv(#[from] dimrad_recording::RecordingError),
+}
+
+/// Counters of one run, printed as one JSON line when the reader stops.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct ImuRunSummary {
+    /// Samples published.
+    pub samples_published: u64,
+    /// Samples that could not be published.
+    pub publish_errors: u64,
+    /// Device reconnections.
+    pub reconnects: u64,
+    /// Bytes read from the serial port.
+    pub bytes_in: u64,
+    /// Bytes skipped while resynchronising.
+    pub skipped_bytes: u64,
+    /// Packets with a wrong checksum.
+    pub checksum_errors: u64,
+    /// Allocations on the per-sample path after warm-up, iceoryx2's loan
+    /// allocation excluded (counted apart).
+    pub steady_state_allocations: u64,
+    /// iceoryx2 0.10's per-loan allocations in the same span.
+    pub iceoryx2_loan_allocations: u64,
+}
+
+/// Everything [`run`] needs besides the settings.
+#[derive(Debug)]
+pub struct ImuRunOptions {
+    /// iceoryx2 configuration and service prefix.
+    pub ipc: IpcSettings,
+    /// Raised by SIGINT/SIGTERM.
+    pub shutdown: Shutdown,
+    /// Stop after this many samples (0: until shut down or the csv ends).
+    pub max_samples: u64,
+    /// Sensor-clock time (ns) of a csv's t = 0; `None`: now.
+    pub clock_origin_ns: Option<u64>,
+}
+
+/// The per-sample path: filter, fill the payload in place, publish.
+struct SamplePath {
+    publisher: FramePublisher<ImuSample>,
+    filter: InclinationFilter,
+    summary: ImuRunSummary,
+    allocations_at: u64,
+    published_at: u64,
+}
+
+impl SamplePath {
+    fn begin(&mut self) {
+        self.allocations_at = allocations_on_this_thread();
+        self.published_at = self.summary.samples_published;
+    }
+
+    fn end(&mut self) {
+        if self.published_at < WARMUP_SAMPLES {
+            return;
+        }
+        let allocations = allocations_on_this_thread() - self.allocations_at;
+        let loans = ((self.summary.samples_published - self.published_at)
+            * ICEORYX2_ALLOCATIONS_PER_LOAN)
+            .min(allocations);
+        self.summary.iceoryx2_loan_allocations += loans;
+        self.summary.steady_state_allocations += allocations - loans;
+    }
+
+    /// Publishes one sample taken at `t_ns` on the sensor clock (`t_s` on
+    /// the filter's clock).
+    fn publish(
+        &mut self,
+        sample: &CoreSample,
+        angle_rad: [f32; 3],
+        t_ns: u64,
+        source: SourceKind,
+        stats: ImuStreamStats,
+    ) {
+        let acquired_ns = monotonic_ns();
+        let estimate = self.filter.update(sample);
+        let index = self.summary.samples_published;
+        let result = self.publisher.publish(|out| {
+            out.header.source = source as u32;
+            out.header.frame_index = index;
+            out.header.t_ns = t_ns;
+            out.header
+                .trace
+                .stamp(Stage::AcquisitionComplete, acquired_ns);
+            out.accel_mps2 = sample.accel_mps2;
+            out.gyro_radps = sample.gyro_radps;
+            out.angle_rad = angle_rad;
+            out.gamma_rad = estimate.gamma_rad;
+            out.gamma_rate_radps = estimate.rate_radps;
+            out.gait_phase = match estimate.phase {
+                GaitPhase::Stance => GAIT_STANCE,
+                GaitPhase::Swing => GAIT_SWING,
+            };
+            out.stats = stats;
+        });
+        match result {
+            Ok(_) => self.summary.samples_published += 1,
+            Err(PublishError::Notify(error)) => {
+                self.summary.samples_published += 1;
+                tracing::warn!("sample sent, but the wake-up event failed: {error:?}");
+            }
+            Err(error) => {
+                self.summary.publish_errors += 1;
+                tracing::error!("sample dropped: {error}");
+            }
+        }
+    }
+}
+
+fn should_stop(options: &ImuRunOptions, path: &SamplePath) -> bool {
+    options.shutdown.is_requested()
+        || (options.max_samples > 0 && path.summary.samples_published >= options.max_samples)
+}
+
+/// Runs the reader until shutdown, the sample limit, or the end of a csv.
+pub fn run(
+    settings: &ImuReaderSettings,
+    options: &ImuRunOptions,
+) -> Result<ImuRunSummary, ImuReaderError> {
+    let ipc = Ipc::open(&options.ipc, NODE_NAME)?;
+    let mut path = SamplePath {
+        publisher: ipc.publisher::<ImuSample>(Stage::ReaderPublish)?,
+        filter: InclinationFilter::new(settings.filter),
+        summary: ImuRunSummary::default(),
+        allocations_at: 0,
+        published_at: 0,
+    };
+    match settings.source {
+        ImuSourceChoice::Serial => run_serial(settings, options, &mut path),
+        ImuSourceChoice::Csv => run_csv(settings, options, &mut path)?,
+    }
+    Ok(path.summary)
+}
+
+fn run_serial(settings: &ImuReaderSettings, options: &ImuRunOptions, path: &mut SamplePath) {
+    let mount = match settings.mount {
+        MountChoice::XForwardZUp => Wt901Mount::XForwardZUp,
+        MountChoice::XForwardZDown => Wt901Mount::XForwardZDown,
+    };
+    let mut decoder = Wt901Decoder::new(mount);
+    let mut backoff = Backoff::new(
+        Duration::from_millis(settings.initial_backoff_ms),
+        Duration::from_millis(settings.max_backoff_ms),
+    );
+    let origin_ns = monotonic_ns();
+    let mut opened_before = false;
+    let mut buf = [0u8; 1024];
+    while !should_stop(options, path) {
+        let mut port = match serialport::new(settings.port.to_string_lossy(), settings.baud)
+            .timeout(POLL_INTERVAL)
+            .open_native()
+        {
+            Ok(port) => port,
+            Err(error) => {
+                let delay = backoff.next_delay();
+                tracing::warn!(
+                    "IMU {} not reachable ({error}); retrying in {delay:?}",
+                    settings.port.display()
+                );
+                if !options.shutdown.sleep(delay) {
+                    return;
+                }
+                continue;
+            }
+        };
+        if opened_before {
+            path.summary.reconnects += 1;
+        }
+        opened_before = true;
+        backoff.reset();
+        decoder.reset();
+        tracing::info!("reading the WT901 on {}", settings.port.display());
+        let mut last_data = Instant::now();
+        let lost = loop {
+            if should_stop(options, path) {
+                break None;
+            }
+            path.begin();
+            match wait_readable(&port, POLL_INTERVAL) {
+                Ok(true) => {}
+                Ok(false) => {
+                    path.end();
+                    if last_data.elapsed() > Duration::from_millis(settings.data_timeout_ms) {
+                        break Some(std::io::Error::from(ErrorKind::TimedOut));
+                    }
+                    continue;
+                }
+                Err(error) => break Some(error),
+            }
+            let read = match port.read(&mut buf) {
+                Ok(0) => break Some(ErrorKind::UnexpectedEof.into()),
+                Ok(n) => n,
+                Err(error)
+                    if matches!(error.kind(), ErrorKind::TimedOut | ErrorKind::Interrupted) =>
+                {
+                    path.end();
+                    continue;
+                }
+                Err(error) => break Some(error),
+            };
+            last_data = Instant::now();
+            let stats = decoder.stats();
+            let reconnects = path.summary.reconnects;
+            decoder.push(&buf[..read], |reading| {
+                let t_ns = monotonic_ns();
+                let sample = CoreSample {
+                    t_s: (t_ns - origin_ns) as f64 * 1e-9,
+                    accel_mps2: reading.accel_mps2,
+                    gyro_radps: reading.gyro_radps,
+                };
+                let stats = ImuStreamStats {
+                    bytes_in: stats.bytes_in,
+                    skipped_bytes: stats.skipped_bytes,
+                    checksum_errors: stats.checksum_errors,
+                    reconnects,
+                };
+                path.publish(&sample, reading.angle_rad, t_ns, SourceKind::Device, stats);
+            });
+            let stats = decoder.stats();
+            path.summary.bytes_in = stats.bytes_in;
+            path.summary.skipped_bytes = stats.skipped_bytes;
+            path.summary.checksum_errors = stats.checksum_errors;
+            path.end();
+        };
+        let Some(error) = lost else { return };
+        let delay = backoff.next_delay();
+        tracing::error!(
+            "IMU {} lost ({error}); reopening in {delay:?}",
+            settings.port.display()
+        );
+        drop(port);
+        if !options.shutdown.sleep(delay) {
+            return;
+        }
+    }
+}
+
+/// Waits until `port` has bytes (true) or `timeout` passes (false); a
+/// hang-up is an error. Allocation-free (serialport's own timeout error
+/// allocates).
+fn wait_readable(port: &TTYPort, timeout: Duration) -> std::io::Result<bool> {
+    use std::os::fd::AsRawFd;
+    let mut fd = libc::pollfd {
+        fd: port.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let millis = libc::c_int::try_from(timeout.as_millis()).unwrap_or(libc::c_int::MAX);
+    // SAFETY: one valid pollfd for the duration of the call.
+    let ready = unsafe { libc::poll(&mut fd, 1, millis) };
+    if ready < 0 {
+        let error = std::io::Error::last_os_error();
+        return if error.kind() == ErrorKind::Interrupted {
+            Ok(false)
+        } else {
+            Err(error)
+        };
+    }
+    if fd.revents & libc::POLLIN != 0 {
+        return Ok(true);
+    }
+    if fd.revents & (libc::POLLHUP | libc::POLLERR | libc::POLLNVAL) != 0 {
+        return Err(ErrorKind::BrokenPipe.into());
+    }
+    Ok(false)
+}
+
+fn run_csv(
+    settings: &ImuReaderSettings,
+    options: &ImuRunOptions,
+    path: &mut SamplePath,
+) -> Result<(), ImuReaderError> {
+    if settings.csv.as_os_str().is_empty() {
+        return Err(ImuReaderError::NoCsv);
+    }
+    let file = std::fs::File::open(&settings.csv).map_err(|error| ImuReaderError::OpenCsv {
+        path: settings.csv.clone(),
+        error,
+    })?;
+    let name = settings.csv.display().to_string();
+    let samples = dimrad_recording::imu_csv::read_imu_csv(std::io::BufReader::new(file), &name);
+    let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
+    let start = Instant::now();
+    for sample in samples {
+        if should_stop(options, path) {
+            break;
+        }
+        let sample = sample?;
+        if settings.pace {
+            let due = start + Duration::from_secs_f64(sample.t_s.max(0.0));
+            let now = Instant::now();
+            if now < due && !options.shutdown.sleep(due - now) {
+                break;
+            }
+        }
+        path.begin();
+        let t_ns = origin_ns + (sample.t_s.max(0.0) * 1e9).round() as u64;
+        path.publish(
+            &sample,
+            [f32::NAN; 3],
+            t_ns,
+            SourceKind::Replay,
+            ImuStreamStats::default(),
+        );
+        path.end();
+    }
+    Ok(())
+}

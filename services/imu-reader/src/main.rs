@@ -1,0 +1,120 @@
+//! `dimrad-imu-reader`: publishes IMU samples with γ and the gait phase
+//! over iceoryx2. Settings come from `[imu_reader]` of `config/dimrad.toml`,
+//! overridden by the options below; on exit it prints its counters as one
+//! JSON line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use alloc_counter::CountingAllocator;
+use anyhow::Context;
+use clap::Parser;
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::settings::{load_section, IpcSection};
+use imu_reader::{run, ImuReaderSettings, ImuRunOptions, ImuSourceChoice, MountChoice};
+
+// Counts allocations so that the reader can prove its steady state
+// allocates nothing (ImuRunSummary::steady_state_allocations).
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+/// DimRad's IMU reader.
+#[derive(Debug, Parser)]
+#[command(name = "dimrad-imu-reader", version)]
+struct Args {
+    /// The DimRad settings file ([imu_reader] and [ipc] sections).
+    #[arg(long, default_value = "config/dimrad.toml")]
+    config: PathBuf,
+    /// The source (overrides [imu_reader] source).
+    #[arg(long, value_enum)]
+    source: Option<ImuSourceChoice>,
+    /// The WT901's serial port (overrides port).
+    #[arg(long)]
+    port: Option<PathBuf>,
+    /// Its baud rate (overrides baud).
+    #[arg(long)]
+    baud: Option<u32>,
+    /// How the module is mounted (overrides mount).
+    #[arg(long, value_enum)]
+    mount: Option<MountChoice>,
+    /// Serial silence in ms that counts as device loss (overrides data_timeout_ms).
+    #[arg(long)]
+    data_timeout_ms: Option<u64>,
+    /// The imu.csv to replay (overrides csv).
+    #[arg(long)]
+    csv: Option<PathBuf>,
+    /// Replay as fast as possible.
+    #[arg(long)]
+    no_pace: bool,
+    /// Stop after this many samples.
+    #[arg(long, default_value_t = 0)]
+    samples: u64,
+    /// Sensor-clock time in ns of the csv's t = 0 (default: now).
+    #[arg(long)]
+    clock_origin_ns: Option<u64>,
+    /// Service-name prefix (overrides [ipc] service_prefix).
+    #[arg(long)]
+    ipc_prefix: Option<String>,
+    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
+    #[arg(long)]
+    iceoryx2_config: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            tracing::error!("{error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn real_main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let (mut settings, ipc_section) = if args.config.exists() {
+        (
+            load_section::<ImuReaderSettings>(&args.config, "imu_reader")?,
+            load_section::<IpcSection>(&args.config, "ipc")?,
+        )
+    } else {
+        (ImuReaderSettings::default(), IpcSection::default())
+    };
+    if let Some(source) = args.source {
+        settings.source = source;
+    }
+    if let Some(port) = &args.port {
+        settings.port = port.clone();
+    }
+    if let Some(baud) = args.baud {
+        settings.baud = baud;
+    }
+    if let Some(mount) = args.mount {
+        settings.mount = mount;
+    }
+    if let Some(ms) = args.data_timeout_ms {
+        settings.data_timeout_ms = ms;
+    }
+    if let Some(csv) = &args.csv {
+        settings.csv = csv.clone();
+    }
+    if args.no_pace {
+        settings.pace = false;
+    }
+    let options = ImuRunOptions {
+        ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
+        shutdown: Shutdown::install()?,
+        max_samples: args.samples,
+        clock_origin_ns: args.clock_origin_ns,
+    };
+    let summary = run(&settings, &options).context("IMU reader stopped")?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}

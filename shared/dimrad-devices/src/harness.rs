@@ -1,0 +1,159 @@
+//! Running a DimRad service process in a test: start the real binary with
+//! a unique iceoryx2 prefix, subscribe through dimrad-ipc, stop it with
+//! SIGTERM, and never leave it behind (killed on drop).
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use dimrad_ipc::payload::Payload;
+use dimrad_ipc::port::FrameSubscriber;
+use dimrad_ipc::{Ipc, IpcSettings};
+
+/// A path in the repository.
+pub fn repo_path(relative: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join(relative)
+}
+
+/// IPC settings with a prefix no other test or run uses.
+pub fn unique_ipc(test: &str) -> IpcSettings {
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    IpcSettings {
+        iceoryx2_config: repo_path("config/iceoryx2.toml"),
+        service_prefix: format!(
+            "t-{test}-{}-{}",
+            std::process::id(),
+            NEXT.fetch_add(1, Ordering::Relaxed)
+        ),
+    }
+}
+
+/// A service process; killed on drop if the test did not stop it.
+#[derive(Debug)]
+pub struct ServiceProcess {
+    child: Option<Child>,
+}
+
+impl ServiceProcess {
+    /// Starts the binary `exe` with `args`, the test's IPC settings and no
+    /// settings file.
+    pub fn start(exe: &str, ipc: &IpcSettings, args: &[&str]) -> Self {
+        let child = Command::new(exe)
+            .arg("--config")
+            .arg("/nonexistent/dimrad.toml")
+            .arg("--iceoryx2-config")
+            .arg(&ipc.iceoryx2_config)
+            .arg("--ipc-prefix")
+            .arg(&ipc.service_prefix)
+            .args(args)
+            .env("RUST_LOG", "info")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starting the service");
+        Self { child: Some(child) }
+    }
+
+    /// Waits up to `timeout` for the process to exit by itself.
+    pub fn wait_exit(&mut self, timeout: Duration) -> Finished {
+        let deadline = Instant::now() + timeout;
+        let child = self.child.as_mut().expect("running");
+        loop {
+            if child.try_wait().expect("waiting").is_some() {
+                let output = self
+                    .child
+                    .take()
+                    .expect("running")
+                    .wait_with_output()
+                    .expect("output");
+                return Finished {
+                    code: output.status.code(),
+                    stdout: String::from_utf8_lossy(&output.stdout).into_owned(),
+                    stderr: String::from_utf8_lossy(&output.stderr).into_owned(),
+                };
+            }
+            assert!(
+                Instant::now() < deadline,
+                "the service did not exit within {timeout:?}"
+            );
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
+    /// Sends SIGTERM and waits for a clean exit.
+    pub fn terminate(mut self) -> Finished {
+        let pid = self.child.as_ref().expect("running").id() as libc::pid_t;
+        // SAFETY: kill(2) on our own child's pid; no memory is involved.
+        unsafe { libc::kill(pid, libc::SIGTERM) };
+        self.wait_exit(Duration::from_secs(5))
+    }
+
+    /// Whether the process is still running.
+    pub fn is_running(&mut self) -> bool {
+        self.child
+            .as_mut()
+            .is_some_and(|child| child.try_wait().expect("waiting").is_none())
+    }
+}
+
+impl Drop for ServiceProcess {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// How the reader ended.
+#[derive(Debug)]
+pub struct Finished {
+    /// Exit code.
+    pub code: Option<i32>,
+    /// Standard output (the summary line).
+    pub stdout: String,
+    /// Standard error (the log).
+    pub stderr: String,
+}
+
+impl Finished {
+    /// The summary line as JSON.
+    pub fn summary(&self) -> serde_json::Value {
+        let line = self
+            .stdout
+            .lines()
+            .last()
+            .unwrap_or_else(|| panic!("no summary line; stderr:\n{}", self.stderr));
+        serde_json::from_str(line).unwrap_or_else(|e| panic!("summary is not JSON ({e}): {line}"))
+    }
+}
+
+/// Receives until `count` frames arrived or `timeout` passed; hands each
+/// frame to `check`.
+pub fn receive<T: Payload>(
+    subscriber: &mut FrameSubscriber<T>,
+    count: usize,
+    timeout: Duration,
+    mut check: impl FnMut(&T),
+) -> usize {
+    let deadline = Instant::now() + timeout;
+    let mut received = 0;
+    while received < count && Instant::now() < deadline {
+        let _ = subscriber.wait(Duration::from_millis(50)).expect("waiting");
+        while let Some(frame) = subscriber.receive().expect("receiving") {
+            check(&frame);
+            received += 1;
+        }
+    }
+    received
+}
+
+/// The test's own node.
+pub fn subscribe<T: Payload>(ipc: &IpcSettings) -> (Ipc, FrameSubscriber<T>) {
+    let node = Ipc::open(ipc, "reader-test").expect("test node");
+    let subscriber = node.subscriber::<T>().expect("subscriber");
+    (node, subscriber)
+}
