@@ -425,3 +425,20 @@ fn run_csv(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shipped_file_states_the_defaults() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/dimrad.toml");
+        let shipped: ImuReaderSettings =
+            dimrad_ipc::settings::load_section(&path, "imu_reader").unwrap();
+        assert_eq!(shipped, ImuReaderSettings::default());
+        let ipc: dimrad_ipc::settings::IpcSection =
+            dimrad_ipc::settings::load_section(&path, "ipc").unwrap();
+        assert_eq!(ipc.resolve(None, None), IpcSettings::default());
+    }
+}

@@ -204,4 +204,12 @@ mod tests {
         );
         assert!(error.to_string().contains("[radar_reader]"), "{error}");
     }
+
+    #[test]
+    fn the_shipped_file_states_the_defaults() {
+        let path =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/dimrad.toml");
+        let shipped: RadarReaderSettings = load_section(&path, "radar_reader").unwrap();
+        assert_eq!(shipped, RadarReaderSettings::default());
+    }
 }
