@@ -27,6 +27,7 @@ use crate::{
 struct Pacer {
     start: Instant,
     pace: bool,
+    linger: Duration,
 }
 
 impl Pacer {
@@ -73,6 +74,7 @@ pub(crate) fn run(
     let pacer = Pacer {
         start: Instant::now(),
         pace: settings.replay.pace,
+        linger: Duration::from_millis(settings.replay.linger_ms),
     };
     if use_adc {
         replay_adc(
@@ -150,6 +152,7 @@ fn replay_adc(
         index += 1;
         meter.end(summary);
     }
+    linger(pacer, options);
     Ok(())
 }
 
@@ -237,5 +240,13 @@ fn replay_uart(
     }
     let end = decoder.finish();
     summary.uart_skipped_bytes = end.skipped_bytes;
+    linger(pacer, options);
     Ok(())
+}
+
+/// Keeps the publisher (and so the frames still queued for subscribers)
+/// alive for a while after the last frame: iceoryx2 drops a departed
+/// publisher's unread samples, which an unpaced replay would otherwise lose.
+fn linger(pacer: &Pacer, options: &RunOptions) {
+    let _ = options.shutdown.sleep(pacer.linger);
 }

@@ -137,6 +137,9 @@ pub struct ReplaySettings {
     pub file: ReplayFile,
     /// Pace frames at the frame period (false: as fast as possible).
     pub pace: bool,
+    /// How long the reader keeps its services open after the last frame,
+    /// so that subscribers can take the frames still queued, ms.
+    pub linger_ms: u64,
 }
 
 impl Default for ReplaySettings {
@@ -145,6 +148,7 @@ impl Default for ReplaySettings {
             recording: PathBuf::new(),
             file: ReplayFile::Auto,
             pace: true,
+            linger_ms: 1000,
         }
     }
 }
