@@ -22,10 +22,15 @@ fn the_shipped_section_lists_every_key() {
     // them: one `key = value` line per field of DspConfig and CfarConfig.
     let empty: File = toml::from_str("[dsp]\n").unwrap();
     assert_eq!(empty.dsp, DspConfig::default());
-    let keys = SHIPPED
-        .lines()
-        .filter(|line| !line.starts_with('#') && line.contains(" = "))
-        .count();
+    let mut in_dsp = false;
+    let mut keys = 0;
+    for line in SHIPPED.lines() {
+        if line.starts_with('[') {
+            in_dsp = line == "[dsp]" || line.starts_with("[dsp.");
+        } else if in_dsp && !line.starts_with('#') && line.contains(" = ") {
+            keys += 1;
+        }
+    }
     assert_eq!(keys, 9 + 5, "9 [dsp] keys and 5 [dsp.range_cfar] keys");
 }
 
