@@ -4,6 +4,9 @@
 //! runtime pieces every service process shares (shutdown on SIGINT/SIGTERM,
 //! reconnect backoff).
 //!
+//! - [`events`]: the running system's outputs: stair events, targets,
+//!   deadline misses and reports.
+//! - [`housekeeping`]: dead-node cleanup and the services a run left.
 //! - [`payload`]: `#[repr(C)]` frame types with compile-time capacities and
 //!   layout versions; [`payload::check_cube_capacity`] checks a profile at
 //!   start-up.
@@ -29,6 +32,8 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod events;
+pub mod housekeeping;
 mod node;
 pub mod payload;
 pub mod port;

@@ -143,9 +143,15 @@ impl Ipc {
     pub fn subscriber<T: Payload>(&self) -> Result<FrameSubscriber<T>, PortError> {
         FrameSubscriber::create(&self.node, &self.service_name::<T>())
     }
+
+    /// How many subscribers `T`'s service has now (opening or creating it):
+    /// lets a supervisor start a producer only once its consumer listens.
+    pub fn subscriber_count<T: Payload>(&self) -> Result<usize, PortError> {
+        crate::port::subscriber_count::<T>(&self.node, &self.service_name::<T>())
+    }
 }
 
-fn load_config(path: &Path) -> Result<Config, IpcOpenError> {
+pub(crate) fn load_config(path: &Path) -> Result<Config, IpcOpenError> {
     let bad_path = || IpcOpenError::BadConfigPath {
         path: path.to_owned(),
     };

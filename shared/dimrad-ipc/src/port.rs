@@ -6,6 +6,7 @@
 //! [`FRAME_PUBLISHED`] after each send, so a consumer can sleep in a listener
 //! or a WaitSet (iceoryx2 WaitSets multiplex listeners, not subscribers).
 
+use core::cell::Cell;
 use core::marker::PhantomData;
 use core::time::Duration;
 
@@ -271,6 +272,15 @@ fn classify_open_error<T: Payload>(
     }
 }
 
+/// The number of subscribers of `service` now.
+pub(crate) fn subscriber_count<T: Payload>(
+    node: &Node<ipc::Service>,
+    service: &str,
+) -> Result<usize, PortError> {
+    let (pubsub, _event) = open_services::<T>(node, service)?;
+    Ok(pubsub.dynamic_config().number_of_subscribers())
+}
+
 /// Publishes frames of `T`, written in place into loaned shared memory.
 ///
 /// ```no_run
@@ -398,8 +408,8 @@ pub struct FrameSubscriber<T: Payload> {
     subscriber: Subscriber<ipc::Service, T, ()>,
     listener: Listener<ipc::Service>,
     _services: (PubSubFactory<T>, EventFactory),
-    next_sequence: Option<u64>,
-    lost: u64,
+    next_sequence: Cell<Option<u64>>,
+    lost: Cell<u64>,
     _payload: PhantomData<T>,
 }
 
@@ -425,14 +435,15 @@ impl<T: Payload> FrameSubscriber<T> {
             subscriber,
             listener,
             _services: (pubsub, event),
-            next_sequence: None,
-            lost: 0,
+            next_sequence: Cell::new(None),
+            lost: Cell::new(0),
             _payload: PhantomData,
         })
     }
 
-    /// The next queued frame, if any. Allocation-free.
-    pub fn receive(&mut self) -> Result<Option<Received<T>>, ReceiveFrameError> {
+    /// The next queued frame, if any. Allocation-free. Takes `&self`, so
+    /// that the listener can stay attached to a WaitSet meanwhile.
+    pub fn receive(&self) -> Result<Option<Received<T>>, ReceiveFrameError> {
         let Some(sample) = self
             .subscriber
             .receive()
@@ -448,11 +459,12 @@ impl<T: Payload> FrameSubscriber<T> {
                 found: header.layout_version,
             });
         }
-        if let Some(expected) = self.next_sequence {
+        if let Some(expected) = self.next_sequence.get() {
             // A restarted publisher counts from 0 again: not a loss.
-            self.lost += header.sequence.saturating_sub(expected);
+            self.lost
+                .set(self.lost.get() + header.sequence.saturating_sub(expected));
         }
-        self.next_sequence = Some(header.sequence + 1);
+        self.next_sequence.set(Some(header.sequence + 1));
         Ok(Some(Received {
             sample,
             received_ns,
@@ -469,9 +481,19 @@ impl<T: Payload> FrameSubscriber<T> {
         Ok(events > 0)
     }
 
+    /// Takes the pending wake-ups without waiting: call it after a
+    /// caller's WaitSet woke on [`FrameSubscriber::listener`], so that the
+    /// WaitSet does not wake again for the same events. Allocation-free.
+    pub fn clear_wakeups(&self) -> Result<(), ReceiveFrameError> {
+        self.listener
+            .try_wait(|_| {})
+            .map(|_| ())
+            .map_err(ReceiveFrameError::Wait)
+    }
+
     /// Frames this subscriber never saw (sequence gaps: its buffer overflowed).
     pub fn frames_lost(&self) -> u64 {
-        self.lost
+        self.lost.get()
     }
 
     /// The listener to attach to a caller's WaitSet.

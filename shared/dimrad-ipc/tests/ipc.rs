@@ -34,7 +34,7 @@ fn settings() -> IpcSettings {
 #[test]
 fn a_point_cloud_arrives_intact_and_wakes_the_subscriber() {
     let ipc = Ipc::open(&settings(), "ipc-test").unwrap();
-    let mut subscriber = ipc.subscriber::<PointCloudFrame>().unwrap();
+    let subscriber = ipc.subscriber::<PointCloudFrame>().unwrap();
     let mut publisher = ipc
         .publisher::<PointCloudFrame>(Stage::ReaderPublish)
         .unwrap();
@@ -73,7 +73,7 @@ fn a_point_cloud_arrives_intact_and_wakes_the_subscriber() {
 #[test]
 fn a_slow_subscriber_loses_the_oldest_frames_and_counts_them() {
     let ipc = Ipc::open(&settings(), "ipc-test").unwrap();
-    let mut subscriber = ipc.subscriber::<RadarCubeFrame>().unwrap();
+    let subscriber = ipc.subscriber::<RadarCubeFrame>().unwrap();
     let mut publisher = ipc
         .publisher::<RadarCubeFrame>(Stage::ReaderPublish)
         .unwrap();
@@ -98,11 +98,11 @@ fn a_slow_subscriber_loses_the_oldest_frames_and_counts_them() {
 #[test]
 fn publishing_allocates_only_iceoryx2s_loan_and_receiving_nothing() {
     let ipc = Ipc::open(&settings(), "ipc-test").unwrap();
-    let mut subscriber = ipc.subscriber::<RadarCubeFrame>().unwrap();
+    let subscriber = ipc.subscriber::<RadarCubeFrame>().unwrap();
     let mut publisher = ipc
         .publisher::<RadarCubeFrame>(Stage::ReaderPublish)
         .unwrap();
-    let mut imu_subscriber = ipc.subscriber::<ImuSample>().unwrap();
+    let imu_subscriber = ipc.subscriber::<ImuSample>().unwrap();
     let mut imu = ipc.publisher::<ImuSample>(Stage::ReaderPublish).unwrap();
     let mut cycle = |index: u64| {
         publisher

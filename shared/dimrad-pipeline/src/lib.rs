@@ -8,6 +8,7 @@
 //! samples taken up to its acquisition time), so offline results are the
 //! live system's results.
 
+pub mod clock;
 mod config;
 mod frame;
 pub mod replay;

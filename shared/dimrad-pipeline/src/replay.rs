@@ -1,6 +1,7 @@
 //! A recording replayed through the per-frame chain, frame by frame, with
 //! the live system's rule for the IMU: a frame acquired at t sees exactly
-//! the IMU samples with t_s ≤ t.
+//! the IMU samples with t_s ≤ t. Times go through [`crate::clock`], as
+//! they do in the running system.
 //!
 //! Raw ADC (`adc_data.bin`) goes through the DSP chain; a UART capture
 //! (`uart.dat`) brings the chip's own point cloud. Frame times follow
@@ -21,6 +22,7 @@ use dimrad_dimensioning::pipeline::Mount;
 use dimrad_recording::imu_csv::{read_imu_csv, ImuCsvReader};
 use dimrad_recording::{Recording, RecordingError};
 
+use crate::clock::quantize_s;
 use crate::config::PipelineConfig;
 use crate::frame::{FramePipeline, FrameResult, PipelineBuildError};
 
@@ -197,8 +199,9 @@ pub fn replay(
                         source,
                     })?
             {
-                imu.feed_until(info.t_s, pipeline, &mut summary);
-                let result = pipeline.process_cube(&cube, info.t_s);
+                let t_s = quantize_s(info.t_s);
+                imu.feed_until(t_s, pipeline, &mut summary);
+                let result = pipeline.process_cube(&cube, t_s);
                 account(
                     &mut summary,
                     &ReplayFrame {
@@ -232,7 +235,7 @@ pub fn replay(
                     let number = frame.header.frame_number;
                     let first = *first_frame_number.get_or_insert(number);
                     let index = u64::from(number.wrapping_sub(first));
-                    let t_s = index as f64 * frame_period_s;
+                    let t_s = quantize_s(index as f64 * frame_period_s);
                     imu.feed_until(t_s, pipeline, &mut summary);
                     let result = pipeline.process_points(frame, t_s);
                     account(
@@ -297,7 +300,10 @@ impl ImuFeed {
             let next = match self.pending.take() {
                 Some(sample) => sample,
                 None => match self.reader.as_mut().and_then(Iterator::next) {
-                    Some(Ok(sample)) => sample,
+                    Some(Ok(sample)) => ImuSample {
+                        t_s: quantize_s(sample.t_s),
+                        ..sample
+                    },
                     Some(Err(error)) => {
                         self.problem = Some(error.to_string());
                         self.reader = None;

@@ -1,0 +1,63 @@
+//! The IMU samples that arrived before the radar frame they belong to.
+//!
+//! The rule of `dimrad_pipeline::replay`: a frame acquired at t sees exactly
+//! the IMU samples with t_s ≤ t. Live, a sample taken after the frame may
+//! arrive before it; such samples wait here (preallocated, never grown)
+//! until the frame has been processed.
+
+use std::collections::VecDeque;
+
+use dimrad_core::imu::ImuSample;
+use dimrad_pipeline::FramePipeline;
+
+/// A bounded queue of IMU samples in time order.
+#[derive(Debug)]
+pub(crate) struct ImuQueue {
+    samples: VecDeque<ImuSample>,
+    /// Samples handed to the chain before their frame because the queue
+    /// was full (the radar stalled).
+    fed_early: u64,
+}
+
+impl ImuQueue {
+    /// A queue for `capacity` samples, reserved now.
+    pub(crate) fn new(capacity: usize) -> Self {
+        Self {
+            samples: VecDeque::with_capacity(capacity),
+            fed_early: 0,
+        }
+    }
+
+    /// Queues `sample`; when full, the oldest goes to the chain first.
+    pub(crate) fn push(&mut self, sample: ImuSample, pipeline: &mut FramePipeline) {
+        if self.samples.len() == self.samples.capacity() {
+            if let Some(oldest) = self.samples.pop_front() {
+                pipeline.push_imu(&oldest);
+                self.fed_early += 1;
+            }
+        }
+        self.samples.push_back(sample);
+    }
+
+    /// Hands the chain every sample taken at or before `t_s`.
+    pub(crate) fn feed_until(&mut self, t_s: f64, pipeline: &mut FramePipeline) {
+        while let Some(sample) = self.samples.front() {
+            if sample.t_s > t_s {
+                return;
+            }
+            pipeline.push_imu(sample);
+            self.samples.pop_front();
+        }
+    }
+
+    /// Whether a sample later than `t_s` has arrived: the IMU has passed the
+    /// frame, so every sample the frame may see is here.
+    pub(crate) fn has_passed(&self, t_s: f64) -> bool {
+        self.samples.back().is_some_and(|sample| sample.t_s > t_s)
+    }
+
+    /// Samples handed over early (queue full).
+    pub(crate) fn fed_early(&self) -> u64 {
+        self.fed_early
+    }
+}

@@ -1,0 +1,209 @@
+//! The DSP/dimensioning worker process (`dimrad-dsp-worker`): reads radar
+//! frames (raw cubes or point clouds) and IMU samples over iceoryx2, runs
+//! each frame through `dimrad_pipeline::FramePipeline` — the code path of
+//! `dimrad replay` — and publishes a [`dimrad_ipc::events::StairEvent`] and
+//! the frame's [`dimrad_ipc::events::StairTargets`] (docs/running.md).
+//!
+//! - [`settings`]: `[dsp_worker]` of `config/dimrad.toml`.
+//! - [`run`]: start-up (radar configuration, model, chain, ports), then the
+//!   event-driven loop until SIGINT/SIGTERM, returning a [`WorkerSummary`].
+//!
+//! Live equals replay: a frame acquired at t is processed with exactly the
+//! IMU samples taken at or before t. Samples that arrive early wait in a
+//! preallocated queue; a frame waits (bounded) for the first IMU sample
+//! after it, so that a sample still in flight is not missed.
+
+mod event;
+mod imu_queue;
+mod input;
+pub mod settings;
+mod worker;
+
+use std::path::PathBuf;
+
+use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
+use dimrad_dimensioning::network::{EnhancementNetwork, ModelLoadError};
+use dimrad_dimensioning::pipeline::Mount;
+use dimrad_ipc::payload::{PointCloudFrame, RadarCubeFrame};
+use dimrad_ipc::port::{PortError, ReceiveFrameError};
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
+use dimrad_pipeline::{FramePipeline, PipelineBuildError, PipelineConfig};
+use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
+use serde::Serialize;
+use thiserror::Error;
+
+pub use settings::{DspWorkerSettings, InvalidSetting, RadarInput};
+
+/// The iceoryx2 node name of the worker.
+pub const NODE_NAME: &str = "dimrad-dsp-worker";
+/// Frames processed before the steady state begins (first loans, caches).
+pub const WARMUP_FRAMES: u64 = 2;
+
+/// Why the worker could not start or stopped with an error.
+#[derive(Debug, Error)]
+pub enum WorkerError {
+    /// A setting is out of range.
+    #[error(transparent)]
+    Setting(#[from] InvalidSetting),
+    /// The radar configuration could not be read.
+    #[error("[dsp_worker] radar_cfg = {}: {error}", path.display())]
+    ReadCfg {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The radar configuration is invalid.
+    #[error(transparent)]
+    Cfg(#[from] CfgError),
+    /// The radar configuration has no raw frame layout (cube input).
+    #[error("[dsp_worker] radar_cfg = {}: {error}", path.display())]
+    RawLayout {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        error: RawLayoutError,
+    },
+    /// The configured model file could not be read.
+    #[error(
+        "[dsp_worker] model = {}: {error} (set model = \"\" to run without the network)",
+        path.display()
+    )]
+    ReadModel {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        error: std::io::Error,
+    },
+    /// The model file is malformed.
+    #[error(transparent)]
+    Model(#[from] ModelLoadError),
+    /// The chain rejected its configuration.
+    #[error(transparent)]
+    Pipeline(#[from] PipelineBuildError),
+    /// The iceoryx2 node could not be created.
+    #[error(transparent)]
+    Ipc(#[from] IpcOpenError),
+    /// A service could not be opened.
+    #[error(transparent)]
+    Port(#[from] PortError),
+    /// Receiving failed (e.g. a frame of another layout version).
+    #[error(transparent)]
+    Receive(#[from] ReceiveFrameError),
+    /// The WaitSet could not be created.
+    #[error("the WaitSet could not be created: {0:?}")]
+    WaitSetCreate(WaitSetCreateError),
+    /// A listener could not be attached to the WaitSet.
+    #[error("a listener could not be attached to the WaitSet: {0:?}")]
+    WaitSetAttach(WaitSetAttachmentError),
+    /// Waiting failed.
+    #[error("waiting on the WaitSet failed: {0:?}")]
+    WaitSetRun(WaitSetRunError),
+}
+
+/// Counters of one run, printed as one JSON line when the worker stops.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct WorkerSummary {
+    /// Radar frames run through the chain (or flagged incomplete).
+    pub frames_processed: u64,
+    /// Stair events published.
+    pub events_published: u64,
+    /// Events or target lists that could not be published.
+    pub publish_errors: u64,
+    /// Radar frames lost before the worker took them (sequence gaps).
+    pub radar_frames_lost: u64,
+    /// IMU samples received.
+    pub imu_samples: u64,
+    /// IMU samples lost before the worker took them.
+    pub imu_samples_lost: u64,
+    /// IMU samples handed to the chain before their frame (queue full).
+    pub imu_fed_early: u64,
+    /// Frames processed without waiting for the IMU sample after them
+    /// (IMU silent or the hold limit reached).
+    pub frames_not_waited_for_imu: u64,
+    /// Events flagged as sensor fault.
+    pub sensor_faults: u64,
+    /// Silences of the radar longer than the deadline (1.5 frame periods).
+    pub radar_deadline_misses: u64,
+    /// Heap allocations of the per-frame path after [`WARMUP_FRAMES`],
+    /// iceoryx2's loan allocations excluded.
+    pub steady_state_allocations: u64,
+    /// iceoryx2 0.10's per-loan allocations in the same span.
+    pub iceoryx2_loan_allocations: u64,
+    /// Allocations inside iceoryx2's WaitSet wake-ups in the same span (it
+    /// collects the triggered attachments in a fresh vector each time).
+    pub iceoryx2_waitset_allocations: u64,
+}
+
+/// Everything [`run`] needs besides the settings.
+#[derive(Debug)]
+pub struct WorkerOptions {
+    /// iceoryx2 configuration and service prefix.
+    pub ipc: IpcSettings,
+    /// Raised by SIGINT/SIGTERM.
+    pub shutdown: Shutdown,
+    /// Sensor-clock time (ns) that is t = 0 of the chain: the clock origin
+    /// the supervisor gives the replaying readers (0 for live sensors).
+    pub clock_origin_ns: u64,
+    /// Stop after this many frames (0: until shut down).
+    pub max_frames: u64,
+}
+
+fn read_radar_config(settings: &DspWorkerSettings) -> Result<RadarConfig, WorkerError> {
+    let path = &settings.radar_cfg;
+    let text = std::fs::read_to_string(path).map_err(|error| WorkerError::ReadCfg {
+        path: path.clone(),
+        error,
+    })?;
+    Ok(RadarConfig::parse(&text, &path.display().to_string())?)
+}
+
+/// The configured network, or none for an empty `model`.
+pub fn load_network(
+    settings: &DspWorkerSettings,
+) -> Result<Option<EnhancementNetwork>, WorkerError> {
+    let path = &settings.model;
+    if path.as_os_str().is_empty() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(path).map_err(|error| WorkerError::ReadModel {
+        path: path.clone(),
+        error,
+    })?;
+    Ok(Some(EnhancementNetwork::from_json(
+        &text,
+        &path.display().to_string(),
+    )?))
+}
+
+/// Starts the worker and runs it until shutdown or `max_frames`.
+pub fn run(
+    settings: &DspWorkerSettings,
+    chain: &PipelineConfig,
+    options: &WorkerOptions,
+) -> Result<WorkerSummary, WorkerError> {
+    settings.validate()?;
+    let radar = read_radar_config(settings)?;
+    let network = load_network(settings)?;
+    tracing::info!(
+        model = %settings.model.display(),
+        network = network.is_some(),
+        input = ?settings.radar_input,
+        "DSP worker starting"
+    );
+    let mount = Mount {
+        height_cm: settings.mount_height_cm,
+        tilt_rad: settings.mount_tilt_deg.to_radians(),
+    };
+    let pipeline = FramePipeline::new(&radar, chain, mount, network)?;
+    let ipc = Ipc::open(&options.ipc, NODE_NAME)?;
+    match settings.radar_input {
+        RadarInput::Cube => {
+            worker::run::<RadarCubeFrame>(&ipc, &radar, pipeline, settings, options)
+        }
+        RadarInput::Points => {
+            worker::run::<PointCloudFrame>(&ipc, &radar, pipeline, settings, options)
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! `dimrad-dsp-worker`: radar frames and IMU samples in, one stair event
+//! per frame out. Settings come from `[dsp_worker]` (and the chain's
+//! `[dsp]`, `[dimensioning]`, `[imu_filter]`, `[imu_history]`) of
+//! `config/dimrad.toml`, overridden by the options below; on exit it prints
+//! its counters as one JSON line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use alloc_counter::CountingAllocator;
+use anyhow::Context;
+use clap::Parser;
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::settings::{load_section, IpcSection};
+use dimrad_pipeline::{PipelineConfig, DEFAULT_SETTINGS};
+use dsp_worker::{run, DspWorkerSettings, RadarInput, WorkerOptions};
+
+// Counts allocations so that the worker can prove its steady state
+// allocates nothing (WorkerSummary::steady_state_allocations).
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+/// DimRad's DSP/dimensioning worker.
+#[derive(Debug, Parser)]
+#[command(name = "dimrad-dsp-worker", version)]
+struct Args {
+    /// The DimRad settings file.
+    #[arg(long, default_value = "config/dimrad.toml")]
+    config: PathBuf,
+    /// Which radar frames to read (overrides radar_input).
+    #[arg(long, value_enum)]
+    radar_input: Option<RadarInput>,
+    /// The radar configuration of the frames (overrides radar_cfg).
+    #[arg(long)]
+    radar_cfg: Option<PathBuf>,
+    /// The network's model file; "" for none (overrides model).
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Mount height h_i, cm (overrides mount_height_cm).
+    #[arg(long)]
+    mount_height_cm: Option<f32>,
+    /// Mount tilt τ, degrees (overrides mount_tilt_deg).
+    #[arg(long, allow_hyphen_values = true)]
+    mount_tilt_deg: Option<f32>,
+    /// Sensor-clock time in ns of the chain's t = 0 (the replay origin).
+    #[arg(long, default_value_t = 0)]
+    clock_origin_ns: u64,
+    /// Stop after this many frames (default: run until SIGINT/SIGTERM).
+    #[arg(long, default_value_t = 0)]
+    frames: u64,
+    /// Service-name prefix (overrides [ipc] service_prefix).
+    #[arg(long)]
+    ipc_prefix: Option<String>,
+    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
+    #[arg(long)]
+    iceoryx2_config: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            tracing::error!("{error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn real_main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let (mut settings, chain, ipc_section) = if args.config.exists() {
+        let text = std::fs::read_to_string(&args.config)
+            .with_context(|| format!("cannot read {}", args.config.display()))?;
+        (
+            load_section::<DspWorkerSettings>(&args.config, "dsp_worker")?,
+            PipelineConfig::from_toml(&text, &args.config.display().to_string())?,
+            load_section::<IpcSection>(&args.config, "ipc")?,
+        )
+    } else {
+        (
+            DspWorkerSettings::default(),
+            PipelineConfig::from_toml(DEFAULT_SETTINGS, "config/dimrad.toml (built in)")?,
+            IpcSection::default(),
+        )
+    };
+    if let Some(input) = args.radar_input {
+        settings.radar_input = input;
+    }
+    if let Some(path) = &args.radar_cfg {
+        settings.radar_cfg = path.clone();
+    }
+    if let Some(path) = &args.model {
+        settings.model = path.clone();
+    }
+    if let Some(height) = args.mount_height_cm {
+        settings.mount_height_cm = height;
+    }
+    if let Some(tilt) = args.mount_tilt_deg {
+        settings.mount_tilt_deg = tilt;
+    }
+    let options = WorkerOptions {
+        ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
+        shutdown: Shutdown::install()?,
+        clock_origin_ns: args.clock_origin_ns,
+        max_frames: args.frames,
+    };
+    let summary = run(&settings, &chain, &options).context("DSP worker stopped")?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}

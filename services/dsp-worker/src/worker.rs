@@ -1,0 +1,287 @@
+//! The event-driven loop: wake on radar frames and IMU samples, queue the
+//! IMU, run each frame once the IMU has passed it, publish its event.
+
+use core::time::Duration;
+use std::time::Instant;
+
+use alloc_counter::allocations_on_this_thread;
+use dimrad_core::imu::ImuSample as CoreSample;
+use dimrad_core::radar_config::RadarConfig;
+use dimrad_ipc::events::{StairEvent, StairStatus, StairTargets};
+use dimrad_ipc::payload::ImuSample;
+use dimrad_ipc::port::{
+    FramePublisher, FrameSubscriber, PublishError, Received, ICEORYX2_ALLOCATIONS_PER_LOAN,
+};
+use dimrad_ipc::trace::Stage;
+use dimrad_ipc::Ipc;
+use dimrad_pipeline::clock::{seconds, to_ns};
+use dimrad_pipeline::FramePipeline;
+use iceoryx2::prelude::*;
+
+use crate::event::{fill_event, fill_targets, FrameFacts};
+use crate::imu_queue::ImuQueue;
+use crate::input::RadarFrame;
+use crate::{DspWorkerSettings, WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES};
+
+/// The longest a wait blocks, so that a shutdown request is seen.
+const POLL_INTERVAL: Duration = Duration::from_millis(100);
+/// Loans per processed frame: the event and the target list.
+const LOANS_PER_FRAME: u64 = 2;
+
+/// Everything the per-frame path touches, built at start-up.
+struct FramePath<R: RadarFrame> {
+    events: FramePublisher<StairEvent>,
+    targets: FramePublisher<StairTargets>,
+    pipeline: FramePipeline,
+    scratch: R::Scratch,
+    queue: ImuQueue,
+    pending: Option<Received<R>>,
+    pending_since: Instant,
+    last_imu_at: Option<Instant>,
+    origin_ns: u64,
+    frame_period_ns: u64,
+    imu_timeout: Duration,
+    max_hold: Duration,
+    summary: WorkerSummary,
+}
+
+impl<R: RadarFrame> FramePath<R> {
+    fn t_s(&self, t_ns: u64) -> f64 {
+        seconds(t_ns.saturating_sub(self.origin_ns))
+    }
+
+    /// Takes every queued IMU sample into the queue.
+    fn take_imu(&mut self, imu: &FrameSubscriber<ImuSample>) -> Result<(), WorkerError> {
+        while let Some(sample) = imu.receive()? {
+            let core = CoreSample {
+                t_s: self.t_s(sample.header.t_ns),
+                accel_mps2: sample.accel_mps2,
+                gyro_radps: sample.gyro_radps,
+            };
+            self.queue.push(core, &mut self.pipeline);
+            self.summary.imu_samples += 1;
+            self.last_imu_at = Some(Instant::now());
+        }
+        Ok(())
+    }
+
+    /// Whether the pending frame may run now, and whether it waited for
+    /// the IMU sample after it.
+    fn ready(&self, frame: &Received<R>, now: Instant) -> Option<bool> {
+        if self.queue.has_passed(self.t_s(frame.header().t_ns)) {
+            return Some(true);
+        }
+        let imu_silent = self
+            .last_imu_at
+            .is_none_or(|at| now.duration_since(at) >= self.imu_timeout);
+        let held_too_long = now.duration_since(self.pending_since) >= self.max_hold;
+        (imu_silent || held_too_long).then_some(false)
+    }
+
+    /// How long the loop may sleep before the pending frame must run.
+    fn sleep_limit(&self, now: Instant) -> Duration {
+        if self.pending.is_none() {
+            return POLL_INTERVAL;
+        }
+        let hold_left = self
+            .max_hold
+            .saturating_sub(now.duration_since(self.pending_since));
+        let imu_left = self.last_imu_at.map_or(Duration::ZERO, |at| {
+            self.imu_timeout.saturating_sub(now.duration_since(at))
+        });
+        hold_left
+            .min(imu_left)
+            .clamp(Duration::from_millis(1), POLL_INTERVAL)
+    }
+
+    /// Runs every frame that is ready, in order.
+    fn run_ready_frames(&mut self, radar: &FrameSubscriber<R>) -> Result<(), WorkerError> {
+        loop {
+            let now = Instant::now();
+            if self.pending.is_none() {
+                self.pending = radar.receive()?;
+                self.pending_since = now;
+            }
+            let Some(frame) = &self.pending else {
+                return Ok(());
+            };
+            let Some(waited) = self.ready(frame, now) else {
+                return Ok(());
+            };
+            if !waited {
+                self.summary.frames_not_waited_for_imu += 1;
+            }
+            if let Some(frame) = self.pending.take() {
+                self.process(&frame);
+            }
+        }
+    }
+
+    /// One frame through the chain, then its event and target list.
+    fn process(&mut self, frame: &Received<R>) {
+        let mut header = *frame.header();
+        header
+            .trace
+            .stamp(Stage::WorkerReceive, frame.received_ns());
+        let t_s = self.t_s(header.t_ns);
+        self.queue.feed_until(t_s, &mut self.pipeline);
+        let missing_bytes = frame.missing_bytes();
+        let result =
+            (missing_bytes == 0).then(|| frame.process(&mut self.scratch, &mut self.pipeline, t_s));
+        header.trace.stamp_now(Stage::DspDone);
+        let facts = FrameFacts {
+            header,
+            t_s,
+            frame_period_ns: self.frame_period_ns,
+            missing_bytes,
+        };
+        let summary = &mut self.summary;
+        summary.frames_processed += 1;
+        let mut status = StairStatus::NoStairs as u32;
+        let published = self.events.publish(|out| {
+            fill_event(out, &facts, result.as_ref());
+            status = out.status;
+        });
+        if status == StairStatus::SensorFault as u32 {
+            summary.sensor_faults += 1;
+        }
+        match published {
+            Ok(_) | Err(PublishError::Notify(_)) => summary.events_published += 1,
+            Err(error) => {
+                summary.publish_errors += 1;
+                tracing::error!("stair event dropped: {error}");
+            }
+        }
+        if let Err(error) = self
+            .targets
+            .publish(|out| fill_targets(out, &facts, result.as_ref()))
+        {
+            if !matches!(error, PublishError::Notify(_)) {
+                summary.publish_errors += 1;
+                tracing::error!("target list dropped: {error}");
+            }
+        }
+        tracing::debug!(
+            frame = facts.header.frame_index,
+            t_s,
+            status,
+            "frame processed"
+        );
+    }
+}
+
+/// Allocations of one turn of the loop, split into ours and iceoryx2's.
+fn account_allocations(
+    summary: &mut WorkerSummary,
+    frames_before: u64,
+    turn_allocations: u64,
+    waitset_allocations: u64,
+) {
+    if frames_before < WARMUP_FRAMES {
+        return;
+    }
+    let loans = (summary.frames_processed - frames_before)
+        * LOANS_PER_FRAME
+        * ICEORYX2_ALLOCATIONS_PER_LOAN;
+    let loans = loans.min(turn_allocations);
+    summary.iceoryx2_loan_allocations += loans;
+    summary.steady_state_allocations += turn_allocations - loans;
+    summary.iceoryx2_waitset_allocations += waitset_allocations;
+}
+
+/// Runs the worker on radar frames of type `R`.
+pub(crate) fn run<R: RadarFrame>(
+    ipc: &Ipc,
+    radar_config: &RadarConfig,
+    pipeline: FramePipeline,
+    settings: &DspWorkerSettings,
+    options: &WorkerOptions,
+) -> Result<WorkerSummary, WorkerError> {
+    let scratch = R::scratch(radar_config).map_err(|error| WorkerError::RawLayout {
+        path: settings.radar_cfg.clone(),
+        error,
+    })?;
+    let frame_period_s = radar_config.derived().frame_period_s;
+    // Subscribers first: a supervisor starts the readers once they exist.
+    let imu = ipc.subscriber::<ImuSample>()?;
+    let radar = ipc.subscriber::<R>()?;
+    let mut path = FramePath::<R> {
+        events: ipc.publisher::<StairEvent>(Stage::EventPublish)?,
+        targets: ipc.publisher::<StairTargets>(Stage::EventPublish)?,
+        pipeline,
+        scratch,
+        queue: ImuQueue::new(settings.imu_queue_capacity),
+        pending: None,
+        pending_since: Instant::now(),
+        last_imu_at: None,
+        origin_ns: options.clock_origin_ns,
+        frame_period_ns: to_ns(frame_period_s),
+        imu_timeout: Duration::from_millis(settings.imu_timeout_ms),
+        max_hold: Duration::from_millis(settings.max_frame_hold_ms),
+        summary: WorkerSummary::default(),
+    };
+    let radar_deadline = Duration::from_secs_f64(frame_period_s * 1.5);
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(WorkerError::WaitSetCreate)?;
+    let radar_guard = waitset
+        .attach_deadline(radar.listener(), radar_deadline)
+        .map_err(WorkerError::WaitSetAttach)?;
+    let _imu_guard = waitset
+        .attach_notification(imu.listener())
+        .map_err(WorkerError::WaitSetAttach)?;
+    tracing::info!(
+        service = %ipc.service_name::<R>(),
+        deadline_ms = radar_deadline.as_millis() as u64,
+        "DSP worker ready"
+    );
+    let mut radar_silent = false;
+    while !options.shutdown.is_requested()
+        && (options.max_frames == 0 || path.summary.frames_processed < options.max_frames)
+    {
+        let mut missed_deadline = false;
+        let before_wait = allocations_on_this_thread();
+        waitset
+            .wait_and_process_once_with_timeout(
+                |id| {
+                    if id.has_missed_deadline(&radar_guard) {
+                        missed_deadline = true;
+                    }
+                    CallbackProgression::Continue
+                },
+                path.sleep_limit(Instant::now()),
+            )
+            .map_err(WorkerError::WaitSetRun)?;
+        let waitset_allocations = allocations_on_this_thread() - before_wait;
+        let turn_start = allocations_on_this_thread();
+        let frames_before = path.summary.frames_processed;
+        radar.clear_wakeups()?;
+        imu.clear_wakeups()?;
+        path.take_imu(&imu)?;
+        path.run_ready_frames(&radar)?;
+        if missed_deadline && path.summary.frames_processed == frames_before {
+            if !radar_silent {
+                path.summary.radar_deadline_misses += 1;
+                tracing::warn!(
+                    deadline_ms = radar_deadline.as_millis() as u64,
+                    "no radar frame within the deadline"
+                );
+            }
+            radar_silent = true;
+        } else if path.summary.frames_processed > frames_before {
+            radar_silent = false;
+        }
+        let turn_allocations = allocations_on_this_thread() - turn_start;
+        account_allocations(
+            &mut path.summary,
+            frames_before,
+            turn_allocations,
+            waitset_allocations,
+        );
+    }
+    path.summary.radar_frames_lost = radar.frames_lost();
+    path.summary.imu_samples_lost = imu.frames_lost();
+    path.summary.imu_fed_early = path.queue.fed_early();
+    Ok(path.summary)
+}
