@@ -1,0 +1,69 @@
+//! `dimrad-deadline-monitor`: checks every stair event's latency against
+//! the gait-phase budgets of `[deadline_monitor]` in `config/dimrad.toml`;
+//! on exit it prints its counters as one JSON line.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::Parser;
+use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions};
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::settings::{load_section, IpcSection};
+
+/// DimRad's deadline monitor.
+#[derive(Debug, Parser)]
+#[command(name = "dimrad-deadline-monitor", version)]
+struct Args {
+    /// The DimRad settings file ([deadline_monitor] and [ipc] sections).
+    #[arg(long, default_value = "config/dimrad.toml")]
+    config: PathBuf,
+    /// Report interval in ms (overrides report_interval_ms).
+    #[arg(long)]
+    report_interval_ms: Option<u64>,
+    /// Service-name prefix (overrides [ipc] service_prefix).
+    #[arg(long)]
+    ipc_prefix: Option<String>,
+    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
+    #[arg(long)]
+    iceoryx2_config: Option<PathBuf>,
+}
+
+fn main() -> ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match real_main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            tracing::error!("{error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn real_main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let (mut settings, ipc_section) = if args.config.exists() {
+        (
+            load_section::<DeadlineMonitorSettings>(&args.config, "deadline_monitor")?,
+            load_section::<IpcSection>(&args.config, "ipc")?,
+        )
+    } else {
+        (DeadlineMonitorSettings::default(), IpcSection::default())
+    };
+    if let Some(ms) = args.report_interval_ms {
+        settings.report_interval_ms = ms;
+    }
+    let options = MonitorOptions {
+        ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
+        shutdown: Shutdown::install()?,
+    };
+    let summary = run(&settings, &options).context("deadline monitor stopped")?;
+    println!("{}", serde_json::to_string(&summary)?);
+    Ok(())
+}

@@ -1,0 +1,191 @@
+//! How `dimrad monitor` and `dimrad run` show stair events: a table row or
+//! one JSON line per event (docs/running.md, "Event JSON").
+
+use dimrad_client::{
+    CornerMsg, ImuFault, Stage, StairDimensionsMsg, StairEvent, StairStatus, GAIT_STANCE,
+    GAIT_SWING,
+};
+use serde::Serialize;
+
+#[derive(Serialize)]
+struct DimensionsJson {
+    depth_cm: f32,
+    height_cm: f32,
+}
+
+#[derive(Serialize)]
+struct CornerJson {
+    range_m: f32,
+    elevation_deg: f32,
+    x_m: f32,
+    y_m: f32,
+    power_db: f32,
+}
+
+#[derive(Serialize)]
+struct CornersJson {
+    lower: CornerJson,
+    upper: CornerJson,
+}
+
+#[derive(Serialize)]
+struct LatencyJson {
+    reader_us: Option<f64>,
+    transport_us: Option<f64>,
+    dsp_us: Option<f64>,
+    publish_us: Option<f64>,
+    delivery_us: Option<f64>,
+    end_to_end_us: Option<f64>,
+}
+
+/// One event as a JSON line; the keys shared with `dimrad replay --json`
+/// (conventions §4.1) carry the same numbers.
+#[derive(Serialize)]
+struct EventJson {
+    frame: u64,
+    t_s: f64,
+    status: &'static str,
+    gait_phase: &'static str,
+    gamma_deg: Option<f32>,
+    radar_height_cm: Option<f32>,
+    initial: Option<DimensionsJson>,
+    enhanced: Option<DimensionsJson>,
+    fused: Option<DimensionsJson>,
+    corners: Option<CornersJson>,
+    distance_to_riser_m: Option<f32>,
+    targets: u32,
+    imu_fault: Option<&'static str>,
+    latency: LatencyJson,
+}
+
+fn finite(value: f32) -> Option<f32> {
+    value.is_finite().then_some(value)
+}
+
+fn dimensions(msg: &StairDimensionsMsg) -> Option<DimensionsJson> {
+    msg.get()
+        .map(|(depth_cm, height_cm)| DimensionsJson { depth_cm, height_cm })
+}
+
+fn corner(msg: &CornerMsg) -> CornerJson {
+    CornerJson {
+        range_m: msg.range_m,
+        elevation_deg: msg.elevation_rad.to_degrees(),
+        x_m: msg.x_m,
+        y_m: msg.y_m,
+        power_db: msg.power_db,
+    }
+}
+
+/// The status's name ("unknown" for a code this build does not know).
+pub fn status_name(event: &StairEvent) -> &'static str {
+    event.stair_status().map_or("unknown", StairStatus::name)
+}
+
+/// The gait phase's name.
+pub fn phase_name(event: &StairEvent) -> &'static str {
+    match event.gait_phase {
+        GAIT_STANCE => "stance",
+        GAIT_SWING => "swing",
+        _ => "unknown",
+    }
+}
+
+fn hop_us(event: &StairEvent, from: Stage, to: Stage) -> Option<f64> {
+    event
+        .header
+        .trace
+        .between_ns(from, to)
+        .map(|ns| ns as f64 / 1e3)
+}
+
+/// The event as one JSON line.
+pub fn event_json(event: &StairEvent) -> String {
+    let json = EventJson {
+        frame: event.header.frame_index,
+        t_s: event.t_s,
+        status: status_name(event),
+        gait_phase: phase_name(event),
+        gamma_deg: finite(event.gamma_rad).map(f32::to_degrees),
+        radar_height_cm: finite(event.radar_height_cm),
+        initial: dimensions(&event.initial),
+        enhanced: dimensions(&event.enhanced),
+        fused: dimensions(&event.fused),
+        corners: (event.corners_valid != 0).then(|| CornersJson {
+            lower: corner(&event.lower),
+            upper: corner(&event.upper),
+        }),
+        distance_to_riser_m: finite(event.distance_to_riser_m),
+        targets: event.target_count,
+        imu_fault: match ImuFault::from_code(event.imu_fault) {
+            Some(ImuFault::None) => None,
+            Some(ImuFault::NoData) => Some("no_data"),
+            Some(ImuFault::Stale) => Some("stale"),
+            Some(ImuFault::BeforeHistory) => Some("before_history"),
+            None => Some("unknown"),
+        },
+        latency: LatencyJson {
+            reader_us: hop_us(event, Stage::AcquisitionComplete, Stage::ReaderPublish),
+            transport_us: hop_us(event, Stage::ReaderPublish, Stage::WorkerReceive),
+            dsp_us: hop_us(event, Stage::WorkerReceive, Stage::DspDone),
+            publish_us: hop_us(event, Stage::DspDone, Stage::EventPublish),
+            delivery_us: hop_us(event, Stage::EventPublish, Stage::ConsumerReceive),
+            end_to_end_us: hop_us(event, Stage::AcquisitionComplete, Stage::ConsumerReceive),
+        },
+    };
+    // Plain numbers, strings and options only: serialisation cannot fail.
+    serde_json::to_string(&json).unwrap_or_default()
+}
+
+/// The table's header line.
+pub fn table_header() -> String {
+    format!(
+        "{:>6} {:>7} {:<14} {:<7} {:>7} {:>13}  {:>13}  {:>13}  {:>7} {:>9}",
+        "frame",
+        "t_s",
+        "status",
+        "phase",
+        "γ",
+        "initial d h",
+        "enhanced d h",
+        "fused d h",
+        "riser",
+        "e2e ms"
+    )
+}
+
+fn dimensions_cell(msg: &StairDimensionsMsg) -> String {
+    msg.get().map_or_else(
+        || format!("{:>13}", "—"),
+        |(d, h)| format!("{d:>6.1} {h:>6.1}"),
+    )
+}
+
+fn optional_cell(value: Option<f64>, width: usize, decimals: usize) -> String {
+    value.map_or_else(
+        || format!("{:>width$}", "—"),
+        |v| format!("{v:>width$.decimals$}"),
+    )
+}
+
+/// The event as one table row.
+pub fn table_row(event: &StairEvent) -> String {
+    let gamma = finite(event.gamma_rad).map(|g| f64::from(g.to_degrees()));
+    format!(
+        "{:>6} {:>7.2} {:<14} {:<7} {} {}  {}  {}  {} {}",
+        event.header.frame_index,
+        event.t_s,
+        status_name(event),
+        phase_name(event),
+        optional_cell(gamma, 7, 1),
+        dimensions_cell(&event.initial),
+        dimensions_cell(&event.enhanced),
+        dimensions_cell(&event.fused),
+        optional_cell(finite(event.distance_to_riser_m).map(f64::from), 7, 2),
+        optional_cell(
+            hop_us(event, Stage::AcquisitionComplete, Stage::ConsumerReceive).map(|us| us / 1e3),
+            9,
+            2
+        ),
+    )
+}

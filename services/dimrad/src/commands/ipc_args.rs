@@ -1,0 +1,38 @@
+//! The options every command that talks to the running system shares:
+//! which settings file, iceoryx2 configuration and service prefix.
+
+use std::path::{Path, PathBuf};
+
+use dimrad_ipc::settings::{load_section, IpcSection};
+use dimrad_ipc::IpcSettings;
+
+/// Where the running system is.
+#[derive(Debug, Clone, clap::Args)]
+pub struct IpcArgs {
+    /// The DimRad settings file ([ipc] and the processes' sections).
+    #[arg(long, default_value = "config/dimrad.toml")]
+    pub config: PathBuf,
+    /// Service-name prefix (overrides [ipc] service_prefix).
+    #[arg(long)]
+    pub ipc_prefix: Option<String>,
+    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
+    #[arg(long)]
+    pub iceoryx2_config: Option<PathBuf>,
+}
+
+impl IpcArgs {
+    /// The settings file, if it exists (every process falls back to its
+    /// defaults without one).
+    pub fn config_file(&self) -> Option<&Path> {
+        self.config.exists().then_some(self.config.as_path())
+    }
+
+    /// The IPC settings in force.
+    pub fn settings(&self) -> anyhow::Result<IpcSettings> {
+        let section = match self.config_file() {
+            Some(path) => load_section::<IpcSection>(path, "ipc")?,
+            None => IpcSection::default(),
+        };
+        Ok(section.resolve(self.iceoryx2_config.as_deref(), self.ipc_prefix.as_deref()))
+    }
+}
