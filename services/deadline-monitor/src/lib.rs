@@ -175,7 +175,8 @@ impl Monitor {
                 worst = Some((stages[1] as u32, latency_ns, hop_budgets[hop]));
             }
         }
-        if let Some(latency_ns) = trace.between_ns(Stage::AcquisitionComplete, Stage::ConsumerReceive)
+        if let Some(latency_ns) =
+            trace.between_ns(Stage::AcquisitionComplete, Stage::ConsumerReceive)
         {
             self.window.record_end_to_end(latency_ns);
             if latency_ns > budget.end_to_end_ns() {
@@ -212,7 +213,9 @@ impl Monitor {
         let (Some(last), None) = (self.last_event_at, self.silent_since) else {
             return;
         };
-        let limit = self.frame_period.mul_f64(self.settings.silence_frame_periods);
+        let limit = self
+            .frame_period
+            .mul_f64(self.settings.silence_frame_periods);
         let silent = now.duration_since(last);
         if silent <= limit {
             return;
@@ -238,7 +241,10 @@ impl Monitor {
     fn sleep_limit(&self, now: Instant, next_report: Instant) -> Duration {
         let mut limit = POLL_INTERVAL.min(next_report.saturating_duration_since(now));
         if let (Some(last), None) = (self.last_event_at, self.silent_since) {
-            let due = last + self.frame_period.mul_f64(self.settings.silence_frame_periods);
+            let due = last
+                + self
+                    .frame_period
+                    .mul_f64(self.settings.silence_frame_periods);
             limit = limit.min(due.saturating_duration_since(now) + Duration::from_millis(1));
         }
         limit.max(Duration::from_millis(1))

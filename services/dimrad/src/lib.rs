@@ -8,6 +8,7 @@ use std::io::{self, Write};
 use clap::Parser;
 
 mod commands;
+mod supervisor;
 
 pub use commands::Command;
 

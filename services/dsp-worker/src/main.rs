@@ -35,7 +35,7 @@ struct Args {
     radar_cfg: Option<PathBuf>,
     /// The network's model file; "" for none (overrides model).
     #[arg(long)]
-    model: Option<PathBuf>,
+    model: Option<String>,
     /// Mount height h_i, cm (overrides mount_height_cm).
     #[arg(long)]
     mount_height_cm: Option<f32>,
@@ -97,7 +97,7 @@ fn real_main() -> anyhow::Result<()> {
         settings.radar_cfg = path.clone();
     }
     if let Some(path) = &args.model {
-        settings.model = path.clone();
+        settings.model = PathBuf::from(path);
     }
     if let Some(height) = args.mount_height_cm {
         settings.mount_height_cm = height;

@@ -71,9 +71,11 @@ impl<R: RadarFrame> FramePath<R> {
         if self.queue.has_passed(self.t_s(frame.header().t_ns)) {
             return Some(true);
         }
+        // Before the first IMU sample only the hold limit applies: the IMU
+        // reader may start a little after the radar reader.
         let imu_silent = self
             .last_imu_at
-            .is_none_or(|at| now.duration_since(at) >= self.imu_timeout);
+            .is_some_and(|at| now.duration_since(at) >= self.imu_timeout);
         let held_too_long = now.duration_since(self.pending_since) >= self.max_hold;
         (imu_silent || held_too_long).then_some(false)
     }
@@ -86,7 +88,7 @@ impl<R: RadarFrame> FramePath<R> {
         let hold_left = self
             .max_hold
             .saturating_sub(now.duration_since(self.pending_since));
-        let imu_left = self.last_imu_at.map_or(Duration::ZERO, |at| {
+        let imu_left = self.last_imu_at.map_or(hold_left, |at| {
             self.imu_timeout.saturating_sub(now.duration_since(at))
         });
         hold_left

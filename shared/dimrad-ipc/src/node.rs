@@ -9,7 +9,7 @@ use iceoryx2::prelude::*;
 use thiserror::Error;
 
 use crate::payload::Payload;
-use crate::port::{FramePublisher, FrameSubscriber, PortError};
+use crate::port::{Connections, FramePublisher, FrameSubscriber, PortError};
 use crate::trace::Stage;
 
 /// The iceoryx2 configuration the processes load unless told otherwise,
@@ -144,10 +144,11 @@ impl Ipc {
         FrameSubscriber::create(&self.node, &self.service_name::<T>())
     }
 
-    /// How many subscribers `T`'s service has now (opening or creating it):
-    /// lets a supervisor start a producer only once its consumer listens.
-    pub fn subscriber_count<T: Payload>(&self) -> Result<usize, PortError> {
-        crate::port::subscriber_count::<T>(&self.node, &self.service_name::<T>())
+    /// How many publishers and subscribers `T`'s service has now (opening
+    /// or creating it): lets a supervisor start a process only once the
+    /// ones it depends on are connected.
+    pub fn connections<T: Payload>(&self) -> Result<Connections, PortError> {
+        crate::port::connections::<T>(&self.node, &self.service_name::<T>())
     }
 }
 

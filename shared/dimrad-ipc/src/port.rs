@@ -272,13 +272,26 @@ fn classify_open_error<T: Payload>(
     }
 }
 
-/// The number of subscribers of `service` now.
-pub(crate) fn subscriber_count<T: Payload>(
+/// The ports connected to a service now.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Connections {
+    /// Publishers.
+    pub publishers: usize,
+    /// Subscribers.
+    pub subscribers: usize,
+}
+
+/// The ports of `service` now.
+pub(crate) fn connections<T: Payload>(
     node: &Node<ipc::Service>,
     service: &str,
-) -> Result<usize, PortError> {
+) -> Result<Connections, PortError> {
     let (pubsub, _event) = open_services::<T>(node, service)?;
-    Ok(pubsub.dynamic_config().number_of_subscribers())
+    let dynamic = pubsub.dynamic_config();
+    Ok(Connections {
+        publishers: dynamic.number_of_publishers(),
+        subscribers: dynamic.number_of_subscribers(),
+    })
 }
 
 /// Publishes frames of `T`, written in place into loaned shared memory.
@@ -472,13 +485,15 @@ impl<T: Payload> FrameSubscriber<T> {
     }
 
     /// Waits up to `timeout` for a wake-up; true when at least one event
-    /// arrived (then drain [`FrameSubscriber::receive`] until `None`).
+    /// arrived (then drain [`FrameSubscriber::receive`] until `None`). A
+    /// signal (SIGTERM, SIGINT) ends the wait early with `false`, so that
+    /// the caller can look at its shutdown flag.
     pub fn wait(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
-        let events = self
-            .listener
-            .timed_wait(|_| {}, timeout)
-            .map_err(ReceiveFrameError::Wait)?;
-        Ok(events > 0)
+        match self.listener.timed_wait(|_| {}, timeout) {
+            Ok(events) => Ok(events > 0),
+            Err(ListenerWaitError::InterruptSignal) => Ok(false),
+            Err(error) => Err(ReceiveFrameError::Wait(error)),
+        }
     }
 
     /// Takes the pending wake-ups without waiting: call it after a

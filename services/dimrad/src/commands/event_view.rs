@@ -63,8 +63,10 @@ fn finite(value: f32) -> Option<f32> {
 }
 
 fn dimensions(msg: &StairDimensionsMsg) -> Option<DimensionsJson> {
-    msg.get()
-        .map(|(depth_cm, height_cm)| DimensionsJson { depth_cm, height_cm })
+    msg.get().map(|(depth_cm, height_cm)| DimensionsJson {
+        depth_cm,
+        height_cm,
+    })
 }
 
 fn corner(msg: &CornerMsg) -> CornerJson {

@@ -9,7 +9,12 @@ mod adc;
 mod cfg;
 mod common;
 mod dsp;
+mod event_view;
+mod ipc_args;
+mod layout;
+mod monitor;
 mod replay;
+mod run;
 mod sim;
 mod tlv;
 
@@ -32,6 +37,14 @@ pub enum Command {
     Replay(replay::ReplayArgs),
     /// Simulate recordings or datasets (radar raw ADC, IMU, ground truth).
     Sim(sim::SimArgs),
+    /// Start the whole system (readers, DSP worker, deadline monitor),
+    /// supervise it and show the stair events live.
+    Run(run::RunArgs),
+    /// Show the running system's stair events: a live table, or JSON lines.
+    Monitor(monitor::MonitorArgs),
+    /// Print the memory layout of the stair event as JSON (for consumers in
+    /// other languages).
+    Layout(layout::LayoutArgs),
 }
 
 impl Command {
@@ -44,6 +57,9 @@ impl Command {
             Self::Adc(args) => adc::run(args, out, err),
             Self::Sim(args) => sim::run(args, out, err),
             Self::Replay(args) => replay::run(args, out, err),
+            Self::Run(args) => run::run(args, out, err),
+            Self::Monitor(args) => monitor::run(args, out, err),
+            Self::Layout(args) => layout::run(args, out),
         }
     }
 }

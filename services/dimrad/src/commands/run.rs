@@ -1,0 +1,359 @@
+//! `dimrad run [--source sim|uart|dca1000|replay] [--recording DIR]
+//! [--no-pace] [--json]`: starts the whole system — radar reader, IMU
+//! reader, DSP worker, deadline monitor — supervises it, and shows the
+//! stair events live until SIGINT/SIGTERM (or the end of a replay).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use dimrad_client::StairEvents;
+use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame};
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::settings::load_section;
+use dimrad_ipc::trace::monotonic_ns;
+use dimrad_ipc::{Ipc, IpcSettings};
+use dimrad_recording::Recording;
+use dimrad_sim::params::SimParams;
+use dimrad_sim::recording::write_recording;
+use dimrad_sim::simulation::DEFAULT_CFG;
+
+use super::common::load_settings;
+use super::ipc_args::IpcArgs;
+use super::monitor::{show_events, EventFormat};
+use crate::supervisor::binaries::{ensure_binaries, own_dir};
+use crate::supervisor::{ChildSpec, OnSuccess, Supervisor};
+
+/// Where the sensor data comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SourceArg {
+    /// Simulated sensors, no hardware: a simulated approach to a staircase.
+    Sim,
+    /// The IWR1642's UART (point clouds) and the WT901 IMU.
+    Uart,
+    /// The DCA1000's raw ADC stream and the WT901 IMU.
+    Dca1000,
+    /// A recording directory (--recording), paced at its frame times.
+    Replay,
+}
+
+/// Arguments of `dimrad run`.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// Settings and where the services meet.
+    #[command(flatten)]
+    pub ipc: IpcArgs,
+    /// The sensor source.
+    #[arg(long, value_enum, default_value = "sim")]
+    pub source: SourceArg,
+    /// The recording for --source replay.
+    #[arg(long)]
+    pub recording: Option<PathBuf>,
+    /// Replay as fast as the readers can (default: at the recorded times).
+    #[arg(long)]
+    pub no_pace: bool,
+    /// Events as JSON Lines instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// The network's model file, "" for none (overrides [dsp_worker] model).
+    #[arg(long)]
+    pub model: Option<String>,
+    /// Stop after this many seconds.
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+    /// Seed of the simulated approach (--source sim).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// Every section of the settings file, parsed and range-checked before
+/// anything starts, so that a bad key stops `dimrad run` with its name.
+struct CheckedSettings {
+    worker: dsp_worker::DspWorkerSettings,
+}
+
+fn check_settings(args: &RunArgs) -> anyhow::Result<CheckedSettings> {
+    let mut worker = dsp_worker::DspWorkerSettings::default();
+    if let Some(path) = args.ipc.config_file() {
+        load_section::<radar_reader::RadarReaderSettings>(path, "radar_reader")?;
+        load_section::<imu_reader::ImuReaderSettings>(path, "imu_reader")?;
+        load_settings(Some(path))?;
+        let monitor: deadline_monitor::DeadlineMonitorSettings =
+            load_section(path, "deadline_monitor")?;
+        monitor.validate()?;
+        worker = load_section(path, "dsp_worker")?;
+    }
+    if let Some(model) = &args.model {
+        worker.model = PathBuf::from(model);
+    }
+    worker.validate()?;
+    dsp_worker::load_network(&worker)?;
+    Ok(CheckedSettings { worker })
+}
+
+/// How the processes of one run are started.
+struct Plan {
+    radar_input: dsp_worker::RadarInput,
+    radar_args: Vec<String>,
+    imu_args: Vec<String>,
+    worker_args: Vec<String>,
+    readers_finish: bool,
+}
+
+fn arg(value: impl AsRef<std::ffi::OsStr>) -> String {
+    value.as_ref().to_string_lossy().into_owned()
+}
+
+fn replay_plan(dir: &Path, pace: bool) -> anyhow::Result<Plan> {
+    let recording = Recording::open(dir)?;
+    let Some(imu_csv) = &recording.imu_csv else {
+        bail!("{}: no imu.csv: the worker needs the IMU", dir.display());
+    };
+    let radar_input = if recording.adc_data.is_some() {
+        dsp_worker::RadarInput::Cube
+    } else {
+        dsp_worker::RadarInput::Points
+    };
+    // One clock origin for both readers and the worker: the chain sees the
+    // recording's own times, as `dimrad replay` does.
+    let origin = arg(monotonic_ns().to_string());
+    let mut radar_args = vec![
+        "--source".into(),
+        "replay".into(),
+        "--recording".into(),
+        arg(dir),
+        "--clock-origin-ns".into(),
+        origin.clone(),
+    ];
+    let mut imu_args = vec![
+        "--source".into(),
+        "csv".into(),
+        "--csv".into(),
+        arg(imu_csv),
+        "--clock-origin-ns".into(),
+        origin.clone(),
+    ];
+    if !pace {
+        radar_args.push("--no-pace".into());
+        imu_args.push("--no-pace".into());
+    }
+    let worker_args = vec![
+        "--radar-cfg".into(),
+        arg(recording.radar_cfg_path()),
+        "--mount-height-cm".into(),
+        recording.meta.mount_height_cm.to_string(),
+        "--mount-tilt-deg".into(),
+        recording.meta.mount_tilt_deg.to_string(),
+        "--clock-origin-ns".into(),
+        origin,
+    ];
+    Ok(Plan {
+        radar_input,
+        radar_args,
+        imu_args,
+        worker_args,
+        readers_finish: true,
+    })
+}
+
+fn live_plan(radar_source: &str, radar_input: dsp_worker::RadarInput) -> Plan {
+    Plan {
+        radar_input,
+        radar_args: vec!["--source".into(), radar_source.into()],
+        imu_args: vec!["--source".into(), "serial".into()],
+        worker_args: Vec::new(),
+        readers_finish: false,
+    }
+}
+
+fn common_args(ipc_args: &IpcArgs, ipc: &IpcSettings) -> Vec<String> {
+    vec![
+        "--config".into(),
+        arg(&ipc_args.config),
+        "--iceoryx2-config".into(),
+        arg(&ipc.iceoryx2_config),
+        "--ipc-prefix".into(),
+        ipc.service_prefix.clone(),
+    ]
+}
+
+fn spec(dir: &Path, name: &'static str, args: Vec<String>, on_success: OnSuccess) -> ChildSpec {
+    ChildSpec {
+        name,
+        exe: dir.join(name),
+        args,
+        on_success,
+    }
+}
+
+/// Waits until `ready` holds, polling the supervisor meanwhile; `what`
+/// names the awaited state in the error.
+fn wait_until(
+    supervisor: &mut Supervisor,
+    what: &str,
+    mut ready: impl FnMut() -> anyhow::Result<bool>,
+) -> anyhow::Result<()> {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !ready()? {
+        supervisor.poll()?;
+        if Instant::now() >= deadline {
+            bail!("{what} did not happen within 20 s (see the log above)");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Ok(())
+}
+
+/// Runs `dimrad run`.
+pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    let checked = check_settings(args)?;
+    let ipc_settings = args.ipc.settings()?;
+    let dir = own_dir()?;
+    ensure_binaries(&dir)?;
+    let shutdown = Shutdown::install()?;
+    let sim_dir;
+    let plan = match args.source {
+        SourceArg::Replay => {
+            let Some(recording) = &args.recording else {
+                bail!("--source replay needs --recording DIR");
+            };
+            replay_plan(recording, !args.no_pace)?
+        }
+        SourceArg::Sim => {
+            // The simulated sensors: an approach simulated now, replayed
+            // through the real processes.
+            sim_dir = tempfile::tempdir().context("cannot create a temporary directory")?;
+            let summary = write_recording(
+                sim_dir.path(),
+                DEFAULT_CFG,
+                &SimParams::default(),
+                args.seed,
+            )?;
+            tracing::info!(
+                dir = %sim_dir.path().display(),
+                frames = summary.frames,
+                "simulated an approach"
+            );
+            replay_plan(sim_dir.path(), !args.no_pace)?
+        }
+        SourceArg::Uart => live_plan("uart", dsp_worker::RadarInput::Points),
+        SourceArg::Dca1000 => live_plan("dca1000", dsp_worker::RadarInput::Cube),
+    };
+    let common = common_args(&args.ipc, &ipc_settings);
+    let with_common = |mut extra: Vec<String>| {
+        let mut all = common.clone();
+        all.append(&mut extra);
+        all
+    };
+    let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
+    let mut events = StairEvents::with_node(&ipc)?;
+    let mut supervisor = Supervisor::new(ipc_settings.clone());
+    supervisor.start(spec(
+        &dir,
+        "dimrad-deadline-monitor",
+        common.clone(),
+        OnSuccess::Restart,
+    ))?;
+    let mut worker_args = plan.worker_args.clone();
+    worker_args.extend([
+        "--radar-input".into(),
+        match plan.radar_input {
+            dsp_worker::RadarInput::Cube => "cube".into(),
+            dsp_worker::RadarInput::Points => "points".into(),
+        },
+        "--model".into(),
+        arg(&checked.worker.model),
+    ]);
+    supervisor.start(spec(
+        &dir,
+        "dimrad-dsp-worker",
+        with_common(worker_args),
+        OnSuccess::Restart,
+    ))?;
+    // The readers start once the worker listens, so that no frame is lost.
+    let radar_topic = match plan.radar_input {
+        dsp_worker::RadarInput::Cube => RadarCubeFrame::TOPIC,
+        dsp_worker::RadarInput::Points => PointCloudFrame::TOPIC,
+    };
+    wait_until(
+        &mut supervisor,
+        &format!(
+            "the DSP worker subscribing to {radar_topic} and {}",
+            ImuSample::TOPIC
+        ),
+        || {
+            let radar = match plan.radar_input {
+                dsp_worker::RadarInput::Cube => ipc.connections::<RadarCubeFrame>()?,
+                dsp_worker::RadarInput::Points => ipc.connections::<PointCloudFrame>()?,
+            };
+            Ok(radar.subscribers > 0 && ipc.connections::<ImuSample>()?.subscribers > 0)
+        },
+    )?;
+    let readers = if plan.readers_finish {
+        OnSuccess::Done
+    } else {
+        OnSuccess::Restart
+    };
+    supervisor.start(spec(
+        &dir,
+        "dimrad-imu-reader",
+        with_common(plan.imu_args.clone()),
+        readers,
+    ))?;
+    // The radar reader starts once the IMU reader publishes: a replayed
+    // frame then never waits for IMU samples of its time still to come.
+    wait_until(&mut supervisor, "the IMU reader publishing", || {
+        Ok(ipc.connections::<ImuSample>()?.publishers > 0)
+    })?;
+    supervisor.start(spec(
+        &dir,
+        "dimrad-radar-reader",
+        with_common(plan.radar_args.clone()),
+        readers,
+    ))?;
+    let format = if args.json {
+        EventFormat::Json
+    } else {
+        EventFormat::Table
+    };
+    let start = Instant::now();
+    let mut readers_done_at: Option<Instant> = None;
+    let mut poll_error = None;
+    let shown = show_events(&mut events, format, out, |_| {
+        if let Err(error) = supervisor.poll() {
+            poll_error = Some(error);
+            return true;
+        }
+        if plan.readers_finish && readers_done_at.is_none() && supervisor.finite_children_done() {
+            readers_done_at = Some(Instant::now());
+        }
+        shutdown.is_requested()
+            || args
+                .duration_s
+                .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
+            || readers_done_at.is_some_and(|at| at.elapsed() >= Duration::from_millis(500))
+    });
+    supervisor.stop()?;
+    let shown = shown?;
+    if let Some(error) = poll_error {
+        return Err(error);
+    }
+    let restarts: Vec<String> = supervisor
+        .restarts()
+        .into_iter()
+        .filter(|(_, n)| *n > 0)
+        .map(|(name, n)| format!("{name} ×{n}"))
+        .collect();
+    writeln!(
+        err,
+        "{shown} stair events, {} missed by this display; restarts: {}",
+        events.events_lost(),
+        if restarts.is_empty() {
+            "none".to_string()
+        } else {
+            restarts.join(", ")
+        }
+    )?;
+    Ok(())
+}

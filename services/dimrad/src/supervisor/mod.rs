@@ -1,0 +1,234 @@
+//! Starting, watching and stopping DimRad's service processes.
+//!
+//! [`Supervisor`] starts each [`ChildSpec`], reaps every child that exits
+//! (`waitpid` through [`std::process::Child::try_wait`]: a zombie would keep
+//! its iceoryx2 node looking alive), cleans the stale iceoryx2 resources a
+//! dead child left (dead-node cleanup), and restarts it with exponential
+//! backoff. A child that finishes its work (a reader at the end of a
+//! replay) is not restarted. [`Supervisor::stop`] sends SIGTERM to all,
+//! waits, and kills any that hang.
+
+pub mod binaries;
+
+use std::os::fd::AsFd;
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use dimrad_ipc::housekeeping::remove_dead_nodes;
+use dimrad_ipc::runtime::Backoff;
+use dimrad_ipc::IpcSettings;
+
+/// How long a child must have run for its restart backoff to start over.
+const STABLE_RUN: Duration = Duration::from_secs(5);
+/// How long a child may take to stop after SIGTERM before SIGKILL.
+const STOP_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// What to do when a child exits by itself with success.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OnSuccess {
+    /// Its work is done (a replaying reader): leave it stopped.
+    Done,
+    /// It must never stop (worker, monitor, live readers): restart it.
+    Restart,
+}
+
+/// One service process to run.
+#[derive(Debug, Clone)]
+pub struct ChildSpec {
+    /// Short name for logs (the binary's name).
+    pub name: &'static str,
+    /// The executable.
+    pub exe: PathBuf,
+    /// Its arguments.
+    pub args: Vec<String>,
+    /// What a successful exit means.
+    pub on_success: OnSuccess,
+}
+
+#[derive(Debug)]
+enum State {
+    Running { child: Child, since: Instant },
+    Waiting { restart_at: Instant },
+    Done,
+}
+
+#[derive(Debug)]
+struct Supervised {
+    spec: ChildSpec,
+    state: State,
+    backoff: Backoff,
+    restarts: u32,
+}
+
+/// The running services.
+#[derive(Debug)]
+pub struct Supervisor {
+    children: Vec<Supervised>,
+    ipc: IpcSettings,
+}
+
+fn spawn(spec: &ChildSpec) -> anyhow::Result<Child> {
+    // Children's stdout (their exit summaries) goes to our stderr, so that
+    // our stdout carries only the events.
+    let stdout = std::io::stderr()
+        .as_fd()
+        .try_clone_to_owned()
+        .context("cannot duplicate stderr")?;
+    let child = Command::new(&spec.exe)
+        .args(&spec.args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::from(stdout))
+        .spawn()
+        .with_context(|| format!("cannot start {}", spec.exe.display()))?;
+    tracing::info!(process = spec.name, pid = child.id(), "started");
+    Ok(child)
+}
+
+fn describe(status: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exit code {code}"),
+        (None, Some(signal)) => format!("signal {signal}"),
+        (None, None) => status.to_string(),
+    }
+}
+
+impl Supervisor {
+    /// A supervisor for the deployment `ipc` (whose dead nodes it cleans).
+    pub fn new(ipc: IpcSettings) -> Self {
+        Self {
+            children: Vec::new(),
+            ipc,
+        }
+    }
+
+    /// Starts `spec` and watches it from now on.
+    pub fn start(&mut self, spec: ChildSpec) -> anyhow::Result<()> {
+        let child = spawn(&spec)?;
+        self.children.push(Supervised {
+            spec,
+            state: State::Running {
+                child,
+                since: Instant::now(),
+            },
+            backoff: Backoff::new(Duration::from_millis(100), Duration::from_secs(5)),
+            restarts: 0,
+        });
+        Ok(())
+    }
+
+    /// Reaps exited children, cleans up after the dead, restarts those due.
+    pub fn poll(&mut self) -> anyhow::Result<()> {
+        let mut someone_died = false;
+        let now = Instant::now();
+        for supervised in &mut self.children {
+            if let State::Running { child, since } = &mut supervised.state {
+                let Some(status) = child.try_wait().context("waitpid failed")? else {
+                    continue;
+                };
+                let ran = since.elapsed();
+                if status.success() && supervised.spec.on_success == OnSuccess::Done {
+                    tracing::info!(process = supervised.spec.name, "finished");
+                    supervised.state = State::Done;
+                    continue;
+                }
+                if ran >= STABLE_RUN {
+                    supervised.backoff.reset();
+                }
+                let delay = supervised.backoff.next_delay();
+                tracing::error!(
+                    process = supervised.spec.name,
+                    status = %describe(status),
+                    ran_ms = ran.as_millis() as u64,
+                    restart_in_ms = delay.as_millis() as u64,
+                    "process died; restarting"
+                );
+                someone_died = true;
+                supervised.state = State::Waiting {
+                    restart_at: now + delay,
+                };
+            }
+        }
+        if someone_died {
+            let removed = remove_dead_nodes(&self.ipc)?;
+            tracing::info!(removed, "cleaned the iceoryx2 resources of dead nodes");
+        }
+        for supervised in &mut self.children {
+            if let State::Waiting { restart_at } = supervised.state {
+                if now >= restart_at {
+                    let child = spawn(&supervised.spec)?;
+                    supervised.restarts += 1;
+                    supervised.state = State::Running {
+                        child,
+                        since: Instant::now(),
+                    };
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Whether every child with [`OnSuccess::Done`] has finished.
+    pub fn finite_children_done(&self) -> bool {
+        self.children
+            .iter()
+            .filter(|s| s.spec.on_success == OnSuccess::Done)
+            .all(|s| matches!(s.state, State::Done))
+    }
+
+    /// Restarts so far, per child.
+    pub fn restarts(&self) -> Vec<(&'static str, u32)> {
+        self.children
+            .iter()
+            .map(|s| (s.spec.name, s.restarts))
+            .collect()
+    }
+
+    /// Stops every child: SIGTERM in start order, a wait, SIGKILL for any
+    /// that hang; reaps them all and cleans what the dead left.
+    pub fn stop(&mut self) -> anyhow::Result<()> {
+        for supervised in &mut self.children {
+            if let State::Running { child, .. } = &supervised.state {
+                let pid = child.id() as libc::pid_t;
+                // SAFETY: kill(2) on our own, not yet reaped child's pid.
+                unsafe { libc::kill(pid, libc::SIGTERM) };
+            }
+        }
+        let deadline = Instant::now() + STOP_TIMEOUT;
+        for supervised in &mut self.children {
+            let name = supervised.spec.name;
+            if let State::Running { child, .. } = &mut supervised.state {
+                loop {
+                    if let Some(status) = child.try_wait().context("waitpid failed")? {
+                        tracing::info!(process = name, status = %describe(status), "stopped");
+                        break;
+                    }
+                    if Instant::now() >= deadline {
+                        tracing::error!(process = name, "did not stop after SIGTERM; killing it");
+                        let _ = child.kill();
+                        let _ = child.wait();
+                        break;
+                    }
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+            }
+            supervised.state = State::Done;
+        }
+        remove_dead_nodes(&self.ipc)?;
+        Ok(())
+    }
+}
+
+impl Drop for Supervisor {
+    fn drop(&mut self) {
+        // An error path left children running: never leave them behind.
+        for supervised in &mut self.children {
+            if let State::Running { child, .. } = &mut supervised.state {
+                let _ = child.kill();
+                let _ = child.wait();
+            }
+        }
+    }
+}
