@@ -53,3 +53,203 @@ pub fn repo_root() -> PathBuf {
 pub fn repo_path(relative: &str) -> String {
     repo_root().join(relative).display().to_string()
 }
+
+/// A service binary of the workspace, next to the test's own target
+/// directory (`cargo test --workspace` builds every binary first).
+pub fn workspace_binary(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("the test executable");
+    // target/<profile>/deps/<test> → target/<profile>/<name>
+    let dir = exe
+        .parent()
+        .and_then(Path::parent)
+        .expect("the test sits in target/<profile>/deps");
+    let path = dir.join(name);
+    assert!(
+        path.is_file(),
+        "{} is missing: build the workspace's binaries first (`cargo build --workspace`)",
+        path.display()
+    );
+    path
+}
+
+/// A service prefix no other test or run uses.
+pub fn unique_prefix(test: &str) -> String {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "t-{test}-{}-{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
+/// The IPC settings of a test run with `prefix` (the shipped iceoryx2
+/// configuration, by absolute path).
+pub fn test_ipc(prefix: &str) -> dimrad_ipc::IpcSettings {
+    dimrad_ipc::IpcSettings {
+        iceoryx2_config: repo_root().join("config/iceoryx2.toml"),
+        service_prefix: prefix.to_owned(),
+    }
+}
+
+/// A `dimrad run` process whose output lines are collected as they come;
+/// stopped with SIGTERM (and killed if it hangs) when dropped.
+#[derive(Debug)]
+pub struct SystemRun {
+    child: Option<std::process::Child>,
+    stdout: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+    stderr: std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+    readers: Vec<std::thread::JoinHandle<()>>,
+}
+
+fn collect(
+    stream: impl std::io::Read + Send + 'static,
+) -> (
+    std::sync::Arc<std::sync::Mutex<Vec<String>>>,
+    std::thread::JoinHandle<()>,
+) {
+    use std::io::BufRead;
+    let lines = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let sink = std::sync::Arc::clone(&lines);
+    let handle = std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stream)
+            .lines()
+            .map_while(Result::ok)
+        {
+            sink.lock().expect("lines").push(line);
+        }
+    });
+    (lines, handle)
+}
+
+impl SystemRun {
+    /// Starts `dimrad run ARGS` with the shipped settings and the test's
+    /// service prefix, from the repository's top folder.
+    pub fn start(prefix: &str, args: &[&str]) -> Self {
+        use std::process::{Command, Stdio};
+        let ipc = test_ipc(prefix);
+        let mut child = Command::new(workspace_binary("dimrad"))
+            .current_dir(repo_root())
+            .arg("run")
+            .args(["--config", "config/dimrad.toml", "--ipc-prefix", prefix])
+            .arg("--iceoryx2-config")
+            .arg(&ipc.iceoryx2_config)
+            .args(args)
+            .env("RUST_LOG", "info")
+            .env_remove("CARGO")
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("starting dimrad run");
+        let (stdout, out_reader) = collect(child.stdout.take().expect("stdout"));
+        let (stderr, err_reader) = collect(child.stderr.take().expect("stderr"));
+        Self {
+            child: Some(child),
+            stdout,
+            stderr,
+            readers: vec![out_reader, err_reader],
+        }
+    }
+
+    /// The process id of `dimrad run`.
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().expect("running").id()
+    }
+
+    /// Standard output so far, parsed as JSON Lines.
+    pub fn events(&self) -> Vec<serde_json::Value> {
+        self.stdout
+            .lock()
+            .expect("lines")
+            .iter()
+            .map(|line| serde_json::from_str(line).unwrap_or_else(|e| panic!("{e}: {line}")))
+            .collect()
+    }
+
+    /// Standard error so far (logs, the services' summary lines).
+    pub fn log(&self) -> String {
+        self.stderr.lock().expect("lines").join("\n")
+    }
+
+    /// Waits up to `timeout` for `done(self)` to hold.
+    pub fn wait_for(
+        &self,
+        timeout: std::time::Duration,
+        mut done: impl FnMut(&Self) -> bool,
+    ) -> bool {
+        let deadline = std::time::Instant::now() + timeout;
+        while std::time::Instant::now() < deadline {
+            if done(self) {
+                return true;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        done(self)
+    }
+
+    /// Waits up to `timeout` for the run to end by itself (a replay ends);
+    /// returns its exit code.
+    pub fn wait_exit(&mut self, timeout: std::time::Duration) -> Option<i32> {
+        let deadline = std::time::Instant::now() + timeout;
+        let log = std::sync::Arc::clone(&self.stderr);
+        let child = self.child.as_mut().expect("running");
+        let status = loop {
+            if let Some(status) = child.try_wait().expect("waitpid") {
+                break status;
+            }
+            if std::time::Instant::now() >= deadline {
+                let log = log.lock().expect("lines").join("\n");
+                panic!("dimrad run did not end within {timeout:?}:\n{log}");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        };
+        self.child = None;
+        for reader in self.readers.drain(..) {
+            let _ = reader.join();
+        }
+        status.code()
+    }
+}
+
+impl Drop for SystemRun {
+    fn drop(&mut self) {
+        if let Some(mut child) = self.child.take() {
+            // SAFETY: kill(2) on our own, not yet reaped child.
+            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+            let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+            while std::time::Instant::now() < deadline {
+                if let Ok(Some(_)) = child.try_wait() {
+                    return;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+}
+
+/// The children of process `parent` whose command name is `comm` (as
+/// `/proc/PID/comm` shows it: at most 15 characters).
+pub fn child_pids(parent: u32, comm: &str) -> Vec<u32> {
+    let Ok(entries) = std::fs::read_dir("/proc") else {
+        return Vec::new();
+    };
+    entries
+        .filter_map(Result::ok)
+        .filter_map(|entry| entry.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|pid| {
+            let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+                return false;
+            };
+            // pid (comm) state ppid ...
+            let Some(close) = stat.rfind(')') else {
+                return false;
+            };
+            let name = stat[..close].split_once('(').map(|(_, name)| name);
+            let ppid = stat[close + 1..].split_whitespace().nth(1);
+            name == Some(comm) && ppid == Some(&parent.to_string())
+        })
+        .collect()
+}

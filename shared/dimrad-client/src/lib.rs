@@ -16,7 +16,7 @@
 //! use core::time::Duration;
 //! use dimrad_client::{IpcSettings, StairEvents, StairStatus};
 //!
-//! let mut events = StairEvents::open(&IpcSettings::default(), "my-controller")?;
+//! let events = StairEvents::open(&IpcSettings::default(), "my-controller")?;
 //! while let Some(event) = events.receive_timeout(Duration::from_secs(1))? {
 //!     if event.stair_status() == Some(StairStatus::Stairs) {
 //!         let (depth_cm, height_cm) = event.fused.get().unwrap_or_default();
@@ -27,9 +27,10 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
-//! In a caller's own WaitSet: attach [`StairEvents::listener`], and on
-//! each wake-up call [`StairEvents::try_receive`] until it returns `None`
-//! (it also takes the wake-ups, so the WaitSet does not fire again for them).
+//! In a caller's own WaitSet: attach [`StairEvents::listener`] (receiving
+//! takes `&self`, so the attachment can stay), and on each wake-up call
+//! [`StairEvents::try_receive`] until it returns `None` (it also takes the
+//! wake-ups, so the WaitSet does not fire again for them).
 
 pub mod layout;
 
@@ -149,7 +150,7 @@ impl StairEvents {
     }
 
     /// The next event if one is queued; never waits.
-    pub fn try_receive(&mut self) -> Result<Option<StairEvent>, EventReceiveError> {
+    pub fn try_receive(&self) -> Result<Option<StairEvent>, EventReceiveError> {
         self.subscriber.clear_wakeups()?;
         Ok(self.subscriber.receive()?.map(|sample| {
             let mut event = *sample;
@@ -163,7 +164,7 @@ impl StairEvents {
 
     /// The next event, waiting up to `timeout` for one; `None` when none came.
     pub fn receive_timeout(
-        &mut self,
+        &self,
         timeout: Duration,
     ) -> Result<Option<StairEvent>, EventReceiveError> {
         let deadline = Instant::now() + timeout;
@@ -180,7 +181,7 @@ impl StairEvents {
     }
 
     /// The next event, waiting as long as it takes.
-    pub fn receive(&mut self) -> Result<StairEvent, EventReceiveError> {
+    pub fn receive(&self) -> Result<StairEvent, EventReceiveError> {
         loop {
             if let Some(event) = self.receive_timeout(Duration::from_secs(3600))? {
                 return Ok(event);

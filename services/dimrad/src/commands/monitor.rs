@@ -39,7 +39,7 @@ pub enum EventFormat {
 
 /// Prints events from `events` until `stop` says so; returns how many.
 pub fn show_events(
-    events: &mut StairEvents,
+    events: &StairEvents,
     format: EventFormat,
     out: &mut dyn Write,
     mut stop: impl FnMut(u64) -> bool,
@@ -68,14 +68,14 @@ pub fn run(args: &MonitorArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     let settings = args.ipc.settings()?;
     let shutdown = Shutdown::install()?;
     let node = format!("dimrad-monitor-{}", std::process::id());
-    let mut events = StairEvents::open(&settings, &node)?;
+    let events = StairEvents::open(&settings, &node)?;
     let format = if args.json {
         EventFormat::Json
     } else {
         EventFormat::Table
     };
     let start = Instant::now();
-    let shown = show_events(&mut events, format, out, |shown| {
+    let shown = show_events(&events, format, out, |shown| {
         shutdown.is_requested()
             || args.count.is_some_and(|count| shown >= count)
             || args

@@ -247,7 +247,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         all
     };
     let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
-    let mut events = StairEvents::with_node(&ipc)?;
+    let events = StairEvents::with_node(&ipc)?;
     let mut supervisor = Supervisor::new(ipc_settings.clone());
     supervisor.start(spec(
         &dir,
@@ -320,7 +320,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     let start = Instant::now();
     let mut readers_done_at: Option<Instant> = None;
     let mut poll_error = None;
-    let shown = show_events(&mut events, format, out, |_| {
+    let shown = show_events(&events, format, out, |_| {
         if let Err(error) = supervisor.poll() {
             poll_error = Some(error);
             return true;

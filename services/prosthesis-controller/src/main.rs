@@ -1,0 +1,125 @@
+//! `dimrad-prosthesis-controller`: waits for stair events in its own
+//! iceoryx2 WaitSet (as a controller with other inputs would), runs the
+//! walking/stair-ascent [`ModeSwitch`] and prints every decision (a line,
+//! or JSON with `--json`).
+
+use core::time::Duration;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Parser;
+use dimrad_client::{IpcSettings, StairEvents};
+use dimrad_ipc::runtime::Shutdown;
+use iceoryx2::prelude::*;
+use prosthesis_controller::{Decision, Mode, ModeSwitch, SwitchSettings};
+
+/// An example prosthesis controller.
+#[derive(Debug, Parser)]
+#[command(name = "dimrad-prosthesis-controller", version)]
+struct Args {
+    /// Service-name prefix of the running system.
+    #[arg(long, default_value = dimrad_ipc::DEFAULT_SERVICE_PREFIX)]
+    ipc_prefix: String,
+    /// iceoryx2 configuration file.
+    #[arg(long, default_value = dimrad_ipc::DEFAULT_ICEORYX2_CONFIG)]
+    iceoryx2_config: PathBuf,
+    /// Consecutive stair frames to enter stair ascent.
+    #[arg(long, default_value_t = SwitchSettings::default().enter_frames)]
+    enter_frames: u32,
+    /// Largest distance to the first riser that counts, m.
+    #[arg(long, default_value_t = SwitchSettings::default().enter_distance_m)]
+    enter_distance_m: f32,
+    /// Consecutive frames without stairs to return to walking.
+    #[arg(long, default_value_t = SwitchSettings::default().exit_frames)]
+    exit_frames: u32,
+    /// Decisions as JSON lines.
+    #[arg(long)]
+    json: bool,
+    /// Stop after this many seconds (default: until SIGINT/SIGTERM).
+    #[arg(long)]
+    duration_s: Option<f64>,
+}
+
+fn print_decision(decision: &Decision, json: bool) -> anyhow::Result<()> {
+    if json {
+        println!("{}", serde_json::to_string(decision)?);
+        return Ok(());
+    }
+    let name = |mode| match mode {
+        Mode::Walking => "walking",
+        Mode::StairAscent => "stair ascent",
+    };
+    let basis = match (decision.riser_m, decision.step_cm) {
+        (Some(riser), Some((d, h))) => format!(" (riser {riser:.2} m, step {d:.1} × {h:.1} cm)"),
+        (Some(riser), None) => format!(" (riser {riser:.2} m)"),
+        _ => String::new(),
+    };
+    println!(
+        "frame {}: {} → {}{basis}",
+        decision.frame,
+        name(decision.from),
+        name(decision.to)
+    );
+    Ok(())
+}
+
+fn real_main() -> anyhow::Result<()> {
+    let args = Args::parse();
+    let settings = IpcSettings {
+        iceoryx2_config: args.iceoryx2_config.clone(),
+        service_prefix: args.ipc_prefix.clone(),
+    };
+    let shutdown = Shutdown::install()?;
+    let node = format!("dimrad-prosthesis-controller-{}", std::process::id());
+    let events = StairEvents::open(&settings, &node)?;
+    let mut switch = ModeSwitch::new(SwitchSettings {
+        enter_frames: args.enter_frames,
+        enter_distance_m: args.enter_distance_m,
+        exit_frames: args.exit_frames,
+    });
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|e| anyhow::anyhow!("WaitSet: {e:?}"))?;
+    let _guard = waitset
+        .attach_notification(events.listener())
+        .map_err(|e| anyhow::anyhow!("WaitSet attach: {e:?}"))?;
+    let start = Instant::now();
+    let mut seen = 0u64;
+    while !shutdown.is_requested()
+        && args
+            .duration_s
+            .is_none_or(|s| start.elapsed().as_secs_f64() < s)
+    {
+        waitset
+            .wait_and_process_once_with_timeout(
+                |_| CallbackProgression::Continue,
+                Duration::from_millis(100),
+            )
+            .map_err(|e| anyhow::anyhow!("WaitSet wait: {e:?}"))?;
+        while let Some(event) = events.try_receive()? {
+            seen += 1;
+            if let Some(decision) = switch.update(&event) {
+                print_decision(&decision, args.json)?;
+            }
+        }
+    }
+    eprintln!(
+        "{seen} events, {} missed; final mode {:?}",
+        events.events_lost(),
+        switch.mode()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match real_main().context("prosthesis controller stopped") {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,262 @@
+//! The running system, end to end: real processes started by `dimrad run`
+//! on simulated staircase recordings.
+
+use std::path::Path;
+use std::time::Duration;
+
+use dimrad_client::StairEvents;
+use dimrad_ipc::events::{DeadlineMiss, MissKind};
+use dimrad_ipc::housekeeping::services_of;
+use dimrad_ipc::Ipc;
+use dimrad_system_tests::{
+    child_pids, dimrad, repo_path, repo_root, test_ipc, unique_prefix, SystemRun,
+};
+
+/// A simulated approach of `frames` frames.
+fn recording(dir: &Path, frames: u32) -> String {
+    let out = dir.display().to_string();
+    let sim = dimrad(&[
+        "sim",
+        "recording",
+        "--out",
+        &out,
+        "--frames",
+        &frames.to_string(),
+        "--seed",
+        "7",
+    ]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    out
+}
+
+/// The model both sides use: the shipped one once it exists, else none.
+fn model() -> Option<String> {
+    let model = repo_root().join("config/dimrad_model.json");
+    model.exists().then(|| model.display().to_string())
+}
+
+fn model_arg() -> String {
+    model().unwrap_or_default()
+}
+
+/// The summary line a service printed at exit (on the run's stderr).
+fn summary(log: &str, first_key: &str) -> serde_json::Value {
+    let line = log
+        .lines()
+        .rev()
+        .find(|line| line.starts_with(&format!("{{\"{first_key}\"")))
+        .unwrap_or_else(|| panic!("no summary starting with {first_key}:\n{log}"));
+    serde_json::from_str(line).expect("summary JSON")
+}
+
+fn assert_nothing_left(prefix: &str) {
+    let left = services_of(&test_ipc(prefix)).expect("listing services");
+    assert!(left.is_empty(), "services left after the run: {left:?}");
+}
+
+#[test]
+fn live_events_equal_the_offline_replay_field_by_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let recording = recording(dir.path(), 30);
+    let prefix = unique_prefix("e2e");
+    let model_file = model_arg();
+    let mut run = SystemRun::start(
+        &prefix,
+        &[
+            "--source",
+            "replay",
+            "--recording",
+            &recording,
+            "--json",
+            "--model",
+            &model_file,
+        ],
+    );
+    assert_eq!(
+        run.wait_exit(Duration::from_secs(60)),
+        Some(0),
+        "{}",
+        run.log()
+    );
+    let live = run.events();
+    let config = repo_path("config/dimrad.toml");
+    let mut replay_args = vec!["replay", &recording, "--json", "--config", &config];
+    let model_path = model();
+    if let Some(model) = &model_path {
+        replay_args.extend(["--model", model]);
+    }
+    let offline = dimrad(&replay_args);
+    assert_eq!(offline.code, 0, "{}", offline.stderr);
+    let offline: Vec<_> = offline
+        .json_lines()
+        .into_iter()
+        .filter(|line| line.get("summary").is_none())
+        .collect();
+    assert_eq!(
+        live.len(),
+        offline.len(),
+        "one event per frame\n{}",
+        run.log()
+    );
+    let mut with_estimate = 0;
+    for (live, offline) in live.iter().zip(&offline) {
+        for key in [
+            "frame",
+            "t_s",
+            "gamma_deg",
+            "radar_height_cm",
+            "initial",
+            "enhanced",
+            "fused",
+        ] {
+            assert_eq!(
+                live[key], offline[key],
+                "frame {}: {key} differs: live {} offline {}",
+                offline["frame"], live[key], offline[key]
+            );
+        }
+        with_estimate += usize::from(!live["initial"].is_null());
+    }
+    assert!(
+        with_estimate >= 3,
+        "the staircase was seen in {with_estimate} frames"
+    );
+    let log = run.log();
+    let worker = summary(&log, "frames_processed");
+    assert_eq!(worker["frames_processed"], 30, "{worker}");
+    assert_eq!(worker["steady_state_allocations"], 0, "{worker}");
+    assert_eq!(worker["publish_errors"], 0, "{worker}");
+    assert_nothing_left(&prefix);
+}
+
+#[test]
+fn a_killed_worker_is_restarted_and_the_gap_is_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let recording = recording(dir.path(), 50);
+    let prefix = unique_prefix("kill");
+    let ipc = Ipc::open(&test_ipc(&prefix), "kill-test").unwrap();
+    let misses = ipc.subscriber::<DeadlineMiss>().unwrap();
+    let model = model_arg();
+    let mut run = SystemRun::start(
+        &prefix,
+        &[
+            "--source",
+            "replay",
+            "--recording",
+            &recording,
+            "--json",
+            "--model",
+            &model,
+        ],
+    );
+    assert!(
+        run.wait_for(Duration::from_secs(30), |run| run.events().len() >= 8),
+        "no events:\n{}",
+        run.log()
+    );
+    let workers = child_pids(run.pid(), "dimrad-dsp-work");
+    assert_eq!(workers.len(), 1, "{workers:?}\n{}", run.log());
+    let killed_after = run.events().len();
+    // SAFETY: kill(2) on the worker's pid, a child of the run we started.
+    assert_eq!(
+        unsafe { libc::kill(workers[0] as libc::pid_t, libc::SIGKILL) },
+        0
+    );
+    let mut gap_published = false;
+    let resumed = run.wait_for(Duration::from_secs(30), |run| {
+        while let Some(miss) = misses.receive().unwrap() {
+            gap_published |= miss.kind == MissKind::SequenceGap as u32;
+        }
+        gap_published && run.events().len() > killed_after + 5
+    });
+    assert!(resumed, "gap published: {gap_published}\n{}", run.log());
+    assert_eq!(
+        run.wait_exit(Duration::from_secs(60)),
+        Some(0),
+        "{}",
+        run.log()
+    );
+    let log = run.log();
+    assert!(log.contains("process died; restarting"), "{log}");
+    assert!(
+        log.contains("radar frames missing from the events"),
+        "{log}"
+    );
+    let frames: Vec<u64> = run
+        .events()
+        .iter()
+        .map(|event| event["frame"].as_u64().unwrap())
+        .collect();
+    assert!(
+        frames.windows(2).any(|pair| pair[1] > pair[0] + 1),
+        "the restart left no gap: {frames:?}"
+    );
+    assert_eq!(*frames.last().unwrap(), 49, "events resumed to the end");
+    drop(misses);
+    drop(ipc);
+    assert_nothing_left(&prefix);
+}
+
+#[test]
+fn a_stuck_consumer_delays_neither_the_pipeline_nor_other_consumers() {
+    let dir = tempfile::tempdir().unwrap();
+    let recording = recording(dir.path(), 30);
+    let prefix = unique_prefix("stuck");
+    let settings = test_ipc(&prefix);
+    // Subscribed before the run starts, never reading.
+    let stuck = StairEvents::open(&settings, "stuck-consumer").unwrap();
+    let active = StairEvents::open(&settings, "active-consumer").unwrap();
+    let model = model_arg();
+    let mut run = SystemRun::start(
+        &prefix,
+        &[
+            "--source",
+            "replay",
+            "--recording",
+            &recording,
+            "--json",
+            "--model",
+            &model,
+        ],
+    );
+    let mut frames = Vec::new();
+    let mut worst_end_to_end_ns = 0;
+    while frames.len() < 30 {
+        let Some(event) = active.receive_timeout(Duration::from_secs(20)).unwrap() else {
+            panic!("events stopped after {frames:?}:\n{}", run.log());
+        };
+        let trace = event.header.trace;
+        let end_to_end = trace
+            .between_ns(
+                dimrad_client::Stage::AcquisitionComplete,
+                dimrad_client::Stage::ConsumerReceive,
+            )
+            .unwrap();
+        worst_end_to_end_ns = worst_end_to_end_ns.max(end_to_end);
+        frames.push(event.header.frame_index);
+    }
+    assert_eq!(frames, (0..30).collect::<Vec<u64>>());
+    assert_eq!(active.events_lost(), 0);
+    assert!(
+        worst_end_to_end_ns < 1_000_000_000,
+        "an event took {worst_end_to_end_ns} ns"
+    );
+    // The stuck consumer (read now, while the worker still runs) kept only
+    // the newest events its buffer holds; nothing else happened to it.
+    let mut kept = Vec::new();
+    while let Some(event) = stuck.try_receive().unwrap() {
+        kept.push(event.header.frame_index);
+    }
+    assert_eq!(kept, (14..30).collect::<Vec<u64>>());
+    assert_eq!(
+        run.wait_exit(Duration::from_secs(60)),
+        Some(0),
+        "{}",
+        run.log()
+    );
+    assert_eq!(run.events().len(), 30, "the run's own display saw them all");
+    let worker = summary(&run.log(), "frames_processed");
+    assert_eq!(worker["publish_errors"], 0, "{worker}");
+    drop((stuck, active));
+    assert_nothing_left(&prefix);
+}
