@@ -1,11 +1,18 @@
 //! One estimate from all frames of an approach (beyond the paper, which
 //! judges each frame alone).
 //!
-//! Each frame's estimate enters with weight 1 / r₁ (the range of its lower
-//! corner, floored at 0.3 m): corners seen from nearer are placed more
-//! accurately by the same angular resolution. The fused depth and height are
-//! the weighted medians of the last [`FusionConfig::window`] estimates, so a
-//! few wrong corner pairs cannot pull them away.
+//! Each frame's estimate enters with weight 1 / max(r₁, r_full)², r₁ the
+//! range of its lower corner: beyond r_full ([`FusionConfig::min_weight_range_m`])
+//! corners are placed less accurately by the same angular resolution, and
+//! count less. The fused depth and height are the weighted medians of the last
+//! [`FusionConfig::window`] estimates, so a few wrong corner pairs cannot pull
+//! them away.
+//!
+//! Measured on the simulator's splits (docs/dimensioning.md): weighting
+//! near frames up (r_full = 0.3 m) lost to an equal weighting of all frames
+//! within the approach (r_full = 5 m), because the nearest frames are also
+//! those where floor clutter just below the radar forms wrong pairs; 5 m is
+//! the default.
 //!
 //! ```
 //! use dimrad_dimensioning::fusion::{FusionConfig, WeightedMedianFusion};
@@ -28,16 +35,17 @@ use crate::StairDimensions;
 pub struct FusionConfig {
     /// Most recent per-frame estimates kept (≈ 6 s at 10 Hz by default).
     pub window: usize,
-    /// Ranges below this count as this for the weight, m.
+    /// Lower corners nearer than this count fully; farther ones with
+    /// (this / r₁)², m.
     pub min_weight_range_m: f32,
 }
 
 impl Default for FusionConfig {
-    /// 64 estimates; weights floored at 0.3 m.
+    /// 64 estimates; full weight within 5 m.
     fn default() -> Self {
         Self {
             window: 64,
-            min_weight_range_m: 0.3,
+            min_weight_range_m: 5.0,
         }
     }
 }
@@ -76,7 +84,7 @@ impl WeightedMedianFusion {
     pub fn add(&mut self, dimensions: StairDimensions, range_m: f32) {
         let entry = WeightedEstimate {
             dimensions,
-            weight: 1.0 / range_m.max(self.config.min_weight_range_m),
+            weight: range_m.max(self.config.min_weight_range_m).powi(-2),
         };
         if self.window.len() < self.config.window {
             self.window.push(entry);
@@ -150,7 +158,10 @@ mod tests {
 
     #[test]
     fn nearer_estimates_weigh_more() {
-        let mut fusion = WeightedMedianFusion::new(FusionConfig::default());
+        let mut fusion = WeightedMedianFusion::new(FusionConfig {
+            min_weight_range_m: 0.3,
+            ..FusionConfig::default()
+        });
         fusion.add(dims(35.0, 20.0), 3.0);
         fusion.add(dims(34.0, 19.0), 3.0);
         fusion.add(dims(30.0, 17.0), 0.5);

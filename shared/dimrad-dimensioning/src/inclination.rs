@@ -4,10 +4,14 @@
 //! [`InclinationFilter`] is a complementary filter: the gyroscope's pitch
 //! rate (dγ/dt = −gy, conventions §3.4) integrated, pulled toward the
 //! accelerometer's gravity direction γ = atan2(ax, az) with time constant
-//! [`ImuFilterConfig::time_constant_s`]. While the shank accelerates (the
-//! specific force differs from g by more than
-//! [`ImuFilterConfig::accel_trust_band_mps2`], as in swing) the accelerometer
-//! is ignored and the gyroscope alone carries γ. The gyro bias is estimated
+//! [`ImuFilterConfig::time_constant_s`]. The shank's own acceleration is
+//! removed first when the mount is known ([`InclinationFilter::with_ankle_pivot`]):
+//! in stance the tibia turns about the ankle, so a sensor h_i above it
+//! accelerates by h_i·ψ̈ tangentially and h_i·ψ̇² toward the ankle, both
+//! known from the gyroscope. Whatever remains unexplained — the specific
+//! force differs from g by more than
+//! [`ImuFilterConfig::accel_trust_band_mps2`], as in swing — makes the filter
+//! ignore the accelerometer, and the gyroscope alone carries γ. The gyro bias is estimated
 //! whenever the sensor rests. [`InclinationHistory`] keeps the recent
 //! estimates and interpolates γ at a frame's time; a missing or stale IMU is
 //! an error, never a constant.
@@ -69,12 +73,12 @@ pub struct ImuFilterConfig {
 }
 
 impl Default for ImuFilterConfig {
-    /// τ = 0.5 s; accelerometer trusted within ±1.5 m/s² of g; rest below
+    /// τ = 0.2 s; accelerometer trusted within ±1.5 m/s² of g; rest below
     /// 0.05 rad/s and ±0.3 m/s² for 0.5 s; swing above 2.0 rad/s (≈ 115 °/s),
     /// back to stance below 1.2 rad/s; gaps over 0.2 s restart the filter.
     fn default() -> Self {
         Self {
-            time_constant_s: 0.5,
+            time_constant_s: 0.2,
             accel_trust_band_mps2: 1.5,
             rest_rate_radps: 0.05,
             rest_accel_band_mps2: 0.3,
@@ -104,10 +108,52 @@ pub struct InclinationEstimate {
 #[derive(Debug, Clone)]
 pub struct InclinationFilter {
     config: ImuFilterConfig,
+    pivot: Option<AnklePivot>,
     last: Option<InclinationEstimate>,
     gyro_bias_radps: f32,
     rest: RestWindow,
     restarts: u64,
+}
+
+/// Where the sensor sits relative to the ankle, about which the tibia turns
+/// in stance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnklePivot {
+    /// h_i: sensor height above the ankle with the tibia vertical, m.
+    pub sensor_height_m: f32,
+    /// τ: boresight inclination with the tibia vertical, rad.
+    pub tilt_rad: f32,
+}
+
+impl AnklePivot {
+    /// The specific force the sensor measures without its own acceleration:
+    /// `accel` minus h_i·ψ̈ (tangential) and h_i·ψ̇² (toward the ankle), with
+    /// ψ = γ − τ, in the sensor's x (boresight) and z axes.
+    fn gravity_only(
+        &self,
+        accel_mps2: [f32; 3],
+        gamma_rad: f32,
+        rate_radps: f32,
+        rate_change_radps2: f32,
+    ) -> [f32; 3] {
+        let psi = gamma_rad - self.tilt_rad;
+        let (sin_psi, cos_psi) = psi.sin_cos();
+        let h = self.sensor_height_m;
+        // World (forward, up) acceleration of a point h above the ankle on a
+        // tibia inclined by ψ (top forward for ψ < 0).
+        let tangential = h * rate_change_radps2;
+        let centripetal = h * rate_radps * rate_radps;
+        let forward = -tangential * cos_psi + centripetal * sin_psi;
+        let up = -tangential * sin_psi - centripetal * cos_psi;
+        let (sin_g, cos_g) = gamma_rad.sin_cos();
+        let along_x = forward * cos_g + up * sin_g;
+        let along_z = -forward * sin_g + up * cos_g;
+        [
+            accel_mps2[0] - along_x,
+            accel_mps2[1],
+            accel_mps2[2] - along_z,
+        ]
+    }
 }
 
 /// Running mean of gy over the current rest interval.
@@ -123,11 +169,19 @@ impl InclinationFilter {
     pub fn new(config: ImuFilterConfig) -> Self {
         Self {
             config,
+            pivot: None,
             last: None,
             gyro_bias_radps: 0.0,
             rest: RestWindow::default(),
             restarts: 0,
         }
+    }
+
+    /// Removes the shank's rotation-induced acceleration before the
+    /// accelerometer corrects γ (see the module documentation).
+    pub fn with_ankle_pivot(mut self, pivot: AnklePivot) -> Self {
+        self.pivot = Some(pivot);
+        self
     }
 
     /// The current gyro bias estimate of gy, rad/s (0 until the sensor has
@@ -143,29 +197,35 @@ impl InclinationFilter {
 
     /// Takes one sample; returns the new estimate.
     pub fn update(&mut self, sample: &ImuSample) -> InclinationEstimate {
-        let [ax, _, az] = sample.accel_mps2;
-        let gamma_accel_rad = ax.atan2(az);
-        let accel_error_mps2 = (norm(sample.accel_mps2) - STANDARD_GRAVITY_MPS2).abs();
+        let raw_error_mps2 = (norm(sample.accel_mps2) - STANDARD_GRAVITY_MPS2).abs();
         let gy = sample.gyro_radps[1];
-        self.track_rest(sample.t_s, gy, accel_error_mps2);
+        self.track_rest(sample.t_s, gy, raw_error_mps2);
         let rate_radps = -(gy - self.gyro_bias_radps);
 
         let gamma_rad = match self.last {
             Some(last) if self.is_continuous(last.t_s, sample.t_s) => {
                 let dt_s = (sample.t_s - last.t_s) as f32;
                 let predicted = last.gamma_rad + rate_radps * dt_s;
+                let accel = match self.pivot {
+                    Some(pivot) => {
+                        let rate_change = (rate_radps - last.rate_radps) / dt_s;
+                        pivot.gravity_only(sample.accel_mps2, predicted, rate_radps, rate_change)
+                    }
+                    None => sample.accel_mps2,
+                };
+                let accel_error_mps2 = (norm(accel) - STANDARD_GRAVITY_MPS2).abs();
                 if accel_error_mps2 < self.config.accel_trust_band_mps2 {
                     let alpha = self.config.time_constant_s / (self.config.time_constant_s + dt_s);
-                    alpha * predicted + (1.0 - alpha) * gamma_accel_rad
+                    alpha * predicted + (1.0 - alpha) * accel[0].atan2(accel[2])
                 } else {
                     predicted
                 }
             }
             Some(_) => {
                 self.restarts += 1;
-                gamma_accel_rad
+                sample.accel_mps2[0].atan2(sample.accel_mps2[2])
             }
-            None => gamma_accel_rad,
+            None => sample.accel_mps2[0].atan2(sample.accel_mps2[2]),
         };
         let previous_phase = self.last.map_or(GaitPhase::Stance, |last| last.phase);
         let phase = match previous_phase {
@@ -398,6 +458,66 @@ mod tests {
         let estimate = filter.update(&resting_at(2.0, -0.35, 0.02));
         assert!(estimate.rate_radps.abs() < 1e-6);
         assert!((estimate.gamma_rad + 0.35).abs() < 1e-3);
+    }
+
+    /// IMU samples of a sensor 0.45 m up a tibia that swings about a fixed
+    /// ankle, ψ(t) = 0.5·sin(2π·t), from finite differences of its position.
+    fn pivoting_tibia(t_s: f64, tilt_rad: f64) -> (ImuSample, f32) {
+        let h = 0.45;
+        let psi = |t: f64| 0.5 * (std::f64::consts::TAU * t).sin();
+        let position = |t: f64| [-h * psi(t).sin(), h * psi(t).cos()];
+        let dt = 1e-4;
+        let [before, now, after] = [t_s - dt, t_s, t_s + dt].map(position);
+        let accel = [0, 1].map(|i| (after[i] - 2.0 * now[i] + before[i]) / (dt * dt));
+        let force = [accel[0], accel[1] + f64::from(STANDARD_GRAVITY_MPS2)];
+        let gamma = psi(t_s) + tilt_rad;
+        let (sin_g, cos_g) = gamma.sin_cos();
+        let rate = (psi(t_s + dt) - psi(t_s - dt)) / (2.0 * dt);
+        let sample = ImuSample {
+            t_s,
+            accel_mps2: [
+                (force[0] * cos_g + force[1] * sin_g) as f32,
+                0.0,
+                (-force[0] * sin_g + force[1] * cos_g) as f32,
+            ],
+            gyro_radps: [0.0, -rate as f32, 0.0],
+        };
+        (sample, gamma as f32)
+    }
+
+    #[test]
+    fn removing_the_pivot_acceleration_keeps_gamma_on_track() {
+        let tilt_rad = (-20f64).to_radians();
+        let pivot = AnklePivot {
+            sensor_height_m: 0.45,
+            tilt_rad: tilt_rad as f32,
+        };
+        // Both start 10° off, as after a start in mid-gait.
+        let worst_error_deg = |filter: &mut InclinationFilter| {
+            let mut worst = 0f32;
+            for step in 0..800 {
+                let t_s = step as f64 * 0.005;
+                let (mut sample, gamma) = pivoting_tibia(t_s, tilt_rad);
+                if step == 0 {
+                    sample.accel_mps2 =
+                        [9.8 * (gamma + 0.17).sin(), 0.0, 9.8 * (gamma + 0.17).cos()];
+                }
+                let estimate = filter.update(&sample);
+                if t_s > 1.0 {
+                    worst = worst.max((estimate.gamma_rad - gamma).abs().to_degrees());
+                }
+            }
+            worst
+        };
+        let config = ImuFilterConfig::default();
+        let with_pivot =
+            worst_error_deg(&mut InclinationFilter::new(config).with_ankle_pivot(pivot));
+        let without = worst_error_deg(&mut InclinationFilter::new(config));
+        assert!(
+            with_pivot < 1.0,
+            "{with_pivot}° with the pivot removed, {without}° without"
+        );
+        assert!(without > 5.0 * with_pivot, "{without}° without");
     }
 
     #[test]

@@ -177,6 +177,9 @@ pub struct TrainingMetadata {
     pub seed: u64,
     /// Epochs run.
     pub epochs: u32,
+    /// The epoch whose weights were kept: the one with the lowest
+    /// validation loss (early stopping), or the last one without validation.
+    pub kept_epoch: u32,
     /// Mini-batch size.
     pub batch_size: u32,
     /// Adam's learning rate.
@@ -185,7 +188,11 @@ pub struct TrainingMetadata {
     pub train_samples: u64,
     /// Validation samples.
     pub validation_samples: u64,
-    /// Mean squared error on normalised outputs after the last epoch.
+    /// Whether each output (depth, height) corrects the initial estimate:
+    /// an output that did not beat no correction on the validation
+    /// staircases is fixed at a correction of 0 cm.
+    pub corrected_outputs: [bool; OUTPUTS],
+    /// Mean squared error on normalised outputs after the kept epoch.
     pub final_train_loss: f32,
     /// The same on the validation samples (`None` without any).
     pub final_validation_loss: Option<f32>,

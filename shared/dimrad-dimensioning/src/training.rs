@@ -117,25 +117,39 @@ pub fn train(
     let mut rng = ChaCha8Rng::seed_from_u64(options.seed);
     let mut layers = glorot_uniform(&mut rng);
     let mut adam = Adam::new(options.learning_rate);
-    let mut report = EpochReport {
-        epoch: 0,
-        train_loss: f32::NAN,
-        validation_loss: None,
-    };
+    // With validation samples, the weights of the epoch with the lowest
+    // validation loss are kept (early stopping); without, the last epoch's.
+    let mut best: Option<(EpochReport, Layers)> = None;
     for epoch in 1..=options.epochs {
         train_set.shuffle(&mut rng);
         for batch in train_set.chunks(options.batch_size) {
             let (_, gradient) = loss_and_gradient(&layers, batch);
             adam.step(&mut layers, &gradient);
         }
-        report = EpochReport {
+        let report = EpochReport {
             epoch,
             train_loss: mean_squared_error(&layers, &train_set),
             validation_loss: (!validation_set.is_empty())
                 .then(|| mean_squared_error(&layers, &validation_set)),
         };
         on_epoch(&report);
+        let improves = match (&best, report.validation_loss) {
+            (None, _) | (Some(_), None) => true,
+            (Some((kept, _)), Some(loss)) => kept.validation_loss.is_some_and(|kept| loss < kept),
+        };
+        if improves {
+            best = Some((report, layers.clone()));
+        }
     }
+    let (report, mut layers) = best.unwrap_or_else(|| {
+        let report = EpochReport {
+            epoch: 0,
+            train_loss: mean_squared_error(&layers, &train_set),
+            validation_loss: None,
+        };
+        (report, layers)
+    });
+    let corrected_outputs = gate_outputs(&mut layers, &normalisation, &validation_set);
     Ok(EnhancementNetwork {
         layers,
         normalisation,
@@ -147,10 +161,43 @@ pub fn train(
             learning_rate: options.learning_rate,
             train_samples: train.len() as u64,
             validation_samples: validation.len() as u64,
+            kept_epoch: report.epoch,
+            corrected_outputs,
             final_train_loss: report.train_loss,
             final_validation_loss: report.validation_loss,
         },
     })
+}
+
+/// Keeps each output's correction only where it beats no correction on the
+/// validation samples (whole staircases the network has not seen, as
+/// `dimrad train` splits them); an output that does not is set to a
+/// correction of exactly 0 cm (its last-layer row zeroed and its bias set to
+/// −mean/std). Without validation samples every output is kept.
+fn gate_outputs(
+    layers: &mut Layers,
+    normalisation: &Normalisation,
+    validation: &[NormalisedSample],
+) -> [bool; OUTPUTS] {
+    if validation.is_empty() {
+        return [true; OUTPUTS];
+    }
+    let zero_correction = normalisation.output([0.0; OUTPUTS]);
+    let mut keep = [true; OUTPUTS];
+    for (output, keep) in keep.iter_mut().enumerate() {
+        let (mut with_network, mut without) = (0f64, 0f64);
+        for sample in validation {
+            let predicted = layers.forward(&sample.input).output[output];
+            with_network += f64::from(predicted - sample.target[output]).powi(2);
+            without += f64::from(zero_correction[output] - sample.target[output]).powi(2);
+        }
+        *keep = with_network < without;
+        if !*keep {
+            layers.w3.row_mut(output).fill(0.0);
+            layers.b3[output] = zero_correction[output];
+        }
+    }
+    keep
 }
 
 /// A sample in the network's normalised units.
@@ -392,6 +439,35 @@ mod tests {
 
         let again = train(&train_set, &validation, &options, "synthetic", |_| {}).unwrap();
         assert_eq!(again, network, "same seed, same model, bit for bit");
+    }
+
+    #[test]
+    fn an_output_that_does_not_generalise_is_gated_to_zero() {
+        // Height errors are pure noise here: nothing to learn, so the
+        // height output must end up correcting by exactly 0 cm.
+        let noisy = |count, seed| {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            samples(count, seed)
+                .into_iter()
+                .map(|mut s| {
+                    s.initial.height_cm = s.truth.height_cm + rng.random_range(-3.0..3.0);
+                    s
+                })
+                .collect::<Vec<_>>()
+        };
+        let validation = noisy(200, 12);
+        let network = train(
+            &noisy(400, 11),
+            &validation,
+            &TrainingOptions::default(),
+            "synthetic",
+            |_| {},
+        )
+        .unwrap();
+        assert_eq!(network.metadata.corrected_outputs, [true, false]);
+        for sample in &validation {
+            assert!(network.correction(&sample.features).height_cm.abs() < 1e-4);
+        }
     }
 
     #[test]

@@ -7,7 +7,7 @@ use dimrad_core::imu::ImuSample;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_core::tlv::UartFrame;
 use dimrad_dimensioning::inclination::{
-    InclinationEstimate, InclinationFilter, InclinationHistory, InclinationLookupError,
+    AnklePivot, InclinationEstimate, InclinationFilter, InclinationHistory, InclinationLookupError,
 };
 use dimrad_dimensioning::network::EnhancementNetwork;
 use dimrad_dimensioning::pipeline::{Dimensioner, FrameEstimate, Mount};
@@ -64,7 +64,10 @@ impl FramePipeline {
         Ok(Self {
             dsp: DspChain::new(radar, &config.dsp)?,
             dimensioner: Dimensioner::new(config.dimensioning, mount, network),
-            filter: InclinationFilter::new(config.imu_filter),
+            filter: InclinationFilter::new(config.imu_filter).with_ankle_pivot(AnklePivot {
+                sensor_height_m: mount.height_cm / 100.0,
+                tilt_rad: mount.tilt_rad,
+            }),
             history: InclinationHistory::new(
                 config.imu_history.capacity,
                 config.imu_history.stale_after_s,

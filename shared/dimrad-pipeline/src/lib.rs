@@ -9,6 +9,7 @@
 //! live system's results.
 
 mod config;
+pub mod evaluation;
 mod frame;
 pub mod replay;
 

@@ -75,3 +75,18 @@ pub fn load_model(path: &Path) -> anyhow::Result<EnhancementNetwork> {
         &path.display().to_string(),
     )?)
 }
+
+/// Progress of a long loop on stderr: a line at every tenth of the work and
+/// at its end, readable in a terminal and in a log alike.
+pub fn report_progress(
+    err: &mut dyn std::io::Write,
+    what: &str,
+    done: usize,
+    total: usize,
+) -> std::io::Result<()> {
+    let step = (total / 10).max(1);
+    if done == total || done.is_multiple_of(step) {
+        writeln!(err, "{what}: {done}/{total}")?;
+    }
+    Ok(())
+}

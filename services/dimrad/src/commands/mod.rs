@@ -9,9 +9,12 @@ mod adc;
 mod cfg;
 mod common;
 mod dsp;
+mod eval;
+mod plot;
 mod replay;
 mod sim;
 mod tlv;
+mod train;
 
 /// The subcommands of `dimrad`.
 #[derive(Debug, Subcommand)]
@@ -30,6 +33,11 @@ pub enum Command {
     /// Run the whole chain on one recording: targets, inclination, initial,
     /// enhanced and fused depth and height per frame.
     Replay(replay::ReplayArgs),
+    /// Train the enhancement network on a dataset of recordings.
+    Train(train::TrainArgs),
+    /// Score a dataset: MAE, RMSE and ±σ of initial, enhanced and fused
+    /// depth and height (the paper's Table II), coverage, histograms.
+    Eval(eval::EvalArgs),
     /// Simulate recordings or datasets (radar raw ADC, IMU, ground truth).
     Sim(sim::SimArgs),
 }
@@ -44,6 +52,8 @@ impl Command {
             Self::Adc(args) => adc::run(args, out, err),
             Self::Sim(args) => sim::run(args, out, err),
             Self::Replay(args) => replay::run(args, out, err),
+            Self::Train(args) => train::run(args, out, err),
+            Self::Eval(args) => eval::run(args, out, err),
         }
     }
 }

@@ -59,6 +59,8 @@ pub fn some_network() -> EnhancementNetwork {
             dataset: "none".to_string(),
             seed: 0,
             epochs: 0,
+            kept_epoch: 0,
+            corrected_outputs: [true; 2],
             batch_size: 1,
             learning_rate: 0.0,
             train_samples: 0,

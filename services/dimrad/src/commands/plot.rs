@@ -1,0 +1,98 @@
+//! The error histograms of `dimrad eval --plot`, drawn like the paper's
+//! figure: the PDF of estimate − truth before and after the network, for
+//! depth and for height, in 0.5 cm bins over ±10 cm.
+
+use std::path::Path;
+
+use dimrad_pipeline::evaluation::DimensionErrors;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+
+/// Label font, embedded so that plotting needs no system fonts
+/// (DejaVu Sans, licence in `assets/DejaVuSans-LICENSE.txt`).
+const FONT: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+const BIN_CM: f32 = 0.5;
+/// Picks one coordinate of an error pair.
+type Coordinate = fn(&DimensionErrors) -> f32;
+const RANGE_CM: f32 = 10.0;
+const BEFORE: RGBColor = RGBColor(0, 114, 189);
+const AFTER: RGBColor = RGBColor(115, 201, 133);
+
+/// Writes the two-panel PNG.
+pub fn plot_error_histograms(
+    path: &Path,
+    initial: &[DimensionErrors],
+    enhanced: &[DimensionErrors],
+) -> anyhow::Result<()> {
+    register_font("sans-serif", FontStyle::Normal, FONT)
+        .map_err(|_| anyhow::anyhow!("the embedded font is invalid"))?;
+    let root = BitMapBackend::new(path, (1000, 800)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((2, 1));
+    let dimensions: [(&str, Coordinate); 2] =
+        [("depth", |e| e.depth_cm), ("height", |e| e.height_cm)];
+    for (panel, (name, coordinate)) in panels.iter().zip(dimensions) {
+        let before = density(initial.iter().map(coordinate));
+        let after = density(enhanced.iter().map(coordinate));
+        let top = before.iter().chain(&after).copied().fold(0.05f32, f32::max) * 1.1;
+        let mut chart = ChartBuilder::on(panel)
+            .caption(
+                format!("Error distribution in stairs {name} estimation"),
+                ("sans-serif", 22),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-RANGE_CM..RANGE_CM, 0f32..top)?;
+        chart
+            .configure_mesh()
+            .x_desc("Error [cm]")
+            .y_desc("PDF")
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        for (bins, color, label) in [
+            (&before, BEFORE, "Error before enhancement"),
+            (&after, AFTER, "Error after NN enhancement"),
+        ] {
+            chart
+                .draw_series(bins.iter().enumerate().map(|(index, &height)| {
+                    let left = -RANGE_CM + index as f32 * BIN_CM;
+                    Rectangle::new(
+                        [(left, 0.0), (left + BIN_CM, height)],
+                        color.mix(0.6).filled(),
+                    )
+                }))?
+                .label(label)
+                .legend(move |(x, y)| {
+                    Rectangle::new([(x, y - 5), (x + 15, y + 5)], color.mix(0.6).filled())
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.9))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Probability density per bin over ±10 cm (errors outside are counted in
+/// the total but drawn nowhere, as in the paper's figure).
+fn density(errors: impl Iterator<Item = f32>) -> Vec<f32> {
+    let bins = (2.0 * RANGE_CM / BIN_CM) as usize;
+    let mut counts = vec![0f32; bins];
+    let mut total = 0f32;
+    for error in errors {
+        total += 1.0;
+        let bin = ((error + RANGE_CM) / BIN_CM).floor();
+        if (0.0..bins as f32).contains(&bin) {
+            counts[bin as usize] += 1.0;
+        }
+    }
+    if total > 0.0 {
+        counts.iter_mut().for_each(|count| *count /= total * BIN_CM);
+    }
+    counts
+}

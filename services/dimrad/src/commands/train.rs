@@ -1,0 +1,198 @@
+//! `dimrad train --dataset DIR --out MODEL`: trains the enhancement network
+//! on the corner pairs the real pipeline finds in every training recording.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use dimrad_dimensioning::training::{train, TrainingOptions, TrainingSample};
+use dimrad_pipeline::evaluation::training_samples;
+use dimrad_recording::{find_recordings, Recording};
+
+use super::common::{load_settings, report_progress};
+
+/// Arguments of `dimrad train`.
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// The training dataset: a directory of recordings with [truth] in their meta.toml.
+    #[arg(long)]
+    pub dataset: PathBuf,
+    /// Where to write the model file (JSON).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Passes over the training samples.
+    #[arg(long, default_value_t = TrainingOptions::default().epochs)]
+    pub epochs: u32,
+    /// Seed of the initial weights and the shuffling.
+    #[arg(long, default_value_t = TrainingOptions::default().seed)]
+    pub seed: u64,
+    /// Samples per Adam step.
+    #[arg(long, default_value_t = TrainingOptions::default().batch_size)]
+    pub batch_size: usize,
+    /// Adam's learning rate.
+    #[arg(long, default_value_t = TrainingOptions::default().learning_rate)]
+    pub learning_rate: f32,
+    /// Every N-th staircase (distinct true depth and height, in order) is held
+    /// out for validation with all its recordings; 0: none.
+    #[arg(long, default_value_t = 5)]
+    pub validate_every: usize,
+    /// Every N-th walker (distinct mount height, in order) is held out for
+    /// validation with all their recordings; 0: none.
+    #[arg(long, default_value_t = 4)]
+    pub validate_walkers_every: usize,
+    /// Settings file (dimrad.toml); default: the shipped config/dimrad.toml.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+/// Runs `dimrad train`.
+pub fn run(args: &TrainArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    let settings = load_settings(args.config.as_deref())?;
+    let recordings = find_recordings(&args.dataset)?;
+    if recordings.is_empty() {
+        bail!(
+            "{}: no recordings (directories with meta.toml) found",
+            args.dataset.display()
+        );
+    }
+    let mut replayed: Vec<ReplayedRecording> = Vec::new();
+    let mut without_truth = 0;
+    for (index, dir) in recordings.iter().enumerate() {
+        report_progress(err, "replaying recordings", index + 1, recordings.len())?;
+        let recording = Recording::open(dir)?;
+        let Some(truth) = recording.meta.truth else {
+            without_truth += 1;
+            continue;
+        };
+        let samples = training_samples(&recording, &settings)
+            .with_context(|| format!("replaying {}", dir.display()))?;
+        replayed.push(ReplayedRecording {
+            staircase: [truth.depth_cm, truth.height_cm],
+            walker_mount_height_cm: recording.meta.mount_height_cm,
+            samples,
+        });
+    }
+    let (train_set, validation_set) =
+        split_for_validation(replayed, args.validate_every, args.validate_walkers_every);
+    if without_truth > 0 {
+        writeln!(
+            err,
+            "warning: {without_truth} recordings without [truth] in meta.toml were skipped"
+        )?;
+    }
+    writeln!(
+        err,
+        "{} training and {} validation corner pairs from {} recordings",
+        train_set.len(),
+        validation_set.len(),
+        recordings.len() - without_truth
+    )?;
+    let options = TrainingOptions {
+        epochs: args.epochs,
+        batch_size: args.batch_size,
+        learning_rate: args.learning_rate,
+        seed: args.seed,
+    };
+    let mut progress_error = Ok(());
+    let network = train(
+        &train_set,
+        &validation_set,
+        &options,
+        &dataset_name(&args.dataset),
+        |report| {
+            let validation = report
+                .validation_loss
+                .map_or(String::new(), |loss| format!("  validation loss {loss:.4}"));
+            if progress_error.is_ok() {
+                progress_error = writeln!(
+                    err,
+                    "epoch {:>3}/{}  train loss {:.4}{validation}",
+                    report.epoch, options.epochs, report.train_loss
+                );
+            }
+        },
+    )?;
+    progress_error?;
+    std::fs::write(&args.out, network.to_json() + "\n")
+        .with_context(|| format!("cannot write {}", args.out.display()))?;
+    let metadata = &network.metadata;
+    writeln!(
+        out,
+        "wrote {}: {} epochs, kept epoch {} (lowest validation loss): train loss {:.4}, validation loss {}",
+        args.out.display(),
+        metadata.epochs,
+        metadata.kept_epoch,
+        metadata.final_train_loss,
+        metadata
+            .final_validation_loss
+            .map_or("n/a".to_string(), |loss| format!("{loss:.4}"))
+    )?;
+    Ok(())
+}
+
+/// The training pairs of one recording and what identifies its staircase
+/// and its walker.
+struct ReplayedRecording {
+    /// True depth and height, cm.
+    staircase: [f64; 2],
+    /// The walker, told apart by the mount height of their recordings, cm.
+    walker_mount_height_cm: f64,
+    samples: Vec<TrainingSample>,
+}
+
+/// Splits the recordings' pairs into training and validation the way the
+/// test split differs from the training split: a recording validates when
+/// its staircase is every `staircase_every`-th distinct staircase (by depth,
+/// then height) or its walker every `walker_every`-th distinct walker (by
+/// mount height); 0 turns either off. Early stopping and the output gate
+/// thus judge the network on staircases and walkers it has not seen.
+fn split_for_validation(
+    recordings: Vec<ReplayedRecording>,
+    staircase_every: usize,
+    walker_every: usize,
+) -> (Vec<TrainingSample>, Vec<TrainingSample>) {
+    fn held_out_values(mut values: Vec<Vec<f64>>, every: usize) -> Vec<Vec<f64>> {
+        values.sort_by(|a, b| {
+            a.iter()
+                .zip(b)
+                .fold(std::cmp::Ordering::Equal, |o, (x, y)| {
+                    o.then(x.total_cmp(y))
+                })
+        });
+        values.dedup();
+        values
+            .into_iter()
+            .enumerate()
+            .filter(|(index, _)| every > 0 && index % every == every - 1)
+            .map(|(_, value)| value)
+            .collect()
+    }
+    let staircases = held_out_values(
+        recordings.iter().map(|r| r.staircase.to_vec()).collect(),
+        staircase_every,
+    );
+    let walkers = held_out_values(
+        recordings
+            .iter()
+            .map(|r| vec![r.walker_mount_height_cm])
+            .collect(),
+        walker_every,
+    );
+    let (mut train, mut validation) = (Vec::new(), Vec::new());
+    for recording in recordings {
+        let held_out = staircases.contains(&recording.staircase.to_vec())
+            || walkers.contains(&vec![recording.walker_mount_height_cm]);
+        if held_out {
+            &mut validation
+        } else {
+            &mut train
+        }
+        .extend(recording.samples);
+    }
+    (train, validation)
+}
+
+/// The dataset as recorded in the model's metadata: the path as given.
+fn dataset_name(dataset: &Path) -> String {
+    dataset.display().to_string()
+}
