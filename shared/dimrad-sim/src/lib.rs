@@ -10,6 +10,8 @@
 //! - [`radar`]: raw ADC synthesis of one frame (TDM MIMO, noise, ADC).
 //! - [`imu`]: accelerometer and gyroscope samples with their errors.
 //! - [`simulation`]: all of it on one clock, frame by frame, with the truth.
+//! - [`live`]: the simulation as a live sensor (`[sim]`), approach after
+//!   approach, for the readers' `sim` sources and the simulated IWR1642.
 //! - [`recording`]: a simulation written as a recording directory.
 //! - [`dataset`]: the paper's protocol, train and test splits.
 //!
@@ -35,6 +37,7 @@
 pub mod dataset;
 pub mod gait;
 pub mod imu;
+pub mod live;
 pub mod params;
 pub mod radar;
 pub mod recording;

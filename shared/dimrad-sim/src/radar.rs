@@ -181,6 +181,29 @@ impl AdcSynthesizer {
         cube: &mut RawCube,
     ) -> FrameStats {
         assert_eq!(cube.layout(), self.layout, "cube of another layout");
+        self.synthesize_into(frame_start_s, trajectory, echoes, rng, cube.as_mut_slice())
+    }
+
+    /// [`AdcSynthesizer::synthesize`] into any storage of the [`RawCube`]
+    /// layout (`[chirp][rx][sample]`, e.g. a shared-memory payload), so a
+    /// frame is written once, where it is consumed. Allocates nothing.
+    ///
+    /// # Panics
+    /// If `samples` does not hold exactly one frame of
+    /// [`AdcSynthesizer::layout`].
+    pub fn synthesize_into(
+        &mut self,
+        frame_start_s: f64,
+        trajectory: &dyn Trajectory,
+        echoes: &[Echo],
+        rng: &mut impl Rng,
+        samples_out: &mut [Complex<i16>],
+    ) -> FrameStats {
+        assert_eq!(
+            samples_out.len(),
+            self.layout.complex_samples_per_frame(),
+            "storage of another layout"
+        );
         let rx_count = self.layout.rx_channels();
         let samples = self.layout.samples_per_chirp();
         let c = PHYSICAL_SPEED_OF_LIGHT_M_PER_S;
@@ -249,7 +272,7 @@ impl AdcSynthesizer {
         }
 
         let mut stats = FrameStats::default();
-        for (out, value) in cube.as_mut_slice().iter_mut().zip(&self.sum) {
+        for (out, value) in samples_out.iter_mut().zip(&self.sum) {
             let mut noisy = *value;
             if let Some(sd) = self.noise_sd_counts {
                 let re: f64 = StandardNormal.sample(rng);

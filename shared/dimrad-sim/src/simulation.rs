@@ -119,6 +119,17 @@ pub struct FrameTruth {
     pub corners: Vec<CornerTruth>,
 }
 
+/// What [`Simulation::next_frame_into`] synthesized.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SynthesizedFrame {
+    /// Frame index, from 0.
+    pub frame: u32,
+    /// Frame start, s.
+    pub t_s: f64,
+    /// I/Q values clipped by the ADC in this frame.
+    pub clipped_values: u64,
+}
+
 /// One approach toward one staircase.
 #[derive(Debug)]
 pub struct Simulation {
@@ -237,6 +248,40 @@ impl Simulation {
     /// # Panics
     /// If `cube` was not made by [`Simulation::new_cube`] (another layout).
     pub fn next_frame(&mut self, cube: &mut RawCube) -> Option<FrameTruth> {
+        assert_eq!(
+            cube.layout(),
+            self.synthesizer.layout(),
+            "cube of another layout"
+        );
+        let frame = self.next_frame_into(cube.as_mut_slice())?;
+        let pose = self.gait.pose(frame.t_s);
+        let tilt_deg = self.params.walker.mount_tilt_deg;
+        Some(FrameTruth {
+            frame: frame.frame,
+            t_s: frame.t_s,
+            gamma_deg: pose.gamma_rad.to_degrees(),
+            tibia_deg: pose.gamma_rad.to_degrees() - tilt_deg,
+            radar_height_cm: pose.position_m[1] * 100.0,
+            radar_position_m: pose.position_m,
+            stance: self.gait.is_stance(frame.t_s),
+            clipped_values: frame.clipped_values,
+            corners: self
+                .scene
+                .corners()
+                .iter()
+                .map(|corner| self.corner_truth(pose, corner))
+                .collect(),
+        })
+    }
+
+    /// Synthesizes the next frame into `samples` (`[chirp][rx][sample]`, the
+    /// [`RawCube`] layout, e.g. a shared-memory payload) without building its
+    /// truth; `None` after the last frame. Allocates nothing: the per-frame
+    /// path of a live simulated sensor.
+    ///
+    /// # Panics
+    /// If `samples` does not hold exactly one frame of this configuration.
+    pub fn next_frame_into(&mut self, samples: &mut [Complex<i16>]) -> Option<SynthesizedFrame> {
         if self.next_frame >= self.frame_count {
             return None;
         }
@@ -245,26 +290,42 @@ impl Simulation {
         let t_s = f64::from(frame) * self.frame_period_s;
         let pose = self.gait.pose(t_s);
         self.collect_echoes(pose, t_s);
-        let stats =
-            self.synthesizer
-                .synthesize(t_s, &self.gait, &self.echoes, &mut self.noise_rng, cube);
-        let tilt_deg = self.params.walker.mount_tilt_deg;
-        Some(FrameTruth {
+        let stats = self.synthesizer.synthesize_into(
+            t_s,
+            &self.gait,
+            &self.echoes,
+            &mut self.noise_rng,
+            samples,
+        );
+        Some(SynthesizedFrame {
             frame,
             t_s,
-            gamma_deg: pose.gamma_rad.to_degrees(),
-            tibia_deg: pose.gamma_rad.to_degrees() - tilt_deg,
-            radar_height_cm: pose.position_m[1] * 100.0,
-            radar_position_m: pose.position_m,
-            stance: self.gait.is_stance(t_s),
             clipped_values: stats.clipped_values,
-            corners: self
-                .scene
-                .corners()
-                .iter()
-                .map(|corner| self.corner_truth(pose, corner))
-                .collect(),
         })
+    }
+
+    /// Start time of the frame [`Simulation::next_frame`] synthesizes next,
+    /// s; `None` after the last frame.
+    pub fn next_frame_t_s(&self) -> Option<f64> {
+        (self.next_frame < self.frame_count).then(|| f64::from(self.next_frame) * self.frame_period_s)
+    }
+
+    /// Starts the radar frames again from frame 0 over the same staircase
+    /// (the scene stays as [`Simulation::new`] drew it), with the speckle and
+    /// thermal noise drawn from `seed`: the next approach of a looping live
+    /// simulation. After `new(.., s)`, `restart_frames(s)` repeats the frames
+    /// exactly. The IMU stream is not touched. Allocates nothing.
+    pub fn restart_frames(&mut self, seed: u64) {
+        self.speckle_rng = stream_rng(seed, Stream::Speckle);
+        self.noise_rng = stream_rng(seed, Stream::Noise);
+        self.next_frame = 0;
+    }
+
+    /// Starts the IMU samples again from t = 0 with the sensor errors drawn
+    /// from `seed` (the IMU side of [`Simulation::restart_frames`]). The
+    /// radar frames are not touched. Allocates nothing.
+    pub fn restart_imu(&mut self, seed: u64) {
+        self.imu = ImuSimulator::new(&self.params.imu, stream_rng(seed, Stream::Imu));
     }
 
     /// The next IMU sample (sample i at i / rate on the frame clock).
