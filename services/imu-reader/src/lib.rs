@@ -5,7 +5,9 @@
 //!
 //! Sources: `serial` (a WitMotion WT901, [`dimrad_core::wt901`]; a device
 //! that disappears is reopened with backoff), `csv` (a recording's
-//! `imu.csv`, paced at its own times or as fast as possible).
+//! `imu.csv`, paced at its own times or as fast as possible), `sim` (the
+//! IMU stream of the simulation of `[sim]`, the same approach the radar
+//! reader's `sim` source simulates, paced at the IMU rate; the default).
 
 use std::io::{ErrorKind, Read};
 use std::path::PathBuf;
@@ -17,8 +19,9 @@ use dimrad_core::wt901::{Wt901Decoder, Wt901Mount};
 use dimrad_dimensioning::inclination::{GaitPhase, ImuFilterConfig, InclinationFilter};
 use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GAIT_SWING};
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
-use dimrad_ipc::runtime::{Backoff, Shutdown};
-use dimrad_ipc::trace::{monotonic_ns, Stage};
+use dimrad_ipc::runtime::{Backoff, Pacer, Shutdown};
+use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
+use dimrad_sim::live::{LiveSimError, LiveSimSettings};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
 use serde::{Deserialize, Serialize};
 use serialport::TTYPort;
@@ -39,6 +42,8 @@ pub enum ImuSourceChoice {
     Serial,
     /// A recording's `imu.csv`.
     Csv,
+    /// The simulator of `[sim]`, live.
+    Sim,
 }
 
 /// How the WT901 sits on the plate ([`Wt901Mount`]).
@@ -77,12 +82,16 @@ pub struct ImuReaderSettings {
     /// `[imu_filter]` section, shared with the DSP worker and every replay.
     #[serde(skip)]
     pub filter: ImuFilterConfig,
+    /// The live simulation: the top-level `[sim]` section, shared with the
+    /// radar reader so that both simulate the same approach.
+    #[serde(skip)]
+    pub sim: LiveSimSettings,
 }
 
 impl Default for ImuReaderSettings {
     fn default() -> Self {
         Self {
-            source: ImuSourceChoice::Serial,
+            source: ImuSourceChoice::Sim,
             port: PathBuf::from("/dev/ttyUSB0"),
             baud: 115_200,
             mount: MountChoice::XForwardZUp,
@@ -92,6 +101,7 @@ impl Default for ImuReaderSettings {
             initial_backoff_ms: 100,
             max_backoff_ms: 2000,
             filter: ImuFilterConfig::default(),
+            sim: LiveSimSettings::default(),
         }
     }
 }
@@ -119,6 +129,9 @@ pub enum ImuReaderError {
     /// The csv is malformed (the message names file and line).
     #[error(transparent)]
     Csv(#[from] dimrad_recording::RecordingError),
+    /// The simulation of `[sim]` could not be set up.
+    #[error("[sim]: {0}")]
+    Sim(#[from] LiveSimError),
 }
 
 /// Counters of one run, printed as one JSON line when the reader stops.
@@ -150,9 +163,11 @@ pub struct ImuRunOptions {
     pub ipc: IpcSettings,
     /// Raised by SIGINT/SIGTERM.
     pub shutdown: Shutdown,
-    /// Stop after this many samples (0: until shut down or the csv ends).
+    /// Stop after this many samples (0: until shut down or the csv or a
+    /// non-looping simulation ends).
     pub max_samples: u64,
-    /// Sensor-clock time (ns) of a csv's t = 0; `None`: now.
+    /// Sensor-clock time (ns) of a csv's or simulation's t = 0; `None`: now.
+    /// A simulation publishes sample t when CLOCK_MONOTONIC reaches it.
     pub clock_origin_ns: Option<u64>,
 }
 
@@ -249,6 +264,7 @@ pub fn run(
     match settings.source {
         ImuSourceChoice::Serial => run_serial(settings, options, &mut path),
         ImuSourceChoice::Csv => run_csv(settings, options, &mut path)?,
+        ImuSourceChoice::Sim => run_sim(&settings.sim, options, &mut path)?,
     }
     Ok(path.summary)
 }
@@ -401,26 +417,58 @@ fn run_csv(
     let name = settings.csv.display().to_string();
     let samples = dimrad_recording::imu_csv::read_imu_csv(std::io::BufReader::new(file), &name);
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
-    let start = Instant::now();
+    // A replay is paced from its start, whatever its clock origin.
+    let pacer = Pacer::new(monotonic_ns(), settings.pace);
     for sample in samples {
         if should_stop(options, path) {
             break;
         }
         let sample = sample?;
-        if settings.pace {
-            let due = start + Duration::from_secs_f64(sample.t_s.max(0.0));
-            let now = Instant::now();
-            if now < due && !options.shutdown.sleep(due - now) {
-                break;
-            }
+        if !pacer.wait_until(sample.t_s, &options.shutdown) {
+            break;
         }
         path.begin();
-        let t_ns = origin_ns + (sample.t_s.max(0.0) * 1e9).round() as u64;
         path.publish(
             &sample,
             [f32::NAN; 3],
-            t_ns,
+            sensor_time_ns(origin_ns, sample.t_s),
             SourceKind::Replay,
+            ImuStreamStats::default(),
+        );
+        path.end();
+    }
+    Ok(())
+}
+
+/// The simulation's IMU stream, each sample published when it is due on
+/// CLOCK_MONOTONIC (the clock origin plus its time), like the radar
+/// reader's `sim` frames.
+fn run_sim(
+    settings: &LiveSimSettings,
+    options: &ImuRunOptions,
+    path: &mut SamplePath,
+) -> Result<(), ImuReaderError> {
+    let mut live = settings.open()?;
+    let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
+    let pacer = Pacer::new(origin_ns, settings.pace);
+    tracing::info!(
+        "simulating the IMU at {} Hz, seed {}",
+        live.simulation().params().imu.rate_hz,
+        settings.seed
+    );
+    while !should_stop(options, path) {
+        path.begin();
+        let Some(sample) = live.next_imu_sample() else {
+            break;
+        };
+        if !pacer.wait_until(sample.t_s, &options.shutdown) {
+            break;
+        }
+        path.publish(
+            &sample,
+            [f32::NAN; 3],
+            sensor_time_ns(origin_ns, sample.t_s),
+            SourceKind::Sim,
             ImuStreamStats::default(),
         );
         path.end();
@@ -439,6 +487,8 @@ mod tests {
         let shipped: ImuReaderSettings =
             dimrad_ipc::settings::load_section(&path, "imu_reader").unwrap();
         assert_eq!(shipped, ImuReaderSettings::default());
+        let sim: LiveSimSettings = dimrad_ipc::settings::load_section(&path, "sim").unwrap();
+        assert_eq!(sim, LiveSimSettings::default());
         let ipc: dimrad_ipc::settings::IpcSection =
             dimrad_ipc::settings::load_section(&path, "ipc").unwrap();
         assert_eq!(ipc.resolve(None, None), IpcSettings::default());

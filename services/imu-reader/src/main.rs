@@ -43,13 +43,16 @@ struct Args {
     /// The imu.csv to replay (overrides csv).
     #[arg(long)]
     csv: Option<PathBuf>,
-    /// Replay as fast as possible.
+    /// Replay or simulate as fast as possible.
     #[arg(long)]
     no_pace: bool,
+    /// Seed of the simulation (overrides [sim] seed).
+    #[arg(long)]
+    sim_seed: Option<u64>,
     /// Stop after this many samples.
     #[arg(long, default_value_t = 0)]
     samples: u64,
-    /// Sensor-clock time in ns of the csv's t = 0 (default: now).
+    /// Sensor-clock time in ns of the csv's or simulation's t = 0 (default: now).
     #[arg(long)]
     clock_origin_ns: Option<u64>,
     /// Service-name prefix (overrides [ipc] service_prefix).
@@ -82,6 +85,7 @@ fn real_main() -> anyhow::Result<()> {
     let (mut settings, ipc_section) = if args.config.exists() {
         let mut settings = load_section::<ImuReaderSettings>(&args.config, "imu_reader")?;
         settings.filter = load_section(&args.config, "imu_filter")?;
+        settings.sim = load_section(&args.config, "sim")?;
         (settings, load_section::<IpcSection>(&args.config, "ipc")?)
     } else {
         (ImuReaderSettings::default(), IpcSection::default())
@@ -106,6 +110,10 @@ fn real_main() -> anyhow::Result<()> {
     }
     if args.no_pace {
         settings.pace = false;
+        settings.sim.pace = false;
+    }
+    if let Some(seed) = args.sim_seed {
+        settings.sim.seed = seed;
     }
     let options = ImuRunOptions {
         ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),

@@ -8,6 +8,7 @@ use dimrad_ipc::payload::{
     SourceKind, UartStreamStats, MAX_POINTS,
 };
 use dimrad_ipc::trace::Stage;
+use num_complex::Complex;
 
 /// Where and when a frame was acquired.
 #[derive(Debug, Clone, Copy)]
@@ -54,6 +55,22 @@ pub(crate) fn fill_points(
     }
 }
 
+/// Writes everything of a cube payload but its samples and completeness
+/// (header, dimensions, stream counters) and returns the frame's sample
+/// storage in the payload, `[chirp][rx][sample]`, for the caller to fill.
+pub(crate) fn fill_cube_frame<'a>(
+    out: &'a mut RadarCubeFrame,
+    capacity: CubeCapacity,
+    meta: &FrameMeta,
+    stats: CubeStreamStats,
+) -> &'a mut [Complex<i16>] {
+    fill_header(&mut out.header, meta);
+    out.set_layout(capacity);
+    out.stats = stats;
+    let samples = capacity.layout().complex_samples_per_frame();
+    as_complex_mut(&mut out.samples[..samples])
+}
+
 /// Decodes one raw frame's bytes (`adc_data.bin` format) straight into the
 /// loaned cube payload.
 pub(crate) fn fill_cube(
@@ -64,11 +81,8 @@ pub(crate) fn fill_cube(
     meta: &FrameMeta,
     stats: CubeStreamStats,
 ) {
-    fill_header(&mut out.header, meta);
-    out.set_layout(capacity);
-    out.stats = stats;
-    let samples = capacity.layout().complex_samples_per_frame();
-    let decoded = decode_samples_into(bytes, as_complex_mut(&mut out.samples[..samples]));
+    let samples = fill_cube_frame(out, capacity, meta, stats);
+    let decoded = decode_samples_into(bytes, samples);
     // The callers hand over exactly one frame of the checked layout; should
     // that ever fail, the frame says so instead of claiming to be whole.
     let missing_bytes = if decoded.is_ok() {

@@ -7,7 +7,10 @@
 //!
 //! Sources: `uart` (IWR1642 CLI handshake, then TLV point clouds), `dca1000`
 //! (raw-mode UDP reassembled into raw cubes), `replay` (a recording's
-//! `adc_data.bin` or `uart.dat`, paced at the frame period). A live device
+//! `adc_data.bin` or `uart.dat`, paced at the frame period), `sim` (the
+//! simulator of `[sim]`, live: raw cubes synthesized into shared memory at
+//! the frame period, the default, so that a machine without a radar runs
+//! the whole system). A live device
 //! that disappears is reconnected with backoff and configured again; the
 //! process only stops on a signal, a configuration the device rejects, or a
 //! device that never answers.
@@ -16,6 +19,7 @@ mod dca1000;
 mod frames;
 mod replay;
 pub mod settings;
+mod sim;
 mod uart;
 
 use std::path::{Path, PathBuf};
@@ -81,6 +85,9 @@ pub enum ReaderError {
         /// The I/O error.
         error: std::io::Error,
     },
+    /// The simulation of `[sim]` could not be set up.
+    #[error("[sim]: {0}")]
+    Sim(#[from] dimrad_sim::live::LiveSimError),
     /// A replay was requested without a recording directory.
     #[error("source replay needs a recording directory ([radar_reader.replay] recording or --recording)")]
     NoRecording,
@@ -177,7 +184,8 @@ pub struct RunOptions {
     pub shutdown: Shutdown,
     /// Stop after this many published frames (0: run until shut down).
     pub max_frames: u64,
-    /// Sensor-clock time (ns) of a replay's t = 0; `None`: now.
+    /// Sensor-clock time (ns) of a replay's or simulation's t = 0; `None`:
+    /// now. A simulation publishes frame t when CLOCK_MONOTONIC reaches it.
     pub clock_origin_ns: Option<u64>,
 }
 
@@ -214,6 +222,10 @@ pub fn run(
         }
         SourceChoice::Replay => {
             replay::run(&ipc, settings, options, &mut summary)?;
+        }
+        SourceChoice::Sim => {
+            let linger_for = std::time::Duration::from_millis(settings.replay.linger_ms);
+            sim::run(&ipc, &settings.sim, linger_for, options, &mut summary)?;
         }
     }
     Ok(summary)

@@ -54,13 +54,16 @@ struct Args {
     /// Which capture of the recording to replay.
     #[arg(long, value_enum)]
     replay_file: Option<ReplayFile>,
-    /// Replay as fast as possible instead of at the frame period.
+    /// Replay or simulate as fast as possible instead of at the frame period.
     #[arg(long)]
     no_pace: bool,
+    /// Seed of the simulation (overrides [sim] seed).
+    #[arg(long)]
+    sim_seed: Option<u64>,
     /// Stop after this many frames (default: run until SIGINT/SIGTERM).
     #[arg(long, default_value_t = 0)]
     frames: u64,
-    /// Sensor-clock time in ns of the replay's t = 0 (default: now).
+    /// Sensor-clock time in ns of the replay's or simulation's t = 0 (default: now).
     #[arg(long)]
     clock_origin_ns: Option<u64>,
     /// Service-name prefix (overrides [ipc] service_prefix).
@@ -73,10 +76,9 @@ struct Args {
 
 fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
     let (mut reader, ipc_section) = if args.config.exists() {
-        (
-            load_section::<RadarReaderSettings>(&args.config, "radar_reader")?,
-            load_section::<IpcSection>(&args.config, "ipc")?,
-        )
+        let mut reader = load_section::<RadarReaderSettings>(&args.config, "radar_reader")?;
+        reader.sim = load_section(&args.config, "sim")?;
+        (reader, load_section::<IpcSection>(&args.config, "ipc")?)
     } else {
         (RadarReaderSettings::default(), IpcSection::default())
     };
@@ -110,6 +112,10 @@ fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
     }
     if args.no_pace {
         reader.replay.pace = false;
+        reader.sim.pace = false;
+    }
+    if let Some(seed) = args.sim_seed {
+        reader.sim.seed = seed;
     }
     Ok((reader, ipc))
 }

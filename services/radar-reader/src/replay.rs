@@ -5,7 +5,7 @@
 use std::fs::File;
 use std::io::{ErrorKind, Read};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_core::tlv::{DecoderLimits, TlvStreamDecoder};
@@ -13,7 +13,8 @@ use dimrad_ipc::payload::{
     check_cube_capacity, check_point_capacity, CubeStreamStats, PointCloudFrame, RadarCubeFrame,
     SourceKind, UartStreamStats,
 };
-use dimrad_ipc::trace::{monotonic_ns, Stage};
+use dimrad_ipc::runtime::Pacer;
+use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::Ipc;
 use dimrad_recording::{ADC_DATA_FILE, RADAR_CFG_FILE, UART_DATA_FILE};
 
@@ -22,27 +23,6 @@ use crate::settings::{RadarReaderSettings, ReplayFile};
 use crate::{
     count_publish, read_cfg, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
 };
-
-/// Waits until frame time `t_s` of the replay (false: shutdown requested).
-struct Pacer {
-    start: Instant,
-    pace: bool,
-    linger: Duration,
-}
-
-impl Pacer {
-    fn wait_until(&self, t_s: f64, options: &RunOptions) -> bool {
-        if !self.pace {
-            return !options.shutdown.is_requested();
-        }
-        let due = self.start + Duration::from_secs_f64(t_s.max(0.0));
-        let now = Instant::now();
-        if now >= due {
-            return !options.shutdown.is_requested();
-        }
-        options.shutdown.sleep(due - now)
-    }
-}
 
 fn open(path: &Path) -> Result<File, ReaderError> {
     File::open(path).map_err(|error| ReaderError::Recording {
@@ -71,11 +51,9 @@ pub(crate) fn run(
         ReplayFile::Auto => adc.exists(),
     };
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
-    let pacer = Pacer {
-        start: Instant::now(),
-        pace: settings.replay.pace,
-        linger: Duration::from_millis(settings.replay.linger_ms),
-    };
+    // A replay is paced from its start, whatever its clock origin.
+    let pacer = Pacer::new(monotonic_ns(), settings.replay.pace);
+    let linger_for = Duration::from_millis(settings.replay.linger_ms);
     if use_adc {
         replay_adc(
             ipc,
@@ -86,10 +64,12 @@ pub(crate) fn run(
             &pacer,
             options,
             summary,
-        )
+        )?;
     } else {
-        replay_uart(ipc, &radar, uart, origin_ns, &pacer, options, summary)
+        replay_uart(ipc, &radar, uart, origin_ns, &pacer, options, summary)?;
     }
+    linger(linger_for, options);
+    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -133,13 +113,13 @@ fn replay_adc(
             break;
         }
         let t_s = index as f64 * period_s;
-        if !pacer.wait_until(t_s, options) {
+        if !pacer.wait_until(t_s, &options.shutdown) {
             break;
         }
         let meta = FrameMeta {
             source: SourceKind::Replay,
             frame_index: index,
-            t_ns: origin_ns + (t_s * 1e9).round() as u64,
+            t_ns: sensor_time_ns(origin_ns, t_s),
             acquisition_complete_ns: monotonic_ns(),
         };
         let stats = CubeStreamStats {
@@ -152,7 +132,6 @@ fn replay_adc(
         index += 1;
         meter.end(summary);
     }
-    linger(pacer, options);
     Ok(())
 }
 
@@ -213,14 +192,14 @@ fn replay_uart(
             // Conventions §3.3: a frame's time follows its frame number, so
             // a lost frame leaves a gap instead of shifting the clock.
             let t_s = f64::from(number.wrapping_sub(first)) * period_s;
-            if !pacer.wait_until(t_s, options) {
+            if !pacer.wait_until(t_s, &options.shutdown) {
                 stopped = true;
                 return;
             }
             let meta = FrameMeta {
                 source: SourceKind::Replay,
                 frame_index: u64::from(number),
-                t_ns: origin_ns + (t_s * 1e9).round() as u64,
+                t_ns: sensor_time_ns(origin_ns, t_s),
                 acquisition_complete_ns: monotonic_ns(),
             };
             let stats = UartStreamStats {
@@ -240,13 +219,13 @@ fn replay_uart(
     }
     let end = decoder.finish();
     summary.uart_skipped_bytes = end.skipped_bytes;
-    linger(pacer, options);
     Ok(())
 }
 
 /// Keeps the publisher (and so the frames still queued for subscribers)
-/// alive for a while after the last frame: iceoryx2 drops a departed
-/// publisher's unread samples, which an unpaced replay would otherwise lose.
-fn linger(pacer: &Pacer, options: &RunOptions) {
-    let _ = options.shutdown.sleep(pacer.linger);
+/// alive for `linger` after the last frame: iceoryx2 drops a departed
+/// publisher's unread samples, which an unpaced replay (or simulation)
+/// would otherwise lose.
+pub(crate) fn linger(linger: Duration, options: &RunOptions) {
+    let _ = options.shutdown.sleep(linger);
 }

@@ -6,6 +6,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
 
 /// Which source the reader publishes from.
@@ -18,6 +19,8 @@ pub enum SourceChoice {
     Dca1000,
     /// A recording's `adc_data.bin` (cubes) or `uart.dat` (point clouds).
     Replay,
+    /// The simulator of `[sim]`, live (cubes).
+    Sim,
 }
 
 /// Which file of a recording [`SourceChoice::Replay`] reads.
@@ -48,17 +51,22 @@ pub struct RadarReaderSettings {
     pub replay: ReplaySettings,
     /// `[radar_reader.reconnect]`.
     pub reconnect: ReconnectSettings,
+    /// The live simulation: the top-level `[sim]` section, shared with the
+    /// IMU reader so that both simulate the same approach.
+    #[serde(skip)]
+    pub sim: LiveSimSettings,
 }
 
 impl Default for RadarReaderSettings {
     fn default() -> Self {
         Self {
-            source: SourceChoice::Uart,
+            source: SourceChoice::Sim,
             radar_cfg: PathBuf::from("config/iwr1642_dimrad.cfg"),
             uart: UartSettings::default(),
             dca1000: Dca1000Settings::default(),
             replay: ReplaySettings::default(),
             reconnect: ReconnectSettings::default(),
+            sim: LiveSimSettings::default(),
         }
     }
 }
@@ -137,8 +145,9 @@ pub struct ReplaySettings {
     pub file: ReplayFile,
     /// Pace frames at the frame period (false: as fast as possible).
     pub pace: bool,
-    /// How long the reader keeps its services open after the last frame,
-    /// so that subscribers can take the frames still queued, ms.
+    /// How long the reader keeps its services open after the last frame of
+    /// a replay (or of a simulation that does not loop), so that
+    /// subscribers can take the frames still queued, ms.
     pub linger_ms: u64,
 }
 
@@ -215,5 +224,7 @@ mod tests {
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/dimrad.toml");
         let shipped: RadarReaderSettings = load_section(&path, "radar_reader").unwrap();
         assert_eq!(shipped, RadarReaderSettings::default());
+        let sim: LiveSimSettings = load_section(&path, "sim").unwrap();
+        assert_eq!(sim, LiveSimSettings::default());
     }
 }

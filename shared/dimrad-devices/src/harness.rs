@@ -41,9 +41,16 @@ impl ServiceProcess {
     /// Starts the binary `exe` with `args`, the test's IPC settings and no
     /// settings file.
     pub fn start(exe: &str, ipc: &IpcSettings, args: &[&str]) -> Self {
+        Self::start_with_config(exe, Path::new("/nonexistent/dimrad.toml"), ipc, args)
+    }
+
+    /// Starts the binary `exe` with the settings file `config` (a
+    /// `dimrad.toml`, e.g. one `[sim]` for several readers), `args` and the
+    /// test's IPC settings.
+    pub fn start_with_config(exe: &str, config: &Path, ipc: &IpcSettings, args: &[&str]) -> Self {
         let child = Command::new(exe)
             .arg("--config")
-            .arg("/nonexistent/dimrad.toml")
+            .arg(config)
             .arg("--iceoryx2-config")
             .arg(&ipc.iceoryx2_config)
             .arg("--ipc-prefix")

@@ -1,5 +1,7 @@
 //! What every DimRad service process shares besides its ports: a shutdown
-//! flag raised by SIGINT/SIGTERM, and the backoff between reconnects.
+//! flag raised by SIGINT/SIGTERM, the backoff between reconnects, and the
+//! pacer of the sources that publish on their own schedule (replays and
+//! the simulator).
 //!
 //! ```
 //! use core::time::Duration;
@@ -19,6 +21,8 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use thiserror::Error;
+
+use crate::trace::{monotonic_ns, sensor_time_ns};
 
 /// Why [`Shutdown::install`] failed.
 #[derive(Debug, Error)]
@@ -112,6 +116,52 @@ impl Backoff {
     /// Starts over after a successful connection.
     pub fn reset(&mut self) {
         self.next = self.initial;
+    }
+}
+
+/// Holds a replayed or simulated stream to its own clock: the item at
+/// stream time `t_s` is due when CLOCK_MONOTONIC reads `anchor_ns + t_s`.
+///
+/// A replay anchors at its start (t = 0 is now); the live simulator anchors
+/// at its clock origin, so that every reader given the same origin publishes
+/// item t at the same moment and its `t_ns` is the moment it became due.
+/// Items already due are not waited for (a late start catches up).
+///
+/// ```
+/// use dimrad_ipc::runtime::{Pacer, Shutdown};
+/// use dimrad_ipc::trace::monotonic_ns;
+///
+/// let shutdown = Shutdown::new();
+/// let pacer = Pacer::new(monotonic_ns(), true);
+/// let start = std::time::Instant::now();
+/// assert!(pacer.wait_until(0.01, &shutdown));
+/// assert!(start.elapsed() >= std::time::Duration::from_millis(9));
+/// assert!(Pacer::new(0, false).wait_until(1e6, &shutdown)); // unpaced: at once
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Pacer {
+    anchor_ns: u64,
+    pace: bool,
+}
+
+impl Pacer {
+    /// A pacer whose stream time 0 is CLOCK_MONOTONIC `anchor_ns`; with
+    /// `pace` false it never waits (as fast as possible).
+    pub fn new(anchor_ns: u64, pace: bool) -> Self {
+        Self { anchor_ns, pace }
+    }
+
+    /// Waits until stream time `t_s` is due; false if shutdown was requested
+    /// (before or while waiting). Allocation-free.
+    pub fn wait_until(&self, t_s: f64, shutdown: &Shutdown) -> bool {
+        if self.pace {
+            let due_ns = sensor_time_ns(self.anchor_ns, t_s);
+            let now_ns = monotonic_ns();
+            if now_ns < due_ns {
+                return shutdown.sleep(Duration::from_nanos(due_ns - now_ns));
+            }
+        }
+        !shutdown.is_requested()
     }
 }
 

@@ -114,6 +114,13 @@ pub fn monotonic_ns() -> u64 {
     now.tv_sec as u64 * 1_000_000_000 + now.tv_nsec as u64
 }
 
+/// The sensor-clock time (ns) of stream time `t_s` of a replay or a
+/// simulation whose t = 0 is `origin_ns` (docs/ipc.md, "Clocks"); negative
+/// times count as 0.
+pub fn sensor_time_ns(origin_ns: u64, t_s: f64) -> u64 {
+    origin_ns + (t_s.max(0.0) * 1e9).round() as u64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

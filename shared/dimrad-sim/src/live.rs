@@ -143,6 +143,15 @@ pub enum LiveSimError {
     Simulation(#[from] SimulationError),
 }
 
+/// The next radar frame of a live simulation, before it is synthesized.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameDue {
+    /// Frame index since the start of the live simulation (over approaches).
+    pub index: u64,
+    /// Frame start on the live clock (0 = start of approach 0), s.
+    pub t_s: f64,
+}
+
 /// A radar frame of a live simulation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LiveFrame {
@@ -197,9 +206,10 @@ impl LiveSimulation {
         &self.simulation
     }
 
-    /// Start of the frame [`LiveSimulation::next_frame_into`] synthesizes
-    /// next, on the live clock, s; `None` once a non-looping simulation ended.
-    pub fn next_frame_t_s(&mut self) -> Option<f64> {
+    /// The frame [`LiveSimulation::next_frame_into`] synthesizes next (its
+    /// index and start on the live clock, so a caller can wait until it is
+    /// due); `None` once a non-looping simulation ended.
+    pub fn next_frame_due(&mut self) -> Option<FrameDue> {
         if self.simulation.next_frame_t_s().is_none() {
             if !self.loop_approaches {
                 return None;
@@ -209,7 +219,11 @@ impl LiveSimulation {
                 .restart_frames(self.seed.wrapping_add(self.frames_approach));
         }
         let t_s = self.simulation.next_frame_t_s()?;
-        Some(self.approach_start_s(self.frames_approach) + t_s)
+        let frame = u64::from(self.simulation.frames_synthesized());
+        Some(FrameDue {
+            index: self.frames_approach * self.frames_per_approach + frame,
+            t_s: self.approach_start_s(self.frames_approach) + t_s,
+        })
     }
 
     /// Synthesizes the next radar frame into `samples` (`[chirp][rx][sample]`,
@@ -219,11 +233,11 @@ impl LiveSimulation {
     /// # Panics
     /// If `samples` does not hold exactly one frame of the configuration.
     pub fn next_frame_into(&mut self, samples: &mut [Complex<i16>]) -> Option<LiveFrame> {
-        self.next_frame_t_s()?;
+        let due = self.next_frame_due()?;
         let frame = self.simulation.next_frame_into(samples)?;
         Some(LiveFrame {
-            index: self.frames_approach * self.frames_per_approach + u64::from(frame.frame),
-            t_s: self.approach_start_s(self.frames_approach) + frame.t_s,
+            index: due.index,
+            t_s: due.t_s,
             clipped_values: frame.clipped_values,
         })
     }

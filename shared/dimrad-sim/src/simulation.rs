@@ -304,6 +304,12 @@ impl Simulation {
         })
     }
 
+    /// Frames synthesized since the start (or the last
+    /// [`Simulation::restart_frames`]): the index of the next frame.
+    pub fn frames_synthesized(&self) -> u32 {
+        self.next_frame
+    }
+
     /// Start time of the frame [`Simulation::next_frame`] synthesizes next,
     /// s; `None` after the last frame.
     pub fn next_frame_t_s(&self) -> Option<f64> {

@@ -89,5 +89,5 @@ fn a_looping_live_simulation_runs_the_next_approach_on_the_same_clock() {
     assert_eq!((0..41).filter_map(|_| once.next_imu_sample()).count(), 40);
     assert!(once.next_frame_into(slice.as_mut_slice()).is_some());
     assert!(once.next_frame_into(slice.as_mut_slice()).is_some());
-    assert!(once.next_frame_t_s().is_none());
+    assert!(once.next_frame_due().is_none());
 }

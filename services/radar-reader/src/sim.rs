@@ -1,0 +1,76 @@
+//! The `sim` source: the simulator as a live radar, approach after
+//! approach, its raw cubes synthesized straight into the loaned
+//! shared-memory sample and published when each frame becomes due on
+//! CLOCK_MONOTONIC (the clock origin plus the frame's time).
+
+use dimrad_core::dca1000::RawCube;
+use dimrad_ipc::payload::{check_cube_capacity, CubeStreamStats, RadarCubeFrame, SourceKind};
+use dimrad_ipc::runtime::Pacer;
+use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
+use dimrad_ipc::Ipc;
+use dimrad_sim::live::LiveSimSettings;
+
+use crate::frames::{fill_cube_frame, FrameMeta};
+use crate::replay::linger;
+use crate::{count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary};
+
+/// Runs the simulation until shutdown, the frame limit, or the end of a
+/// non-looping simulation.
+pub(crate) fn run(
+    ipc: &Ipc,
+    settings: &LiveSimSettings,
+    linger_for: std::time::Duration,
+    options: &RunOptions,
+    summary: &mut RunSummary,
+) -> Result<(), ReaderError> {
+    let mut live = settings.open()?;
+    let layout = live.simulation().new_cube().layout();
+    let capacity = check_cube_capacity(layout)?;
+    let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
+    let pacer = Pacer::new(origin_ns, settings.pace);
+    let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
+    // Only for a frame that no sample could be loaned for: it is still
+    // synthesized (here), so that the stream stays the simulation's.
+    let mut unpublished = RawCube::new(layout);
+    let mut meter = AllocationMeter::default();
+    tracing::info!(
+        "simulating {} frames per approach ({layout}), seed {}, {} x {} cm stairs",
+        live.simulation().frame_count(),
+        settings.seed,
+        settings.depth_cm,
+        settings.height_cm
+    );
+    while !should_stop(options, summary) {
+        meter.begin(summary.frames_published);
+        let Some(due) = live.next_frame_due() else {
+            break;
+        };
+        if !pacer.wait_until(due.t_s, &options.shutdown) {
+            break;
+        }
+        let meta = FrameMeta {
+            source: SourceKind::Sim,
+            frame_index: due.index,
+            t_ns: sensor_time_ns(origin_ns, due.t_s),
+            acquisition_complete_ns: monotonic_ns(),
+        };
+        let stats = CubeStreamStats {
+            frames_complete: due.index + 1,
+            ..CubeStreamStats::default()
+        };
+        let mut synthesized = false;
+        let result = publisher.publish(|out| {
+            let samples = fill_cube_frame(out, capacity, &meta, stats);
+            synthesized = live.next_frame_into(samples).is_some();
+            out.missing_bytes = 0;
+            out.complete = u32::from(synthesized);
+        });
+        if !synthesized {
+            live.next_frame_into(unpublished.as_mut_slice());
+        }
+        count_publish(summary, result);
+        meter.end(summary);
+    }
+    linger(linger_for, options);
+    Ok(())
+}
