@@ -62,9 +62,43 @@ pub fn chip_point_to_polar(xyz_m: [f32; 3], orientation: BoardOrientation) -> Po
     }
 }
 
+/// The point in the chip's frame (metres) at `range_m` and angle of arrival
+/// `angle_rad` in the boresight–array plane: the inverse of
+/// [`chip_point_to_polar`] for points off the cross axis (z = 0), which is
+/// how a chip reports what its one angle dimension resolves.
+///
+/// ```
+/// use dimrad_core::geometry::{chip_point_to_polar, polar_to_chip_point, BoardOrientation};
+///
+/// let xyz = polar_to_chip_point(2.0, 0.3, BoardOrientation::ChipXUp);
+/// let back = chip_point_to_polar(xyz, BoardOrientation::ChipXUp);
+/// assert!((back.range_m - 2.0).abs() < 1e-6 && (back.angle_rad - 0.3).abs() < 1e-6);
+/// ```
+pub fn polar_to_chip_point(range_m: f32, angle_rad: f32, orientation: BoardOrientation) -> [f32; 3] {
+    let (sin, cos) = angle_rad.sin_cos();
+    let up = range_m * sin;
+    let x = match orientation {
+        BoardOrientation::ChipXUp => up,
+        BoardOrientation::ChipXDown => -up,
+    };
+    [x, range_m * cos, 0.0]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn polar_to_chip_point_inverts_chip_point_to_polar_for_both_mounts() {
+        for orientation in [BoardOrientation::ChipXUp, BoardOrientation::ChipXDown] {
+            for angle_deg in [-60.0f32, -10.0, 0.0, 25.0] {
+                let xyz = polar_to_chip_point(3.5, angle_deg.to_radians(), orientation);
+                let back = chip_point_to_polar(xyz, orientation);
+                assert!((back.range_m - 3.5).abs() < 1e-5);
+                assert!((back.angle_rad.to_degrees() - angle_deg).abs() < 1e-4);
+            }
+        }
+    }
 
     #[test]
     fn a_point_on_the_boresight_has_zero_angle() {

@@ -29,7 +29,8 @@ pub struct Iwr1642Options {
     pub frame_period: Duration,
     /// Baud rate of the data port, for pacing (the demo's is 921600).
     pub data_baud: u32,
-    /// The frames to stream.
+    /// The frames to stream: caller-made test frames, or the simulator's
+    /// point clouds ([`crate::iwr1642_sim::SimulatedPointClouds::into_frame_bytes`]).
     pub frames: FrameBytes,
 }
 

@@ -5,7 +5,9 @@
 //!   fixed path (a symlink, like `/dev/ttyACM0`), and can be unplugged and
 //!   plugged back in;
 //! - [`iwr1642::Iwr1642Emulator`]: the mmWave demo's CLI port (prompt,
-//!   `Done`, `Error`) and data port (TLV frames paced as 921600 baud would);
+//!   `Done`, `Error`) and data port (TLV frames paced as 921600 baud would),
+//!   streaming caller-made frames or, with [`iwr1642_sim`], point clouds
+//!   computed from the simulator through the DSP chain;
 //! - [`wt901::Wt901Emulator`]: a WitMotion WT901 streaming its packets;
 //! - [`dca1000::Dca1000Emulator`]: raw-mode UDP on loopback with optional
 //!   loss and reordering;
@@ -17,6 +19,7 @@
 pub mod dca1000;
 pub mod harness;
 pub mod iwr1642;
+pub mod iwr1642_sim;
 pub mod pty;
 pub mod wt901;
 
