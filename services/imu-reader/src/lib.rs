@@ -21,8 +21,8 @@ use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GA
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
 use dimrad_ipc::runtime::{Backoff, Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
-use dimrad_sim::live::{LiveSimError, LiveSimSettings};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
+use dimrad_sim::live::{LiveSimError, LiveSimSettings};
 use serde::{Deserialize, Serialize};
 use serialport::TTYPort;
 use thiserror::Error;

@@ -6,9 +6,9 @@
 use std::time::{Duration, Instant};
 
 use dimrad_core::wt901::{encode_wt901_packet, Wt901PacketKind};
+use dimrad_devices::harness::repo_path;
 use dimrad_devices::harness::{receive, subscribe, unique_ipc, ServiceProcess};
 use dimrad_devices::wt901::Wt901Emulator;
-use dimrad_devices::harness::repo_path;
 use dimrad_ipc::payload::{ImuSample, SourceKind, GAIT_STANCE};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::IpcSettings;
@@ -186,7 +186,10 @@ fn simulated_samples_are_the_simulations_imu_stream_at_the_imu_rate() {
     // next approach.
     std::fs::write(
         &config,
-        format!("[sim]\nradar_cfg = {:?}\nseed = 5\nframes = 2\n", cfg.display().to_string()),
+        format!(
+            "[sim]\nradar_cfg = {:?}\nseed = 5\nframes = 2\n",
+            cfg.display().to_string()
+        ),
     )
     .unwrap();
     let settings = LiveSimSettings {

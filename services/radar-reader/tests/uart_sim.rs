@@ -25,7 +25,9 @@ const FRAMES: usize = 6;
 fn truth(cfg_text: &str, params: &SimParams) -> Vec<FrameTruth> {
     let mut sim = Simulation::new(cfg_text, "cfg", params, SEED).unwrap();
     let mut cube = sim.new_cube();
-    (0..FRAMES).map(|_| sim.next_frame(&mut cube).unwrap()).collect()
+    (0..FRAMES)
+        .map(|_| sim.next_frame(&mut cube).unwrap())
+        .collect()
 }
 
 fn run(version_word: u32) {

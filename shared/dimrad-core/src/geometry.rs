@@ -74,7 +74,11 @@ pub fn chip_point_to_polar(xyz_m: [f32; 3], orientation: BoardOrientation) -> Po
 /// let back = chip_point_to_polar(xyz, BoardOrientation::ChipXUp);
 /// assert!((back.range_m - 2.0).abs() < 1e-6 && (back.angle_rad - 0.3).abs() < 1e-6);
 /// ```
-pub fn polar_to_chip_point(range_m: f32, angle_rad: f32, orientation: BoardOrientation) -> [f32; 3] {
+pub fn polar_to_chip_point(
+    range_m: f32,
+    angle_rad: f32,
+    orientation: BoardOrientation,
+) -> [f32; 3] {
     let (sin, cos) = angle_rad.sin_cos();
     let up = range_m * sin;
     let x = match orientation {

@@ -78,7 +78,10 @@ impl SimulatedPointClouds {
         // SDK 2.x: the finest Q-format whose i16 still holds the profile's
         // maximum range (Q12, 0.24 mm steps, for the shipped 6 m profile).
         let max_range_m = radar.derived().max_range_m.max(1e-3);
-        let q_format = (f64::from(i16::MAX) / max_range_m).log2().floor().clamp(0.0, 15.0) as u16;
+        let q_format = (f64::from(i16::MAX) / max_range_m)
+            .log2()
+            .floor()
+            .clamp(0.0, 15.0) as u16;
         let cube = live.simulation().new_cube();
         Ok(Self {
             live,
@@ -95,11 +98,18 @@ impl SimulatedPointClouds {
     /// frame once a non-looping simulation has ended).
     pub fn frame(&mut self, frame_number: u32) -> Vec<u8> {
         self.points.clear();
-        if self.live.next_frame_into(self.cube.as_mut_slice()).is_some() {
+        if self
+            .live
+            .next_frame_into(self.cube.as_mut_slice())
+            .is_some()
+        {
             let float = self.version.point_layout() == PointLayout::Float;
             for target in self.chain.process(&self.cube, None).iter() {
-                let [x_m, y_m, z_m] =
-                    polar_to_chip_point(target.range_m, target.angle_rad, BoardOrientation::ChipXUp);
+                let [x_m, y_m, z_m] = polar_to_chip_point(
+                    target.range_m,
+                    target.angle_rad,
+                    BoardOrientation::ChipXUp,
+                );
                 self.points.push(DetectedPoint {
                     x_m,
                     y_m,

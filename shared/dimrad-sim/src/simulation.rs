@@ -313,7 +313,8 @@ impl Simulation {
     /// Start time of the frame [`Simulation::next_frame`] synthesizes next,
     /// s; `None` after the last frame.
     pub fn next_frame_t_s(&self) -> Option<f64> {
-        (self.next_frame < self.frame_count).then(|| f64::from(self.next_frame) * self.frame_period_s)
+        (self.next_frame < self.frame_count)
+            .then(|| f64::from(self.next_frame) * self.frame_period_s)
     }
 
     /// Starts the radar frames again from frame 0 over the same staircase
