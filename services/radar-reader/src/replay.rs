@@ -24,6 +24,13 @@ use crate::{
     count_publish, read_cfg, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
 };
 
+/// When a replay's frames are due, and how long its services outlive the
+/// last one.
+struct Schedule {
+    pacer: Pacer,
+    linger: Duration,
+}
+
 fn open(path: &Path) -> Result<File, ReaderError> {
     File::open(path).map_err(|error| ReaderError::Recording {
         path: path.to_owned(),
@@ -51,9 +58,11 @@ pub(crate) fn run(
         ReplayFile::Auto => adc.exists(),
     };
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
-    // A replay is paced from its start, whatever its clock origin.
-    let pacer = Pacer::new(monotonic_ns(), settings.replay.pace);
-    let linger_for = Duration::from_millis(settings.replay.linger_ms);
+    let schedule = Schedule {
+        // A replay is paced from its start, whatever its clock origin.
+        pacer: Pacer::new(monotonic_ns(), settings.replay.pace),
+        linger: Duration::from_millis(settings.replay.linger_ms),
+    };
     if use_adc {
         replay_adc(
             ipc,
@@ -61,15 +70,13 @@ pub(crate) fn run(
             &recording.join(RADAR_CFG_FILE),
             adc,
             origin_ns,
-            &pacer,
+            &schedule,
             options,
             summary,
-        )?;
+        )
     } else {
-        replay_uart(ipc, &radar, uart, origin_ns, &pacer, options, summary)?;
+        replay_uart(ipc, &radar, uart, origin_ns, &schedule, options, summary)
     }
-    linger(linger_for, options);
-    Ok(())
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -79,7 +86,7 @@ fn replay_adc(
     cfg_path: &Path,
     path: PathBuf,
     origin_ns: u64,
-    pacer: &Pacer,
+    schedule: &Schedule,
     options: &RunOptions,
     summary: &mut RunSummary,
 ) -> Result<(), ReaderError> {
@@ -113,7 +120,7 @@ fn replay_adc(
             break;
         }
         let t_s = index as f64 * period_s;
-        if !pacer.wait_until(t_s, &options.shutdown) {
+        if !schedule.pacer.wait_until(t_s, &options.shutdown) {
             break;
         }
         let meta = FrameMeta {
@@ -132,6 +139,7 @@ fn replay_adc(
         index += 1;
         meter.end(summary);
     }
+    linger(schedule.linger, options);
     Ok(())
 }
 
@@ -154,7 +162,7 @@ fn replay_uart(
     radar: &RadarConfig,
     path: PathBuf,
     origin_ns: u64,
-    pacer: &Pacer,
+    schedule: &Schedule,
     options: &RunOptions,
     summary: &mut RunSummary,
 ) -> Result<(), ReaderError> {
@@ -192,7 +200,7 @@ fn replay_uart(
             // Conventions §3.3: a frame's time follows its frame number, so
             // a lost frame leaves a gap instead of shifting the clock.
             let t_s = f64::from(number.wrapping_sub(first)) * period_s;
-            if !pacer.wait_until(t_s, &options.shutdown) {
+            if !schedule.pacer.wait_until(t_s, &options.shutdown) {
                 stopped = true;
                 return;
             }
@@ -219,13 +227,14 @@ fn replay_uart(
     }
     let end = decoder.finish();
     summary.uart_skipped_bytes = end.skipped_bytes;
+    linger(schedule.linger, options);
     Ok(())
 }
 
-/// Keeps the publisher (and so the frames still queued for subscribers)
-/// alive for `linger` after the last frame: iceoryx2 drops a departed
-/// publisher's unread samples, which an unpaced replay (or simulation)
-/// would otherwise lose.
+/// Called with the publisher still alive: keeps it (and so the frames still
+/// queued for subscribers) for `linger` after the last frame, since
+/// iceoryx2 drops a departed publisher's unread samples, which an unpaced
+/// replay (or simulation) would otherwise lose.
 pub(crate) fn linger(linger: Duration, options: &RunOptions) {
     let _ = options.shutdown.sleep(linger);
 }

@@ -98,3 +98,39 @@ fn simulated_cubes_are_the_simulations_and_paced_at_the_frame_period() {
     assert_eq!(summary["frames_published"], 5, "{summary}");
     assert_eq!(summary["steady_state_allocations"], 0, "{summary}");
 }
+
+#[test]
+fn an_unpaced_simulation_without_loop_ends_after_one_approach_and_loses_no_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("dimrad.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[sim]\nradar_cfg = {:?}\nseed = {SEED}\nframes = {FRAMES_PER_APPROACH}\nloop = false\n",
+            shipped_cfg()
+        ),
+    )
+    .unwrap();
+    let ipc = unique_ipc("sim-once");
+    let (_node, mut subscriber) = subscribe::<RadarCubeFrame>(&ipc);
+    let mut reader = ServiceProcess::start_with_config(
+        env!("CARGO_BIN_EXE_dimrad-radar-reader"),
+        &config,
+        &ipc,
+        &["--no-pace", "--clock-origin-ns", "0"],
+    );
+    let mut indices = Vec::new();
+    let received = receive(&mut subscriber, 3, Duration::from_secs(10), |frame| {
+        assert_eq!(frame.header.source, SourceKind::Sim as u32);
+        assert_eq!(
+            frame.header.t_ns,
+            frame.header.frame_index * FRAME_PERIOD_NS
+        );
+        indices.push(frame.header.frame_index);
+    });
+    assert_eq!(received, 3);
+    assert_eq!(indices, [0, 1, 2]);
+    let finished = reader.wait_exit(Duration::from_secs(5));
+    assert_eq!(finished.code, Some(0), "{}", finished.stderr);
+    assert_eq!(finished.summary()["frames_published"], 3);
+}
