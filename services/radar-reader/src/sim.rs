@@ -3,7 +3,6 @@
 //! shared-memory sample and published when each frame becomes due on
 //! CLOCK_MONOTONIC (the clock origin plus the frame's time).
 
-use dimrad_core::dca1000::RawCube;
 use dimrad_ipc::payload::{check_cube_capacity, CubeStreamStats, RadarCubeFrame, SourceKind};
 use dimrad_ipc::runtime::Pacer;
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
@@ -24,14 +23,14 @@ pub(crate) fn run(
     summary: &mut RunSummary,
 ) -> Result<(), ReaderError> {
     let mut live = settings.open()?;
-    let layout = live.simulation().new_cube().layout();
+    // Only for a frame that no sample could be loaned for: it is still
+    // synthesized (here), so that the stream stays the simulation's.
+    let mut unpublished = live.simulation().new_cube();
+    let layout = unpublished.layout();
     let capacity = check_cube_capacity(layout)?;
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
     let pacer = Pacer::new(origin_ns, settings.pace);
     let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
-    // Only for a frame that no sample could be loaned for: it is still
-    // synthesized (here), so that the stream stays the simulation's.
-    let mut unpublished = RawCube::new(layout);
     let mut meter = AllocationMeter::default();
     tracing::info!(
         "simulating {} frames per approach ({layout}), seed {}, {} x {} cm stairs",

@@ -10,7 +10,8 @@
 //! - [`trace`]: CLOCK_MONOTONIC stamps per pipeline [`trace::Stage`].
 //! - [`Ipc`]: one process's node; [`Ipc::publisher`] and [`Ipc::subscriber`]
 //!   open `{prefix}/{topic}` and its paired event service.
-//! - [`runtime`]: [`runtime::Shutdown`] and [`runtime::Backoff`].
+//! - [`runtime`]: [`runtime::Shutdown`], [`runtime::Backoff`] and the
+//!   [`runtime::Pacer`] of replays and the simulator.
 //! - [`settings`]: a process's section of `config/dimrad.toml`, and `[ipc]`.
 //!
 //! ```no_run
