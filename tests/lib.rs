@@ -188,6 +188,14 @@ impl SystemRun {
         done(self)
     }
 
+    /// Sends SIGTERM (what Ctrl-C or systemd sends) and waits for the run
+    /// to stop; returns its exit code.
+    pub fn terminate(&mut self) -> Option<i32> {
+        // SAFETY: kill(2) on our own, not yet reaped child.
+        unsafe { libc::kill(self.pid() as libc::pid_t, libc::SIGTERM) };
+        self.wait_exit(std::time::Duration::from_secs(20))
+    }
+
     /// Waits up to `timeout` for the run to end by itself (a replay ends);
     /// returns its exit code.
     pub fn wait_exit(&mut self, timeout: std::time::Duration) -> Option<i32> {

@@ -260,3 +260,24 @@ fn a_stuck_consumer_delays_neither_the_pipeline_nor_other_consumers() {
     drop((stuck, active));
     assert_nothing_left(&prefix);
 }
+
+#[test]
+fn the_default_run_simulates_the_sensors_and_stops_cleanly_on_sigterm() {
+    let prefix = unique_prefix("sim");
+    let model = model_arg();
+    let mut run = SystemRun::start(&prefix, &["--json", "--model", &model]);
+    let seen_stairs = run.wait_for(Duration::from_secs(30), |run| {
+        run.events().iter().any(|event| event["status"] == "stairs")
+    });
+    assert!(seen_stairs, "{}", run.log());
+    assert_eq!(run.terminate(), Some(0), "{}", run.log());
+    let log = run.log();
+    assert!(!log.contains("did not stop after SIGTERM"), "{log}");
+    let frames: Vec<u64> = run
+        .events()
+        .iter()
+        .map(|event| event["frame"].as_u64().unwrap())
+        .collect();
+    assert_eq!(frames, (0..frames.len() as u64).collect::<Vec<_>>());
+    assert_nothing_left(&prefix);
+}

@@ -5,6 +5,7 @@ use core::time::Duration;
 use std::time::Instant;
 
 use alloc_counter::allocations_on_this_thread;
+use dimrad_core::clock::{seconds, to_ns};
 use dimrad_core::imu::ImuSample as CoreSample;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::{StairEvent, StairStatus, StairTargets};
@@ -14,7 +15,6 @@ use dimrad_ipc::port::{
 };
 use dimrad_ipc::trace::Stage;
 use dimrad_ipc::Ipc;
-use dimrad_pipeline::clock::{seconds, to_ns};
 use dimrad_pipeline::FramePipeline;
 use iceoryx2::prelude::*;
 

@@ -13,6 +13,7 @@
 //! - [`geometry`]: the sensor-frame conventions (chip points to range/angle).
 //! - [`imu`]: the IMU sample type.
 
+pub mod clock;
 pub mod dca1000;
 pub mod geometry;
 pub mod imu;

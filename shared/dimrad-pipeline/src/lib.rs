@@ -8,8 +8,8 @@
 //! samples taken up to its acquisition time), so offline results are the
 //! live system's results.
 
-pub mod clock;
 mod config;
+pub mod evaluation;
 mod frame;
 pub mod replay;
 

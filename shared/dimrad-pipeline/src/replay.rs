@@ -1,6 +1,6 @@
 //! A recording replayed through the per-frame chain, frame by frame, with
 //! the live system's rule for the IMU: a frame acquired at t sees exactly
-//! the IMU samples with t_s ≤ t. Times go through [`crate::clock`], as
+//! the IMU samples with t_s ≤ t. Times go through [`dimrad_core::clock`], as
 //! they do in the running system.
 //!
 //! Raw ADC (`adc_data.bin`) goes through the DSP chain; a UART capture
@@ -13,6 +13,7 @@ use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
+use dimrad_core::clock::quantize_s;
 use dimrad_core::dca1000::{AdcFileReader, AdcReadError, RawCube};
 use dimrad_core::imu::ImuSample;
 use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
@@ -22,7 +23,6 @@ use dimrad_dimensioning::pipeline::Mount;
 use dimrad_recording::imu_csv::{read_imu_csv, ImuCsvReader};
 use dimrad_recording::{Recording, RecordingError};
 
-use crate::clock::quantize_s;
 use crate::config::PipelineConfig;
 use crate::frame::{FramePipeline, FrameResult, PipelineBuildError};
 

@@ -7,7 +7,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context};
+use anyhow::bail;
 use dimrad_client::StairEvents;
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame};
 use dimrad_ipc::runtime::Shutdown;
@@ -15,9 +15,7 @@ use dimrad_ipc::settings::load_section;
 use dimrad_ipc::trace::monotonic_ns;
 use dimrad_ipc::{Ipc, IpcSettings};
 use dimrad_recording::Recording;
-use dimrad_sim::params::SimParams;
-use dimrad_sim::recording::write_recording;
-use dimrad_sim::simulation::DEFAULT_CFG;
+use dimrad_sim::live::LiveSimSettings;
 
 use super::common::load_settings;
 use super::ipc_args::IpcArgs;
@@ -28,7 +26,7 @@ use crate::supervisor::{ChildSpec, OnSuccess, Supervisor};
 /// Where the sensor data comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum SourceArg {
-    /// Simulated sensors, no hardware: a simulated approach to a staircase.
+    /// Simulated sensors, no hardware: both readers' `sim` sources ([sim]).
     Sim,
     /// The IWR1642's UART (point clouds) and the WT901 IMU.
     Uart,
@@ -62,9 +60,9 @@ pub struct RunArgs {
     /// Stop after this many seconds.
     #[arg(long)]
     pub duration_s: Option<f64>,
-    /// Seed of the simulated approach (--source sim).
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Seed of the simulation (--source sim; overrides [sim] seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
 }
 
 /// Every section of the settings file, parsed and range-checked before
@@ -98,8 +96,16 @@ struct Plan {
     radar_args: Vec<String>,
     imu_args: Vec<String>,
     worker_args: Vec<String>,
+    /// Replays and simulations end (live sensors do not).
     readers_finish: bool,
+    /// Both readers and the worker get one clock origin: the chain then
+    /// sees the recording's (simulation's) own times, as `dimrad replay`.
+    shared_clock: bool,
 }
+
+/// How far in the future the shared clock origin lies when the worker
+/// starts: time for it and the readers to come up before the first frame.
+const STARTUP_MARGIN: Duration = Duration::from_millis(1500);
 
 fn arg(value: impl AsRef<std::ffi::OsStr>) -> String {
     value.as_ref().to_string_lossy().into_owned()
@@ -115,24 +121,17 @@ fn replay_plan(dir: &Path, pace: bool) -> anyhow::Result<Plan> {
     } else {
         dsp_worker::RadarInput::Points
     };
-    // One clock origin for both readers and the worker: the chain sees the
-    // recording's own times, as `dimrad replay` does.
-    let origin = arg(monotonic_ns().to_string());
     let mut radar_args = vec![
         "--source".into(),
         "replay".into(),
         "--recording".into(),
         arg(dir),
-        "--clock-origin-ns".into(),
-        origin.clone(),
     ];
     let mut imu_args = vec![
         "--source".into(),
         "csv".into(),
         "--csv".into(),
         arg(imu_csv),
-        "--clock-origin-ns".into(),
-        origin.clone(),
     ];
     if !pace {
         radar_args.push("--no-pace".into());
@@ -145,8 +144,6 @@ fn replay_plan(dir: &Path, pace: bool) -> anyhow::Result<Plan> {
         recording.meta.mount_height_cm.to_string(),
         "--mount-tilt-deg".into(),
         recording.meta.mount_tilt_deg.to_string(),
-        "--clock-origin-ns".into(),
-        origin,
     ];
     Ok(Plan {
         radar_input,
@@ -154,6 +151,43 @@ fn replay_plan(dir: &Path, pace: bool) -> anyhow::Result<Plan> {
         imu_args,
         worker_args,
         readers_finish: true,
+        shared_clock: true,
+    })
+}
+
+/// The simulated sensors of `[sim]`: both readers' `sim` sources.
+fn sim_plan(config: Option<&Path>, seed: Option<u64>, pace: bool) -> anyhow::Result<Plan> {
+    let mut sim: LiveSimSettings = match config {
+        Some(path) => load_section(path, "sim")?,
+        None => LiveSimSettings::default(),
+    };
+    if let Some(seed) = seed {
+        sim.seed = seed;
+    }
+    // Built once here to check [sim] and to learn the simulated mount.
+    let simulation = sim.open()?;
+    let walker = &simulation.simulation().params().walker;
+    let mut reader_args = vec!["--source".into(), "sim".into()];
+    if let Some(seed) = seed {
+        reader_args.extend(["--sim-seed".into(), seed.to_string()]);
+    }
+    if !pace {
+        reader_args.push("--no-pace".into());
+    }
+    Ok(Plan {
+        radar_input: dsp_worker::RadarInput::Cube,
+        radar_args: reader_args.clone(),
+        imu_args: reader_args,
+        worker_args: vec![
+            "--radar-cfg".into(),
+            arg(&sim.radar_cfg),
+            "--mount-height-cm".into(),
+            (walker.mount_height_m * 100.0).to_string(),
+            "--mount-tilt-deg".into(),
+            walker.mount_tilt_deg.to_string(),
+        ],
+        readers_finish: !sim.loop_approaches,
+        shared_clock: true,
     })
 }
 
@@ -164,6 +198,7 @@ fn live_plan(radar_source: &str, radar_input: dsp_worker::RadarInput) -> Plan {
         imu_args: vec!["--source".into(), "serial".into()],
         worker_args: Vec::new(),
         readers_finish: false,
+        shared_clock: false,
     }
 }
 
@@ -212,31 +247,14 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     let dir = own_dir()?;
     ensure_binaries(&dir)?;
     let shutdown = Shutdown::install()?;
-    let sim_dir;
-    let plan = match args.source {
+    let mut plan = match args.source {
         SourceArg::Replay => {
             let Some(recording) = &args.recording else {
                 bail!("--source replay needs --recording DIR");
             };
             replay_plan(recording, !args.no_pace)?
         }
-        SourceArg::Sim => {
-            // The simulated sensors: an approach simulated now, replayed
-            // through the real processes.
-            sim_dir = tempfile::tempdir().context("cannot create a temporary directory")?;
-            let summary = write_recording(
-                sim_dir.path(),
-                DEFAULT_CFG,
-                &SimParams::default(),
-                args.seed,
-            )?;
-            tracing::info!(
-                dir = %sim_dir.path().display(),
-                frames = summary.frames,
-                "simulated an approach"
-            );
-            replay_plan(sim_dir.path(), !args.no_pace)?
-        }
+        SourceArg::Sim => sim_plan(args.ipc.config_file(), args.seed, !args.no_pace)?,
         SourceArg::Uart => live_plan("uart", dsp_worker::RadarInput::Points),
         SourceArg::Dca1000 => live_plan("dca1000", dsp_worker::RadarInput::Cube),
     };
@@ -255,6 +273,16 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         common.clone(),
         OnSuccess::Restart,
     ))?;
+    if plan.shared_clock {
+        let origin = (monotonic_ns() + STARTUP_MARGIN.as_nanos() as u64).to_string();
+        for args in [
+            &mut plan.radar_args,
+            &mut plan.imu_args,
+            &mut plan.worker_args,
+        ] {
+            args.extend(["--clock-origin-ns".into(), origin.clone()]);
+        }
+    }
     let mut worker_args = plan.worker_args.clone();
     worker_args.extend([
         "--radar-input".into(),
@@ -301,11 +329,6 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         with_common(plan.imu_args.clone()),
         readers,
     ))?;
-    // The radar reader starts once the IMU reader publishes: a replayed
-    // frame then never waits for IMU samples of its time still to come.
-    wait_until(&mut supervisor, "the IMU reader publishing", || {
-        Ok(ipc.connections::<ImuSample>()?.publishers > 0)
-    })?;
     supervisor.start(spec(
         &dir,
         "dimrad-radar-reader",

@@ -1,11 +1,12 @@
 //! The one time base of live runs and replays: times travel between the
 //! processes as integer nanoseconds on the sensor clock, and the chain sees
 //! them as seconds since the clock origin. A replay rounds its recording's
-//! times through the same nanoseconds, so that the live worker and
-//! [`crate::replay::replay`] hand the chain bit-identical times.
+//! times through the same nanoseconds, so that the live worker and an
+//! offline replay (`dimrad_pipeline::replay`) hand the chain bit-identical
+//! times.
 //!
 //! ```
-//! use dimrad_pipeline::clock::{quantize_s, seconds, to_ns};
+//! use dimrad_core::clock::{quantize_s, seconds, to_ns};
 //!
 //! assert_eq!(to_ns(0.3), 300_000_000);
 //! assert_eq!(seconds(300_000_000), 0.3);
