@@ -1,0 +1,55 @@
+//! `dimrad run`'s start-up checks, before any process starts, and
+//! `dimrad layout`.
+
+use dimrad_system_tests::dimrad;
+
+#[test]
+fn a_bad_setting_stops_the_start_up_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("dimrad.toml");
+    std::fs::write(&path, "[dsp_worker]\nmount_height_cm = -3.0\n").unwrap();
+    let config = path.display().to_string();
+    let run = dimrad(&["run", "--config", &config, "--model", ""]);
+    assert_eq!(run.code, 1, "{}", run.stderr);
+    assert!(
+        run.stderr
+            .contains("[dsp_worker] mount_height_cm = -3: must be a positive height"),
+        "{}",
+        run.stderr
+    );
+    std::fs::write(&path, "[deadline_monitor.swing]\nend_to_end = 90.0\n").unwrap();
+    let run = dimrad(&["run", "--config", &config]);
+    assert_eq!(run.code, 1);
+    assert!(run.stderr.contains("end_to_end"), "{}", run.stderr);
+}
+
+#[test]
+fn a_configured_model_that_is_missing_stops_the_start_up() {
+    let run = dimrad(&[
+        "run",
+        "--config",
+        "/nonexistent.toml",
+        "--model",
+        "/no/model.json",
+    ]);
+    assert_eq!(run.code, 1);
+    assert!(
+        run.stderr.contains("[dsp_worker] model = /no/model.json")
+            && run.stderr.contains("model = \"\""),
+        "{}",
+        run.stderr
+    );
+}
+
+#[test]
+fn the_layout_lists_every_field_of_the_event() {
+    let layout = dimrad(&["layout"]);
+    assert_eq!(layout.code, 0, "{}", layout.stderr);
+    let json = &layout.json_lines()[0];
+    assert_eq!(json["type_name"], "dimrad.StairEvent");
+    assert_eq!(json["size"], 224);
+    let fields = json["fields"].as_array().unwrap();
+    let covered: u64 = fields.iter().map(|f| f["size"].as_u64().unwrap()).sum();
+    assert_eq!(covered, 224);
+    assert!(fields.iter().any(|f| f["name"] == "fused.height_cm"));
+}
