@@ -8,9 +8,7 @@ use dimrad_client::StairEvents;
 use dimrad_ipc::events::{DeadlineMiss, MissKind};
 use dimrad_ipc::housekeeping::services_of;
 use dimrad_ipc::Ipc;
-use dimrad_system_tests::{
-    child_pids, dimrad, repo_path, repo_root, test_ipc, unique_prefix, SystemRun,
-};
+use dimrad_system_tests::{child_pids, dimrad, repo_path, test_ipc, unique_prefix, SystemRun};
 
 /// A simulated approach of `frames` frames.
 fn recording(dir: &Path, frames: u32) -> String {
@@ -29,14 +27,9 @@ fn recording(dir: &Path, frames: u32) -> String {
     out
 }
 
-/// The model both sides use: the shipped one once it exists, else none.
-fn model() -> Option<String> {
-    let model = repo_root().join("config/dimrad_model.json");
-    model.exists().then(|| model.display().to_string())
-}
-
-fn model_arg() -> String {
-    model().unwrap_or_default()
+/// The shipped model, which both sides use.
+fn model() -> String {
+    repo_path("config/dimrad_model.json")
 }
 
 /// The summary line a service printed at exit (on the run's stderr).
@@ -59,7 +52,7 @@ fn live_events_equal_the_offline_replay_field_by_field() {
     let dir = tempfile::tempdir().unwrap();
     let recording = recording(dir.path(), 30);
     let prefix = unique_prefix("e2e");
-    let model_file = model_arg();
+    let model_file = model();
     let mut run = SystemRun::start(
         &prefix,
         &[
@@ -80,12 +73,15 @@ fn live_events_equal_the_offline_replay_field_by_field() {
     );
     let live = run.events();
     let config = repo_path("config/dimrad.toml");
-    let mut replay_args = vec!["replay", &recording, "--json", "--config", &config];
-    let model_path = model();
-    if let Some(model) = &model_path {
-        replay_args.extend(["--model", model]);
-    }
-    let offline = dimrad(&replay_args);
+    let offline = dimrad(&[
+        "replay",
+        &recording,
+        "--json",
+        "--config",
+        &config,
+        "--model",
+        &model_file,
+    ]);
     assert_eq!(offline.code, 0, "{}", offline.stderr);
     let offline: Vec<_> = offline
         .json_lines()
@@ -136,7 +132,7 @@ fn a_killed_worker_is_restarted_and_the_gap_is_reported() {
     let prefix = unique_prefix("kill");
     let ipc = Ipc::open(&test_ipc(&prefix), "kill-test").unwrap();
     let misses = ipc.subscriber::<DeadlineMiss>().unwrap();
-    let model = model_arg();
+    let model = model();
     let mut run = SystemRun::start(
         &prefix,
         &[
@@ -206,7 +202,7 @@ fn a_stuck_consumer_delays_neither_the_pipeline_nor_other_consumers() {
     // Subscribed before the run starts, never reading.
     let stuck = StairEvents::open(&settings, "stuck-consumer").unwrap();
     let active = StairEvents::open(&settings, "active-consumer").unwrap();
-    let model = model_arg();
+    let model = model();
     let mut run = SystemRun::start(
         &prefix,
         &[
@@ -264,7 +260,7 @@ fn a_stuck_consumer_delays_neither_the_pipeline_nor_other_consumers() {
 #[test]
 fn the_default_run_simulates_the_sensors_and_stops_cleanly_on_sigterm() {
     let prefix = unique_prefix("sim");
-    let model = model_arg();
+    let model = model();
     let mut run = SystemRun::start(&prefix, &["--json", "--model", &model]);
     let seen_stairs = run.wait_for(Duration::from_secs(30), |run| {
         run.events().iter().any(|event| event["status"] == "stairs")
