@@ -344,6 +344,9 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     let mut readers_done_at: Option<Instant> = None;
     let mut poll_error = None;
     let shown = show_events(&events, format, out, |_| {
+        if shutdown.is_requested() {
+            return true;
+        }
         if let Err(error) = supervisor.poll() {
             poll_error = Some(error);
             return true;
@@ -351,10 +354,8 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         if plan.readers_finish && readers_done_at.is_none() && supervisor.finite_children_done() {
             readers_done_at = Some(Instant::now());
         }
-        shutdown.is_requested()
-            || args
-                .duration_s
-                .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
+        args.duration_s
+            .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
             || readers_done_at.is_some_and(|at| at.elapsed() >= Duration::from_millis(500))
     });
     supervisor.stop()?;

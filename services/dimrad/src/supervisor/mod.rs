@@ -11,6 +11,7 @@
 pub mod binaries;
 
 use std::os::fd::AsFd;
+use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
@@ -76,10 +77,28 @@ fn spawn(spec: &ChildSpec) -> anyhow::Result<Child> {
         .as_fd()
         .try_clone_to_owned()
         .context("cannot duplicate stderr")?;
-    let child = Command::new(&spec.exe)
+    let mut command = Command::new(&spec.exe);
+    command
         .args(&spec.args)
         .stdin(Stdio::null())
         .stdout(Stdio::from(stdout))
+        // Its own process group: Ctrl-C in a terminal reaches only the
+        // supervisor, which then stops the children itself.
+        .process_group(0);
+    // SAFETY: the closure runs in the forked child before exec and only
+    // calls prctl(2), which is async-signal-safe and touches no memory of
+    // the parent.
+    unsafe {
+        command.pre_exec(|| {
+            // If the supervisor dies (even by SIGKILL), the child gets
+            // SIGTERM instead of running on orphaned.
+            if libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM) == -1 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    let child = command
         .spawn()
         .with_context(|| format!("cannot start {}", spec.exe.display()))?;
     tracing::info!(process = spec.name, pid = child.id(), "started");
