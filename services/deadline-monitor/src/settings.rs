@@ -17,8 +17,8 @@ pub struct PhaseBudget {
     pub reader_ms: f64,
     /// Reader publish → worker receive (one iceoryx2 hop).
     pub transport_ms: f64,
-    /// Worker receive → DSP done (includes the wait for the IMU sample
-    /// after the frame, ≤ 5 ms at 200 Hz).
+    /// Worker receive → DSP done (includes the wait for the IMU sample of
+    /// the frame's time).
     pub dsp_ms: f64,
     /// DSP done → event publish.
     pub publish_ms: f64,

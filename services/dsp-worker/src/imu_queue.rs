@@ -50,10 +50,12 @@ impl ImuQueue {
         }
     }
 
-    /// Whether a sample later than `t_s` has arrived: the IMU has passed the
-    /// frame, so every sample the frame may see is here.
-    pub(crate) fn has_passed(&self, t_s: f64) -> bool {
-        self.samples.back().is_some_and(|sample| sample.t_s > t_s)
+    /// Whether a sample taken at or after `t_s` has arrived. IMU times
+    /// strictly increase, so every sample the frame may see is then here:
+    /// a frame acquired at the time of an IMU sample (200 Hz against 10 Hz
+    /// on one clock: every frame) runs as soon as that sample arrives.
+    pub(crate) fn has_reached(&self, t_s: f64) -> bool {
+        self.samples.back().is_some_and(|sample| sample.t_s >= t_s)
     }
 
     /// Samples handed over early (queue full).

@@ -10,8 +10,9 @@
 //!
 //! Live equals replay: a frame acquired at t is processed with exactly the
 //! IMU samples taken at or before t. Samples that arrive early wait in a
-//! preallocated queue; a frame waits (bounded) for the first IMU sample
-//! after it, so that a sample still in flight is not missed.
+//! preallocated queue; a frame waits (bounded) until an IMU sample taken at
+//! or after its time has arrived, so that a sample still in flight is not
+//! missed.
 
 mod event;
 mod imu_queue;
@@ -119,7 +120,7 @@ pub struct WorkerSummary {
     pub imu_samples_lost: u64,
     /// IMU samples handed to the chain before their frame (queue full).
     pub imu_fed_early: u64,
-    /// Frames processed without waiting for the IMU sample after them
+    /// Frames processed without an IMU sample of their time or later
     /// (IMU silent or the hold limit reached).
     pub frames_not_waited_for_imu: u64,
     /// Events flagged as sensor fault.

@@ -36,7 +36,7 @@ pub struct DspWorkerSettings {
     pub mount_tilt_deg: f32,
     /// IMU samples kept until a radar frame later than them arrives.
     pub imu_queue_capacity: usize,
-    /// A frame waits for the IMU sample after it unless the IMU has been
+    /// A frame waits for an IMU sample of its time or later unless the IMU has been
     /// silent this long, ms.
     pub imu_timeout_ms: u64,
     /// ... and never longer than this, ms.

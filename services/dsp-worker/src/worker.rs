@@ -66,9 +66,9 @@ impl<R: RadarFrame> FramePath<R> {
     }
 
     /// Whether the pending frame may run now, and whether it waited for
-    /// the IMU sample after it.
+    /// an IMU sample of its time or later.
     fn ready(&self, frame: &Received<R>, now: Instant) -> Option<bool> {
-        if self.queue.has_passed(self.t_s(frame.header().t_ns)) {
+        if self.queue.has_reached(self.t_s(frame.header().t_ns)) {
             return Some(true);
         }
         // Before the first IMU sample only the hold limit applies: the IMU
