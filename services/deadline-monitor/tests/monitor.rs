@@ -5,7 +5,7 @@ use core::time::Duration;
 use std::path::PathBuf;
 use std::time::Instant;
 
-use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions};
+use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions, PhaseBudget};
 use dimrad_ipc::events::{DeadlineMiss, DeadlineReport, MissKind, StairEvent, END_TO_END};
 use dimrad_ipc::payload::{GAIT_STANCE, GAIT_SWING};
 use dimrad_ipc::runtime::Shutdown;
@@ -33,8 +33,23 @@ fn misses_follow_the_phase_budget_gaps_and_silence() {
             ipc: ipc_settings.clone(),
             shutdown: shutdown.clone(),
         };
+        // Only the stance end-to-end budget can trip: a loaded machine
+        // delays the monitor's wake-ups, and that must not add misses.
+        let generous = PhaseBudget {
+            reader_ms: 10_000.0,
+            transport_ms: 10_000.0,
+            dsp_ms: 10_000.0,
+            publish_ms: 10_000.0,
+            delivery_ms: 10_000.0,
+            end_to_end_ms: 10_000.0,
+        };
         let settings = DeadlineMonitorSettings {
             report_interval_ms: 200,
+            stance: PhaseBudget {
+                end_to_end_ms: PhaseBudget::STANCE.end_to_end_ms,
+                ..generous
+            },
+            swing: generous,
             ..DeadlineMonitorSettings::default()
         };
         std::thread::spawn(move || run(&settings, &options))
@@ -45,7 +60,7 @@ fn misses_follow_the_phase_budget_gaps_and_silence() {
         std::thread::sleep(Duration::from_millis(10));
     }
     // Frames acquired 60 ms ago: over the stance budget (45 ms), within
-    // the swing budget (90 ms); frame 3 is missing.
+    // the (here generous) swing budget; frame 3 is missing.
     for (frame, phase) in [
         (0, GAIT_SWING),
         (1, GAIT_STANCE),

@@ -24,7 +24,6 @@ use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
 use dimrad_sim::live::{LiveSimError, LiveSimSettings};
 use serde::{Deserialize, Serialize};
-use serialport::TTYPort;
 use thiserror::Error;
 
 /// The iceoryx2 node name of the reader.
@@ -313,7 +312,7 @@ fn run_serial(settings: &ImuReaderSettings, options: &ImuRunOptions, path: &mut 
                 break None;
             }
             path.begin();
-            match wait_readable(&port, POLL_INTERVAL) {
+            match dimrad_ipc::runtime::wait_readable(&port, POLL_INTERVAL) {
                 Ok(true) => {}
                 Ok(false) => {
                     path.end();
@@ -370,36 +369,6 @@ fn run_serial(settings: &ImuReaderSettings, options: &ImuRunOptions, path: &mut 
             return;
         }
     }
-}
-
-/// Waits until `port` has bytes (true) or `timeout` passes (false); a
-/// hang-up is an error. Allocation-free (serialport's own timeout error
-/// allocates).
-fn wait_readable(port: &TTYPort, timeout: Duration) -> std::io::Result<bool> {
-    use std::os::fd::AsRawFd;
-    let mut fd = libc::pollfd {
-        fd: port.as_raw_fd(),
-        events: libc::POLLIN,
-        revents: 0,
-    };
-    let millis = libc::c_int::try_from(timeout.as_millis()).unwrap_or(libc::c_int::MAX);
-    // SAFETY: one valid pollfd for the duration of the call.
-    let ready = unsafe { libc::poll(&mut fd, 1, millis) };
-    if ready < 0 {
-        let error = std::io::Error::last_os_error();
-        return if error.kind() == ErrorKind::Interrupted {
-            Ok(false)
-        } else {
-            Err(error)
-        };
-    }
-    if fd.revents & libc::POLLIN != 0 {
-        return Ok(true);
-    }
-    if fd.revents & (libc::POLLHUP | libc::POLLERR | libc::POLLNVAL) != 0 {
-        return Err(ErrorKind::BrokenPipe.into());
-    }
-    Ok(false)
 }
 
 fn run_csv(

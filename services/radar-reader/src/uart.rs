@@ -288,7 +288,7 @@ fn stream(
         meter.begin(summary.frames_published);
         // Poll first: serialport reports a read timeout as a freshly
         // allocated io::Error, which the per-frame path must not do.
-        match wait_readable(data, POLL_INTERVAL) {
+        match dimrad_ipc::runtime::wait_readable(data, POLL_INTERVAL) {
             Ok(true) => {}
             Ok(false) => {
                 if last_data.elapsed() > settings.data_timeout() {
@@ -342,35 +342,6 @@ fn stream(
         summary.uart_frames_lost = state.frames_lost;
         meter.end(summary);
     }
-}
-
-/// Waits until `port` has bytes to read (true) or `timeout` passes (false);
-/// a hang-up (the device was unplugged) is an error. Allocation-free.
-fn wait_readable(port: &TTYPort, timeout: Duration) -> std::io::Result<bool> {
-    use std::os::fd::AsRawFd;
-    let mut fd = libc::pollfd {
-        fd: port.as_raw_fd(),
-        events: libc::POLLIN,
-        revents: 0,
-    };
-    let millis = libc::c_int::try_from(timeout.as_millis()).unwrap_or(libc::c_int::MAX);
-    // SAFETY: one valid pollfd for the duration of the call.
-    let ready = unsafe { libc::poll(&mut fd, 1, millis) };
-    if ready < 0 {
-        let error = std::io::Error::last_os_error();
-        return if error.kind() == ErrorKind::Interrupted {
-            Ok(false)
-        } else {
-            Err(error)
-        };
-    }
-    if fd.revents & libc::POLLIN != 0 {
-        return Ok(true);
-    }
-    if fd.revents & (libc::POLLHUP | libc::POLLERR | libc::POLLNVAL) != 0 {
-        return Err(ErrorKind::BrokenPipe.into());
-    }
-    Ok(false)
 }
 
 /// The stream counters a frame carries: the decoder's counts before the

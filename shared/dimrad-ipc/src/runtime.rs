@@ -1,7 +1,8 @@
-//! What every DimRad service process shares besides its ports: a shutdown
-//! flag raised by SIGINT/SIGTERM, the backoff between reconnects, and the
-//! pacer of the sources that publish on their own schedule (replays and
-//! the simulator).
+//! What every DimRad service process shares besides its ports: its `main`
+//! ([`run_service`]: logging set up, errors reported, exit code), a shutdown
+//! flag raised by SIGINT/SIGTERM, the backoff between reconnects, the wait
+//! for a serial device's bytes, and the pacer of the sources that publish on
+//! their own schedule (replays and the simulator).
 //!
 //! ```
 //! use core::time::Duration;
@@ -163,6 +164,64 @@ impl Pacer {
         }
         !shutdown.is_requested()
     }
+}
+
+/// Exit code of a service that stopped with an error.
+pub const SERVICE_FAILURE_EXIT_CODE: u8 = 2;
+
+/// The `main` of a service process: logs to stderr with the level from
+/// `RUST_LOG` (default `info`), runs `service`, and turns an error into a
+/// logged message (with its causes) and exit code
+/// [`SERVICE_FAILURE_EXIT_CODE`].
+pub fn run_service<E: std::fmt::Display>(
+    service: impl FnOnce() -> Result<(), E>,
+) -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    match service() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(error) => {
+            tracing::error!("{error:#}");
+            std::process::ExitCode::from(SERVICE_FAILURE_EXIT_CODE)
+        }
+    }
+}
+
+/// Waits until `device` has bytes to read (true) or `timeout` passes
+/// (false); a hang-up (the device was unplugged) is an error. Allocation-free
+/// (a serial port's own read timeout allocates an error value).
+pub fn wait_readable(
+    device: &impl std::os::fd::AsRawFd,
+    timeout: Duration,
+) -> std::io::Result<bool> {
+    let mut fd = libc::pollfd {
+        fd: device.as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    let millis = libc::c_int::try_from(timeout.as_millis()).unwrap_or(libc::c_int::MAX);
+    // SAFETY: one valid pollfd for the duration of the call.
+    let ready = unsafe { libc::poll(&mut fd, 1, millis) };
+    if ready < 0 {
+        let error = std::io::Error::last_os_error();
+        return if error.kind() == std::io::ErrorKind::Interrupted {
+            Ok(false)
+        } else {
+            Err(error)
+        };
+    }
+    if fd.revents & libc::POLLIN != 0 {
+        return Ok(true);
+    }
+    if fd.revents & (libc::POLLHUP | libc::POLLERR | libc::POLLNVAL) != 0 {
+        return Err(std::io::ErrorKind::BrokenPipe.into());
+    }
+    Ok(false)
 }
 
 #[cfg(test)]
