@@ -6,7 +6,11 @@
 //! - `adc_data.bin` (raw ADC, DCA1000) and/or `uart.dat` (UART TLV stream);
 //! - `imu.csv`: IMU samples on the radar frames' clock ([`imu_csv`]);
 //! - `meta.toml`: mount height and tilt, and optionally the staircase's
-//!   measured dimensions ([`RecordingMeta`]).
+//!   measured dimensions ([`RecordingMeta`]);
+//! - `events.jsonl` (recordings of the running system only): the stair
+//!   events of the live run, with their latencies, one JSON object a line.
+//!
+//! [`writer::RecordingWriter`] writes a recording while the sensors run.
 //!
 //! A dataset is a directory whose subdirectories (at any depth) are
 //! recordings ([`find_recordings`]).
@@ -28,6 +32,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub mod imu_csv;
+pub mod writer;
 
 /// File name of the radar configuration in a recording.
 pub const RADAR_CFG_FILE: &str = "radar.cfg";
@@ -39,6 +44,8 @@ pub const UART_DATA_FILE: &str = "uart.dat";
 pub const IMU_CSV_FILE: &str = "imu.csv";
 /// File name of the recording's metadata.
 pub const META_FILE: &str = "meta.toml";
+/// File name of the live run's stair events (JSON Lines).
+pub const EVENTS_FILE: &str = "events.jsonl";
 
 /// Why a recording (or a file of it) could not be read.
 #[derive(Debug, thiserror::Error)]
