@@ -15,6 +15,7 @@ mod ipc_args;
 mod layout;
 mod monitor;
 mod plot;
+mod record;
 mod replay;
 mod run;
 mod sim;
@@ -48,6 +49,9 @@ pub enum Command {
     /// Start the whole system (readers, DSP worker, deadline monitor),
     /// supervise it and show the stair events live.
     Run(run::RunArgs),
+    /// Record the running system's sensors (raw cubes, IMU) and stair
+    /// events as a recording directory; or label a recording (--label).
+    Record(record::RecordArgs),
     /// Show the running system's stair events: a live table, or JSON lines.
     Monitor(monitor::MonitorArgs),
     /// Print the memory layout of the stair event as JSON (for consumers in
@@ -69,6 +73,7 @@ impl Command {
             Self::Eval(args) => eval::run(args, out, err),
             Self::Run(args) => run::run(args, out, err),
             Self::Monitor(args) => monitor::run(args, out, err),
+            Self::Record(args) => record::run(args, out, err),
             Self::Layout(args) => layout::run(args, out),
         }
     }

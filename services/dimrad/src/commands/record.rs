@@ -1,0 +1,382 @@
+//! `dimrad record --out DIR [--depth-cm D --height-cm H]`: a consumer of the
+//! running system that writes what the sensors saw as a recording directory
+//! (docs/recording.md); `dimrad record --label DIR --depth-cm D --height-cm
+//! H` sets the truth of a recording afterwards.
+//!
+//! Two threads. The receiving thread (the per-frame path) waits on the raw
+//! cubes, the IMU samples and the stair events, copies each into a buffer
+//! reserved at start-up and hands it over a bounded queue; it never
+//! formats, allocates or touches a file. The writer thread turns them into
+//! `adc_data.bin`, `imu.csv` and `events.jsonl`
+//! ([`dimrad_recording::writer::RecordingWriter`]). When the writer falls
+//! behind, the receiving thread drops (and counts) what does not fit; the
+//! system never waits for the recorder (iceoryx2's safe overflow).
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context};
+use dimrad_client::StairEvents;
+use dimrad_core::clock::seconds;
+use dimrad_core::dca1000::RawCube;
+use dimrad_core::imu::ImuSample as CoreImuSample;
+use dimrad_ipc::events::StairEvent;
+use dimrad_ipc::payload::{as_complex, ImuSample, RadarCubeFrame};
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::settings::load_section;
+use dimrad_ipc::Ipc;
+use dimrad_recording::writer::{label_recording, RecordingWriter, WrittenCounts};
+use dimrad_recording::{RecordingMeta, TruthDimensions};
+use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSetBuilder};
+use serde::Serialize;
+
+use super::common::read_radar_config;
+use super::event_view::event_json;
+use super::ipc_args::IpcArgs;
+
+/// File the recorder's counters go to when it stops.
+pub const RECORDER_SUMMARY_FILE: &str = "recorder.json";
+
+/// Arguments of `dimrad record`.
+#[derive(Debug, clap::Args)]
+pub struct RecordArgs {
+    /// Where the running system is (and the [dsp_worker] section that gives
+    /// the default radar configuration and mount).
+    #[command(flatten)]
+    pub ipc: IpcArgs,
+    /// The recording directory to write (created; its files are replaced).
+    #[arg(long, required_unless_present = "label", conflicts_with = "label")]
+    pub out: Option<PathBuf>,
+    /// Set the truth of an existing recording instead of recording.
+    #[arg(long, requires_all = ["depth_cm", "height_cm"])]
+    pub label: Option<PathBuf>,
+    /// The staircase's measured tread depth, cm (`[truth]` of meta.toml).
+    #[arg(long, requires = "height_cm")]
+    pub depth_cm: Option<f64>,
+    /// The staircase's measured riser height, cm.
+    #[arg(long, requires = "depth_cm")]
+    pub height_cm: Option<f64>,
+    /// The radar configuration in use (default: [dsp_worker] radar_cfg).
+    #[arg(long)]
+    pub radar_cfg: Option<PathBuf>,
+    /// h_i, the radar's height with the tibia vertical, cm (default:
+    /// [dsp_worker] mount_height_cm).
+    #[arg(long)]
+    pub mount_height_cm: Option<f64>,
+    /// τ, the boresight inclination, degrees (default: [dsp_worker]
+    /// mount_tilt_deg).
+    #[arg(long)]
+    pub mount_tilt_deg: Option<f64>,
+    /// Radar frames the writer may be behind before frames are dropped.
+    #[arg(long, default_value_t = 64)]
+    pub queue_frames: usize,
+    /// Stop after this many seconds (default: at SIGINT/SIGTERM).
+    #[arg(long)]
+    pub duration_s: Option<f64>,
+}
+
+/// What the receiving thread hands to the writer.
+enum Item {
+    /// A raw cube in one of the reserved buffers.
+    Frame {
+        /// The reader's frame index.
+        index: u64,
+        /// Acquisition time on the sensor clock, ns.
+        t_ns: u64,
+        /// The samples.
+        cube: RawCube,
+    },
+    /// An IMU sample.
+    Imu {
+        /// Sensor-clock time, ns.
+        t_ns: u64,
+        /// Specific force, m/s², sensor frame.
+        accel_mps2: [f32; 3],
+        /// Angular rate, rad/s, sensor frame.
+        gyro_radps: [f32; 3],
+    },
+    /// A stair event of the running system.
+    Event(StairEvent),
+}
+
+/// The recorder's counters (`recorder.json`, and one JSON line on stdout).
+#[derive(Debug, Default, Clone, Serialize)]
+struct RecorderSummary {
+    /// Radar frames written with their data.
+    frames_recorded: u64,
+    /// Frames written zero-filled because the recorder never had them
+    /// (lost in transport or dropped below); their times are kept.
+    frames_zero_filled: u64,
+    /// Frames the writer was too far behind for.
+    frames_dropped_by_recorder: u64,
+    /// Frames iceoryx2 overwrote before the recorder took them.
+    frames_lost_in_transport: u64,
+    /// Frames of another layout than radar.cfg's, not recorded.
+    frames_of_another_layout: u64,
+    /// IMU samples written to imu.csv.
+    imu_samples_recorded: u64,
+    /// IMU samples taken before the first recorded frame (before t = 0).
+    imu_samples_before_first_frame: u64,
+    /// IMU samples the writer was too far behind for.
+    imu_samples_dropped_by_recorder: u64,
+    /// IMU samples lost in transport.
+    imu_samples_lost_in_transport: u64,
+    /// Event lines written to events.jsonl.
+    events_recorded: u64,
+    /// Events the writer was too far behind for.
+    events_dropped_by_recorder: u64,
+    /// Events lost in transport.
+    events_lost_in_transport: u64,
+}
+
+/// Runs `dimrad record`.
+pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    if let Some(dir) = &args.label {
+        let (Some(depth_cm), Some(height_cm)) = (args.depth_cm, args.height_cm) else {
+            bail!("--label needs --depth-cm and --height-cm");
+        };
+        let meta = label_recording(
+            dir,
+            TruthDimensions {
+                depth_cm,
+                height_cm,
+            },
+        )?;
+        writeln!(err, "{}: {}", dir.display(), meta.to_toml().trim())?;
+        return Ok(());
+    }
+    let Some(dir) = &args.out else {
+        bail!("dimrad record needs --out DIR (or --label DIR)");
+    };
+    let worker: dsp_worker::DspWorkerSettings = match args.ipc.config_file() {
+        Some(path) => load_section(path, "dsp_worker")?,
+        None => dsp_worker::DspWorkerSettings::default(),
+    };
+    let radar_cfg = args.radar_cfg.clone().unwrap_or(worker.radar_cfg);
+    let radar = read_radar_config(&radar_cfg)?;
+    let layout = radar
+        .raw_frame_layout()
+        .with_context(|| format!("{}: the recorder writes raw cubes", radar_cfg.display()))?;
+    let radar_cfg_text = std::fs::read_to_string(&radar_cfg)
+        .with_context(|| format!("reading {}", radar_cfg.display()))?;
+    let meta_text = RecordingMeta {
+        mount_height_cm: args
+            .mount_height_cm
+            .unwrap_or(f64::from(worker.mount_height_cm)),
+        mount_tilt_deg: args
+            .mount_tilt_deg
+            .unwrap_or(f64::from(worker.mount_tilt_deg)),
+        truth: args.depth_cm.zip(args.height_cm).map(|(depth_cm, height_cm)| {
+            TruthDimensions {
+                depth_cm,
+                height_cm,
+            }
+        }),
+    }
+    .to_toml();
+    // Checked like a meta.toml read from disk.
+    let meta = RecordingMeta::parse(&meta_text, "the recording's meta.toml")?;
+    if args.queue_frames == 0 {
+        bail!("--queue-frames must be at least 1");
+    }
+
+    let settings = args.ipc.settings()?;
+    let shutdown = Shutdown::install()?;
+    let ipc = Ipc::open(&settings, &format!("dimrad-record-{}", std::process::id()))?;
+    let cubes = ipc.subscriber::<RadarCubeFrame>()?;
+    let imu = ipc.subscriber::<ImuSample>()?;
+    let events = StairEvents::with_node(&ipc)?;
+    let writer = RecordingWriter::create(dir, &radar_cfg_text, &meta, layout)?;
+
+    // Every buffer the per-frame path uses is reserved here.
+    let (free_tx, free_rx) = sync_channel::<RawCube>(args.queue_frames);
+    for _ in 0..args.queue_frames {
+        free_tx
+            .try_send(RawCube::new(layout))
+            .expect("the pool holds queue_frames cubes");
+    }
+    // Room for every reserved cube plus 2 s of IMU (200 Hz) and events.
+    let (items_tx, items_rx) = sync_channel::<Item>(args.queue_frames + 400 + 20);
+    let writing = spawn_writer(writer, items_rx, free_tx.clone())?;
+    tracing::info!(
+        dir = %dir.display(),
+        prefix = %settings.service_prefix,
+        "recording; SIGINT/SIGTERM stops and closes the files"
+    );
+
+    let waitset = WaitSetBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<ipc::Service>()
+        .map_err(|error| anyhow::anyhow!("creating the WaitSet: {error:?}"))?;
+    let attach = |listener| {
+        waitset
+            .attach_notification(listener)
+            .map_err(|error| anyhow::anyhow!("attaching to the WaitSet: {error:?}"))
+    };
+    let _cube_guard = attach(cubes.listener())?;
+    let _imu_guard = attach(imu.listener())?;
+    let _event_guard = attach(events.listener())?;
+
+    let mut summary = RecorderSummary::default();
+    let start = Instant::now();
+    let mut writer_gone = false;
+    while !shutdown.is_requested()
+        && !writer_gone
+        && !args
+            .duration_s
+            .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
+    {
+        waitset
+            .wait_and_process_once_with_timeout(
+                |_| CallbackProgression::Continue,
+                Duration::from_millis(100),
+            )
+            .map_err(|error| anyhow::anyhow!("waiting: {error:?}"))?;
+        cubes.clear_wakeups()?;
+        imu.clear_wakeups()?;
+        while let Some(frame) = cubes.receive()? {
+            if frame.layout() != Some(layout) {
+                summary.frames_of_another_layout += 1;
+                continue;
+            }
+            let Ok(mut cube) = free_rx.try_recv() else {
+                summary.frames_dropped_by_recorder += 1;
+                continue;
+            };
+            cube.as_mut_slice()
+                .copy_from_slice(as_complex(frame.samples()));
+            let item = Item::Frame {
+                index: frame.header.frame_index,
+                t_ns: frame.header.t_ns,
+                cube,
+            };
+            match items_tx.try_send(item) {
+                Ok(()) => {}
+                Err(TrySendError::Full(Item::Frame { cube, .. })) => {
+                    summary.frames_dropped_by_recorder += 1;
+                    let _ = free_tx.try_send(cube);
+                }
+                Err(_) => writer_gone = true,
+            }
+        }
+        while let Some(sample) = imu.receive()? {
+            let item = Item::Imu {
+                t_ns: sample.header.t_ns,
+                accel_mps2: sample.accel_mps2,
+                gyro_radps: sample.gyro_radps,
+            };
+            match items_tx.try_send(item) {
+                Ok(()) => {}
+                Err(TrySendError::Full(_)) => summary.imu_samples_dropped_by_recorder += 1,
+                Err(TrySendError::Disconnected(_)) => writer_gone = true,
+            }
+        }
+        while let Some(event) = events.try_receive()? {
+            match items_tx.try_send(Item::Event(event)) {
+                Ok(()) => {}
+                Err(TrySendError::Full(_)) => summary.events_dropped_by_recorder += 1,
+                Err(TrySendError::Disconnected(_)) => writer_gone = true,
+            }
+        }
+    }
+    drop(items_tx);
+    let written = writing
+        .join()
+        .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+    summary.frames_recorded = written.counts.frames;
+    summary.frames_zero_filled = written.counts.filler_frames;
+    summary.frames_lost_in_transport = cubes.frames_lost();
+    summary.imu_samples_recorded = written.counts.imu_samples;
+    summary.imu_samples_before_first_frame = written.imu_before_first_frame;
+    summary.imu_samples_lost_in_transport = imu.frames_lost();
+    summary.events_recorded = written.counts.event_lines;
+    summary.events_lost_in_transport = events.events_lost();
+    let json = serde_json::to_string(&summary)?;
+    let summary_path = dir.join(RECORDER_SUMMARY_FILE);
+    std::fs::write(&summary_path, format!("{json}\n"))
+        .with_context(|| format!("writing {}", summary_path.display()))?;
+    writeln!(out, "{json}")?;
+    writeln!(
+        err,
+        "{}: {} frames ({} zero-filled), {} IMU samples, {} events",
+        dir.display(),
+        summary.frames_recorded + summary.frames_zero_filled,
+        summary.frames_zero_filled,
+        summary.imu_samples_recorded,
+        summary.events_recorded
+    )?;
+    Ok(())
+}
+
+/// What the writer thread wrote.
+struct Written {
+    counts: WrittenCounts,
+    imu_before_first_frame: u64,
+}
+
+/// The writer thread: writes every item in order, returns the cubes to the
+/// pool, and closes the files once the receiving thread hangs up.
+fn spawn_writer(
+    mut writer: RecordingWriter,
+    items: Receiver<Item>,
+    free: SyncSender<RawCube>,
+) -> anyhow::Result<JoinHandle<anyhow::Result<Written>>> {
+    let thread = std::thread::Builder::new()
+        .name("recording-writer".into())
+        .spawn(move || {
+            // t = 0 of the recording: the first recorded frame's time. IMU
+            // samples that come before it wait here (off the per-frame path).
+            let mut origin_ns: Option<u64> = None;
+            let mut early: Vec<(u64, [f32; 3], [f32; 3])> = Vec::new();
+            let mut imu_before_first_frame = 0;
+            let mut write_imu = |writer: &mut RecordingWriter,
+                                 origin_ns: u64,
+                                 (t_ns, accel_mps2, gyro_radps): (u64, [f32; 3], [f32; 3])|
+             -> anyhow::Result<()> {
+                if t_ns < origin_ns {
+                    imu_before_first_frame += 1;
+                    return Ok(());
+                }
+                writer.write_imu(&CoreImuSample {
+                    t_s: seconds(t_ns - origin_ns),
+                    accel_mps2,
+                    gyro_radps,
+                })?;
+                Ok(())
+            };
+            for item in items {
+                match item {
+                    Item::Frame { index, t_ns, cube } => {
+                        writer.write_frame(index, &cube)?;
+                        let _ = free.try_send(cube);
+                        if origin_ns.is_none() {
+                            origin_ns = Some(t_ns);
+                            for sample in early.drain(..) {
+                                write_imu(&mut writer, t_ns, sample)?;
+                            }
+                        }
+                    }
+                    Item::Imu {
+                        t_ns,
+                        accel_mps2,
+                        gyro_radps,
+                    } => match origin_ns {
+                        Some(origin_ns) => {
+                            write_imu(&mut writer, origin_ns, (t_ns, accel_mps2, gyro_radps))?
+                        }
+                        None => early.push((t_ns, accel_mps2, gyro_radps)),
+                    },
+                    Item::Event(event) => writer.write_event_line(&event_json(&event))?,
+                }
+            }
+            let counts = writer.finish()?;
+            Ok(Written {
+                counts,
+                imu_before_first_frame: imu_before_first_frame + early.len() as u64,
+            })
+        })?;
+    Ok(thread)
+}
