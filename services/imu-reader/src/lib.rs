@@ -17,6 +17,7 @@ use alloc_counter::allocations_on_this_thread;
 use dimrad_core::imu::ImuSample as CoreSample;
 use dimrad_core::wt901::{Wt901Decoder, Wt901Mount};
 use dimrad_dimensioning::inclination::{GaitPhase, ImuFilterConfig, InclinationFilter};
+use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GAIT_SWING};
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
 use dimrad_ipc::runtime::{Backoff, Pacer, Shutdown};
@@ -129,6 +130,9 @@ pub enum ImuReaderError {
     /// The csv is malformed (the message names file and line).
     #[error(transparent)]
     Csv(#[from] dimrad_recording::RecordingError),
+    /// An unpaced csv replay could not follow the worker's events.
+    #[error("following the DSP worker's stair events: {0}")]
+    Progress(#[from] dimrad_ipc::port::ReceiveFrameError),
     /// The simulation of `[sim]` could not be set up.
     #[error("[sim]: {0}")]
     Sim(#[from] LiveSimError),
@@ -154,6 +158,10 @@ pub struct ImuRunSummary {
     pub steady_state_allocations: u64,
     /// iceoryx2 0.10's per-loan allocations in the same span.
     pub iceoryx2_loan_allocations: u64,
+    /// Unpaced csv: waits for the worker that gave up after the stall
+    /// timeout (samples published then may be lost, and are counted by the
+    /// worker).
+    pub backpressure_stalls: u64,
 }
 
 /// Everything [`run`] needs besides the settings.
@@ -263,7 +271,7 @@ pub fn run(
     };
     match settings.source {
         ImuSourceChoice::Serial => run_serial(settings, options, &mut path),
-        ImuSourceChoice::Csv => run_csv(settings, options, &mut path)?,
+        ImuSourceChoice::Csv => run_csv(&ipc, settings, options, &mut path)?,
         ImuSourceChoice::Sim => run_sim(&settings.sim, options, &mut path)?,
     }
     Ok(path.summary)
@@ -402,7 +410,24 @@ fn wait_readable(port: &TTYPort, timeout: Duration) -> std::io::Result<bool> {
     Ok(false)
 }
 
+/// How far (ns) an unpaced csv replay may run ahead of the DSP worker's
+/// latest event: 1.5 radar frame periods (the worker runs a frame once the
+/// sample of its time arrived), at least 150 ms. At 200 Hz that is 30
+/// samples for the shipped 100 ms frames, within the worker's subscriber
+/// buffer of 64.
+fn unpaced_lead_ns(progress: &WorkerProgress) -> u64 {
+    let period_ns = progress.frame_period_ns().unwrap_or(0);
+    (period_ns + period_ns / 2).max(150_000_000)
+}
+
+/// How long an unpaced csv replay waits for a worker that makes no
+/// progress, and how long after its last sample it waits for the worker
+/// to go quiet before its publisher (and any unread sample) goes.
+const STALL_TIMEOUT: Duration = Duration::from_secs(2);
+const QUIET_AT_END: Duration = Duration::from_millis(500);
+
 fn run_csv(
+    ipc: &Ipc,
     settings: &ImuReaderSettings,
     options: &ImuRunOptions,
     path: &mut SamplePath,
@@ -417,25 +442,44 @@ fn run_csv(
     let name = settings.csv.display().to_string();
     let samples = dimrad_recording::imu_csv::read_imu_csv(std::io::BufReader::new(file), &name);
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
-    // A replay is paced from its start, whatever its clock origin.
+    // A replay is paced from its start, whatever its clock origin; an
+    // unpaced one never runs ahead of the worker (dimrad_ipc::flow).
     let pacer = Pacer::new(monotonic_ns(), settings.pace);
+    let mut backpressure = if settings.pace {
+        None
+    } else {
+        Some(WorkerProgress::open(ipc, origin_ns, STALL_TIMEOUT)?)
+    };
     for sample in samples {
         if should_stop(options, path) {
             break;
         }
         let sample = sample?;
-        if !pacer.wait_until(sample.t_s, &options.shutdown) {
+        let t_ns = sensor_time_ns(origin_ns, sample.t_s);
+        let due = match &mut backpressure {
+            Some(progress) => {
+                let lead_ns = unpaced_lead_ns(progress);
+                let due = progress.wait_until_due(t_ns, lead_ns, &options.shutdown)?;
+                path.summary.backpressure_stalls = progress.stalls();
+                due
+            }
+            None => pacer.wait_until(sample.t_s, &options.shutdown),
+        };
+        if !due {
             break;
         }
         path.begin();
         path.publish(
             &sample,
             [f32::NAN; 3],
-            sensor_time_ns(origin_ns, sample.t_s),
+            t_ns,
             SourceKind::Replay,
             ImuStreamStats::default(),
         );
         path.end();
+    }
+    if let Some(progress) = &mut backpressure {
+        progress.wait_until_quiet(QUIET_AT_END, &options.shutdown)?;
     }
     Ok(())
 }

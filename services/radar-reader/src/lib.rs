@@ -88,6 +88,9 @@ pub enum ReaderError {
     /// The simulation of `[sim]` could not be set up.
     #[error("[sim]: {0}")]
     Sim(#[from] dimrad_sim::live::LiveSimError),
+    /// An unpaced replay could not follow the worker's events.
+    #[error("following the DSP worker's stair events: {0}")]
+    Progress(#[from] dimrad_ipc::port::ReceiveFrameError),
     /// A replay was requested without a recording directory.
     #[error("source replay needs a recording directory ([radar_reader.replay] recording or --recording)")]
     NoRecording,
@@ -129,6 +132,10 @@ pub struct RunSummary {
     pub udp_malformed_datagrams: u64,
     /// Replay: bytes of a partial last frame that were ignored.
     pub replay_trailing_bytes: u64,
+    /// Unpaced replay: waits for the worker that gave up after its stall
+    /// timeout (the frames published then may be lost, and are counted by
+    /// the worker).
+    pub backpressure_stalls: u64,
 }
 
 /// Measures the per-frame path's allocations once the warm-up is over.

@@ -1,7 +1,9 @@
 //! The `replay` source: a recording's `adc_data.bin` (raw cubes) or
 //! `uart.dat` (point clouds), paced at the frame period or as fast as
-//! possible. The same payload writers as the live sources fill the frames.
+//! possible without ever running ahead of the DSP worker (backpressure,
+//! [`dimrad_ipc::flow`]: an unpaced replay drops no frame). The same payload writers as the live sources fill the frames.
 
+use std::cell::RefCell;
 use std::fs::File;
 use std::io::{ErrorKind, Read};
 use std::path::{Path, PathBuf};
@@ -13,7 +15,9 @@ use dimrad_ipc::payload::{
     check_cube_capacity, check_point_capacity, CubeStreamStats, PointCloudFrame, RadarCubeFrame,
     SourceKind, UartStreamStats,
 };
-use dimrad_ipc::runtime::Pacer;
+use dimrad_core::clock::to_ns;
+use dimrad_ipc::flow::WorkerProgress;
+use dimrad_ipc::runtime::{Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::Ipc;
 use dimrad_recording::{ADC_DATA_FILE, RADAR_CFG_FILE, UART_DATA_FILE};
@@ -29,6 +33,38 @@ use crate::{
 struct Schedule {
     pacer: Pacer,
     linger: Duration,
+    /// Unpaced: the DSP worker's progress, which the replay never runs
+    /// ahead of by more than [`UNPACED_LEAD_FRAMES`] (its buffer holds 4).
+    backpressure: Option<RefCell<WorkerProgress>>,
+}
+
+/// How many frame periods an unpaced replay may run ahead of the worker's
+/// latest event: frames t ≤ latest + 2 periods are in flight, at most 3,
+/// within the worker's subscriber buffer of 4.
+const UNPACED_LEAD_FRAMES: u64 = 2;
+
+/// How long an unpaced replay waits for a worker that makes no progress.
+const STALL_TIMEOUT: Duration = Duration::from_secs(2);
+
+impl Schedule {
+    /// Waits until the frame at `t_s` (sensor time `t_ns`) is due: its time
+    /// when paced, else the worker having caught up; false on shutdown.
+    fn wait_until(
+        &self,
+        t_s: f64,
+        t_ns: u64,
+        period_ns: u64,
+        shutdown: &Shutdown,
+        summary: &mut RunSummary,
+    ) -> Result<bool, ReaderError> {
+        let Some(progress) = &self.backpressure else {
+            return Ok(self.pacer.wait_until(t_s, shutdown));
+        };
+        let mut progress = progress.borrow_mut();
+        let due = progress.wait_until_due(t_ns, UNPACED_LEAD_FRAMES * period_ns, shutdown)?;
+        summary.backpressure_stalls = progress.stalls();
+        Ok(due)
+    }
 }
 
 fn open(path: &Path) -> Result<File, ReaderError> {
@@ -58,10 +94,20 @@ pub(crate) fn run(
         ReplayFile::Auto => adc.exists(),
     };
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
+    let backpressure = if settings.replay.pace {
+        None
+    } else {
+        Some(RefCell::new(WorkerProgress::open(
+            ipc,
+            origin_ns,
+            STALL_TIMEOUT,
+        )?))
+    };
     let schedule = Schedule {
         // A replay is paced from its start, whatever its clock origin.
         pacer: Pacer::new(monotonic_ns(), settings.replay.pace),
         linger: Duration::from_millis(settings.replay.linger_ms),
+        backpressure,
     };
     if use_adc {
         replay_adc(
@@ -98,6 +144,7 @@ fn replay_adc(
         })?;
     let capacity = check_cube_capacity(layout)?;
     let period_s = radar.derived().frame_period_s;
+    let period_ns = to_ns(period_s);
     let mut file = open(&path)?;
     let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
     let mut bytes = vec![0u8; layout.frame_bytes()].into_boxed_slice();
@@ -120,13 +167,14 @@ fn replay_adc(
             break;
         }
         let t_s = index as f64 * period_s;
-        if !schedule.pacer.wait_until(t_s, &options.shutdown) {
+        let t_ns = sensor_time_ns(origin_ns, t_s);
+        if !schedule.wait_until(t_s, t_ns, period_ns, &options.shutdown, summary)? {
             break;
         }
         let meta = FrameMeta {
             source: SourceKind::Replay,
             frame_index: index,
-            t_ns: sensor_time_ns(origin_ns, t_s),
+            t_ns,
             acquisition_complete_ns: monotonic_ns(),
         };
         let stats = CubeStreamStats {
@@ -170,11 +218,13 @@ fn replay_uart(
     check_point_capacity(limits.max_points)?;
     let mut decoder = TlvStreamDecoder::new(limits);
     let period_s = radar.derived().frame_period_s;
+    let period_ns = to_ns(period_s);
     let mut file = open(&path)?;
     let mut publisher = ipc.publisher::<PointCloudFrame>(Stage::ReaderPublish)?;
     let mut buf = [0u8; 4096];
     let mut first_frame_number: Option<u32> = None;
     let mut stopped = false;
+    let mut failed = None;
     let mut meter = AllocationMeter::default();
     while !stopped && !should_stop(options, summary) {
         meter.begin(summary.frames_published);
@@ -200,14 +250,23 @@ fn replay_uart(
             // Conventions §3.3: a frame's time follows its frame number, so
             // a lost frame leaves a gap instead of shifting the clock.
             let t_s = f64::from(number.wrapping_sub(first)) * period_s;
-            if !schedule.pacer.wait_until(t_s, &options.shutdown) {
-                stopped = true;
-                return;
+            let t_ns = sensor_time_ns(origin_ns, t_s);
+            match schedule.wait_until(t_s, t_ns, period_ns, &options.shutdown, summary) {
+                Ok(true) => {}
+                Ok(false) => {
+                    stopped = true;
+                    return;
+                }
+                Err(error) => {
+                    failed = Some(error);
+                    stopped = true;
+                    return;
+                }
             }
             let meta = FrameMeta {
                 source: SourceKind::Replay,
                 frame_index: u64::from(number),
-                t_ns: sensor_time_ns(origin_ns, t_s),
+                t_ns,
                 acquisition_complete_ns: monotonic_ns(),
             };
             let stats = UartStreamStats {
@@ -224,6 +283,9 @@ fn replay_uart(
         summary.uart_skipped_bytes = after.skipped_bytes;
         summary.uart_malformed_frames = after.malformed_frames;
         meter.end(summary);
+        if let Some(error) = failed.take() {
+            return Err(error);
+        }
     }
     let end = decoder.finish();
     summary.uart_skipped_bytes = end.skipped_bytes;

@@ -34,6 +34,7 @@
 //! ```
 
 pub mod events;
+pub mod flow;
 pub mod housekeeping;
 mod node;
 pub mod payload;
