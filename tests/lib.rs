@@ -92,7 +92,24 @@ pub fn test_ipc(prefix: &str) -> dimrad_ipc::IpcSettings {
     }
 }
 
-/// A `dimrad run` process whose output lines are collected as they come;
+/// The summary line a service printed at exit (on the run's stderr): the
+/// last line that is a JSON object starting with `first_key`.
+pub fn summary(log: &str, first_key: &str) -> serde_json::Value {
+    let line = log
+        .lines()
+        .rev()
+        .find(|line| line.starts_with(&format!("{{\"{first_key}\"")))
+        .unwrap_or_else(|| panic!("no summary starting with {first_key}:\n{log}"));
+    serde_json::from_str(line).expect("summary JSON")
+}
+
+/// Fails if any service of `prefix` is left.
+pub fn assert_nothing_left(prefix: &str) {
+    let left = dimrad_ipc::housekeeping::services_of(&test_ipc(prefix)).expect("listing services");
+    assert!(left.is_empty(), "services left after the run: {left:?}");
+}
+
+/// A `dimrad` process (`run`, `record`, ...) whose output lines are collected as they come;
 /// stopped with SIGTERM (and killed if it hangs) when dropped.
 #[derive(Debug)]
 pub struct SystemRun {
@@ -126,12 +143,19 @@ impl SystemRun {
     /// Starts `dimrad run ARGS` with the shipped settings and the test's
     /// service prefix, from the repository's top folder.
     pub fn start(prefix: &str, args: &[&str]) -> Self {
+        Self::spawn("run", "config/dimrad.toml", prefix, args)
+    }
+
+    /// Starts `dimrad SUBCOMMAND ARGS` (`run`, `record`, `monitor`) with the
+    /// settings file `config` and the test's service prefix, from the
+    /// repository's top folder.
+    pub fn spawn(subcommand: &str, config: &str, prefix: &str, args: &[&str]) -> Self {
         use std::process::{Command, Stdio};
         let ipc = test_ipc(prefix);
         let mut child = Command::new(workspace_binary("dimrad"))
             .current_dir(repo_root())
-            .arg("run")
-            .args(["--config", "config/dimrad.toml", "--ipc-prefix", prefix])
+            .arg(subcommand)
+            .args(["--config", config, "--ipc-prefix", prefix])
             .arg("--iceoryx2-config")
             .arg(&ipc.iceoryx2_config)
             .args(args)
@@ -208,7 +232,7 @@ impl SystemRun {
             }
             if std::time::Instant::now() >= deadline {
                 let log = log.lock().expect("lines").join("\n");
-                panic!("dimrad run did not end within {timeout:?}:\n{log}");
+                panic!("the dimrad process did not end within {timeout:?}:\n{log}");
             }
             std::thread::sleep(std::time::Duration::from_millis(20));
         };

@@ -6,9 +6,10 @@ use std::time::Duration;
 
 use dimrad_client::StairEvents;
 use dimrad_ipc::events::{DeadlineMiss, MissKind};
-use dimrad_ipc::housekeeping::services_of;
 use dimrad_ipc::Ipc;
-use dimrad_system_tests::{child_pids, dimrad, repo_path, test_ipc, unique_prefix, SystemRun};
+use dimrad_system_tests::{
+    assert_nothing_left, child_pids, dimrad, repo_path, summary, test_ipc, unique_prefix, SystemRun,
+};
 
 /// A simulated approach of `frames` frames.
 fn recording(dir: &Path, frames: u32) -> String {
@@ -30,21 +31,6 @@ fn recording(dir: &Path, frames: u32) -> String {
 /// The shipped model, which both sides use.
 fn model() -> String {
     repo_path("config/dimrad_model.json")
-}
-
-/// The summary line a service printed at exit (on the run's stderr).
-fn summary(log: &str, first_key: &str) -> serde_json::Value {
-    let line = log
-        .lines()
-        .rev()
-        .find(|line| line.starts_with(&format!("{{\"{first_key}\"")))
-        .unwrap_or_else(|| panic!("no summary starting with {first_key}:\n{log}"));
-    serde_json::from_str(line).expect("summary JSON")
-}
-
-fn assert_nothing_left(prefix: &str) {
-    let left = services_of(&test_ipc(prefix)).expect("listing services");
-    assert!(left.is_empty(), "services left after the run: {left:?}");
 }
 
 #[test]

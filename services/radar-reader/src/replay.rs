@@ -9,14 +9,14 @@ use std::io::{ErrorKind, Read};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
+use dimrad_core::clock::to_ns;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_core::tlv::{DecoderLimits, TlvStreamDecoder};
+use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::payload::{
     check_cube_capacity, check_point_capacity, CubeStreamStats, PointCloudFrame, RadarCubeFrame,
     SourceKind, UartStreamStats,
 };
-use dimrad_core::clock::to_ns;
-use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::runtime::{Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::Ipc;

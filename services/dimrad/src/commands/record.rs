@@ -169,12 +169,13 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
         mount_tilt_deg: args
             .mount_tilt_deg
             .unwrap_or(f64::from(worker.mount_tilt_deg)),
-        truth: args.depth_cm.zip(args.height_cm).map(|(depth_cm, height_cm)| {
-            TruthDimensions {
+        truth: args
+            .depth_cm
+            .zip(args.height_cm)
+            .map(|(depth_cm, height_cm)| TruthDimensions {
                 depth_cm,
                 height_cm,
-            }
-        }),
+            }),
     }
     .to_toml();
     // Checked like a meta.toml read from disk.
