@@ -42,6 +42,10 @@ pub struct WorkerProgress {
     frame_period_ns: Option<u64>,
     stall_timeout: Duration,
     stalls: u64,
+    /// The last wait gave up and no event came since: do not wait again
+    /// until the worker shows progress (a reader run without a worker
+    /// waits once, not once per item).
+    stalled: bool,
 }
 
 impl WorkerProgress {
@@ -57,6 +61,7 @@ impl WorkerProgress {
             frame_period_ns: None,
             stall_timeout,
             stalls: 0,
+            stalled: false,
         })
     }
 
@@ -67,12 +72,17 @@ impl WorkerProgress {
             self.processed_ns = self.processed_ns.max(event.header.t_ns);
             self.frame_period_ns = Some(event.frame_period_ns);
         }
-        Ok(self.processed_ns > before)
+        let moved = self.processed_ns > before;
+        if moved {
+            self.stalled = false;
+        }
+        Ok(moved)
     }
 
     /// Waits until an item taken at `t_ns` may be published: the worker's
     /// latest event is at most `lead_ns` older. Returns false on shutdown.
-    /// Allocation-free.
+    /// After a wait that gave up, returns at once until the worker's next
+    /// event. Allocation-free.
     pub fn wait_until_due(
         &mut self,
         t_ns: u64,
@@ -81,16 +91,17 @@ impl WorkerProgress {
     ) -> Result<bool, ReceiveFrameError> {
         self.update()?;
         let mut last_progress = Instant::now();
-        while t_ns > self.processed_ns.saturating_add(lead_ns) {
+        while !self.stalled && t_ns > self.processed_ns.saturating_add(lead_ns) {
             if shutdown.is_requested() {
                 return Ok(false);
             }
             if last_progress.elapsed() >= self.stall_timeout {
                 self.stalls += 1;
+                self.stalled = true;
                 tracing::warn!(
                     t_ns,
                     processed_ns = self.processed_ns,
-                    "the DSP worker made no progress for {} ms: publishing anyway (frames may be lost, and are counted)",
+                    "the DSP worker made no progress for {} ms: publishing without waiting until it does (frames may be lost, and are counted)",
                     self.stall_timeout.as_millis()
                 );
                 return Ok(true);
@@ -130,5 +141,53 @@ impl WorkerProgress {
     /// Waits that gave up after the stall timeout.
     pub fn stalls(&self) -> u64 {
         self.stalls
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::trace::Stage;
+    use crate::IpcSettings;
+
+    fn ipc(test: &str) -> Ipc {
+        let settings = IpcSettings {
+            iceoryx2_config: concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/iceoryx2.toml")
+                .into(),
+            service_prefix: format!("t-flow-{test}-{}", std::process::id()),
+        };
+        Ipc::open(&settings, "flow-test").unwrap()
+    }
+
+    #[test]
+    fn items_wait_for_the_worker_and_a_stall_is_waited_for_once() {
+        let ipc = ipc("stall");
+        let shutdown = Shutdown::new();
+        let mut progress = WorkerProgress::open(&ipc, 1_000, Duration::from_millis(100)).unwrap();
+        // Within the lead of the origin: at once.
+        assert!(progress.wait_until_due(1_500, 500, &shutdown).unwrap());
+        assert_eq!(progress.stalls(), 0);
+        // Beyond it, with no worker: one wait of the stall timeout, then none.
+        let start = Instant::now();
+        assert!(progress.wait_until_due(5_000, 500, &shutdown).unwrap());
+        assert!(start.elapsed() >= Duration::from_millis(100));
+        let start = Instant::now();
+        assert!(progress.wait_until_due(9_000, 500, &shutdown).unwrap());
+        assert!(start.elapsed() < Duration::from_millis(100));
+        assert_eq!(progress.stalls(), 1);
+        // An event moves the worker's progress and waiting resumes.
+        let mut events = ipc.publisher::<StairEvent>(Stage::EventPublish).unwrap();
+        events
+            .publish(|event| {
+                event.header.t_ns = 8_800;
+                event.frame_period_ns = 100;
+            })
+            .unwrap();
+        assert!(progress.wait_until_due(9_000, 500, &shutdown).unwrap());
+        assert_eq!(progress.frame_period_ns(), Some(100));
+        let start = Instant::now();
+        assert!(progress.wait_until_due(20_000, 500, &shutdown).unwrap());
+        assert!(start.elapsed() >= Duration::from_millis(100));
+        assert_eq!(progress.stalls(), 2);
     }
 }

@@ -24,7 +24,7 @@ use dimrad_core::clock::seconds;
 use dimrad_core::dca1000::RawCube;
 use dimrad_core::imu::ImuSample as CoreImuSample;
 use dimrad_ipc::events::StairEvent;
-use dimrad_ipc::payload::{as_complex, ImuSample, RadarCubeFrame};
+use dimrad_ipc::payload::{as_complex, ImuSample, PointCloudFrame, RadarCubeFrame};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::load_section;
 use dimrad_ipc::Ipc;
@@ -187,6 +187,12 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     let settings = args.ipc.settings()?;
     let shutdown = Shutdown::install()?;
     let ipc = Ipc::open(&settings, &format!("dimrad-record-{}", std::process::id()))?;
+    if ipc.connections::<PointCloudFrame>()?.publishers > 0 {
+        bail!(
+            "the running system publishes point clouds ({}): dimrad record writes raw cubes only (docs/recording.md)",
+            ipc.service_name::<PointCloudFrame>()
+        );
+    }
     let cubes = ipc.subscriber::<RadarCubeFrame>()?;
     let imu = ipc.subscriber::<ImuSample>()?;
     let events = StairEvents::with_node(&ipc)?;
