@@ -198,6 +198,7 @@ fn a_live_recording_replays_through_the_running_system_to_the_same_events() {
         "frames_dropped_by_recorder",
         "imu_samples_dropped_by_recorder",
         "events_dropped_by_recorder",
+        "steady_state_allocations",
     ] {
         assert_eq!(recorder_summary[key], 0, "{key}: {recorder_summary}");
     }

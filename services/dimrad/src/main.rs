@@ -4,6 +4,13 @@
 
 use std::io::{self, BufWriter};
 
+use alloc_counter::CountingAllocator;
+
+// Counts allocations so that `dimrad record` can prove its per-frame path
+// allocates nothing (recorder.json: steady_state_allocations).
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
 fn main() {
     tracing_subscriber::fmt()
         .with_env_filter(

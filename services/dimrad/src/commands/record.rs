@@ -18,6 +18,7 @@ use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+use alloc_counter::allocations_on_this_thread;
 use anyhow::{bail, Context};
 use dimrad_client::StairEvents;
 use dimrad_core::clock::seconds;
@@ -130,7 +131,15 @@ struct RecorderSummary {
     events_dropped_by_recorder: u64,
     /// Events lost in transport.
     events_lost_in_transport: u64,
+    /// Heap allocations of the receiving thread between two waits, after
+    /// [`WARMUP_FRAMES`] frames (the WaitSet's own, outside our code, are
+    /// not counted: docs/running.md).
+    steady_state_allocations: u64,
 }
+
+/// Frames received before the receiving thread's allocations are counted
+/// (the first receives map shared memory).
+const WARMUP_FRAMES: u64 = 2;
 
 /// Runs `dimrad record`.
 pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
@@ -230,6 +239,7 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     let mut summary = RecorderSummary::default();
     let start = Instant::now();
     let mut writer_gone = false;
+    let mut frames_received = 0u64;
     while !shutdown.is_requested()
         && !writer_gone
         && !args
@@ -242,9 +252,12 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
                 Duration::from_millis(100),
             )
             .map_err(|error| anyhow::anyhow!("waiting: {error:?}"))?;
+        let turn_start = allocations_on_this_thread();
+        let counted = frames_received >= WARMUP_FRAMES;
         cubes.clear_wakeups()?;
         imu.clear_wakeups()?;
         while let Some(frame) = cubes.receive()? {
+            frames_received += 1;
             if frame.layout() != Some(layout) {
                 summary.frames_of_another_layout += 1;
                 continue;
@@ -287,6 +300,9 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
                 Err(TrySendError::Full(_)) => summary.events_dropped_by_recorder += 1,
                 Err(TrySendError::Disconnected(_)) => writer_gone = true,
             }
+        }
+        if counted {
+            summary.steady_state_allocations += allocations_on_this_thread() - turn_start;
         }
     }
     drop(items_tx);
