@@ -34,7 +34,7 @@ use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunEr
 use serde::Serialize;
 use thiserror::Error;
 
-pub use settings::{DspWorkerSettings, InvalidSetting, RadarInput};
+pub use settings::{DspWorkerSettings, InvalidSetting, RadarInput, WaitStrategy};
 
 /// The iceoryx2 node name of the worker.
 pub const NODE_NAME: &str = "dimrad-dsp-worker";

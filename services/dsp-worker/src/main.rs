@@ -13,7 +13,7 @@ use clap::Parser;
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::{load_section, IpcSection};
 use dimrad_pipeline::{PipelineConfig, DEFAULT_SETTINGS};
-use dsp_worker::{run, DspWorkerSettings, RadarInput, WorkerOptions};
+use dsp_worker::{run, DspWorkerSettings, RadarInput, WaitStrategy, WorkerOptions};
 
 // Counts allocations so that the worker can prove its steady state
 // allocates nothing (WorkerSummary::steady_state_allocations).
@@ -42,6 +42,9 @@ struct Args {
     /// Mount tilt τ, degrees (overrides mount_tilt_deg).
     #[arg(long, allow_hyphen_values = true)]
     mount_tilt_deg: Option<f32>,
+    /// How to wait for the next frame (overrides wait_strategy).
+    #[arg(long, value_enum)]
+    wait_strategy: Option<WaitStrategy>,
     /// Sensor-clock time in ns of the chain's t = 0 (the replay origin).
     #[arg(long, default_value_t = 0)]
     clock_origin_ns: u64,
@@ -101,6 +104,9 @@ fn real_main() -> anyhow::Result<()> {
     }
     if let Some(height) = args.mount_height_cm {
         settings.mount_height_cm = height;
+    }
+    if let Some(strategy) = args.wait_strategy {
+        settings.wait_strategy = strategy;
     }
     if let Some(tilt) = args.mount_tilt_deg {
         settings.mount_tilt_deg = tilt;

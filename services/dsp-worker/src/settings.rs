@@ -18,6 +18,34 @@ pub enum RadarInput {
     Points,
 }
 
+/// How the worker waits for its next radar frame (docs/latency.md has
+/// the measurements behind the default).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum WaitStrategy {
+    /// Block in the WaitSet until a frame or an IMU sample is signalled.
+    Event,
+    /// After each turn poll the radar and IMU subscribers for up to
+    /// `spin_us`, then block as `event`.
+    SpinThenBlock,
+    /// Block until `wake_before_us` before the next expected frame (the
+    /// last frame's acquisition plus the frame period; an earlier frame
+    /// still wakes the worker), then poll until it has arrived, at most
+    /// `wake_before_us + spin_us`, then block as `event`.
+    TimeTriggered,
+}
+
+impl WaitStrategy {
+    /// The name in the settings file and on the command line.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Event => "event",
+            Self::SpinThenBlock => "spin-then-block",
+            Self::TimeTriggered => "time-triggered",
+        }
+    }
+}
+
 /// `[dsp_worker]`.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -41,6 +69,12 @@ pub struct DspWorkerSettings {
     pub imu_timeout_ms: u64,
     /// ... and never longer than this, ms.
     pub max_frame_hold_ms: u64,
+    /// How the worker waits for the next frame.
+    pub wait_strategy: WaitStrategy,
+    /// The longest poll of `spin-then-block` and `time-triggered`, µs.
+    pub spin_us: u64,
+    /// How long before the next expected frame `time-triggered` wakes, µs.
+    pub wake_before_us: u64,
 }
 
 impl Default for DspWorkerSettings {
@@ -54,6 +88,9 @@ impl Default for DspWorkerSettings {
             imu_queue_capacity: 256,
             imu_timeout_ms: 50,
             max_frame_hold_ms: 300,
+            wait_strategy: WaitStrategy::Event,
+            spin_us: 200,
+            wake_before_us: 500,
         }
     }
 }
@@ -98,9 +135,26 @@ impl DspWorkerSettings {
                 "must be at least imu_timeout_ms",
             );
         }
+        if self.spin_us > MAX_SPIN_US {
+            return invalid(
+                "spin_us",
+                self.spin_us.to_string(),
+                "must be at most 10000 (a longer poll would starve the other processes)",
+            );
+        }
+        if self.wake_before_us > MAX_SPIN_US {
+            return invalid(
+                "wake_before_us",
+                self.wake_before_us.to_string(),
+                "must be at most 10000 (a longer poll would starve the other processes)",
+            );
+        }
         Ok(())
     }
 }
+
+/// Upper bound of `spin_us` and `wake_before_us`, µs: a poll is bounded.
+const MAX_SPIN_US: u64 = 10_000;
 
 #[cfg(test)]
 mod tests {

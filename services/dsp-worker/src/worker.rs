@@ -13,7 +13,7 @@ use dimrad_ipc::payload::ImuSample;
 use dimrad_ipc::port::{
     FramePublisher, FrameSubscriber, PublishError, Received, ICEORYX2_ALLOCATIONS_PER_LOAN,
 };
-use dimrad_ipc::trace::Stage;
+use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::Ipc;
 use dimrad_pipeline::FramePipeline;
 use iceoryx2::prelude::*;
@@ -21,7 +21,9 @@ use iceoryx2::prelude::*;
 use crate::event::{fill_event, fill_targets, FrameFacts};
 use crate::imu_queue::ImuQueue;
 use crate::input::RadarFrame;
-use crate::{DspWorkerSettings, WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES};
+use crate::{
+    DspWorkerSettings, WaitStrategy, WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES,
+};
 
 /// The longest a wait blocks, so that a shutdown request is seen.
 const POLL_INTERVAL: Duration = Duration::from_millis(100);
@@ -43,9 +45,21 @@ struct FramePath<R: RadarFrame> {
     imu_timeout: Duration,
     max_hold: Duration,
     summary: WorkerSummary,
+    /// Acquisition stamp (CLOCK_MONOTONIC) of the last frame processed.
+    last_acquisition_ns: Option<u64>,
 }
 
 impl<R: RadarFrame> FramePath<R> {
+    /// When the next frame of the periodic radar should arrive
+    /// (CLOCK_MONOTONIC ns), if a frame has been seen and none is pending.
+    fn next_frame_due_ns(&self) -> Option<u64> {
+        if self.pending.is_some() {
+            return None;
+        }
+        self.last_acquisition_ns
+            .map(|acquired_ns| acquired_ns + self.frame_period_ns)
+    }
+
     fn t_s(&self, t_ns: u64) -> f64 {
         seconds(t_ns.saturating_sub(self.origin_ns))
     }
@@ -131,6 +145,9 @@ impl<R: RadarFrame> FramePath<R> {
         let result =
             (missing_bytes == 0).then(|| frame.process(&mut self.scratch, &mut self.pipeline, t_s));
         header.trace.stamp_now(Stage::DspDone);
+        if let Some(acquired_ns) = header.trace.get_ns(Stage::AcquisitionComplete) {
+            self.last_acquisition_ns = Some(acquired_ns);
+        }
         let facts = FrameFacts {
             header,
             t_s,
@@ -191,6 +208,24 @@ fn account_allocations(
     summary.iceoryx2_waitset_allocations += waitset_allocations;
 }
 
+/// Polls both subscribers until one has a frame (true) or CLOCK_MONOTONIC
+/// reaches `until_ns` (false).
+fn poll_for_input<R: RadarFrame>(
+    radar: &FrameSubscriber<R>,
+    imu: &FrameSubscriber<ImuSample>,
+    until_ns: u64,
+) -> Result<bool, WorkerError> {
+    loop {
+        if radar.has_frames()? || imu.has_frames()? {
+            return Ok(true);
+        }
+        if monotonic_ns() >= until_ns {
+            return Ok(false);
+        }
+        core::hint::spin_loop();
+    }
+}
+
 /// Runs the worker on radar frames of type `R`.
 pub(crate) fn run<R: RadarFrame>(
     ipc: &Ipc,
@@ -221,7 +256,10 @@ pub(crate) fn run<R: RadarFrame>(
         imu_timeout: Duration::from_millis(settings.imu_timeout_ms),
         max_hold: Duration::from_millis(settings.max_frame_hold_ms),
         summary: WorkerSummary::default(),
+        last_acquisition_ns: None,
     };
+    let spin_ns = settings.spin_us * 1_000;
+    let wake_before_ns = settings.wake_before_us * 1_000;
     let radar_deadline = Duration::from_secs_f64(frame_period_s * 1.5);
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -244,17 +282,41 @@ pub(crate) fn run<R: RadarFrame>(
     {
         let mut missed_deadline = false;
         let before_wait = allocations_on_this_thread();
-        waitset
-            .wait_and_process_once_with_timeout(
-                |id| {
-                    if id.has_missed_deadline(&radar_guard) {
-                        missed_deadline = true;
-                    }
-                    CallbackProgression::Continue
-                },
-                path.sleep_limit(Instant::now()),
-            )
-            .map_err(WorkerError::WaitSetRun)?;
+        let now_ns = monotonic_ns();
+        let polled = settings.wait_strategy == WaitStrategy::SpinThenBlock
+            && poll_for_input(&radar, &imu, now_ns + spin_ns)?;
+        // Time-triggered: block at most until shortly before the next
+        // frame is due, then poll for it.
+        let wake_ns = match (settings.wait_strategy, path.next_frame_due_ns()) {
+            (WaitStrategy::TimeTriggered, Some(due_ns)) if due_ns + spin_ns > now_ns => {
+                Some((due_ns.saturating_sub(wake_before_ns), due_ns + spin_ns))
+            }
+            _ => None,
+        };
+        if !polled {
+            let mut timeout = path.sleep_limit(Instant::now());
+            if let Some((wake_at_ns, _)) = wake_ns {
+                timeout = timeout.min(Duration::from_nanos(wake_at_ns.saturating_sub(now_ns)));
+            }
+            let mut woke = false;
+            waitset
+                .wait_and_process_once_with_timeout(
+                    |id| {
+                        woke = true;
+                        if id.has_missed_deadline(&radar_guard) {
+                            missed_deadline = true;
+                        }
+                        CallbackProgression::Continue
+                    },
+                    timeout,
+                )
+                .map_err(WorkerError::WaitSetRun)?;
+            if let (false, Some((wake_at_ns, poll_until_ns))) = (woke, wake_ns) {
+                if monotonic_ns() >= wake_at_ns {
+                    poll_for_input(&radar, &imu, poll_until_ns)?;
+                }
+            }
+        }
         let waitset_allocations = allocations_on_this_thread() - before_wait;
         let turn_start = allocations_on_this_thread();
         let frames_before = path.summary.frames_processed;

@@ -450,7 +450,7 @@ fn run_sim(
 ) -> Result<(), ImuReaderError> {
     let mut live = settings.open()?;
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
-    let pacer = Pacer::new(origin_ns, settings.pace);
+    let pacer = Pacer::new(origin_ns, settings.pace).at_speed(settings.speed);
     tracing::info!(
         "simulating the IMU at {} Hz, seed {}",
         live.simulation().params().imu.rate_hz,

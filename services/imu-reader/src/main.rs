@@ -49,6 +49,9 @@ struct Args {
     /// Seed of the simulation (overrides [sim] seed).
     #[arg(long)]
     sim_seed: Option<u64>,
+    /// Pacing speed of the simulation (overrides [sim] speed).
+    #[arg(long)]
+    sim_speed: Option<f64>,
     /// Stop after this many samples.
     #[arg(long, default_value_t = 0)]
     samples: u64,
@@ -111,6 +114,9 @@ fn real_main() -> anyhow::Result<()> {
     if args.no_pace {
         settings.pace = false;
         settings.sim.pace = false;
+    }
+    if let Some(speed) = args.sim_speed {
+        settings.sim.speed = speed;
     }
     if let Some(seed) = args.sim_seed {
         settings.sim.seed = seed;

@@ -60,6 +60,9 @@ struct Args {
     /// Seed of the simulation (overrides [sim] seed).
     #[arg(long)]
     sim_seed: Option<u64>,
+    /// Pacing speed of the simulation (overrides [sim] speed).
+    #[arg(long)]
+    sim_speed: Option<f64>,
     /// Stop after this many frames (default: run until SIGINT/SIGTERM).
     #[arg(long, default_value_t = 0)]
     frames: u64,
@@ -113,6 +116,9 @@ fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
     if args.no_pace {
         reader.replay.pace = false;
         reader.sim.pace = false;
+    }
+    if let Some(speed) = args.sim_speed {
+        reader.sim.speed = speed;
     }
     if let Some(seed) = args.sim_seed {
         reader.sim.seed = seed;

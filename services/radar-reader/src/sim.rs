@@ -29,7 +29,7 @@ pub(crate) fn run(
     let layout = unpublished.layout();
     let capacity = check_cube_capacity(layout)?;
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
-    let pacer = Pacer::new(origin_ns, settings.pace);
+    let pacer = Pacer::new(origin_ns, settings.pace).at_speed(settings.speed);
     let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
     let mut meter = AllocationMeter::default();
     tracing::info!(

@@ -484,6 +484,14 @@ impl<T: Payload> FrameSubscriber<T> {
         }))
     }
 
+    /// Whether a frame is queued, without taking it: for a caller that
+    /// polls (spins) instead of waiting. Allocation-free.
+    pub fn has_frames(&self) -> Result<bool, ReceiveFrameError> {
+        self.subscriber
+            .has_samples()
+            .map_err(|error| ReceiveFrameError::Receive(ReceiveError::ConnectionFailure(error)))
+    }
+
     /// Waits up to `timeout` for a wake-up; true when at least one event
     /// arrived (then drain [`FrameSubscriber::receive`] until `None`). A
     /// signal (SIGTERM, SIGINT) ends the wait early with `false`, so that

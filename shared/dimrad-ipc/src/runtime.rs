@@ -138,24 +138,35 @@ impl Backoff {
 /// assert!(start.elapsed() >= std::time::Duration::from_millis(9));
 /// assert!(Pacer::new(0, false).wait_until(1e6, &shutdown)); // unpaced: at once
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Pacer {
     anchor_ns: u64,
     pace: bool,
+    speed: f64,
 }
 
 impl Pacer {
     /// A pacer whose stream time 0 is CLOCK_MONOTONIC `anchor_ns`; with
     /// `pace` false it never waits (as fast as possible).
     pub fn new(anchor_ns: u64, pace: bool) -> Self {
-        Self { anchor_ns, pace }
+        Self {
+            anchor_ns,
+            pace,
+            speed: 1.0,
+        }
+    }
+
+    /// The same pacer running `speed` times as fast (stream time `t_s` is
+    /// due at the anchor plus `t_s / speed`); `speed` must be positive.
+    pub fn at_speed(self, speed: f64) -> Self {
+        Self { speed, ..self }
     }
 
     /// Waits until stream time `t_s` is due; false if shutdown was requested
     /// (before or while waiting). Allocation-free.
     pub fn wait_until(&self, t_s: f64, shutdown: &Shutdown) -> bool {
         if self.pace {
-            let due_ns = sensor_time_ns(self.anchor_ns, t_s);
+            let due_ns = sensor_time_ns(self.anchor_ns, t_s / self.speed);
             let now_ns = monotonic_ns();
             if now_ns < due_ns {
                 return shutdown.sleep(Duration::from_nanos(due_ns - now_ns));
@@ -177,5 +188,15 @@ mod tests {
         let start = Instant::now();
         assert!(!shutdown.sleep(Duration::from_secs(10)));
         assert!(start.elapsed() < Duration::from_secs(1));
+    }
+
+    #[test]
+    fn a_faster_pacer_makes_stream_times_due_sooner() {
+        let shutdown = Shutdown::new();
+        let pacer = Pacer::new(monotonic_ns(), true).at_speed(100.0);
+        let start = Instant::now();
+        assert!(pacer.wait_until(1.0, &shutdown));
+        let waited = start.elapsed();
+        assert!(waited >= Duration::from_millis(9) && waited < Duration::from_millis(500));
     }
 }

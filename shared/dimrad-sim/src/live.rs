@@ -62,6 +62,10 @@ pub struct LiveSimSettings {
     /// Publish at the frame (IMU) period on CLOCK_MONOTONIC (false: as fast
     /// as possible).
     pub pace: bool,
+    /// Pacing speed: 2 publishes twice as fast as the sensors would; the
+    /// stream's times stay the simulation's (the latency bench's flat-out
+    /// mode raises it step by step).
+    pub speed: f64,
 }
 
 impl Default for LiveSimSettings {
@@ -75,6 +79,7 @@ impl Default for LiveSimSettings {
             frames: 0,
             loop_approaches: true,
             pace: true,
+            speed: 1.0,
         }
     }
 }
@@ -93,6 +98,9 @@ impl LiveSimSettings {
     /// Reads the radar profile and the parameter file and builds the
     /// simulation.
     pub fn open(&self) -> Result<LiveSimulation, LiveSimError> {
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(LiveSimError::Speed(self.speed));
+        }
         let cfg_text = read(&self.radar_cfg)?;
         let params = if self.params.as_os_str().is_empty() {
             SimParams::default()
@@ -138,6 +146,9 @@ pub enum LiveSimError {
         /// TOML's message (names the key).
         message: String,
     },
+    /// `[sim] speed` is not a positive number.
+    #[error("[sim] speed = {0}: must be a positive number")]
+    Speed(f64),
     /// The simulation cannot be set up with these parameters.
     #[error(transparent)]
     Simulation(#[from] SimulationError),

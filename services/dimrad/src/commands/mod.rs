@@ -6,6 +6,7 @@ use std::io::Write;
 use clap::Subcommand;
 
 mod adc;
+mod bench;
 mod cfg;
 mod common;
 mod dsp;
@@ -50,6 +51,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Show the running system's stair events: a live table, or JSON lines.
     Monitor(monitor::MonitorArgs),
+    /// Benchmarks of the running system (`dimrad bench latency`).
+    Bench(bench::BenchArgs),
     /// Print the memory layout of the stair event as JSON (for consumers in
     /// other languages).
     Layout(layout::LayoutArgs),
@@ -70,6 +73,7 @@ impl Command {
             Self::Run(args) => run::run(args, out, err),
             Self::Monitor(args) => monitor::run(args, out, err),
             Self::Layout(args) => layout::run(args, out),
+            Self::Bench(args) => bench::run(args, out, err),
         }
     }
 }

@@ -18,14 +18,20 @@ const RANGE_CM: f32 = 10.0;
 const BEFORE: RGBColor = RGBColor(0, 114, 189);
 const AFTER: RGBColor = RGBColor(115, 201, 133);
 
+/// Makes the embedded font plotters' "sans-serif" (every plot of the CLI
+/// draws its labels with it).
+pub(crate) fn register_embedded_font() -> anyhow::Result<()> {
+    register_font("sans-serif", FontStyle::Normal, FONT)
+        .map_err(|_| anyhow::anyhow!("the embedded font is invalid"))
+}
+
 /// Writes the two-panel PNG.
 pub fn plot_error_histograms(
     path: &Path,
     initial: &[DimensionErrors],
     enhanced: &[DimensionErrors],
 ) -> anyhow::Result<()> {
-    register_font("sans-serif", FontStyle::Normal, FONT)
-        .map_err(|_| anyhow::anyhow!("the embedded font is invalid"))?;
+    register_embedded_font()?;
     let root = BitMapBackend::new(path, (1000, 800)).into_drawing_area();
     root.fill(&WHITE)?;
     let panels = root.split_evenly((2, 1));

@@ -240,13 +240,38 @@ fn wait_until(
     Ok(())
 }
 
-/// Runs `dimrad run`.
-pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+/// What a caller other than `dimrad run` (the latency bench) changes in
+/// the processes it starts.
+#[derive(Debug, Clone, Default)]
+pub(super) struct RunTuning {
+    /// The radar reader stops after this many frames (0: never).
+    pub radar_frames: u64,
+    /// Further options of the DSP worker.
+    pub worker_args: Vec<String>,
+    /// Pacing speed of the simulated sensors (None: `[sim] speed`).
+    pub sim_speed: Option<f64>,
+}
+
+/// The started system: its supervisor, and whether its readers finish.
+pub(super) struct StartedSystem {
+    /// Watches the four processes.
+    pub supervisor: Supervisor,
+    /// The readers end by themselves (replay, non-looping simulation).
+    pub readers_finish: bool,
+}
+
+/// Checks the settings and starts the four processes in order (monitor,
+/// worker, then the readers once the worker listens). Subscribe to the
+/// outputs through `ipc` before calling it, so that no event is missed.
+pub(super) fn start_system(
+    args: &RunArgs,
+    ipc: &Ipc,
+    tuning: &RunTuning,
+) -> anyhow::Result<StartedSystem> {
     let checked = check_settings(args)?;
     let ipc_settings = args.ipc.settings()?;
     let dir = own_dir()?;
     ensure_binaries(&dir)?;
-    let shutdown = Shutdown::install()?;
     let mut plan = match args.source {
         SourceArg::Replay => {
             let Some(recording) = &args.recording else {
@@ -264,8 +289,6 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         all.append(&mut extra);
         all
     };
-    let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
-    let events = StairEvents::with_node(&ipc)?;
     let mut supervisor = Supervisor::new(ipc_settings.clone());
     supervisor.start(spec(
         &dir,
@@ -293,6 +316,16 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         "--model".into(),
         arg(&checked.worker.model),
     ]);
+    worker_args.extend(tuning.worker_args.iter().cloned());
+    if let Some(speed) = tuning.sim_speed {
+        for reader_args in [&mut plan.radar_args, &mut plan.imu_args] {
+            reader_args.extend(["--sim-speed".into(), speed.to_string()]);
+        }
+    }
+    if tuning.radar_frames > 0 {
+        plan.radar_args
+            .extend(["--frames".into(), tuning.radar_frames.to_string()]);
+    }
     supervisor.start(spec(
         &dir,
         "dimrad-dsp-worker",
@@ -335,6 +368,22 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         with_common(plan.radar_args.clone()),
         readers,
     ))?;
+    Ok(StartedSystem {
+        supervisor,
+        readers_finish: plan.readers_finish,
+    })
+}
+
+/// Runs `dimrad run`.
+pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    let ipc_settings = args.ipc.settings()?;
+    let shutdown = Shutdown::install()?;
+    let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
+    let events = StairEvents::with_node(&ipc)?;
+    let StartedSystem {
+        mut supervisor,
+        readers_finish,
+    } = start_system(args, &ipc, &RunTuning::default())?;
     let format = if args.json {
         EventFormat::Json
     } else {
@@ -351,7 +400,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
             poll_error = Some(error);
             return true;
         }
-        if plan.readers_finish && readers_done_at.is_none() && supervisor.finite_children_done() {
+        if readers_finish && readers_done_at.is_none() && supervisor.finite_children_done() {
             readers_done_at = Some(Instant::now());
         }
         args.duration_s

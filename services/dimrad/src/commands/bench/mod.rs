@@ -1,0 +1,217 @@
+//! `dimrad bench latency`: the latency of the real multi-process pipeline
+//! on simulated sensors, per stage and end to end, next to one raw
+//! iceoryx2 hop and the same hop over a Unix domain socket, measured in the
+//! same run (docs/latency.md).
+
+mod pipeline;
+mod plot;
+mod reference;
+mod report;
+mod stats;
+mod stress;
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context;
+use dimrad_core::radar_config::RadarConfig;
+use dimrad_ipc::events::StairEvent;
+use dimrad_ipc::payload::{IqSample, RadarCubeFrame};
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::settings::load_section;
+use dimrad_sim::live::LiveSimSettings;
+
+use super::ipc_args::IpcArgs;
+use super::run::{RunArgs, RunTuning, SourceArg};
+use pipeline::measure_pipeline;
+use reference::{iceoryx2_hop, unix_socket_hop, HopSchedule};
+use report::{BenchReport, ModeReport, ReferenceReport};
+use stress::CpuLoad;
+
+/// The benchmarks.
+#[derive(Debug, clap::Subcommand)]
+pub enum BenchCommand {
+    /// Latency of the running pipeline on simulated sensors, per stage and
+    /// end to end, with iceoryx2 and Unix-socket reference hops.
+    Latency(LatencyArgs),
+}
+
+/// Arguments of `dimrad bench`.
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Which benchmark.
+    #[command(subcommand)]
+    pub command: BenchCommand,
+}
+
+/// How fast the simulated radar sends frames.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ModeArg {
+    /// At the radar's frame period.
+    RealRate,
+    /// As fast as the pipeline accepts frames: both simulated sensors
+    /// paced 4, 8, 16, … times faster than real until frames are lost
+    /// (unpaced, the IMU would outrun the radar and starve it of γ).
+    FlatOut,
+    /// Real rate, then flat out.
+    Both,
+}
+
+/// Arguments of `dimrad bench latency`.
+#[derive(Debug, clap::Args)]
+pub struct LatencyArgs {
+    /// The settings file and the iceoryx2 configuration (the bench uses
+    /// its own service prefix, so it never meets a running system).
+    #[command(flatten)]
+    pub ipc: IpcArgs,
+    /// Radar frames at the real rate and per reference stream (each
+    /// flat-out step sends a fifth of them, at least 50).
+    #[arg(long, default_value_t = 10_000)]
+    pub frames: u64,
+    /// Which modes to run.
+    #[arg(long, value_enum, default_value = "both")]
+    pub mode: ModeArg,
+    /// Load every core with a busy thread during the measurements.
+    #[arg(long)]
+    pub stress: bool,
+    /// The DSP worker's wait strategy (overrides [dsp_worker] wait_strategy).
+    #[arg(long, value_enum)]
+    pub wait_strategy: Option<dsp_worker::WaitStrategy>,
+    /// Write the results as JSON to this file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Draw the latency distributions into this PNG.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// Interval of the reference streams: the 1 kHz of the probe in issue 8
+/// (a 10 Hz stream of 10,000 frames would take 17 minutes per stream).
+const REFERENCE_INTERVAL: Duration = Duration::from_millis(1);
+/// Speeds of the flat-out ramp.
+const FLAT_OUT_SPEEDS: [f64; 6] = [4.0, 8.0, 16.0, 32.0, 64.0, 128.0];
+
+/// Runs `dimrad bench`.
+pub fn run(args: &BenchArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    match &args.command {
+        BenchCommand::Latency(args) => latency(args, out, err),
+    }
+}
+
+/// The simulated radar's frame period and the bytes of one of its cube
+/// frames as a copying transport would carry them (header, dimensions,
+/// counters and the used samples).
+fn sim_frame(ipc: &IpcArgs) -> anyhow::Result<(Duration, usize, usize)> {
+    let sim: LiveSimSettings = match ipc.config_file() {
+        Some(path) => load_section(path, "sim")?,
+        None => LiveSimSettings::default(),
+    };
+    let text = std::fs::read_to_string(&sim.radar_cfg)
+        .with_context(|| format!("cannot read {}", sim.radar_cfg.display()))?;
+    let config = RadarConfig::parse(&text, &sim.radar_cfg.display().to_string())?;
+    let samples = config.raw_frame_layout()?.complex_samples_per_frame();
+    let bytes = core::mem::offset_of!(RadarCubeFrame, samples) + samples * size_of::<IqSample>();
+    let period = Duration::from_secs_f64(config.derived().frame_period_s);
+    Ok((period, samples, bytes))
+}
+
+fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    anyhow::ensure!(args.frames >= 2, "--frames must be at least 2");
+    let shutdown = Shutdown::install()?;
+    let (frame_period, cube_samples, cube_bytes) = sim_frame(&args.ipc)?;
+    let base_prefix = format!("bench-{}", std::process::id());
+    let real_rate = args.mode != ModeArg::FlatOut;
+    let flat_out = args.mode != ModeArg::RealRate;
+    let mut worker_args = Vec::new();
+    if let Some(strategy) = args.wait_strategy {
+        worker_args.extend(["--wait-strategy".into(), strategy.name().into()]);
+    }
+    let load = |what: &str| -> anyhow::Result<Option<CpuLoad>> {
+        if !args.stress {
+            return Ok(None);
+        }
+        let load = CpuLoad::start().context("cannot start the stress load")?;
+        tracing::info!(threads = load.threads(), "stress load on for {what}");
+        Ok(Some(load))
+    };
+    let mut steps: Vec<(String, Option<f64>, u64)> = Vec::new();
+    if real_rate {
+        steps.push(("real_rate".into(), None, args.frames));
+    }
+    let mut mode_reports = Vec::new();
+    let mut run_step =
+        |name: &str, speed: Option<f64>, frames: u64| -> anyhow::Result<ModeReport> {
+            let run_args = RunArgs {
+                ipc: IpcArgs {
+                    ipc_prefix: Some(format!("{base_prefix}-{name}")),
+                    ..args.ipc.clone()
+                },
+                source: SourceArg::Sim,
+                recording: None,
+                no_pace: false,
+                json: false,
+                model: None,
+                duration_s: None,
+                seed: None,
+            };
+            writeln!(err, "bench: pipeline, {name}, {frames} frames")?;
+            let _load = load(name)?;
+            let tuning = RunTuning {
+                radar_frames: frames,
+                worker_args: worker_args.clone(),
+                sim_speed: speed,
+            };
+            let measured = measure_pipeline(&run_args, &tuning, &shutdown)?;
+            Ok(ModeReport::new(name, speed.unwrap_or(1.0), &measured))
+        };
+    for (name, speed, frames) in steps {
+        mode_reports.push(run_step(&name, speed, frames)?);
+    }
+    if flat_out {
+        let frames = (args.frames / 5).max(50);
+        for speed in FLAT_OUT_SPEEDS {
+            let report = run_step(&format!("flat_out_{speed}x"), Some(speed), frames)?;
+            let lost = report.frames_lost > 0;
+            mode_reports.push(report);
+            if lost || shutdown.is_requested() {
+                break;
+            }
+        }
+    }
+    let mut reference_settings = args.ipc.settings()?;
+    reference_settings.service_prefix = format!("{base_prefix}-reference");
+    let schedule = HopSchedule {
+        frames: args.frames,
+        interval: REFERENCE_INTERVAL,
+    };
+    writeln!(
+        err,
+        "bench: reference hops, {} frames each at 1 kHz",
+        args.frames
+    )?;
+    let reference = {
+        let _load = load("the reference hops")?;
+        ReferenceReport::new(
+            schedule,
+            iceoryx2_hop::<RadarCubeFrame>(&reference_settings, schedule, |frame| {
+                frame.samples[..cube_samples].fill(IqSample { re: 1, im: -1 });
+            })?,
+            unix_socket_hop(cube_bytes, schedule)?,
+            iceoryx2_hop::<StairEvent>(&reference_settings, schedule, |_| {})?,
+            unix_socket_hop(size_of::<StairEvent>(), schedule)?,
+            cube_bytes,
+        )
+    };
+    dimrad_ipc::housekeeping::remove_dead_nodes(&reference_settings)?;
+    let report = BenchReport::new(args, frame_period, mode_reports, reference);
+    report.write_table(out)?;
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if let Some(path) = &args.plot {
+        plot::plot_latency(path, &report)?;
+    }
+    Ok(())
+}

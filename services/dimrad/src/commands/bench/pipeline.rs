@@ -1,0 +1,241 @@
+//! One run of the real multi-process pipeline on the simulated sensors:
+//! the supervisor of `dimrad run` starts the four services, this process
+//! is the consumer and records every event's latency trace.
+
+use std::time::{Duration, Instant};
+
+use dimrad_client::StairEvents;
+use dimrad_ipc::events::{DeadlineMiss, MissKind, StairEvent};
+use dimrad_ipc::port::FrameSubscriber;
+use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::trace::Stage;
+use dimrad_ipc::Ipc;
+use serde::Serialize;
+
+use super::stats::LatencyHistogram;
+use crate::commands::run::{start_system, RunArgs, RunTuning, StartedSystem};
+
+/// The measured quantities of the trace, with their table and JSON names:
+/// the five hops and end to end (frame complete → event at this consumer).
+pub const QUANTITIES: [(&str, Stage, Stage); 6] = [
+    ("reader", Stage::AcquisitionComplete, Stage::ReaderPublish),
+    ("transport", Stage::ReaderPublish, Stage::WorkerReceive),
+    ("dsp", Stage::WorkerReceive, Stage::DspDone),
+    ("publish", Stage::DspDone, Stage::EventPublish),
+    ("delivery", Stage::EventPublish, Stage::ConsumerReceive),
+    (
+        "end_to_end",
+        Stage::AcquisitionComplete,
+        Stage::ConsumerReceive,
+    ),
+];
+
+/// Index of the end-to-end latency in [`QUANTITIES`].
+pub const END_TO_END_INDEX: usize = 5;
+
+/// Deadline misses the monitor published during a run, by kind.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct MissCounts {
+    /// A hop or the chain over its budget.
+    pub over_budget: u64,
+    /// Radar frames missing between two events.
+    pub sequence_gap: u64,
+    /// No event within 1.5 frame periods.
+    pub silent_producer: u64,
+}
+
+/// What one pipeline run measured.
+#[derive(Debug, Clone)]
+pub struct PipelineMeasurement {
+    /// One histogram per entry of [`QUANTITIES`].
+    pub latency: Vec<LatencyHistogram>,
+    /// Transport + publish + delivery of each frame (the pipeline's IPC).
+    pub ipc_latency: LatencyHistogram,
+    /// Frames the radar reader was asked for.
+    pub frames_requested: u64,
+    /// Events received.
+    pub events_received: u64,
+    /// Reader sequence of the first frame that never became an event here.
+    pub first_lost_frame: Option<u64>,
+    /// Acquisition stamps of the first and the last event, ns.
+    pub first_acquisition_ns: u64,
+    /// See `first_acquisition_ns`.
+    pub last_acquisition_ns: u64,
+    /// Acquisition stamp of the last event before the first loss, ns.
+    pub last_before_loss_ns: u64,
+    /// Events before the first loss.
+    pub events_before_loss: u64,
+    /// Events this consumer missed itself (it read too slowly).
+    pub events_lost_by_consumer: u64,
+    /// The deadline monitor's misses.
+    pub misses: MissCounts,
+    /// When this consumer received the last event (CLOCK_MONOTONIC ns).
+    last_received_ns: Option<u64>,
+}
+
+impl PipelineMeasurement {
+    fn new(frames: u64) -> Self {
+        Self {
+            latency: QUANTITIES.iter().map(|_| LatencyHistogram::new()).collect(),
+            ipc_latency: LatencyHistogram::new(),
+            frames_requested: frames,
+            events_received: 0,
+            first_lost_frame: None,
+            first_acquisition_ns: 0,
+            last_acquisition_ns: 0,
+            last_before_loss_ns: 0,
+            events_before_loss: 0,
+            events_lost_by_consumer: 0,
+            misses: MissCounts::default(),
+            last_received_ns: None,
+        }
+    }
+
+    fn record(&mut self, event: &StairEvent, expected_sequence: u64) {
+        let trace = &event.header.trace;
+        for (histogram, (_, from, to)) in self.latency.iter_mut().zip(QUANTITIES) {
+            if let Some(latency_ns) = trace.between_ns(from, to) {
+                histogram.record_ns(latency_ns);
+            }
+        }
+        let ipc_hops = [
+            trace.between_ns(Stage::ReaderPublish, Stage::WorkerReceive),
+            trace.between_ns(Stage::DspDone, Stage::EventPublish),
+            trace.between_ns(Stage::EventPublish, Stage::ConsumerReceive),
+        ];
+        if let [Some(transport), Some(publish), Some(delivery)] = ipc_hops {
+            self.ipc_latency.record_ns(transport + publish + delivery);
+        }
+        let acquired_ns = trace.get_ns(Stage::AcquisitionComplete).unwrap_or(0);
+        if self.events_received == 0 {
+            self.first_acquisition_ns = acquired_ns;
+        }
+        self.last_acquisition_ns = acquired_ns;
+        if self.first_lost_frame.is_none() && event.radar_sequence != expected_sequence {
+            self.first_lost_frame = Some(expected_sequence);
+        }
+        if self.first_lost_frame.is_none() {
+            self.events_before_loss += 1;
+            self.last_before_loss_ns = acquired_ns;
+        }
+        self.events_received += 1;
+        self.last_received_ns = trace.get_ns(Stage::ConsumerReceive);
+    }
+
+    fn count_miss(&mut self, miss: &DeadlineMiss) {
+        // The silence after the last frame is the end of the run.
+        let after_the_run = self
+            .last_received_ns
+            .is_some_and(|at| miss.header.t_ns > at)
+            && self.events_received >= self.frames_requested;
+        match MissKind::from_code(miss.kind) {
+            Some(MissKind::SilentProducer) if after_the_run => {}
+            Some(MissKind::OverBudget) => self.misses.over_budget += 1,
+            Some(MissKind::SequenceGap) => self.misses.sequence_gap += 1,
+            Some(MissKind::SilentProducer) => self.misses.silent_producer += 1,
+            None => {}
+        }
+    }
+
+    /// Frames that never became an event at this consumer.
+    pub fn frames_lost(&self) -> u64 {
+        self.frames_requested.saturating_sub(self.events_received)
+    }
+
+    /// Frames per second over the whole run (by acquisition stamps).
+    pub fn frame_rate_hz(&self) -> f64 {
+        rate_hz(
+            self.events_received,
+            self.last_acquisition_ns - self.first_acquisition_ns,
+        )
+    }
+
+    /// Frames per second before the first lost frame.
+    pub fn rate_before_first_loss_hz(&self) -> f64 {
+        rate_hz(
+            self.events_before_loss,
+            self.last_before_loss_ns - self.first_acquisition_ns,
+        )
+    }
+}
+
+fn rate_hz(events: u64, span_ns: u64) -> f64 {
+    if events < 2 || span_ns == 0 {
+        return 0.0;
+    }
+    (events - 1) as f64 / (span_ns as f64 * 1e-9)
+}
+
+/// How long the bench waits for the next event before it gives up on the
+/// rest (a run that stopped producing).
+const EVENT_SILENCE: Duration = Duration::from_secs(5);
+
+/// Runs the system (`run_args`: `--source sim`, the bench's own prefix) for
+/// `tuning.radar_frames` radar frames and records every event.
+pub fn measure_pipeline(
+    run_args: &RunArgs,
+    tuning: &RunTuning,
+    shutdown: &Shutdown,
+) -> anyhow::Result<PipelineMeasurement> {
+    let frames = tuning.radar_frames;
+    let settings = run_args.ipc.settings()?;
+    let ipc = Ipc::open(&settings, &format!("dimrad-bench-{}", std::process::id()))?;
+    let events = StairEvents::with_node(&ipc)?;
+    let misses = ipc.subscriber::<DeadlineMiss>()?;
+    let StartedSystem { mut supervisor, .. } = start_system(run_args, &ipc, tuning)?;
+    let mut measured = PipelineMeasurement::new(frames);
+    let mut last_event_at = Instant::now();
+    // The first frame comes after the start-up margin of the clock origin.
+    let mut silence_limit = EVENT_SILENCE + Duration::from_secs(10);
+    let mut result = Ok(());
+    while !shutdown.is_requested() {
+        match events.receive_timeout(Duration::from_millis(100)) {
+            Ok(Some(event)) => {
+                measured.record(&event, measured.events_received);
+                last_event_at = Instant::now();
+                silence_limit = EVENT_SILENCE;
+                if event.radar_sequence + 1 >= frames {
+                    break;
+                }
+            }
+            Ok(None) => {}
+            Err(error) => {
+                result = Err(error.into());
+                break;
+            }
+        }
+        if let Err(error) = drain_misses(&misses, &mut measured) {
+            result = Err(error);
+            break;
+        }
+        if let Err(error) = supervisor.poll() {
+            result = Err(error);
+            break;
+        }
+        if last_event_at.elapsed() > silence_limit {
+            tracing::warn!(
+                received = measured.events_received,
+                "no event for {} s: ending this run",
+                silence_limit.as_secs()
+            );
+            break;
+        }
+    }
+    // The monitor reports a silence only after 1.5 periods: give it one.
+    std::thread::sleep(Duration::from_millis(200));
+    let drained = drain_misses(&misses, &mut measured);
+    measured.events_lost_by_consumer = events.events_lost();
+    supervisor.stop()?;
+    result.and(drained).map(|()| measured)
+}
+
+fn drain_misses(
+    misses: &FrameSubscriber<DeadlineMiss>,
+    measured: &mut PipelineMeasurement,
+) -> anyhow::Result<()> {
+    misses.clear_wakeups()?;
+    while let Some(miss) = misses.receive()? {
+        measured.count_miss(&miss);
+    }
+    Ok(())
+}

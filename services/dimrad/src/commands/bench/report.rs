@@ -1,0 +1,459 @@
+//! The bench's results: the table on stdout, the JSON file, the targets of
+//! issue 8 with whether each is met.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::time::Duration;
+
+use serde::Serialize;
+
+use super::pipeline::{MissCounts, PipelineMeasurement, END_TO_END_INDEX, QUANTITIES};
+use super::reference::{HopMeasurement, HopSchedule};
+use super::stats::LatencyStatsUs;
+use super::LatencyArgs;
+
+/// Points of each plotted distribution.
+const CDF_POINTS: usize = 1000;
+/// Target (a): the pipeline's IPC part at most this many times the raw hops.
+const PIPELINE_OVER_RAW_LIMIT: f64 = 1.5;
+
+/// A latency distribution kept for the plot (not written to JSON).
+#[derive(Debug, Clone)]
+pub struct Curve {
+    /// Legend text.
+    pub label: String,
+    /// (latency µs, cumulative fraction).
+    pub cdf_us: Vec<(f64, f64)>,
+}
+
+/// One mode's results.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModeReport {
+    /// `real_rate`, or `flat_out_{speed}x` for a flat-out step.
+    pub mode: String,
+    /// Pacing speed of the simulated sensors (1: real rate).
+    pub speed: f64,
+    /// Frames the radar reader sent.
+    pub frames_requested: u64,
+    /// Events this consumer received.
+    pub events_received: u64,
+    /// Frames that never became an event here.
+    pub frames_lost: u64,
+    /// Of those, events this consumer missed itself.
+    pub events_lost_by_consumer: u64,
+    /// Reader sequence number of the first lost frame.
+    pub first_lost_frame: Option<u64>,
+    /// Frames per second over the run.
+    pub frame_rate_hz: f64,
+    /// Frames per second before the first lost frame (the sustained rate).
+    pub rate_before_first_loss_hz: f64,
+    /// The deadline monitor's misses, by kind.
+    pub deadline_misses: MissCounts,
+    /// Per stage and end to end.
+    pub latency: BTreeMap<&'static str, LatencyStatsUs>,
+    /// Transport + publish + delivery of each frame: what the pipeline's
+    /// IPC adds around its computation (the cube hop, the event hop).
+    pub ipc_latency: LatencyStatsUs,
+    #[serde(skip)]
+    curves: Vec<Curve>,
+}
+
+impl ModeReport {
+    /// The report of one pipeline run in mode `mode`.
+    pub fn new(mode: &str, speed: f64, measured: &PipelineMeasurement) -> Self {
+        let latency = QUANTITIES
+            .iter()
+            .zip(&measured.latency)
+            .map(|((name, _, _), histogram)| (*name, histogram.stats()))
+            .collect();
+        let curves = vec![
+            Curve {
+                label: format!("{mode}: end to end"),
+                cdf_us: measured.latency[END_TO_END_INDEX].cdf_us(CDF_POINTS),
+            },
+            Curve {
+                label: format!("{mode}: cube hop (transport)"),
+                cdf_us: measured.latency[1].cdf_us(CDF_POINTS),
+            },
+            Curve {
+                label: format!("{mode}: event hop (delivery)"),
+                cdf_us: measured.latency[4].cdf_us(CDF_POINTS),
+            },
+        ];
+        Self {
+            mode: mode.to_owned(),
+            speed,
+            frames_requested: measured.frames_requested,
+            events_received: measured.events_received,
+            frames_lost: measured.frames_lost(),
+            events_lost_by_consumer: measured.events_lost_by_consumer,
+            first_lost_frame: measured.first_lost_frame,
+            frame_rate_hz: measured.frame_rate_hz(),
+            rate_before_first_loss_hz: measured.rate_before_first_loss_hz(),
+            deadline_misses: measured.misses,
+            latency,
+            ipc_latency: measured.ipc_latency.stats(),
+            curves,
+        }
+    }
+
+    /// The distributions to plot: end to end and the two hops.
+    pub fn curves(&self) -> &[Curve] {
+        &self.curves
+    }
+}
+
+/// One reference stream's results.
+#[derive(Debug, Clone, Serialize)]
+pub struct HopReport {
+    /// Bytes per frame.
+    pub frame_bytes: usize,
+    /// Publisher stamp → receive.
+    pub latency: LatencyStatsUs,
+    /// Frames that never arrived.
+    pub frames_lost: u64,
+    #[serde(skip)]
+    curve: Curve,
+}
+
+impl HopReport {
+    fn new(label: &str, frame_bytes: usize, measured: &HopMeasurement) -> Self {
+        Self {
+            frame_bytes,
+            latency: measured.latency.stats(),
+            frames_lost: measured.frames_lost,
+            curve: Curve {
+                label: label.into(),
+                cdf_us: measured.latency.cdf_us(CDF_POINTS),
+            },
+        }
+    }
+
+    /// The distribution to plot.
+    pub fn curve(&self) -> &Curve {
+        &self.curve
+    }
+}
+
+/// The reference hops: iceoryx2 alone and a Unix socket, both payloads.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferenceReport {
+    /// Frames per stream.
+    pub frames: u64,
+    /// Interval between frames, µs.
+    pub interval_us: f64,
+    /// iceoryx2, a radar cube frame.
+    pub iceoryx2_cube: HopReport,
+    /// Unix socket, the same bytes as the cube frame.
+    pub unix_socket_cube: HopReport,
+    /// iceoryx2, a stair event.
+    pub iceoryx2_event: HopReport,
+    /// Unix socket, the stair event's bytes.
+    pub unix_socket_event: HopReport,
+}
+
+impl ReferenceReport {
+    /// Collects the four streams (`cube_bytes`: the cube frame's used bytes).
+    pub fn new(
+        schedule: HopSchedule,
+        iceoryx2_cube: HopMeasurement,
+        unix_socket_cube: HopMeasurement,
+        iceoryx2_event: HopMeasurement,
+        unix_socket_event: HopMeasurement,
+        cube_bytes: usize,
+    ) -> Self {
+        let event_bytes = size_of::<dimrad_ipc::events::StairEvent>();
+        Self {
+            frames: schedule.frames,
+            interval_us: schedule.interval.as_secs_f64() * 1e6,
+            iceoryx2_cube: HopReport::new("iceoryx2 cube hop", cube_bytes, &iceoryx2_cube),
+            unix_socket_cube: HopReport::new("Unix socket cube hop", cube_bytes, &unix_socket_cube),
+            iceoryx2_event: HopReport::new("iceoryx2 event hop", event_bytes, &iceoryx2_event),
+            unix_socket_event: HopReport::new(
+                "Unix socket event hop",
+                event_bytes,
+                &unix_socket_event,
+            ),
+        }
+    }
+
+    /// The four streams with their table names.
+    pub fn streams(&self) -> [(&'static str, &HopReport); 4] {
+        [
+            ("iceoryx2 cube", &self.iceoryx2_cube),
+            ("unix socket cube", &self.unix_socket_cube),
+            ("iceoryx2 event", &self.iceoryx2_event),
+            ("unix socket event", &self.unix_socket_event),
+        ]
+    }
+}
+
+/// Ratios of two latencies at p50 and p99.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Ratio {
+    /// At the median.
+    pub p50: f64,
+    /// At the 99th percentile.
+    pub p99: f64,
+}
+
+impl Ratio {
+    fn of(numerator: &LatencyStatsUs, denominator: &LatencyStatsUs) -> Self {
+        let ratio = |a: f64, b: f64| if b > 0.0 { a / b } else { f64::NAN };
+        Self {
+            p50: ratio(numerator.p50_us, denominator.p50_us),
+            p99: ratio(numerator.p99_us, denominator.p99_us),
+        }
+    }
+}
+
+/// A target of issue 8 and whether this run met it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Target {
+    /// What is required.
+    pub target: String,
+    /// What was measured.
+    pub measured: String,
+    /// Whether it holds (None: reported only, no limit).
+    pub met: Option<bool>,
+}
+
+/// Everything the bench measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    /// Logical CPUs of this machine.
+    pub cpus: usize,
+    /// Radar frames per mode.
+    pub frames: u64,
+    /// Whether every core was loaded.
+    pub stress: bool,
+    /// The worker's wait strategy (None: its configured default).
+    pub wait_strategy: Option<&'static str>,
+    /// The simulated radar's frame period, ms.
+    pub frame_period_ms: f64,
+    /// The pipeline runs.
+    pub modes: Vec<ModeReport>,
+    /// The reference hops.
+    pub reference: ReferenceReport,
+    /// Unix socket over iceoryx2, cube frame.
+    pub unix_socket_over_iceoryx2_cube: Ratio,
+    /// Unix socket over iceoryx2, stair event.
+    pub unix_socket_over_iceoryx2_event: Ratio,
+    /// Per mode: the pipeline's IPC part over the sum of the raw iceoryx2
+    /// hops it uses (cube + event).
+    pub pipeline_ipc_over_raw_hops: BTreeMap<String, Ratio>,
+    /// Issue 8's targets.
+    pub targets: Vec<Target>,
+}
+
+fn sum(a: &LatencyStatsUs, b: &LatencyStatsUs) -> LatencyStatsUs {
+    LatencyStatsUs {
+        count: a.count.min(b.count),
+        p50_us: a.p50_us + b.p50_us,
+        p99_us: a.p99_us + b.p99_us,
+        p999_us: a.p999_us + b.p999_us,
+        max_us: a.max_us + b.max_us,
+    }
+}
+
+impl BenchReport {
+    /// Assembles the report and checks the targets.
+    pub fn new(
+        args: &LatencyArgs,
+        frame_period: Duration,
+        modes: Vec<ModeReport>,
+        reference: ReferenceReport,
+    ) -> Self {
+        let raw_hops = sum(
+            &reference.iceoryx2_cube.latency,
+            &reference.iceoryx2_event.latency,
+        );
+        let pipeline_ipc_over_raw_hops = modes
+            .iter()
+            .map(|mode| (mode.mode.clone(), Ratio::of(&mode.ipc_latency, &raw_hops)))
+            .collect();
+        let targets = targets(&modes, &raw_hops, args.stress);
+        Self {
+            cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            frames: args.frames,
+            stress: args.stress,
+            wait_strategy: args.wait_strategy.map(|strategy| strategy.name()),
+            frame_period_ms: frame_period.as_secs_f64() * 1e3,
+            unix_socket_over_iceoryx2_cube: Ratio::of(
+                &reference.unix_socket_cube.latency,
+                &reference.iceoryx2_cube.latency,
+            ),
+            unix_socket_over_iceoryx2_event: Ratio::of(
+                &reference.unix_socket_event.latency,
+                &reference.iceoryx2_event.latency,
+            ),
+            pipeline_ipc_over_raw_hops,
+            modes,
+            reference,
+            targets,
+        }
+    }
+
+    /// The human-readable table.
+    pub fn write_table(&self, out: &mut dyn Write) -> std::io::Result<()> {
+        let row = |out: &mut dyn Write, name: &str, stats: &LatencyStatsUs| {
+            writeln!(
+                out,
+                "  {name:<22} {:>8} {:>10.1} {:>10.1} {:>10.1} {:>10.1}",
+                stats.count, stats.p50_us, stats.p99_us, stats.p999_us, stats.max_us
+            )
+        };
+        let heading = |out: &mut dyn Write, title: &str| {
+            writeln!(out, "{title}")?;
+            writeln!(
+                out,
+                "  {:<22} {:>8} {:>10} {:>10} {:>10} {:>10}",
+                "µs", "count", "p50", "p99", "p99.9", "max"
+            )
+        };
+        writeln!(
+            out,
+            "dimrad bench latency: {} frames, {} CPUs, stress {}, wait strategy {}",
+            self.frames,
+            self.cpus,
+            if self.stress { "on" } else { "off" },
+            self.wait_strategy.unwrap_or("(configured)")
+        )?;
+        for mode in &self.modes {
+            heading(
+                out,
+                &format!(
+                    "\n{}: {} events of {} frames, {} lost ({} by this consumer), {:.1} frames/s \
+                     ({:.1} before the first loss); deadline misses: {} over budget, {} gaps, {} \
+                     silences",
+                    mode.mode,
+                    mode.events_received,
+                    mode.frames_requested,
+                    mode.frames_lost,
+                    mode.events_lost_by_consumer,
+                    mode.frame_rate_hz,
+                    mode.rate_before_first_loss_hz,
+                    mode.deadline_misses.over_budget,
+                    mode.deadline_misses.sequence_gap,
+                    mode.deadline_misses.silent_producer
+                ),
+            )?;
+            for (name, _, _) in QUANTITIES {
+                row(out, name, &mode.latency[name])?;
+            }
+            row(out, "ipc (transp+pub+deliv)", &mode.ipc_latency)?;
+        }
+        heading(
+            out,
+            &format!(
+                "\nreference hops: {} frames each, one every {:.0} µs",
+                self.reference.frames, self.reference.interval_us
+            ),
+        )?;
+        for (name, hop) in self.reference.streams() {
+            row(out, &format!("{name} {} B", hop.frame_bytes), &hop.latency)?;
+        }
+        writeln!(
+            out,
+            "\nunix socket / iceoryx2: cube p50 {:.2}×, p99 {:.2}×; event p50 {:.2}×, p99 {:.2}×",
+            self.unix_socket_over_iceoryx2_cube.p50,
+            self.unix_socket_over_iceoryx2_cube.p99,
+            self.unix_socket_over_iceoryx2_event.p50,
+            self.unix_socket_over_iceoryx2_event.p99
+        )?;
+        for (mode, ratio) in &self.pipeline_ipc_over_raw_hops {
+            writeln!(
+                out,
+                "{mode}: pipeline ipc / raw iceoryx2 hops: p50 {:.2}×, p99 {:.2}×",
+                ratio.p50, ratio.p99
+            )?;
+        }
+        writeln!(out, "\ntargets:")?;
+        for target in &self.targets {
+            let verdict = match target.met {
+                Some(true) => "met",
+                Some(false) => "NOT met",
+                None => "reported",
+            };
+            writeln!(out, "  [{verdict}] {}: {}", target.target, target.measured)?;
+        }
+        Ok(())
+    }
+}
+
+fn targets(modes: &[ModeReport], raw_hops: &LatencyStatsUs, stress: bool) -> Vec<Target> {
+    let mut targets = Vec::new();
+    for mode in modes {
+        let ipc = &mode.ipc_latency;
+        let e2e = &mode.latency["end_to_end"];
+        targets.push(Target {
+            target: format!(
+                "(a) {}: pipeline IPC p50, p99 ≤ {PIPELINE_OVER_RAW_LIMIT} × raw hops",
+                mode.mode
+            ),
+            measured: format!(
+                "ipc {:.1} / {:.1} µs against {:.1} / {:.1} µs (end to end, with the DSP: {:.1} / \
+                 {:.1} µs)",
+                ipc.p50_us,
+                ipc.p99_us,
+                PIPELINE_OVER_RAW_LIMIT * raw_hops.p50_us,
+                PIPELINE_OVER_RAW_LIMIT * raw_hops.p99_us,
+                e2e.p50_us,
+                e2e.p99_us
+            ),
+            met: Some(
+                ipc.p50_us <= PIPELINE_OVER_RAW_LIMIT * raw_hops.p50_us
+                    && ipc.p99_us <= PIPELINE_OVER_RAW_LIMIT * raw_hops.p99_us,
+            ),
+        });
+        if mode.mode == "real_rate" {
+            targets.push(Target {
+                target: format!(
+                    "(b) real rate{}: no frame lost",
+                    if stress { ", stress" } else { "" }
+                ),
+                measured: format!("{} lost", mode.frames_lost),
+                met: Some(mode.frames_lost == 0),
+            });
+            let misses = mode.deadline_misses;
+            targets.push(Target {
+                target: format!(
+                    "(b) real rate{}: no deadline miss",
+                    if stress {
+                        ", stress (counted only)"
+                    } else {
+                        ""
+                    }
+                ),
+                measured: format!(
+                    "{} over budget, {} gaps, {} silences",
+                    misses.over_budget, misses.sequence_gap, misses.silent_producer
+                ),
+                met: (!stress).then_some(misses == MissCounts::default()),
+            });
+        }
+    }
+    let flat_out: Vec<&ModeReport> = modes.iter().filter(|mode| mode.speed > 1.0).collect();
+    if !flat_out.is_empty() {
+        let sustained = flat_out.iter().rev().find(|mode| mode.frames_lost == 0);
+        let first_lossy = flat_out.iter().find(|mode| mode.frames_lost > 0);
+        targets.push(Target {
+            target: "(c) flat out: sustained frame rate before the first loss".into(),
+            measured: format!(
+                "{}; {}",
+                sustained.map_or("lost frames at every speed".to_string(), |mode| format!(
+                    "{:.1} frames/s without loss at {}x",
+                    mode.frame_rate_hz, mode.speed
+                )),
+                first_lossy.map_or("no loss at any speed tried".to_string(), |mode| format!(
+                    "first loss at {}x ({:.1} frames/s offered, frame {})",
+                    mode.speed,
+                    mode.frame_rate_hz,
+                    mode.first_lost_frame.unwrap_or_default()
+                ))
+            ),
+            met: None,
+        });
+    }
+    targets
+}
