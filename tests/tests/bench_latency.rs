@@ -24,7 +24,10 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     let table = String::from_utf8_lossy(&output.stdout);
-    assert!(table.contains("end_to_end") && table.contains("targets:"), "{table}");
+    assert!(
+        table.contains("end_to_end") && table.contains("targets:"),
+        "{table}"
+    );
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let mode = &report["modes"][0];
@@ -34,7 +37,10 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     let end_to_end = &mode["latency"]["end_to_end"];
     assert!(end_to_end["p50_us"].as_f64().unwrap() > 0.0, "{end_to_end}");
     for stream in ["iceoryx2_cube", "unix_socket_cube", "iceoryx2_event"] {
-        assert_eq!(report["reference"][stream]["latency"]["count"], 50, "{stream}");
+        assert_eq!(
+            report["reference"][stream]["latency"]["count"], 50,
+            "{stream}"
+        );
     }
     let png = std::fs::read(&png).unwrap();
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);

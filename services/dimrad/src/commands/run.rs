@@ -67,11 +67,12 @@ pub struct RunArgs {
 
 /// Every section of the settings file, parsed and range-checked before
 /// anything starts, so that a bad key stops `dimrad run` with its name.
-struct CheckedSettings {
+pub(super) struct CheckedSettings {
     worker: dsp_worker::DspWorkerSettings,
 }
 
-fn check_settings(args: &RunArgs) -> anyhow::Result<CheckedSettings> {
+/// Parses and range-checks every section a process of the run reads.
+pub(super) fn check_settings(args: &RunArgs) -> anyhow::Result<CheckedSettings> {
     let mut worker = dsp_worker::DspWorkerSettings::default();
     if let Some(path) = args.ipc.config_file() {
         load_section::<radar_reader::RadarReaderSettings>(path, "radar_reader")?;
@@ -260,15 +261,16 @@ pub(super) struct StartedSystem {
     pub readers_finish: bool,
 }
 
-/// Checks the settings and starts the four processes in order (monitor,
-/// worker, then the readers once the worker listens). Subscribe to the
-/// outputs through `ipc` before calling it, so that no event is missed.
+/// Starts the four processes in order (monitor, worker, then the readers
+/// once the worker listens) with the settings `checked` from `args`.
+/// Subscribe to the outputs through `ipc` before calling it, so that no
+/// event is missed.
 pub(super) fn start_system(
     args: &RunArgs,
+    checked: &CheckedSettings,
     ipc: &Ipc,
     tuning: &RunTuning,
 ) -> anyhow::Result<StartedSystem> {
-    let checked = check_settings(args)?;
     let ipc_settings = args.ipc.settings()?;
     let dir = own_dir()?;
     ensure_binaries(&dir)?;
@@ -376,6 +378,7 @@ pub(super) fn start_system(
 
 /// Runs `dimrad run`.
 pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    let checked = check_settings(args)?;
     let ipc_settings = args.ipc.settings()?;
     let shutdown = Shutdown::install()?;
     let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
@@ -383,7 +386,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     let StartedSystem {
         mut supervisor,
         readers_finish,
-    } = start_system(args, &ipc, &RunTuning::default())?;
+    } = start_system(args, &checked, &ipc, &RunTuning::default())?;
     let format = if args.json {
         EventFormat::Json
     } else {

@@ -13,7 +13,7 @@ use dimrad_ipc::Ipc;
 use serde::Serialize;
 
 use super::stats::LatencyHistogram;
-use crate::commands::run::{start_system, RunArgs, RunTuning, StartedSystem};
+use crate::commands::run::{check_settings, start_system, RunArgs, RunTuning, StartedSystem};
 
 /// The measured quantities of the trace, with their table and JSON names:
 /// the five hops and end to end (frame complete → event at this consumer).
@@ -178,11 +178,12 @@ pub fn measure_pipeline(
     shutdown: &Shutdown,
 ) -> anyhow::Result<PipelineMeasurement> {
     let frames = tuning.radar_frames;
+    let checked = check_settings(run_args)?;
     let settings = run_args.ipc.settings()?;
     let ipc = Ipc::open(&settings, &format!("dimrad-bench-{}", std::process::id()))?;
     let events = StairEvents::with_node(&ipc)?;
     let misses = ipc.subscriber::<DeadlineMiss>()?;
-    let StartedSystem { mut supervisor, .. } = start_system(run_args, &ipc, tuning)?;
+    let StartedSystem { mut supervisor, .. } = start_system(run_args, &checked, &ipc, tuning)?;
     let mut measured = PipelineMeasurement::new(frames);
     let mut last_event_at = Instant::now();
     // The first frame comes after the start-up margin of the clock origin.
