@@ -29,7 +29,7 @@ pub enum WaitStrategy {
     /// `spin_us`, then block as `event`.
     SpinThenBlock,
     /// Block until `wake_before_us` before the next expected frame (the
-    /// last frame's acquisition plus the frame period; an earlier frame
+    /// last frame's publication by its reader plus the frame period; an earlier frame
     /// still wakes the worker), then poll until it has arrived, at most
     /// `wake_before_us + spin_us`, then block as `event`.
     TimeTriggered,

@@ -45,8 +45,9 @@ struct FramePath<R: RadarFrame> {
     imu_timeout: Duration,
     max_hold: Duration,
     summary: WorkerSummary,
-    /// Acquisition stamp (CLOCK_MONOTONIC) of the last frame processed.
-    last_acquisition_ns: Option<u64>,
+    /// When the last frame processed was published by its reader
+    /// (CLOCK_MONOTONIC ns): the next is expected one period later.
+    last_published_ns: Option<u64>,
 }
 
 impl<R: RadarFrame> FramePath<R> {
@@ -56,8 +57,8 @@ impl<R: RadarFrame> FramePath<R> {
         if self.pending.is_some() {
             return None;
         }
-        self.last_acquisition_ns
-            .map(|acquired_ns| acquired_ns + self.frame_period_ns)
+        self.last_published_ns
+            .map(|published_ns| published_ns + self.frame_period_ns)
     }
 
     fn t_s(&self, t_ns: u64) -> f64 {
@@ -145,8 +146,8 @@ impl<R: RadarFrame> FramePath<R> {
         let result =
             (missing_bytes == 0).then(|| frame.process(&mut self.scratch, &mut self.pipeline, t_s));
         header.trace.stamp_now(Stage::DspDone);
-        if let Some(acquired_ns) = header.trace.get_ns(Stage::AcquisitionComplete) {
-            self.last_acquisition_ns = Some(acquired_ns);
+        if let Some(published_ns) = header.trace.get_ns(Stage::ReaderPublish) {
+            self.last_published_ns = Some(published_ns);
         }
         let facts = FrameFacts {
             header,
@@ -256,7 +257,7 @@ pub(crate) fn run<R: RadarFrame>(
         imu_timeout: Duration::from_millis(settings.imu_timeout_ms),
         max_hold: Duration::from_millis(settings.max_frame_hold_ms),
         summary: WorkerSummary::default(),
-        last_acquisition_ns: None,
+        last_published_ns: None,
     };
     let spin_ns = settings.spin_us * 1_000;
     let wake_before_ns = settings.wake_before_us * 1_000;

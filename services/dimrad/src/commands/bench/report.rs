@@ -435,7 +435,12 @@ fn targets(modes: &[ModeReport], raw_hops: &LatencyStatsUs, stress: bool) -> Vec
     }
     let flat_out: Vec<&ModeReport> = modes.iter().filter(|mode| mode.speed > 1.0).collect();
     if !flat_out.is_empty() {
-        let sustained = flat_out.iter().rev().find(|mode| mode.frames_lost == 0);
+        // The simulator saturates before the pipeline: the fastest pace
+        // is not always the highest achieved rate.
+        let sustained = flat_out
+            .iter()
+            .filter(|mode| mode.frames_lost == 0)
+            .max_by(|a, b| a.frame_rate_hz.total_cmp(&b.frame_rate_hz));
         let first_lossy = flat_out.iter().find(|mode| mode.frames_lost > 0);
         targets.push(Target {
             target: "(c) flat out: sustained frame rate before the first loss".into(),
