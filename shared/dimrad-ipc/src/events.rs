@@ -17,6 +17,7 @@
 //! assert_eq!(core::mem::size_of::<StairEvent>(), 224);
 //! ```
 
+use crate::payload::unsafe_impl_payload;
 use iceoryx2::prelude::*;
 
 use crate::payload::{FrameHeader, Payload};
@@ -249,20 +250,8 @@ impl StairEvent {
 }
 
 // SAFETY: repr(C), integers, floats and arrays of them only.
-unsafe impl Payload for StairEvent {
-    const LAYOUT_VERSION: u32 = 1;
-    const TOPIC: &'static str = "stairs/events";
-    // 1.6 s at 10 Hz: a consumer that stalls that long loses the oldest.
-    const SUBSCRIBER_BUFFER: usize = 16;
-
-    fn header(&self) -> &FrameHeader {
-        &self.header
-    }
-
-    fn header_mut(&mut self) -> &mut FrameHeader {
-        &mut self.header
-    }
-}
+// Subscriber buffer: 1.6 s at 10 Hz: a consumer that stalls that long loses the oldest.
+unsafe_impl_payload!(StairEvent, version 1, topic "stairs/events", buffer 16);
 
 /// One target of [`StairTargets`], in the chip frame (θ before the IMU
 /// correction).
@@ -303,19 +292,7 @@ impl StairTargets {
 }
 
 // SAFETY: repr(C), integers, floats and arrays of them only.
-unsafe impl Payload for StairTargets {
-    const LAYOUT_VERSION: u32 = 1;
-    const TOPIC: &'static str = "stairs/targets";
-    const SUBSCRIBER_BUFFER: usize = 4;
-
-    fn header(&self) -> &FrameHeader {
-        &self.header
-    }
-
-    fn header_mut(&mut self) -> &mut FrameHeader {
-        &mut self.header
-    }
-}
+unsafe_impl_payload!(StairTargets, version 1, topic "stairs/targets", buffer 4);
 
 /// What kind of deadline miss a [`DeadlineMiss`] reports.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -372,19 +349,7 @@ pub struct DeadlineMiss {
 }
 
 // SAFETY: repr(C), integers and arrays of them only.
-unsafe impl Payload for DeadlineMiss {
-    const LAYOUT_VERSION: u32 = 1;
-    const TOPIC: &'static str = "deadline/misses";
-    const SUBSCRIBER_BUFFER: usize = 16;
-
-    fn header(&self) -> &FrameHeader {
-        &self.header
-    }
-
-    fn header_mut(&mut self) -> &mut FrameHeader {
-        &mut self.header
-    }
-}
+unsafe_impl_payload!(DeadlineMiss, version 1, topic "deadline/misses", buffer 16);
 
 /// Latency percentiles of one hop over one report window, ns.
 #[repr(C)]
@@ -429,19 +394,7 @@ pub struct DeadlineReport {
 }
 
 // SAFETY: repr(C), integers and arrays of them only.
-unsafe impl Payload for DeadlineReport {
-    const LAYOUT_VERSION: u32 = 1;
-    const TOPIC: &'static str = "deadline/report";
-    const SUBSCRIBER_BUFFER: usize = 4;
-
-    fn header(&self) -> &FrameHeader {
-        &self.header
-    }
-
-    fn header_mut(&mut self) -> &mut FrameHeader {
-        &mut self.header
-    }
-}
+unsafe_impl_payload!(DeadlineReport, version 1, topic "deadline/report", buffer 4);
 
 #[cfg(test)]
 mod tests {

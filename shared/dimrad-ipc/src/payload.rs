@@ -53,6 +53,29 @@ pub unsafe trait Payload: ZeroCopySend + core::fmt::Debug + Copy + 'static {
     fn header_mut(&mut self) -> &mut FrameHeader;
 }
 
+/// Implements [`Payload`] for a type whose common header is its `header`
+/// field. The caller states the safety argument in a `// SAFETY:` comment
+/// above the invocation (the type must meet the trait's contract).
+macro_rules! unsafe_impl_payload {
+    ($type:ty, version $version:expr, topic $topic:expr, buffer $buffer:expr) => {
+        // SAFETY: stated at the invocation.
+        unsafe impl $crate::payload::Payload for $type {
+            const LAYOUT_VERSION: u32 = $version;
+            const TOPIC: &'static str = $topic;
+            const SUBSCRIBER_BUFFER: usize = $buffer;
+
+            fn header(&self) -> &$crate::payload::FrameHeader {
+                &self.header
+            }
+
+            fn header_mut(&mut self) -> &mut $crate::payload::FrameHeader {
+                &mut self.header
+            }
+        }
+    };
+}
+pub(crate) use unsafe_impl_payload;
+
 /// Which kind of source produced a frame ([`FrameHeader::source`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u32)]
@@ -215,19 +238,7 @@ impl RadarCubeFrame {
 }
 
 // SAFETY: repr(C), integers and arrays of them only.
-unsafe impl Payload for RadarCubeFrame {
-    const LAYOUT_VERSION: u32 = 1;
-    const TOPIC: &'static str = "radar/cube";
-    const SUBSCRIBER_BUFFER: usize = 4;
-
-    fn header(&self) -> &FrameHeader {
-        &self.header
-    }
-
-    fn header_mut(&mut self) -> &mut FrameHeader {
-        &mut self.header
-    }
-}
+unsafe_impl_payload!(RadarCubeFrame, version 1, topic "radar/cube", buffer 4);
 
 /// One point of the chip's own point cloud (TLV type 1), in the chip frame
 /// (x along the antenna array, y along the boresight; conventions §1).
@@ -294,19 +305,7 @@ impl PointCloudFrame {
 }
 
 // SAFETY: repr(C), integers, floats and arrays of them only.
-unsafe impl Payload for PointCloudFrame {
-    const LAYOUT_VERSION: u32 = 1;
-    const TOPIC: &'static str = "radar/points";
-    const SUBSCRIBER_BUFFER: usize = 4;
-
-    fn header(&self) -> &FrameHeader {
-        &self.header
-    }
-
-    fn header_mut(&mut self) -> &mut FrameHeader {
-        &mut self.header
-    }
-}
+unsafe_impl_payload!(PointCloudFrame, version 1, topic "radar/points", buffer 4);
 
 /// Counters of an IMU stream up to and including this sample.
 #[repr(C)]
@@ -354,20 +353,8 @@ pub struct ImuSample {
 }
 
 // SAFETY: repr(C), integers, floats and arrays of them only.
-unsafe impl Payload for ImuSample {
-    const LAYOUT_VERSION: u32 = 1;
-    const TOPIC: &'static str = "imu/samples";
-    // 200 Hz against a 10 Hz consumer, plus stalls of tens of milliseconds.
-    const SUBSCRIBER_BUFFER: usize = 64;
-
-    fn header(&self) -> &FrameHeader {
-        &self.header
-    }
-
-    fn header_mut(&mut self) -> &mut FrameHeader {
-        &mut self.header
-    }
-}
+// Subscriber buffer: 200 Hz against a 10 Hz consumer, plus stalls of tens of milliseconds.
+unsafe_impl_payload!(ImuSample, version 1, topic "imu/samples", buffer 64);
 
 /// A raw frame layout checked against [`MAX_CUBE_SAMPLES`] at start-up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
