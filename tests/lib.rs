@@ -74,13 +74,7 @@ pub fn workspace_binary(name: &str) -> PathBuf {
 
 /// A service prefix no other test or run uses.
 pub fn unique_prefix(test: &str) -> String {
-    use std::sync::atomic::{AtomicU32, Ordering};
-    static NEXT: AtomicU32 = AtomicU32::new(0);
-    format!(
-        "t-{test}-{}-{}",
-        std::process::id(),
-        NEXT.fetch_add(1, Ordering::Relaxed)
-    )
+    dimrad_ipc::unique_service_prefix(&format!("t-{test}"))
 }
 
 /// The IPC settings of a test run with `prefix` (the shipped iceoryx2

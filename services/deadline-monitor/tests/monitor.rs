@@ -2,7 +2,6 @@
 //! budget of the frame's gait phase, gaps, silence and the report.
 
 use core::time::Duration;
-use std::path::PathBuf;
 use std::time::Instant;
 
 use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions, PhaseBudget};
@@ -13,11 +12,7 @@ use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::{Ipc, IpcSettings};
 
 fn settings() -> IpcSettings {
-    IpcSettings {
-        iceoryx2_config: PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../../config/iceoryx2.toml"),
-        service_prefix: format!("monitor-test-{}", std::process::id()),
-    }
+    IpcSettings::isolated("monitor-test")
 }
 
 #[test]

@@ -3,8 +3,6 @@
 //! clearly.
 
 use core::time::Duration;
-use std::path::PathBuf;
-use std::sync::atomic::{AtomicU32, Ordering};
 
 use dimrad_client::{ConnectError, Payload, Stage, StairEvent, StairEvents, StairStatus};
 use dimrad_ipc::events::StairDimensionsMsg;
@@ -14,16 +12,7 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeKey, AttributeSpecifier, AttributeValue};
 
 fn settings() -> IpcSettings {
-    static NEXT: AtomicU32 = AtomicU32::new(0);
-    IpcSettings {
-        iceoryx2_config: PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../../config/iceoryx2.toml"),
-        service_prefix: format!(
-            "client-test-{}-{}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        ),
-    }
+    IpcSettings::isolated("client-test")
 }
 
 #[test]

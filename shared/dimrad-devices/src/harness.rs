@@ -4,7 +4,6 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
 
 use dimrad_ipc::payload::Payload;
@@ -20,15 +19,7 @@ pub fn repo_path(relative: &str) -> PathBuf {
 
 /// IPC settings with a prefix no other test or run uses.
 pub fn unique_ipc(test: &str) -> IpcSettings {
-    static NEXT: AtomicU32 = AtomicU32::new(0);
-    IpcSettings {
-        iceoryx2_config: repo_path("config/iceoryx2.toml"),
-        service_prefix: format!(
-            "t-{test}-{}-{}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        ),
-    }
+    IpcSettings::isolated(&format!("t-{test}"))
 }
 
 /// A service process; killed on drop if the test did not stop it.

@@ -151,12 +151,11 @@ mod tests {
     use crate::IpcSettings;
 
     fn ipc(test: &str) -> Ipc {
-        let settings = IpcSettings {
-            iceoryx2_config: concat!(env!("CARGO_MANIFEST_DIR"), "/../../config/iceoryx2.toml")
-                .into(),
-            service_prefix: format!("t-flow-{test}-{}", std::process::id()),
-        };
-        Ipc::open(&settings, "flow-test").unwrap()
+        Ipc::open(
+            &IpcSettings::isolated(&format!("t-flow-{test}")),
+            "flow-test",
+        )
+        .unwrap()
     }
 
     #[test]

@@ -43,4 +43,7 @@ pub mod runtime;
 pub mod settings;
 pub mod trace;
 
-pub use node::{Ipc, IpcOpenError, IpcSettings, DEFAULT_ICEORYX2_CONFIG, DEFAULT_SERVICE_PREFIX};
+pub use node::{
+    unique_service_prefix, Ipc, IpcOpenError, IpcSettings, DEFAULT_ICEORYX2_CONFIG,
+    DEFAULT_SERVICE_PREFIX,
+};

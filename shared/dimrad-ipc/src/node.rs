@@ -39,6 +39,33 @@ impl Default for IpcSettings {
     }
 }
 
+impl IpcSettings {
+    /// Settings for a test or benchmark of this repository: its
+    /// `config/iceoryx2.toml` by absolute path (any working directory works)
+    /// and a [`unique_service_prefix`], so that runs never meet.
+    pub fn isolated(label: &str) -> Self {
+        Self {
+            iceoryx2_config: PathBuf::from(concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../config/iceoryx2.toml"
+            )),
+            service_prefix: unique_service_prefix(label),
+        }
+    }
+}
+
+/// A service prefix no other test, benchmark or run on this machine uses:
+/// `{label}-{process id}-{call number}`.
+pub fn unique_service_prefix(label: &str) -> String {
+    use std::sync::atomic::{AtomicU32, Ordering};
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    format!(
+        "{label}-{}-{}",
+        std::process::id(),
+        NEXT.fetch_add(1, Ordering::Relaxed)
+    )
+}
+
 /// Why [`Ipc::open`] failed.
 #[derive(Debug, Clone, Error)]
 pub enum IpcOpenError {

@@ -3,7 +3,6 @@
 
 use core::time::Duration;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicU32, Ordering};
 
 use alloc_counter::{allocations_during, CountingAllocator};
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame, SourceKind};
@@ -19,16 +18,7 @@ use iceoryx2::service::attribute::{AttributeKey, AttributeSpecifier, AttributeVa
 static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 fn settings() -> IpcSettings {
-    static NEXT: AtomicU32 = AtomicU32::new(0);
-    IpcSettings {
-        iceoryx2_config: PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-            .join("../../config/iceoryx2.toml"),
-        service_prefix: format!(
-            "ipc-test-{}-{}",
-            std::process::id(),
-            NEXT.fetch_add(1, Ordering::Relaxed)
-        ),
-    }
+    IpcSettings::isolated("ipc-test")
 }
 
 #[test]
