@@ -189,8 +189,8 @@ pub struct TrainingMetadata {
     /// Validation samples.
     pub validation_samples: u64,
     /// Whether each output (depth, height) corrects the initial estimate:
-    /// an output that did not beat no correction on the validation
-    /// staircases is fixed at a correction of 0 cm.
+    /// an output whose gain on the validation staircases was within chance
+    /// is fixed at a correction of 0 cm.
     pub corrected_outputs: [bool; OUTPUTS],
     /// Mean squared error on normalised outputs after the kept epoch.
     pub final_train_loss: f32,

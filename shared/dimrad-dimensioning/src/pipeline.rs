@@ -26,7 +26,7 @@ use dimrad_core::geometry::RadarTarget;
 use serde::{Deserialize, Serialize};
 
 use crate::corners::{correct, find_corner_pair, Corner, CornerPair, StairStandards};
-use crate::fusion::{FusionConfig, WeightedMedianFusion};
+use crate::fusion::{FusionConfig, FusionSource, WeightedMedianFusion};
 use crate::network::{features, EnhancementNetwork, Features};
 use crate::StairDimensions;
 
@@ -85,8 +85,8 @@ pub struct FrameEstimate {
     pub initial: Option<StairDimensions>,
     /// The network-corrected estimate (`None` without a network).
     pub enhanced: Option<StairDimensions>,
-    /// The fusion of this approach's estimates so far (of the enhanced ones
-    /// with a network, else of the initial ones).
+    /// The fusion of this approach's estimates so far (of the initial or the
+    /// enhanced ones: [`FusionConfig::source`]).
     pub fused: Option<StairDimensions>,
 }
 
@@ -152,7 +152,11 @@ impl Dimensioner {
             }
             _ => None,
         };
-        if let (Some(pair), Some(estimate)) = (pair, enhanced.or(initial)) {
+        let fused_input = match self.config.fusion.source {
+            FusionSource::Initial => initial,
+            FusionSource::Enhanced => enhanced.or(initial),
+        };
+        if let (Some(pair), Some(estimate)) = (pair, fused_input) {
             self.fusion.add(estimate, pair.lower.range_m);
         }
         FrameEstimate {

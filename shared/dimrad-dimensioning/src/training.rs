@@ -169,11 +169,21 @@ pub fn train(
     })
 }
 
+/// How many standard errors the validation improvement of an output must
+/// reach for its correction to be kept (one-sided, ≈ 2 % chance that an
+/// output with no real benefit passes).
+pub const GATE_STANDARD_ERRORS: f64 = 2.0;
+
 /// Keeps each output's correction only where it beats no correction on the
-/// validation samples (whole staircases the network has not seen, as
-/// `dimrad train` splits them); an output that does not is set to a
-/// correction of exactly 0 cm (its last-layer row zeroed and its bias set to
-/// −mean/std). Without validation samples every output is kept.
+/// validation samples (staircases the network has not seen) by more than
+/// chance: the mean over samples of (squared error without − with the
+/// correction) must exceed [`GATE_STANDARD_ERRORS`] standard errors of that
+/// mean. An output that does not is set to a correction of exactly 0 cm (its
+/// last-layer row zeroed and its bias set to −mean/std). Samples of one
+/// recording are correlated, so the test is optimistic rather than strict;
+/// it still stops a correction whose gain is within the noise, which on the
+/// simulator's held-out staircases made depth worse. Without validation
+/// samples every output is kept.
 fn gate_outputs(
     layers: &mut Layers,
     normalisation: &Normalisation,
@@ -185,13 +195,17 @@ fn gate_outputs(
     let zero_correction = normalisation.output([0.0; OUTPUTS]);
     let mut keep = [true; OUTPUTS];
     for (output, keep) in keep.iter_mut().enumerate() {
-        let (mut with_network, mut without) = (0f64, 0f64);
-        for sample in validation {
+        let gains = validation.iter().map(|sample| {
             let predicted = layers.forward(&sample.input).output[output];
-            with_network += f64::from(predicted - sample.target[output]).powi(2);
-            without += f64::from(zero_correction[output] - sample.target[output]).powi(2);
-        }
-        *keep = with_network < without;
+            let with_network = f64::from(predicted - sample.target[output]).powi(2);
+            let without = f64::from(zero_correction[output] - sample.target[output]).powi(2);
+            without - with_network
+        });
+        let count = validation.len() as f64;
+        let mean = gains.clone().sum::<f64>() / count;
+        let variance = gains.map(|gain| (gain - mean).powi(2)).sum::<f64>() / count;
+        let standard_error = (variance / count).sqrt();
+        *keep = mean > GATE_STANDARD_ERRORS * standard_error && mean > 0.0;
         if !*keep {
             layers.w3.row_mut(output).fill(0.0);
             layers.b3[output] = zero_correction[output];

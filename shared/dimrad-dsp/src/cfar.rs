@@ -62,8 +62,11 @@ pub struct CfarConfig {
     /// would let one corner mask the other.
     pub kind: CfarKind,
     /// Cells skipped on each side of the cell under test, so that the
-    /// target's own main lobe does not raise the noise estimate. Default 4:
-    /// the half main lobe of a Hann window zero padded 144 → 256.
+    /// target's own main lobe does not raise the noise estimate. Default 2:
+    /// the training cells then end 10 bins (≈ 23 cm) away, short of most
+    /// neighbouring stair corners, which would otherwise raise the noise
+    /// estimate; the OS estimate tolerates the main lobe's shoulder at ±3
+    /// (docs/dsp.md: coverage 34 → 45 % on the validation split).
     pub guard_cells: usize,
     /// Training cells on each side beyond the guard cells. Default 8 (16 in
     /// all; fewer at the ends of the profile, where one side is cut off).
@@ -83,7 +86,7 @@ impl Default for CfarConfig {
     fn default() -> Self {
         Self {
             kind: CfarKind::OrderedStatistic,
-            guard_cells: 4,
+            guard_cells: 2,
             training_cells: 8,
             threshold_db: 8.0,
             os_rank: 0.75,

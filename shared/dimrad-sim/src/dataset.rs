@@ -1,19 +1,26 @@
 //! Datasets with the paper's protocol: which staircases and walkers make
-//! the train and test splits, and writing a split as a directory of
-//! recordings.
+//! the train and test splits (and a validation split beyond the paper), and
+//! writing a split as a directory of recordings.
 //!
 //! - Lab stairs: depth 26–38 cm × height 10–18 cm in 2 cm steps (35
 //!   combinations), wooden, in the training split (as in the paper).
 //! - Environments: staircases drawn from the building-code box (rise
 //!   10–22 cm, going 22–38 cm, 55 cm ≤ 2R + G ≤ 70 cm) in all four
 //!   materials, some with an irregular first step: 10 for training, 8 for
-//!   testing. Dimensions are rounded to the millimetre and a draw equal to
+//!   testing, and 10 more for validation. Dimensions are rounded to the millimetre and a draw equal to
 //!   an earlier staircase (lab or environment, either split) is redrawn, so
 //!   the splits share no staircase.
 //! - Walkers (mount height 40–50 cm, speed 0.8–1.4 m/s, cadence 100–120
 //!   steps/min, gait amplitude 0.8–1.2, mount tilt −20 ± 2°): 8 for
-//!   training, 2 for testing, drawn in turn from one stream and redrawn on a
-//!   duplicate, so the splits share no walker.
+//!   training, 2 for testing, 2 for validation, drawn in turn from one
+//!   stream and redrawn on a duplicate, so the splits share no walker.
+//! - Validation (not in the paper): environments and walkers of neither
+//!   other split, for early stopping and the network's output gate. The lab
+//!   grid repeats the same few depths and heights, so held-out lab
+//!   staircases would reward a network that snaps to the grid; the test
+//!   split's staircases, like the world's, have any dimension. The
+//!   validation split is drawn after the other two, so adding it changed
+//!   neither.
 //!
 //! Everything is drawn from the dataset seed: the plan of both splits is
 //! built whichever split is written, so a split never depends on which one
@@ -47,6 +54,8 @@ pub enum Split {
     Train,
     /// For evaluation: no staircase and no walker of the training split.
     Test,
+    /// For model selection: environments and walkers of neither other split.
+    Validation,
 }
 
 impl Split {
@@ -55,13 +64,14 @@ impl Split {
         match self {
             Split::Train => "train",
             Split::Test => "test",
+            Split::Validation => "validation",
         }
     }
 }
 
-/// A split name other than `train` or `test`.
+/// A split name other than `train`, `test` or `validation`.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown split {0:?}; expected train or test")]
+#[error("unknown split {0:?}; expected train, test or validation")]
 pub struct UnknownSplit(pub String);
 
 impl std::str::FromStr for Split {
@@ -71,6 +81,7 @@ impl std::str::FromStr for Split {
         match name {
             "train" => Ok(Split::Train),
             "test" => Ok(Split::Test),
+            "validation" => Ok(Split::Validation),
             _ => Err(UnknownSplit(name.to_owned())),
         }
     }
@@ -148,23 +159,42 @@ const TRAIN_ENVIRONMENTS: usize = 10;
 const TEST_ENVIRONMENTS: usize = 8;
 const TRAIN_WALKERS: usize = 8;
 const TEST_WALKERS: usize = 2;
+/// Environment staircases and walkers of the validation split.
+const VALIDATION_ENVIRONMENTS: usize = 10;
+const VALIDATION_WALKERS: usize = 2;
 /// Every this many recordings, another person walks through the scene.
 const PERSON_EVERY: usize = 4;
+/// What the plan draws, for which split, how many, in this order: the order
+/// fixes every split (the validation split comes last, so adding it changed
+/// neither other split).
+const DRAW_ORDER: [(Drawn, Split, usize); 6] = [
+    (Drawn::Environment, Split::Train, TRAIN_ENVIRONMENTS),
+    (Drawn::Environment, Split::Test, TEST_ENVIRONMENTS),
+    (Drawn::Walker, Split::Train, TRAIN_WALKERS),
+    (Drawn::Walker, Split::Test, TEST_WALKERS),
+    (
+        Drawn::Environment,
+        Split::Validation,
+        VALIDATION_ENVIRONMENTS,
+    ),
+    (Drawn::Walker, Split::Validation, VALIDATION_WALKERS),
+];
 /// Random stream of the plan (the recordings' own seeds are derived apart).
 const PLAN_STREAM: u64 = 100;
 
-/// The staircases and walkers of both splits of one dataset seed.
+/// The staircases and walkers of every split of one dataset seed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DatasetPlan {
     seed: u64,
-    staircases: [Vec<StaircaseSpec>; 2],
-    walkers: [Vec<WalkerSpec>; 2],
+    staircases: [Vec<StaircaseSpec>; 3],
+    walkers: [Vec<WalkerSpec>; 3],
 }
 
 fn split_index(split: Split) -> usize {
     match split {
         Split::Train => 0,
         Split::Test => 1,
+        Split::Validation => 2,
     }
 }
 
@@ -178,7 +208,7 @@ impl DatasetPlan {
     pub fn new(seed: u64) -> DatasetPlan {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(PLAN_STREAM);
-        let mut train_stairs: Vec<StaircaseSpec> = LAB_DEPTHS_CM
+        let train_stairs: Vec<StaircaseSpec> = LAB_DEPTHS_CM
             .iter()
             .flat_map(|&d| {
                 LAB_HEIGHTS_CM.iter().map(move |&h| StaircaseSpec {
@@ -193,51 +223,28 @@ impl DatasetPlan {
                 })
             })
             .collect();
-        let mut test_stairs = Vec::new();
-        for (split, count) in [
-            (Split::Train, TRAIN_ENVIRONMENTS),
-            (Split::Test, TEST_ENVIRONMENTS),
-        ] {
+        let mut staircases = [train_stairs, Vec::new(), Vec::new()];
+        let mut walkers: [Vec<WalkerSpec>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        for &(drawn, split, count) in &DRAW_ORDER {
             for index in 0..count {
-                let stair = loop {
-                    let candidate = draw_environment(&mut rng, split, index);
-                    let same = |other: &StaircaseSpec| {
-                        other.depth_m == candidate.depth_m && other.height_m == candidate.height_m
-                    };
-                    if !train_stairs.iter().chain(&test_stairs).any(same) {
-                        break candidate;
+                match drawn {
+                    Drawn::Environment => {
+                        let stair = draw_unique(&mut rng, &staircases, |rng| {
+                            draw_environment(rng, split, index)
+                        });
+                        staircases[split_index(split)].push(stair);
                     }
-                };
-                match split {
-                    Split::Train => train_stairs.push(stair),
-                    Split::Test => test_stairs.push(stair),
+                    Drawn::Walker => {
+                        let walker =
+                            draw_unique(&mut rng, &walkers, |rng| draw_walker(rng, split, index));
+                        walkers[split_index(split)].push(walker);
+                    }
                 }
-            }
-        }
-        let mut walkers: [Vec<WalkerSpec>; 2] = [Vec::new(), Vec::new()];
-        for (split, count) in [(Split::Train, TRAIN_WALKERS), (Split::Test, TEST_WALKERS)] {
-            for index in 0..count {
-                let walker = loop {
-                    let candidate = draw_walker(&mut rng, split, index);
-                    let same = |other: &WalkerSpec| {
-                        WalkerSpec {
-                            id: String::new(),
-                            ..other.clone()
-                        } == WalkerSpec {
-                            id: String::new(),
-                            ..candidate.clone()
-                        }
-                    };
-                    if !walkers.iter().flatten().any(same) {
-                        break candidate;
-                    }
-                };
-                walkers[split_index(split)].push(walker);
             }
         }
         DatasetPlan {
             seed,
-            staircases: [train_stairs, test_stairs],
+            staircases,
             walkers,
         }
     }
@@ -294,6 +301,50 @@ impl DatasetPlan {
             }
         }
         specs
+    }
+}
+
+/// The two kinds of things a plan draws.
+#[derive(Debug, Clone, Copy)]
+enum Drawn {
+    Environment,
+    Walker,
+}
+
+/// Something drawn for one split that must differ from everything drawn
+/// before (but for its name).
+trait Unique {
+    fn same_as(&self, other: &Self) -> bool;
+}
+
+impl Unique for StaircaseSpec {
+    /// Same uniform steps.
+    fn same_as(&self, other: &Self) -> bool {
+        self.depth_m == other.depth_m && self.height_m == other.height_m
+    }
+}
+
+impl Unique for WalkerSpec {
+    fn same_as(&self, other: &Self) -> bool {
+        self.same_body(other)
+    }
+}
+
+/// Draws until the candidate differs from everything in `drawn`.
+fn draw_unique<T: Unique>(
+    rng: &mut ChaCha8Rng,
+    drawn: &[Vec<T>],
+    mut draw: impl FnMut(&mut ChaCha8Rng) -> T,
+) -> T {
+    loop {
+        let candidate = draw(rng);
+        if !drawn
+            .iter()
+            .flatten()
+            .any(|other| other.same_as(&candidate))
+        {
+            return candidate;
+        }
     }
 }
 

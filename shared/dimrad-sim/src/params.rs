@@ -120,7 +120,9 @@ impl std::str::FromStr for Material {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct StairParams {
-    /// Number of risers N (≥ 3). Default 4.
+    /// Number of risers N. Default 4. A staircase has at least 2
+    /// ([`StairParams::is_staircase`]); 0 is a flat floor, 1 a single riser
+    /// (with a large `height_m`, a wall): scenes without stairs to measure.
     pub steps: u32,
     /// Going (tread depth) d of the uniform steps, m. Default 0.30.
     pub depth_m: f64,
@@ -140,6 +142,14 @@ pub struct StairParams {
     pub side_wall_offset_m: Option<f64>,
     /// Where the floor (and its clutter) begins, x in m. Default −6.
     pub floor_start_m: f64,
+}
+
+impl StairParams {
+    /// Whether the scene has a staircase to measure (two risers or more);
+    /// only then does a recording get a `[truth]`.
+    pub fn is_staircase(&self) -> bool {
+        self.steps >= 2
+    }
 }
 
 impl Default for StairParams {

@@ -135,7 +135,7 @@ pub fn write_recording(
     let meta = RecordingMeta {
         mount_height_cm: cm(params.walker.mount_height_m),
         mount_tilt_deg: params.walker.mount_tilt_deg,
-        truth: Some(TruthDimensions {
+        truth: params.stairs.is_staircase().then(|| TruthDimensions {
             depth_cm: cm(params.stairs.depth_m),
             height_cm: cm(params.stairs.height_m),
         }),

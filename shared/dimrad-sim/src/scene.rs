@@ -302,9 +302,17 @@ fn point(
     }
 }
 
+/// How far a scene without steps extends its floor ahead, m: beyond the
+/// radar's range.
+const FLOOR_ONLY_END_M: f64 = 10.0;
+
 /// Floor from `floor_start_m` to the first riser, then riser, tread, riser,
-/// ..., and the top landing.
+/// ..., and the top landing; without steps, the floor on to
+/// [`FLOOR_ONLY_END_M`].
 fn stair_profile(stairs: &StairParams) -> Vec<[f64; 2]> {
+    if stairs.steps == 0 {
+        return vec![[stairs.floor_start_m, 0.0], [FLOOR_ONLY_END_M, 0.0]];
+    }
     let mut profile = vec![[stairs.floor_start_m, 0.0], [0.0, 0.0]];
     let (mut x_m, mut y_m) = (0.0, 0.0);
     for step in 1..=stairs.steps {

@@ -70,8 +70,8 @@ pub enum SimulationError {
     /// The walker parameters are invalid.
     #[error(transparent)]
     Gait(#[from] GaitError),
-    /// Fewer than three steps, or a non-positive step dimension or spacing.
-    #[error("the staircase needs at least 3 steps and positive dimensions and spacings")]
+    /// A non-positive step dimension (with steps) or spacing.
+    #[error("the scene needs positive step dimensions (when it has steps) and positive spacings")]
     Stairs,
 }
 
@@ -159,16 +159,19 @@ impl Simulation {
     ) -> Result<Simulation, SimulationError> {
         let stairs = &params.stairs;
         let scattering = &params.scattering;
-        let positive = [
-            stairs.depth_m,
-            stairs.height_m,
-            stairs.depth_m + stairs.first_step_depth_delta_m,
-            stairs.height_m + stairs.first_step_height_delta_m,
+        let spacings = [
             scattering.surface_spacing_m,
             scattering.floor_spacing_m,
             scattering.wall_spacing_m,
         ];
-        if stairs.steps < 3 || positive.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
+        let steps = [
+            stairs.depth_m,
+            stairs.height_m,
+            stairs.depth_m + stairs.first_step_depth_delta_m,
+            stairs.height_m + stairs.first_step_height_delta_m,
+        ];
+        let positive = |v: &f64| v.is_finite() && *v > 0.0;
+        if !spacings.iter().all(positive) || (stairs.steps > 0 && !steps.iter().all(positive)) {
             return Err(SimulationError::Stairs);
         }
         let config = RadarConfig::parse(cfg_text, source)?;

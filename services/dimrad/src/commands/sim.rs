@@ -25,8 +25,9 @@ pub struct SimArgs {
 pub enum SimCommand {
     /// One approach toward one staircase, as a recording directory.
     Recording(SimRecordingArgs),
-    /// A train or test split with the paper's protocol: a directory of
-    /// recordings and dataset.jsonl.
+    /// A train, test or validation split (the paper's protocol, plus a
+    /// validation split of other environments): a directory of recordings
+    /// and dataset.jsonl.
     Dataset(SimDatasetArgs),
 }
 
@@ -63,7 +64,8 @@ pub struct SimRecordingArgs {
     /// Step height (rise), cm.
     #[arg(long)]
     pub height_cm: Option<f64>,
-    /// Number of steps (risers), at least 3.
+    /// Number of steps (risers); 0: a flat floor, 1: a single riser (with a
+    /// large --height-cm, a wall). Below 2 the recording has no [truth].
     #[arg(long)]
     pub steps: Option<u32>,
     /// Stair material: concrete, wood, ceramic or carpet.
@@ -95,8 +97,9 @@ pub struct SimDatasetArgs {
     /// Output, seed and radar configuration.
     #[command(flatten)]
     pub output: OutputArgs,
-    /// Which split: train (35 lab + 10 environment staircases, 8 walkers)
-    /// or test (8 environment staircases, 2 walkers).
+    /// Which split: train (35 lab + 10 environment staircases, 8 walkers),
+    /// test (8 environment staircases, 2 walkers) or validation (10 other
+    /// environment staircases, 2 other walkers).
     #[arg(long)]
     pub split: Split,
     /// Recordings per staircase, each with the next walker of the split.

@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use dimrad_dimensioning::training::{train, TrainingOptions, TrainingSample};
 use dimrad_pipeline::evaluation::training_samples;
+use dimrad_pipeline::PipelineConfig;
 use dimrad_recording::{find_recordings, Recording};
 
 use super::common::{load_settings, report_progress};
@@ -32,12 +33,18 @@ pub struct TrainArgs {
     /// Adam's learning rate.
     #[arg(long, default_value_t = TrainingOptions::default().learning_rate)]
     pub learning_rate: f32,
-    /// Every N-th staircase (distinct true depth and height, in order) is held
-    /// out for validation with all its recordings; 0: none.
+    /// A separate validation dataset (e.g. real-world staircases, as the test
+    /// will be): early stopping and the output gate judge the network on it,
+    /// and nothing is held out of the training dataset.
+    #[arg(long)]
+    pub validation: Option<PathBuf>,
+    /// Without --validation: every N-th staircase (distinct true depth and
+    /// height, in order) is held out for validation with all its recordings;
+    /// 0: none.
     #[arg(long, default_value_t = 5)]
     pub validate_every: usize,
-    /// Every N-th walker (distinct mount height, in order) is held out for
-    /// validation with all their recordings; 0: none.
+    /// Without --validation: every N-th walker (distinct mount height, in
+    /// order) is held out for validation with all their recordings; 0: none.
     #[arg(long, default_value_t = 4)]
     pub validate_walkers_every: usize,
     /// Settings file (dimrad.toml); default: the shipped config/dimrad.toml.
@@ -48,44 +55,22 @@ pub struct TrainArgs {
 /// Runs `dimrad train`.
 pub fn run(args: &TrainArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let settings = load_settings(args.config.as_deref())?;
-    let recordings = find_recordings(&args.dataset)?;
-    if recordings.is_empty() {
-        bail!(
-            "{}: no recordings (directories with meta.toml) found",
-            args.dataset.display()
-        );
-    }
-    let mut replayed: Vec<ReplayedRecording> = Vec::new();
-    let mut without_truth = 0;
-    for (index, dir) in recordings.iter().enumerate() {
-        report_progress(err, "replaying recordings", index + 1, recordings.len())?;
-        let recording = Recording::open(dir)?;
-        let Some(truth) = recording.meta.truth else {
-            without_truth += 1;
-            continue;
-        };
-        let samples = training_samples(&recording, &settings)
-            .with_context(|| format!("replaying {}", dir.display()))?;
-        replayed.push(ReplayedRecording {
-            staircase: [truth.depth_cm, truth.height_cm],
-            walker_mount_height_cm: recording.meta.mount_height_cm,
-            samples,
-        });
-    }
-    let (train_set, validation_set) =
-        split_for_validation(replayed, args.validate_every, args.validate_walkers_every);
-    if without_truth > 0 {
-        writeln!(
-            err,
-            "warning: {without_truth} recordings without [truth] in meta.toml were skipped"
-        )?;
-    }
+    let training = replay_dataset(&args.dataset, &settings, err)?;
+    let (train_set, validation_set) = match &args.validation {
+        Some(validation) => {
+            let validation = replay_dataset(validation, &settings, err)?;
+            (
+                training.into_iter().flat_map(|r| r.samples).collect(),
+                validation.into_iter().flat_map(|r| r.samples).collect(),
+            )
+        }
+        None => split_for_validation(training, args.validate_every, args.validate_walkers_every),
+    };
     writeln!(
         err,
-        "{} training and {} validation corner pairs from {} recordings",
+        "{} training and {} validation corner pairs",
         train_set.len(),
         validation_set.len(),
-        recordings.len() - without_truth
     )?;
     let options = TrainingOptions {
         epochs: args.epochs,
@@ -128,6 +113,48 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow
             .map_or("n/a".to_string(), |loss| format!("{loss:.4}"))
     )?;
     Ok(())
+}
+
+/// Replays every recording of `dataset` that has a `[truth]` into its
+/// training pairs (with progress on `err`; recordings without truth are
+/// skipped with a warning).
+fn replay_dataset(
+    dataset: &Path,
+    settings: &PipelineConfig,
+    err: &mut dyn Write,
+) -> anyhow::Result<Vec<ReplayedRecording>> {
+    let recordings = find_recordings(dataset)?;
+    if recordings.is_empty() {
+        bail!(
+            "{}: no recordings (directories with meta.toml) found",
+            dataset.display()
+        );
+    }
+    let mut replayed = Vec::new();
+    let mut without_truth = 0;
+    for (index, dir) in recordings.iter().enumerate() {
+        report_progress(err, "replaying recordings", index + 1, recordings.len())?;
+        let recording = Recording::open(dir)?;
+        let Some(truth) = recording.meta.truth else {
+            without_truth += 1;
+            continue;
+        };
+        let samples = training_samples(&recording, settings)
+            .with_context(|| format!("replaying {}", dir.display()))?;
+        replayed.push(ReplayedRecording {
+            staircase: [truth.depth_cm, truth.height_cm],
+            walker_mount_height_cm: recording.meta.mount_height_cm,
+            samples,
+        });
+    }
+    if without_truth > 0 {
+        writeln!(
+            err,
+            "warning: {}: {without_truth} recordings without [truth] in meta.toml were skipped",
+            dataset.display()
+        )?;
+    }
+    Ok(replayed)
 }
 
 /// The training pairs of one recording and what identifies its staircase
