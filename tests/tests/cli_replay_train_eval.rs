@@ -70,6 +70,41 @@ fn replay_prints_one_line_per_frame_and_a_summary() {
 }
 
 #[test]
+fn a_floor_or_a_wall_without_stairs_yields_no_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, scene) in [
+        ("floor", &["--steps", "0"][..]),
+        ("wall", &["--steps", "1", "--height-cm", "250"][..]),
+    ] {
+        let recording = dir.path().join(name);
+        simulate(&recording, scene);
+        let meta = std::fs::read_to_string(recording.join("meta.toml")).unwrap();
+        assert!(!meta.contains("[truth]"), "nothing to measure: {meta}");
+        let out = dimrad(&["replay", recording.to_str().unwrap(), "--json"]);
+        assert_eq!(out.code, 0, "{}", out.stderr);
+        let lines = out.json_lines();
+        let (frames, summary) = lines.split_at(lines.len() - 1);
+        assert!(frames.len() > 30, "{name}: a whole approach");
+        let with_targets = frames
+            .iter()
+            .filter(|line| !line["targets"].as_array().unwrap().is_empty())
+            .count();
+        assert!(
+            with_targets > frames.len() / 2,
+            "{name}: the radar sees the floor or the wall"
+        );
+        for line in frames {
+            assert!(!line["gamma_deg"].is_null(), "{name}: {line}");
+            assert!(
+                line["initial"].is_null() && line["fused"].is_null(),
+                "{name}: {line}"
+            );
+        }
+        assert_eq!(summary[0]["summary"]["frames_with_estimate"], 0, "{name}");
+    }
+}
+
+#[test]
 fn a_recording_without_imu_gets_flagged_frames_and_no_numbers() {
     let dir = tempfile::tempdir().unwrap();
     let recording = dir.path().join("approach");
@@ -116,7 +151,12 @@ fn train_then_eval_gives_the_table_and_the_plot() {
     let dir = tempfile::tempdir().unwrap();
     let train_split = dir.path().join("train");
     let test_split = dir.path().join("test");
-    for (split, out) in [("train", &train_split), ("test", &test_split)] {
+    let validation_split = dir.path().join("validation");
+    for (split, out) in [
+        ("train", &train_split),
+        ("test", &test_split),
+        ("validation", &validation_split),
+    ] {
         let sim = dimrad(&[
             "sim",
             "dataset",
@@ -138,6 +178,8 @@ fn train_then_eval_gives_the_table_and_the_plot() {
         "train",
         "--dataset",
         train_split.to_str().unwrap(),
+        "--validation",
+        validation_split.to_str().unwrap(),
         "--out",
         model.to_str().unwrap(),
         "--epochs",
@@ -149,6 +191,39 @@ fn train_then_eval_gives_the_table_and_the_plot() {
         serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
     assert_eq!(model_file["format"], "dimrad-enhancement-network");
     assert_eq!(model_file["training"]["epochs"], 3);
+    assert_eq!(
+        model_file["training"]["validation"],
+        validation_split.to_str().unwrap()
+    );
+    assert!(
+        model_file["training"]["validation_samples"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+
+    // Without --validation, staircases and walkers are held out of the
+    // training split itself.
+    let held_out_model = dir.path().join("held-out.json");
+    let held_out = dimrad(&[
+        "train",
+        "--dataset",
+        train_split.to_str().unwrap(),
+        "--out",
+        held_out_model.to_str().unwrap(),
+        "--epochs",
+        "1",
+    ]);
+    assert_eq!(held_out.code, 0, "{}", held_out.stderr);
+    let held_out_file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&held_out_model).unwrap()).unwrap();
+    assert!(
+        held_out_file["training"]["validation"]
+            .as_str()
+            .unwrap()
+            .starts_with("held out of the training dataset"),
+        "{held_out_file}"
+    );
 
     let plot = dir.path().join("errors.png");
     let eval = dimrad(&[

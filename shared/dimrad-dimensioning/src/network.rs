@@ -173,6 +173,10 @@ impl Normalisation {
 pub struct TrainingMetadata {
     /// The dataset directory it was trained on.
     pub dataset: String,
+    /// What it was validated on: another dataset's directory, or which
+    /// recordings were held out of `dataset` (absent in older files).
+    #[serde(default)]
+    pub validation: Option<String>,
     /// The seed of initialisation and shuffling.
     pub seed: u64,
     /// Epochs run.

@@ -155,6 +155,7 @@ pub fn train(
         normalisation,
         metadata: TrainingMetadata {
             dataset: dataset.to_string(),
+            validation: None,
             seed: options.seed,
             epochs: options.epochs,
             batch_size: options.batch_size as u32,

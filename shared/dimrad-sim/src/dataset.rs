@@ -548,23 +548,26 @@ mod tests {
 
     #[test]
     fn splits_share_no_staircase_and_no_walker() {
+        const SPLITS: [Split; 3] = [Split::Train, Split::Test, Split::Validation];
         for seed in 0..20 {
             let plan = DatasetPlan::new(seed);
-            for test in plan.staircases(Split::Test) {
-                assert!(!plan.staircases(Split::Train).iter().any(|train| {
-                    train.depth_m == test.depth_m && train.height_m == test.height_m
-                }));
+            for (index, &split) in SPLITS.iter().enumerate() {
+                for &other in &SPLITS[index + 1..] {
+                    for stair in plan.staircases(split) {
+                        assert!(!plan.staircases(other).iter().any(|o| o.same_as(stair)));
+                    }
+                    for walker in plan.walkers(split) {
+                        assert!(!plan.walkers(other).iter().any(|o| o.same_body(walker)));
+                    }
+                    let ours = plan.recordings(split, 2);
+                    let theirs = plan.recordings(other, 2);
+                    assert!(ours
+                        .iter()
+                        .all(|t| theirs.iter().all(|r| r.seed != t.seed && r.name != t.name)));
+                }
             }
-            for test in plan.walkers(Split::Test) {
-                assert!(!plan.walkers(Split::Train).iter().any(|train| {
-                    train.mount_height_m == test.mount_height_m && train.speed_mps == test.speed_mps
-                }));
-            }
-            let train = plan.recordings(Split::Train, 2);
-            let test = plan.recordings(Split::Test, 2);
-            assert!(test
-                .iter()
-                .all(|t| train.iter().all(|r| r.seed != t.seed && r.name != t.name)));
+            assert_eq!(plan.staircases(Split::Validation).len(), 10);
+            assert_eq!(plan.walkers(Split::Validation).len(), 2);
             assert_eq!(DatasetPlan::new(seed), plan, "the plan is deterministic");
         }
     }
@@ -573,6 +576,21 @@ mod tests {
     fn split_names_round_trip() {
         assert_eq!("train".parse::<Split>(), Ok(Split::Train));
         assert_eq!(Split::Test.name().parse::<Split>(), Ok(Split::Test));
-        assert!("validation".parse::<Split>().is_err());
+        assert_eq!("validation".parse::<Split>(), Ok(Split::Validation));
+        assert!("valid".parse::<Split>().is_err());
+    }
+
+    #[test]
+    fn the_validation_split_left_the_published_test_split_as_it_was() {
+        // The README's figures come from the test split of seed 1; drawing
+        // the validation split last kept it (and the training split) intact.
+        let plan = DatasetPlan::new(1);
+        let stair = &plan.staircases(Split::Test)[0];
+        assert_eq!((stair.depth_m, stair.height_m), (0.246, 0.207));
+        let walker = &plan.walkers(Split::Test)[0];
+        assert_eq!(
+            (walker.mount_height_m, walker.mount_tilt_deg),
+            (0.424, -18.634)
+        );
     }
 }

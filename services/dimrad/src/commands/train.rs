@@ -79,7 +79,7 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow
         seed: args.seed,
     };
     let mut progress_error = Ok(());
-    let network = train(
+    let mut network = train(
         &train_set,
         &validation_set,
         &options,
@@ -98,6 +98,13 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow
         },
     )?;
     progress_error?;
+    network.metadata.validation = Some(match &args.validation {
+        Some(validation) => dataset_name(validation),
+        None => format!(
+            "held out of the training dataset: every {}-th staircase and every {}-th walker (0: none)",
+            args.validate_every, args.validate_walkers_every
+        ),
+    });
     std::fs::write(&args.out, network.to_json() + "\n")
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let metadata = &network.metadata;

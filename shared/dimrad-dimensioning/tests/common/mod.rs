@@ -57,6 +57,7 @@ pub fn some_network() -> EnhancementNetwork {
         },
         metadata: TrainingMetadata {
             dataset: "none".to_string(),
+            validation: None,
             seed: 0,
             epochs: 0,
             kept_epoch: 0,
