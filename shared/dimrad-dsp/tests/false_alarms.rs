@@ -53,6 +53,8 @@ fn at_a_measurable_design_rate_the_range_cfar_stays_within_a_factor_3_of_it() {
             "{kind:?}: expected count {expected} too small"
         );
         let hits = hits as f64;
+        // docs/dsp.md quotes these (cargo test … -- --nocapture).
+        println!("{kind:?}: {hits} false alarms, design {expected:.1}");
         assert!(
             hits <= 3.0 * expected && hits >= expected / 3.0,
             "{kind:?}: {hits} false alarms, design {expected:.1}"
