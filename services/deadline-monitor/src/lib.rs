@@ -19,11 +19,14 @@ pub mod settings;
 use core::time::Duration;
 use std::time::Instant;
 
+use alloc_counter::allocations_on_this_thread;
 use dimrad_ipc::events::{
     DeadlineMiss, DeadlineReport, MissKind, StairEvent, END_TO_END, GAIT_UNKNOWN,
 };
 use dimrad_ipc::payload::GAIT_SWING;
-use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ReceiveFrameError};
+use dimrad_ipc::port::{
+    FramePublisher, PortError, PublishError, ReceiveFrameError, ICEORYX2_ALLOCATIONS_PER_LOAN,
+};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::trace::{monotonic_ns, LatencyTrace, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
@@ -37,6 +40,8 @@ pub use settings::{DeadlineMonitorSettings, InvalidSetting, PhaseBudget};
 pub const NODE_NAME: &str = "dimrad-deadline-monitor";
 /// The longest a wait blocks, so that a shutdown request is seen.
 const POLL_INTERVAL: Duration = Duration::from_millis(100);
+/// Events seen before the steady state begins (first loans, caches).
+pub const WARMUP_FRAMES: u64 = 2;
 
 /// Why the monitor stopped with an error.
 #[derive(Debug, Error)]
@@ -72,6 +77,14 @@ pub struct MonitorSummary {
     pub misses_silent: u64,
     /// Reports published.
     pub reports: u64,
+    /// Heap allocations of the loop after the warm-up ([`WARMUP_FRAMES`]
+    /// events and the first report), iceoryx2's loan allocations and its
+    /// wait excluded.
+    pub steady_state_allocations: u64,
+    /// iceoryx2 0.10's per-loan allocations (misses, reports) in the same span.
+    pub iceoryx2_loan_allocations: u64,
+    /// Allocations inside iceoryx2's listener wait in the same span.
+    pub iceoryx2_wait_allocations: u64,
 }
 
 /// Everything [`run`] needs besides the settings.
@@ -323,8 +336,12 @@ pub fn run(
     let interval = settings.report_interval();
     let mut window_start = Instant::now();
     while !options.shutdown.is_requested() {
+        let steady = monitor.summary.frames_seen >= WARMUP_FRAMES && monitor.summary.reports > 0;
+        let before_wait = allocations_on_this_thread();
         let now = Instant::now();
         events.wait(monitor.sleep_limit(now, window_start + interval))?;
+        let turn_start = allocations_on_this_thread();
+        let sent_before = monitor.misses.frames_sent() + monitor.reports.frames_sent();
         while let Some(event) = events.receive()? {
             monitor.on_event(&event, event.received_ns(), Instant::now());
         }
@@ -333,6 +350,15 @@ pub fn run(
         if now >= window_start + interval {
             monitor.report(now - window_start);
             window_start = now;
+        }
+        if steady {
+            let turn = allocations_on_this_thread() - turn_start;
+            let sent = monitor.misses.frames_sent() + monitor.reports.frames_sent() - sent_before;
+            let loans = (sent * ICEORYX2_ALLOCATIONS_PER_LOAN).min(turn);
+            let summary = &mut monitor.summary;
+            summary.iceoryx2_wait_allocations += turn_start - before_wait;
+            summary.iceoryx2_loan_allocations += loans;
+            summary.steady_state_allocations += turn - loans;
         }
     }
     monitor.summary.events_lost = events.frames_lost();

@@ -5,11 +5,17 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
 use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::{load_section, IpcSection};
+
+// Counts allocations so that the monitor can prove its steady state
+// allocates nothing (MonitorSummary::steady_state_allocations).
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 /// DimRad's deadline monitor.
 #[derive(Debug, Parser)]

@@ -33,6 +33,12 @@ pub enum WaitStrategy {
     /// still wakes the worker), then poll until it has arrived, at most
     /// `wake_before_us + spin_us`, then block as `event`.
     TimeTriggered,
+    /// Block on the radar's event alone, without a WaitSet: the IMU
+    /// samples wait in their subscriber's buffer and are taken when a
+    /// frame arrives (and at least every 100 ms); only while a frame waits
+    /// for its IMU sample does the worker block on the IMU's event. The
+    /// worker wakes once per frame instead of once per IMU sample.
+    RadarEvent,
 }
 
 impl WaitStrategy {
@@ -42,6 +48,7 @@ impl WaitStrategy {
             Self::Event => "event",
             Self::SpinThenBlock => "spin-then-block",
             Self::TimeTriggered => "time-triggered",
+            Self::RadarEvent => "radar-event",
         }
     }
 }

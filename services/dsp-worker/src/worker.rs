@@ -278,14 +278,27 @@ pub(crate) fn run<R: RadarFrame>(
         "DSP worker ready"
     );
     let mut radar_silent = false;
+    // For `radar-event`, which has no WaitSet deadline.
+    let mut last_frame_at = Instant::now();
     while !options.shutdown.is_requested()
         && (options.max_frames == 0 || path.summary.frames_processed < options.max_frames)
     {
         let mut missed_deadline = false;
         let before_wait = allocations_on_this_thread();
         let now_ns = monotonic_ns();
-        let polled = settings.wait_strategy == WaitStrategy::SpinThenBlock
-            && poll_for_input(&radar, &imu, now_ns + spin_ns)?;
+        let radar_event = settings.wait_strategy == WaitStrategy::RadarEvent;
+        let polled = radar_event
+            || (settings.wait_strategy == WaitStrategy::SpinThenBlock
+                && poll_for_input(&radar, &imu, now_ns + spin_ns)?);
+        if radar_event {
+            let timeout = path.sleep_limit(Instant::now());
+            if path.pending.is_some() {
+                imu.wait(timeout)?;
+            } else {
+                radar.wait(timeout)?;
+            }
+            missed_deadline = last_frame_at.elapsed() >= radar_deadline;
+        }
         // Time-triggered: block at most until shortly before the next
         // frame is due, then poll for it.
         let wake_ns = match (settings.wait_strategy, path.next_frame_due_ns()) {
@@ -336,6 +349,9 @@ pub(crate) fn run<R: RadarFrame>(
             radar_silent = true;
         } else if path.summary.frames_processed > frames_before {
             radar_silent = false;
+        }
+        if path.summary.frames_processed > frames_before {
+            last_frame_at = Instant::now();
         }
         let turn_allocations = allocations_on_this_thread() - turn_start;
         account_allocations(

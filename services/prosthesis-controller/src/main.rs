@@ -1,19 +1,50 @@
 //! `dimrad-prosthesis-controller`: waits for stair events in its own
 //! iceoryx2 WaitSet (as a controller with other inputs would), runs the
 //! walking/stair-ascent [`ModeSwitch`] and prints every decision (a line,
-//! or JSON with `--json`).
+//! or JSON with `--json`); on exit it prints its counters as one JSON line
+//! on stderr.
 
 use core::time::Duration;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+use std::io::Write;
+
+use alloc_counter::{allocations_on_this_thread, CountingAllocator};
 use anyhow::Context;
 use clap::Parser;
 use dimrad_client::{IpcSettings, StairEvents};
 use dimrad_ipc::runtime::Shutdown;
 use iceoryx2::prelude::*;
 use prosthesis_controller::{Decision, Mode, ModeSwitch, SwitchSettings};
+use serde::Serialize;
+
+// Counts allocations so that the controller can prove its steady state
+// allocates nothing (Summary::steady_state_allocations).
+#[global_allocator]
+static ALLOCATOR: CountingAllocator = CountingAllocator;
+
+/// Events received before the steady state begins (first receive).
+const WARMUP_EVENTS: u64 = 2;
+
+/// Counters of one run, printed as one JSON line on stderr at exit.
+#[derive(Debug, Default, Serialize)]
+struct Summary {
+    /// Stair events received.
+    events_received: u64,
+    /// Events this controller missed (it read too slowly).
+    events_lost: u64,
+    /// Mode changes.
+    decisions: u64,
+    /// Heap allocations of the loop after [`WARMUP_EVENTS`], iceoryx2's
+    /// WaitSet wake-ups excluded.
+    steady_state_allocations: u64,
+    /// Allocations inside iceoryx2's WaitSet wake-ups in the same span.
+    iceoryx2_waitset_allocations: u64,
+    /// The mode at exit.
+    final_mode: Option<Mode>,
+}
 
 /// An example prosthesis controller.
 #[derive(Debug, Parser)]
@@ -42,26 +73,34 @@ struct Args {
     duration_s: Option<f64>,
 }
 
+/// Prints one decision, formatting straight into stdout's buffer
+/// (allocation-free once that buffer exists).
 fn print_decision(decision: &Decision, json: bool) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
     if json {
-        println!("{}", serde_json::to_string(decision)?);
+        serde_json::to_writer(&mut out, decision)?;
+        writeln!(out)?;
         return Ok(());
     }
     let name = |mode| match mode {
         Mode::Walking => "walking",
         Mode::StairAscent => "stair ascent",
     };
-    let basis = match (decision.riser_m, decision.step_cm) {
-        (Some(riser), Some((d, h))) => format!(" (riser {riser:.2} m, step {d:.1} × {h:.1} cm)"),
-        (Some(riser), None) => format!(" (riser {riser:.2} m)"),
-        _ => String::new(),
-    };
-    println!(
-        "frame {}: {} → {}{basis}",
+    write!(
+        out,
+        "frame {}: {} → {}",
         decision.frame,
         name(decision.from),
         name(decision.to)
-    );
+    )?;
+    match (decision.riser_m, decision.step_cm) {
+        (Some(riser), Some((d, h))) => {
+            write!(out, " (riser {riser:.2} m, step {d:.1} × {h:.1} cm)")?
+        }
+        (Some(riser), None) => write!(out, " (riser {riser:.2} m)")?,
+        _ => {}
+    }
+    writeln!(out)?;
     Ok(())
 }
 
@@ -86,31 +125,39 @@ fn real_main() -> anyhow::Result<()> {
     let _guard = waitset
         .attach_notification(events.listener())
         .map_err(|e| anyhow::anyhow!("WaitSet attach: {e:?}"))?;
+    // Creates stdout and its buffer now, not at the first decision.
+    std::io::stdout().flush()?;
     let start = Instant::now();
-    let mut seen = 0u64;
+    let mut summary = Summary::default();
     while !shutdown.is_requested()
         && args
             .duration_s
             .is_none_or(|s| start.elapsed().as_secs_f64() < s)
     {
+        let steady = summary.events_received >= WARMUP_EVENTS;
+        let before_wait = allocations_on_this_thread();
         waitset
             .wait_and_process_once_with_timeout(
                 |_| CallbackProgression::Continue,
                 Duration::from_millis(100),
             )
             .map_err(|e| anyhow::anyhow!("WaitSet wait: {e:?}"))?;
+        let turn_start = allocations_on_this_thread();
         while let Some(event) = events.try_receive()? {
-            seen += 1;
+            summary.events_received += 1;
             if let Some(decision) = switch.update(&event) {
+                summary.decisions += 1;
                 print_decision(&decision, args.json)?;
             }
         }
+        if steady {
+            summary.iceoryx2_waitset_allocations += turn_start - before_wait;
+            summary.steady_state_allocations += allocations_on_this_thread() - turn_start;
+        }
     }
-    eprintln!(
-        "{seen} events, {} missed; final mode {:?}",
-        events.events_lost(),
-        switch.mode()
-    );
+    summary.events_lost = events.events_lost();
+    summary.final_mode = Some(switch.mode());
+    eprintln!("{}", serde_json::to_string(&summary)?);
     Ok(())
 }
 

@@ -2,6 +2,12 @@
 //! approach, its raw cubes synthesized straight into the loaned
 //! shared-memory sample and published when each frame becomes due on
 //! CLOCK_MONOTONIC (the clock origin plus the frame's time).
+//!
+//! Like a real radar, which delivers a finished frame, the simulator
+//! builds each frame ahead of its time (~1.6 ms of synthesis) and releases
+//! it when due: the frame is complete (`Stage::AcquisitionComplete`) when
+//! the reader holds all of it and its time has come, so the synthesis is
+//! not counted as pipeline latency (docs/latency.md).
 
 use dimrad_ipc::payload::{check_cube_capacity, CubeStreamStats, RadarCubeFrame, SourceKind};
 use dimrad_ipc::runtime::Pacer;
@@ -44,31 +50,39 @@ pub(crate) fn run(
         let Some(due) = live.next_frame_due() else {
             break;
         };
-        if !pacer.wait_until(due.t_s, &options.shutdown) {
-            break;
-        }
         let meta = FrameMeta {
             source: SourceKind::Sim,
             frame_index: due.index,
             t_ns: sensor_time_ns(origin_ns, due.t_s),
-            acquisition_complete_ns: monotonic_ns(),
+            // Stamped below, when the built frame is released.
+            acquisition_complete_ns: 0,
         };
         let stats = CubeStreamStats {
             frames_complete: due.index + 1,
             ..CubeStreamStats::default()
         };
         let mut synthesized = false;
+        let mut in_time: Option<bool> = None;
         let result = publisher.publish(|out| {
             let samples = fill_cube_frame(out, capacity, &meta, stats);
             synthesized = live.next_frame_into(samples).is_some();
             out.missing_bytes = 0;
             out.complete = u32::from(synthesized);
+            in_time = Some(pacer.wait_until(due.t_s, &options.shutdown));
+            out.header
+                .trace
+                .stamp(Stage::AcquisitionComplete, monotonic_ns());
         });
         if !synthesized {
             live.next_frame_into(unpublished.as_mut_slice());
         }
+        // No sample to loan: the frame is still paced (and lost).
+        let in_time = in_time.unwrap_or_else(|| pacer.wait_until(due.t_s, &options.shutdown));
         count_publish(summary, result);
         meter.end(summary);
+        if !in_time {
+            break;
+        }
     }
     linger(linger_for, options);
     Ok(())

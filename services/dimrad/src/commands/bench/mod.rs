@@ -17,15 +17,15 @@ use std::time::Duration;
 use anyhow::Context;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::StairEvent;
-use dimrad_ipc::payload::{IqSample, RadarCubeFrame};
+use dimrad_ipc::payload::{ImuSample, IqSample, RadarCubeFrame};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::load_section;
 use dimrad_sim::live::LiveSimSettings;
 
 use super::ipc_args::IpcArgs;
 use super::run::{RunArgs, RunTuning, SourceArg};
-use pipeline::measure_pipeline;
-use reference::{iceoryx2_hop, unix_socket_hop, HopSchedule};
+use pipeline::{measure_pipeline, PacedSpec};
+use reference::{iceoryx2_hop, unix_socket_hop, HopSchedule, ReceiverWait};
 use report::{BenchReport, ModeReport, ReferenceReport};
 use stress::CpuLoad;
 
@@ -75,9 +75,12 @@ pub struct LatencyArgs {
     /// Load every core with a busy thread during the measurements.
     #[arg(long)]
     pub stress: bool,
-    /// The DSP worker's wait strategy (overrides [dsp_worker] wait_strategy).
-    #[arg(long, value_enum)]
-    pub wait_strategy: Option<dsp_worker::WaitStrategy>,
+    /// The DSP worker's wait strategy (overrides [dsp_worker]
+    /// wait_strategy); several, comma-separated, run the real rate once
+    /// per strategy, side by side (flat out and the 1 kHz references use
+    /// the first).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub wait_strategy: Vec<dsp_worker::WaitStrategy>,
     /// Write the results as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -123,10 +126,27 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     let base_prefix = format!("bench-{}", std::process::id());
     let real_rate = args.mode != ModeArg::FlatOut;
     let flat_out = args.mode != ModeArg::RealRate;
-    let mut worker_args = Vec::new();
-    if let Some(strategy) = args.wait_strategy {
-        worker_args.extend(["--wait-strategy".into(), strategy.name().into()]);
-    }
+    let configured: dsp_worker::DspWorkerSettings = match args.ipc.config_file() {
+        Some(path) => load_section(path, "dsp_worker")?,
+        None => dsp_worker::DspWorkerSettings::default(),
+    };
+    let strategies = if args.wait_strategy.is_empty() {
+        vec![configured.wait_strategy]
+    } else {
+        args.wait_strategy.clone()
+    };
+    let worker_with = |strategy| dsp_worker::DspWorkerSettings {
+        wait_strategy: strategy,
+        ..configured.clone()
+    };
+    let mut paced_settings = args.ipc.settings()?;
+    paced_settings.service_prefix = format!("{base_prefix}-paced");
+    let paced_spec = |strategy| PacedSpec {
+        settings: paced_settings.clone(),
+        period: frame_period,
+        worker_wait: ReceiverWait::of_worker(&worker_with(strategy)),
+        cube_samples,
+    };
     let load = |what: &str| -> anyhow::Result<Option<CpuLoad>> {
         if !args.stress {
             return Ok(None);
@@ -135,43 +155,70 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         tracing::info!(threads = load.threads(), "stress load on for {what}");
         Ok(Some(load))
     };
-    let mut steps: Vec<(String, Option<f64>, u64)> = Vec::new();
+    let mut steps: Vec<(String, dsp_worker::WaitStrategy, Option<f64>, u64)> = Vec::new();
     if real_rate {
-        steps.push(("real_rate".into(), None, args.frames));
+        for &strategy in &strategies {
+            let name = if strategies.len() > 1 {
+                format!("real_rate_{}", strategy.name())
+            } else {
+                "real_rate".into()
+            };
+            steps.push((name, strategy, None, args.frames));
+        }
     }
     let mut mode_reports = Vec::new();
-    let mut run_step =
-        |name: &str, speed: Option<f64>, frames: u64| -> anyhow::Result<ModeReport> {
-            let run_args = RunArgs {
-                ipc: IpcArgs {
-                    ipc_prefix: Some(format!("{base_prefix}-{name}")),
-                    ..args.ipc.clone()
-                },
-                source: SourceArg::Sim,
-                recording: None,
-                no_pace: false,
-                json: false,
-                model: None,
-                duration_s: None,
-                seed: None,
-            };
-            writeln!(err, "bench: pipeline, {name}, {frames} frames")?;
-            let _load = load(name)?;
-            let tuning = RunTuning {
-                radar_frames: frames,
-                worker_args: worker_args.clone(),
-                sim_speed: speed,
-            };
-            let measured = measure_pipeline(&run_args, &tuning, &shutdown)?;
-            Ok(ModeReport::new(name, speed.unwrap_or(1.0), &measured))
+    let mut run_step = |name: &str,
+                        strategy: dsp_worker::WaitStrategy,
+                        speed: Option<f64>,
+                        frames: u64|
+     -> anyhow::Result<ModeReport> {
+        let run_args = RunArgs {
+            ipc: IpcArgs {
+                ipc_prefix: Some(format!("{base_prefix}-{name}")),
+                ..args.ipc.clone()
+            },
+            source: SourceArg::Sim,
+            recording: None,
+            no_pace: false,
+            json: false,
+            model: None,
+            duration_s: None,
+            seed: None,
         };
-    for (name, speed, frames) in steps {
-        mode_reports.push(run_step(&name, speed, frames)?);
+        writeln!(
+            err,
+            "bench: pipeline, {name}, {frames} frames, wait strategy {}",
+            strategy.name()
+        )?;
+        let _load = load(name)?;
+        let tuning = RunTuning {
+            radar_frames: frames,
+            worker_args: vec!["--wait-strategy".into(), strategy.name().into()],
+            sim_speed: speed,
+        };
+        // The raw hops paced like the pipeline run alongside the real rate.
+        let paced = speed.is_none().then(|| paced_spec(strategy));
+        let measured = measure_pipeline(&run_args, &tuning, paced.as_ref(), &shutdown)?;
+        Ok(ModeReport::new(
+            name,
+            strategy,
+            speed.unwrap_or(1.0),
+            &measured,
+            cube_bytes,
+        ))
+    };
+    for (name, strategy, speed, frames) in steps {
+        mode_reports.push(run_step(&name, strategy, speed, frames)?);
     }
     if flat_out {
         let frames = (args.frames / 5).max(50);
         for speed in FLAT_OUT_SPEEDS {
-            let report = run_step(&format!("flat_out_{speed}x"), Some(speed), frames)?;
+            let report = run_step(
+                &format!("flat_out_{speed}x"),
+                strategies[0],
+                Some(speed),
+                frames,
+            )?;
             let lost = report.frames_lost > 0;
             mode_reports.push(report);
             if lost || shutdown.is_requested() {
@@ -181,29 +228,48 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     }
     let mut reference_settings = args.ipc.settings()?;
     reference_settings.service_prefix = format!("{base_prefix}-reference");
-    let schedule = HopSchedule {
-        frames: args.frames,
-        interval: REFERENCE_INTERVAL,
-    };
+    let schedule = |frames| HopSchedule::when_ready(frames, REFERENCE_INTERVAL);
     writeln!(
         err,
         "bench: reference hops, {} frames each at 1 kHz",
         args.frames
     )?;
+    let worker_wait = ReceiverWait::of_worker(&worker_with(strategies[0]));
     let reference = {
         let _load = load("the reference hops")?;
+        let frames = args.frames;
         ReferenceReport::new(
-            schedule,
-            iceoryx2_hop::<RadarCubeFrame>(&reference_settings, schedule, |frame| {
-                frame.samples[..cube_samples].fill(IqSample { re: 1, im: -1 });
-            })?,
-            unix_socket_hop(cube_bytes, schedule)?,
-            iceoryx2_hop::<StairEvent>(&reference_settings, schedule, |_| {})?,
-            unix_socket_hop(size_of::<StairEvent>(), schedule)?,
+            schedule(frames),
+            iceoryx2_hop::<RadarCubeFrame>(
+                &reference_settings,
+                schedule(frames),
+                worker_wait,
+                |frame| {
+                    frame.samples[..cube_samples].fill(IqSample { re: 1, im: -1 });
+                },
+            )?,
+            unix_socket_hop(cube_bytes, schedule(frames))?,
+            iceoryx2_hop::<ImuSample>(
+                &reference_settings,
+                schedule(frames),
+                worker_wait,
+                |sample| {
+                    sample.accel_mps2 = [0.0, 0.0, 9.81];
+                    sample.gyro_radps = [0.0; 3];
+                },
+            )?,
+            iceoryx2_hop::<StairEvent>(
+                &reference_settings,
+                schedule(frames),
+                ReceiverWait::Event,
+                |_| {},
+            )?,
+            unix_socket_hop(size_of::<StairEvent>(), schedule(frames))?,
             cube_bytes,
         )
     };
     dimrad_ipc::housekeeping::remove_dead_nodes(&reference_settings)?;
+    dimrad_ipc::housekeeping::remove_dead_nodes(&paced_settings)?;
     let report = BenchReport::new(args, frame_period, mode_reports, reference);
     report.write_table(out)?;
     if let Some(path) = &args.json {

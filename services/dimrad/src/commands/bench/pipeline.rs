@@ -8,10 +8,11 @@ use dimrad_client::StairEvents;
 use dimrad_ipc::events::{DeadlineMiss, MissKind, StairEvent};
 use dimrad_ipc::port::FrameSubscriber;
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::trace::Stage;
-use dimrad_ipc::Ipc;
+use dimrad_ipc::trace::{monotonic_ns, Stage};
+use dimrad_ipc::{Ipc, IpcSettings};
 use serde::Serialize;
 
+use super::reference::{PacedHops, PacedReferences, ReceiverWait};
 use super::stats::LatencyHistogram;
 use crate::commands::run::{check_settings, start_system, RunArgs, RunTuning, StartedSystem};
 
@@ -69,6 +70,11 @@ pub struct PipelineMeasurement {
     pub events_lost_by_consumer: u64,
     /// The deadline monitor's misses.
     pub misses: MissCounts,
+    /// The DSP worker's CPU time over the wall time from the first event
+    /// to the last, percent of one core (None: not readable).
+    pub worker_cpu_percent: Option<f64>,
+    /// The reference hops paced like this run, measured during it.
+    pub paced: Option<PacedHops>,
     /// When this consumer received the last event (CLOCK_MONOTONIC ns).
     last_received_ns: Option<u64>,
 }
@@ -87,6 +93,8 @@ impl PipelineMeasurement {
             events_before_loss: 0,
             events_lost_by_consumer: 0,
             misses: MissCounts::default(),
+            worker_cpu_percent: None,
+            paced: None,
             last_received_ns: None,
         }
     }
@@ -170,11 +178,59 @@ fn rate_hz(events: u64, span_ns: u64) -> f64 {
 /// rest (a run that stopped producing).
 const EVENT_SILENCE: Duration = Duration::from_secs(5);
 
+/// The raw hops to measure during a run, paced like it
+/// ([`PacedReferences`]).
+#[derive(Debug, Clone)]
+pub struct PacedSpec {
+    /// IPC settings with a prefix of their own.
+    pub settings: IpcSettings,
+    /// The radar's frame period.
+    pub period: Duration,
+    /// How the worker waits.
+    pub worker_wait: ReceiverWait,
+    /// Samples of one cube frame.
+    pub cube_samples: usize,
+}
+
+/// CPU time (user + system) of process `pid` so far, s.
+fn process_cpu_s(pid: u32) -> Option<f64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // pid (comm) state ppid ... utime stime: fields 14 and 15.
+    let after_comm = &stat[stat.rfind(')')? + 1..];
+    let mut fields = after_comm.split_whitespace().skip(11);
+    let utime: u64 = fields.next()?.parse().ok()?;
+    let stime: u64 = fields.next()?.parse().ok()?;
+    // SAFETY: sysconf has no preconditions.
+    let ticks = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    (ticks > 0).then(|| (utime + stime) as f64 / ticks as f64)
+}
+
+/// The DSP worker this process started (`/proc/PID/comm` keeps 15 bytes).
+fn worker_pid() -> Option<u32> {
+    let own = std::process::id().to_string();
+    std::fs::read_dir("/proc")
+        .ok()?
+        .filter_map(Result::ok)
+        .filter_map(|entry| entry.file_name().to_str()?.parse::<u32>().ok())
+        .find(|pid| {
+            std::fs::read_to_string(format!("/proc/{pid}/stat")).is_ok_and(|stat| {
+                let Some(close) = stat.rfind(')') else {
+                    return false;
+                };
+                let comm = stat[..close].split_once('(').map(|(_, comm)| comm);
+                let ppid = stat[close + 1..].split_whitespace().nth(1);
+                comm == Some("dimrad-dsp-work") && ppid == Some(own.as_str())
+            })
+        })
+}
+
 /// Runs the system (`run_args`: `--source sim`, the bench's own prefix) for
-/// `tuning.radar_frames` radar frames and records every event.
+/// `tuning.radar_frames` radar frames and records every event; with
+/// `paced`, the raw hops run alongside from the first event on.
 pub fn measure_pipeline(
     run_args: &RunArgs,
     tuning: &RunTuning,
+    paced: Option<&PacedSpec>,
     shutdown: &Shutdown,
 ) -> anyhow::Result<PipelineMeasurement> {
     let frames = tuning.radar_frames;
@@ -188,6 +244,8 @@ pub fn measure_pipeline(
     let mut last_event_at = Instant::now();
     // The first frame comes after the start-up margin of the clock origin.
     let mut silence_limit = EVENT_SILENCE + Duration::from_secs(10);
+    let mut references: Option<PacedReferences> = None;
+    let mut worker_cpu_start: Option<(u32, f64, Instant)> = None;
     let mut result = Ok(());
     while !shutdown.is_requested() {
         match events.receive_timeout(Duration::from_millis(100)) {
@@ -195,6 +253,32 @@ pub fn measure_pipeline(
                 measured.record(&event, measured.events_received);
                 last_event_at = Instant::now();
                 silence_limit = EVENT_SILENCE;
+                if measured.events_received == 1 {
+                    worker_cpu_start = worker_pid()
+                        .and_then(|pid| Some((pid, process_cpu_s(pid)?, Instant::now())));
+                    if let Some(spec) = paced {
+                        let published_ns = event
+                            .header
+                            .trace
+                            .get_ns(Stage::ReaderPublish)
+                            .unwrap_or_else(monotonic_ns);
+                        let ago = Duration::from_nanos(monotonic_ns().saturating_sub(published_ns));
+                        match PacedReferences::start(
+                            &spec.settings,
+                            frames.saturating_sub(1),
+                            spec.period,
+                            Instant::now() - ago,
+                            spec.worker_wait,
+                            spec.cube_samples,
+                        ) {
+                            Ok(started) => references = Some(started),
+                            Err(error) => {
+                                result = Err(error);
+                                break;
+                            }
+                        }
+                    }
+                }
                 if event.radar_sequence + 1 >= frames {
                     break;
                 }
@@ -222,11 +306,18 @@ pub fn measure_pipeline(
             break;
         }
     }
+    measured.worker_cpu_percent = worker_cpu_start.and_then(|(pid, start_s, at)| {
+        let used_s = process_cpu_s(pid)? - start_s;
+        let wall_s = at.elapsed().as_secs_f64();
+        (wall_s > 0.0).then(|| 100.0 * used_s / wall_s)
+    });
     // The monitor reports a silence only after 1.5 periods: give it one.
     std::thread::sleep(Duration::from_millis(200));
     let drained = drain_misses(&misses, &mut measured);
     measured.events_lost_by_consumer = events.events_lost();
+    let paced_result = references.map(PacedReferences::finish).transpose();
     supervisor.stop()?;
+    measured.paced = paced_result?;
     result.and(drained).map(|()| measured)
 }
 

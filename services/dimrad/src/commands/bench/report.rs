@@ -8,13 +8,13 @@ use std::time::Duration;
 use serde::Serialize;
 
 use super::pipeline::{MissCounts, PipelineMeasurement, END_TO_END_INDEX, QUANTITIES};
-use super::reference::{HopMeasurement, HopSchedule};
+use super::reference::{HopMeasurement, HopSchedule, PacedHops};
 use super::stats::LatencyStatsUs;
 use super::LatencyArgs;
 
 /// Points of each plotted distribution.
 const CDF_POINTS: usize = 1000;
-/// Target (a): the pipeline's IPC part at most this many times the raw hops.
+/// Target (a): end to end at most this many times the raw hops it uses.
 const PIPELINE_OVER_RAW_LIMIT: f64 = 1.5;
 
 /// A latency distribution kept for the plot (not written to JSON).
@@ -31,6 +31,8 @@ pub struct Curve {
 pub struct ModeReport {
     /// `real_rate`, or `flat_out_{speed}x` for a flat-out step.
     pub mode: String,
+    /// The DSP worker's wait strategy.
+    pub wait_strategy: &'static str,
     /// Pacing speed of the simulated sensors (1: real rate).
     pub speed: f64,
     /// Frames the radar reader sent.
@@ -54,19 +56,80 @@ pub struct ModeReport {
     /// Transport + publish + delivery of each frame: what the pipeline's
     /// IPC adds around its computation (the cube hop, the event hop).
     pub ipc_latency: LatencyStatsUs,
+    /// The DSP worker's CPU use during the run, % of one core.
+    pub worker_cpu_percent: Option<f64>,
+    /// The raw iceoryx2 hops the pipeline uses, measured during this run
+    /// at its frame period (real rate only).
+    pub paced_reference: Option<PacedReport>,
     #[serde(skip)]
     curves: Vec<Curve>,
 }
 
+/// The raw hops paced like the pipeline, measured during its run.
+#[derive(Debug, Clone, Serialize)]
+pub struct PacedReport {
+    /// Radar cube frame, received with the worker's wait.
+    pub iceoryx2_cube: HopReport,
+    /// IMU sample, received with the worker's wait.
+    pub iceoryx2_imu: HopReport,
+    /// Stair event, received with an event wait (as the consumer).
+    pub iceoryx2_event: HopReport,
+    /// Sum of the three (p50 + p50, p99 + p99, ...).
+    pub sum_of_hops: LatencyStatsUs,
+}
+
+impl PacedReport {
+    fn new(measured: &PacedHops, cube_bytes: usize) -> Self {
+        let cube = HopReport::new("paced iceoryx2 cube hop", cube_bytes, &measured.cube);
+        let imu = HopReport::new(
+            "paced iceoryx2 IMU hop",
+            size_of::<dimrad_ipc::payload::ImuSample>(),
+            &measured.imu,
+        );
+        let event = HopReport::new(
+            "paced iceoryx2 event hop",
+            size_of::<dimrad_ipc::events::StairEvent>(),
+            &measured.event,
+        );
+        let sum_of_hops = sum(&sum(&cube.latency, &imu.latency), &event.latency);
+        Self {
+            iceoryx2_cube: cube,
+            iceoryx2_imu: imu,
+            iceoryx2_event: event,
+            sum_of_hops,
+        }
+    }
+
+    /// The three streams with their table names.
+    pub fn streams(&self) -> [(&'static str, &HopReport); 3] {
+        [
+            ("paced iceoryx2 cube", &self.iceoryx2_cube),
+            ("paced iceoryx2 imu", &self.iceoryx2_imu),
+            ("paced iceoryx2 event", &self.iceoryx2_event),
+        ]
+    }
+}
+
 impl ModeReport {
-    /// The report of one pipeline run in mode `mode`.
-    pub fn new(mode: &str, speed: f64, measured: &PipelineMeasurement) -> Self {
+    /// The report of one pipeline run in mode `mode` (`cube_bytes`: the
+    /// cube frame's used bytes).
+    pub fn new(
+        mode: &str,
+        wait_strategy: dsp_worker::WaitStrategy,
+        speed: f64,
+        measured: &PipelineMeasurement,
+        cube_bytes: usize,
+    ) -> Self {
         let latency = QUANTITIES
             .iter()
             .zip(&measured.latency)
             .map(|((name, _, _), histogram)| (*name, histogram.stats()))
             .collect();
-        let curves = vec![
+        let paced_reference = measured
+            .paced
+            .as_ref()
+            .map(|paced| PacedReport::new(paced, cube_bytes));
+        let mut curves = vec![
             Curve {
                 label: format!("{mode}: end to end"),
                 cdf_us: measured.latency[END_TO_END_INDEX].cdf_us(CDF_POINTS),
@@ -80,8 +143,12 @@ impl ModeReport {
                 cdf_us: measured.latency[4].cdf_us(CDF_POINTS),
             },
         ];
+        if let Some(paced) = &paced_reference {
+            curves.extend(paced.streams().map(|(_, hop)| hop.curve.clone()));
+        }
         Self {
             mode: mode.to_owned(),
+            wait_strategy: wait_strategy.name(),
             speed,
             frames_requested: measured.frames_requested,
             events_received: measured.events_received,
@@ -93,6 +160,8 @@ impl ModeReport {
             deadline_misses: measured.misses,
             latency,
             ipc_latency: measured.ipc_latency.stats(),
+            worker_cpu_percent: measured.worker_cpu_percent,
+            paced_reference,
             curves,
         }
     }
@@ -146,6 +215,8 @@ pub struct ReferenceReport {
     pub iceoryx2_cube: HopReport,
     /// Unix socket, the same bytes as the cube frame.
     pub unix_socket_cube: HopReport,
+    /// iceoryx2, an IMU sample.
+    pub iceoryx2_imu: HopReport,
     /// iceoryx2, a stair event.
     pub iceoryx2_event: HopReport,
     /// Unix socket, the stair event's bytes.
@@ -153,11 +224,12 @@ pub struct ReferenceReport {
 }
 
 impl ReferenceReport {
-    /// Collects the four streams (`cube_bytes`: the cube frame's used bytes).
+    /// Collects the five streams (`cube_bytes`: the cube frame's used bytes).
     pub fn new(
         schedule: HopSchedule,
         iceoryx2_cube: HopMeasurement,
         unix_socket_cube: HopMeasurement,
+        iceoryx2_imu: HopMeasurement,
         iceoryx2_event: HopMeasurement,
         unix_socket_event: HopMeasurement,
         cube_bytes: usize,
@@ -168,6 +240,11 @@ impl ReferenceReport {
             interval_us: schedule.interval.as_secs_f64() * 1e6,
             iceoryx2_cube: HopReport::new("iceoryx2 cube hop", cube_bytes, &iceoryx2_cube),
             unix_socket_cube: HopReport::new("Unix socket cube hop", cube_bytes, &unix_socket_cube),
+            iceoryx2_imu: HopReport::new(
+                "iceoryx2 IMU hop",
+                size_of::<dimrad_ipc::payload::ImuSample>(),
+                &iceoryx2_imu,
+            ),
             iceoryx2_event: HopReport::new("iceoryx2 event hop", event_bytes, &iceoryx2_event),
             unix_socket_event: HopReport::new(
                 "Unix socket event hop",
@@ -177,11 +254,12 @@ impl ReferenceReport {
         }
     }
 
-    /// The four streams with their table names.
-    pub fn streams(&self) -> [(&'static str, &HopReport); 4] {
+    /// The five streams with their table names.
+    pub fn streams(&self) -> [(&'static str, &HopReport); 5] {
         [
             ("iceoryx2 cube", &self.iceoryx2_cube),
             ("unix socket cube", &self.unix_socket_cube),
+            ("iceoryx2 imu", &self.iceoryx2_imu),
             ("iceoryx2 event", &self.iceoryx2_event),
             ("unix socket event", &self.unix_socket_event),
         ]
@@ -218,6 +296,19 @@ pub struct Target {
     pub met: Option<bool>,
 }
 
+/// Per mode: the pipeline against the raw hops it uses.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModeRatios {
+    /// Which raw hops: `paced` (the same rate, during the run) or `1 kHz`.
+    pub baseline: &'static str,
+    /// Sum of the raw cube, IMU and event hops.
+    pub raw_hops: LatencyStatsUs,
+    /// End to end over `raw_hops` (target (a)).
+    pub end_to_end_over_raw_hops: Ratio,
+    /// The pipeline's IPC part over the raw cube + event hops.
+    pub ipc_over_raw_cube_and_event: Ratio,
+}
+
 /// Everything the bench measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
@@ -227,21 +318,21 @@ pub struct BenchReport {
     pub frames: u64,
     /// Whether every core was loaded.
     pub stress: bool,
-    /// The worker's wait strategy (None: its configured default).
-    pub wait_strategy: Option<&'static str>,
+    /// The worker's wait strategies, in the order run.
+    pub wait_strategies: Vec<&'static str>,
     /// The simulated radar's frame period, ms.
     pub frame_period_ms: f64,
     /// The pipeline runs.
     pub modes: Vec<ModeReport>,
-    /// The reference hops.
+    /// The reference hops at 1 kHz.
     pub reference: ReferenceReport,
     /// Unix socket over iceoryx2, cube frame.
     pub unix_socket_over_iceoryx2_cube: Ratio,
     /// Unix socket over iceoryx2, stair event.
     pub unix_socket_over_iceoryx2_event: Ratio,
-    /// Per mode: the pipeline's IPC part over the sum of the raw iceoryx2
-    /// hops it uses (cube + event).
-    pub pipeline_ipc_over_raw_hops: BTreeMap<String, Ratio>,
+    /// Per mode: the pipeline against the raw hops it uses (the paced ones
+    /// for the real rate, the 1 kHz ones flat out).
+    pub pipeline_over_raw_hops: BTreeMap<String, ModeRatios>,
     /// Issue 8's targets.
     pub targets: Vec<Target>,
 }
@@ -256,6 +347,30 @@ fn sum(a: &LatencyStatsUs, b: &LatencyStatsUs) -> LatencyStatsUs {
     }
 }
 
+fn mode_ratios(mode: &ModeReport, reference: &ReferenceReport) -> ModeRatios {
+    let (baseline, cube, imu, event) = match &mode.paced_reference {
+        Some(paced) => (
+            "paced",
+            &paced.iceoryx2_cube.latency,
+            &paced.iceoryx2_imu.latency,
+            &paced.iceoryx2_event.latency,
+        ),
+        None => (
+            "1 kHz",
+            &reference.iceoryx2_cube.latency,
+            &reference.iceoryx2_imu.latency,
+            &reference.iceoryx2_event.latency,
+        ),
+    };
+    let raw_hops = sum(&sum(cube, imu), event);
+    ModeRatios {
+        baseline,
+        raw_hops,
+        end_to_end_over_raw_hops: Ratio::of(&mode.latency["end_to_end"], &raw_hops),
+        ipc_over_raw_cube_and_event: Ratio::of(&mode.ipc_latency, &sum(cube, event)),
+    }
+}
+
 impl BenchReport {
     /// Assembles the report and checks the targets.
     pub fn new(
@@ -264,20 +379,24 @@ impl BenchReport {
         modes: Vec<ModeReport>,
         reference: ReferenceReport,
     ) -> Self {
-        let raw_hops = sum(
-            &reference.iceoryx2_cube.latency,
-            &reference.iceoryx2_event.latency,
-        );
-        let pipeline_ipc_over_raw_hops = modes
+        let pipeline_over_raw_hops: BTreeMap<String, ModeRatios> = modes
             .iter()
-            .map(|mode| (mode.mode.clone(), Ratio::of(&mode.ipc_latency, &raw_hops)))
+            .map(|mode| (mode.mode.clone(), mode_ratios(mode, &reference)))
             .collect();
-        let targets = targets(&modes, &raw_hops, args.stress);
+        let targets = targets(&modes, &pipeline_over_raw_hops, args.stress);
         Self {
             cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
             frames: args.frames,
             stress: args.stress,
-            wait_strategy: args.wait_strategy.map(|strategy| strategy.name()),
+            wait_strategies: {
+                let mut names: Vec<&'static str> = Vec::new();
+                for mode in &modes {
+                    if !names.contains(&mode.wait_strategy) {
+                        names.push(mode.wait_strategy);
+                    }
+                }
+                names
+            },
             frame_period_ms: frame_period.as_secs_f64() * 1e3,
             unix_socket_over_iceoryx2_cube: Ratio::of(
                 &reference.unix_socket_cube.latency,
@@ -287,7 +406,7 @@ impl BenchReport {
                 &reference.unix_socket_event.latency,
                 &reference.iceoryx2_event.latency,
             ),
-            pipeline_ipc_over_raw_hops,
+            pipeline_over_raw_hops,
             modes,
             reference,
             targets,
@@ -313,20 +432,21 @@ impl BenchReport {
         };
         writeln!(
             out,
-            "dimrad bench latency: {} frames, {} CPUs, stress {}, wait strategy {}",
+            "dimrad bench latency: {} frames, {} CPUs, stress {}, wait strategies {}",
             self.frames,
             self.cpus,
             if self.stress { "on" } else { "off" },
-            self.wait_strategy.unwrap_or("(configured)")
+            self.wait_strategies.join(", ")
         )?;
         for mode in &self.modes {
             heading(
                 out,
                 &format!(
-                    "\n{}: {} events of {} frames, {} lost ({} by this consumer), {:.1} frames/s \
+                    "\n{} ({}): {} events of {} frames, {} lost ({} by this consumer), {:.1} frames/s \
                      ({:.1} before the first loss); deadline misses: {} over budget, {} gaps, {} \
                      silences",
                     mode.mode,
+                    mode.wait_strategy,
                     mode.events_received,
                     mode.frames_requested,
                     mode.frames_lost,
@@ -342,6 +462,15 @@ impl BenchReport {
                 row(out, name, &mode.latency[name])?;
             }
             row(out, "ipc (transp+pub+deliv)", &mode.ipc_latency)?;
+            if let Some(paced) = &mode.paced_reference {
+                for (name, hop) in paced.streams() {
+                    row(out, name, &hop.latency)?;
+                }
+                row(out, "paced raw hops, sum", &paced.sum_of_hops)?;
+            }
+            if let Some(cpu) = mode.worker_cpu_percent {
+                writeln!(out, "  DSP worker CPU: {cpu:.1} % of one core")?;
+            }
         }
         heading(
             out,
@@ -361,11 +490,16 @@ impl BenchReport {
             self.unix_socket_over_iceoryx2_event.p50,
             self.unix_socket_over_iceoryx2_event.p99
         )?;
-        for (mode, ratio) in &self.pipeline_ipc_over_raw_hops {
+        for (mode, ratios) in &self.pipeline_over_raw_hops {
             writeln!(
                 out,
-                "{mode}: pipeline ipc / raw iceoryx2 hops: p50 {:.2}×, p99 {:.2}×",
-                ratio.p50, ratio.p99
+                "{mode}: against the {} raw hops: end to end p50 {:.2}×, p99 {:.2}×; ipc / \
+                 (cube + event) p50 {:.2}×, p99 {:.2}×",
+                ratios.baseline,
+                ratios.end_to_end_over_raw_hops.p50,
+                ratios.end_to_end_over_raw_hops.p99,
+                ratios.ipc_over_raw_cube_and_event.p50,
+                ratios.ipc_over_raw_cube_and_event.p99
             )?;
         }
         writeln!(out, "\ntargets:")?;
@@ -381,35 +515,42 @@ impl BenchReport {
     }
 }
 
-fn targets(modes: &[ModeReport], raw_hops: &LatencyStatsUs, stress: bool) -> Vec<Target> {
+fn targets(
+    modes: &[ModeReport],
+    ratios: &BTreeMap<String, ModeRatios>,
+    stress: bool,
+) -> Vec<Target> {
     let mut targets = Vec::new();
     for mode in modes {
-        let ipc = &mode.ipc_latency;
         let e2e = &mode.latency["end_to_end"];
+        let ratio = &ratios[&mode.mode];
+        let raw = &ratio.raw_hops;
         targets.push(Target {
             target: format!(
-                "(a) {}: pipeline IPC p50, p99 ≤ {PIPELINE_OVER_RAW_LIMIT} × raw hops",
-                mode.mode
+                "(a) {}: end to end p50, p99 ≤ {PIPELINE_OVER_RAW_LIMIT} × the {} raw hops (cube + \
+                 imu + event)",
+                mode.mode, ratio.baseline
             ),
             measured: format!(
-                "ipc {:.1} / {:.1} µs against {:.1} / {:.1} µs (end to end, with the DSP: {:.1} / \
-                 {:.1} µs)",
-                ipc.p50_us,
-                ipc.p99_us,
-                PIPELINE_OVER_RAW_LIMIT * raw_hops.p50_us,
-                PIPELINE_OVER_RAW_LIMIT * raw_hops.p99_us,
+                "end to end {:.1} / {:.1} µs against {:.1} / {:.1} µs ({:.2}× / {:.2}×)",
                 e2e.p50_us,
-                e2e.p99_us
+                e2e.p99_us,
+                PIPELINE_OVER_RAW_LIMIT * raw.p50_us,
+                PIPELINE_OVER_RAW_LIMIT * raw.p99_us,
+                ratio.end_to_end_over_raw_hops.p50,
+                ratio.end_to_end_over_raw_hops.p99
             ),
             met: Some(
-                ipc.p50_us <= PIPELINE_OVER_RAW_LIMIT * raw_hops.p50_us
-                    && ipc.p99_us <= PIPELINE_OVER_RAW_LIMIT * raw_hops.p99_us,
+                raw.count > 0
+                    && e2e.p50_us <= PIPELINE_OVER_RAW_LIMIT * raw.p50_us
+                    && e2e.p99_us <= PIPELINE_OVER_RAW_LIMIT * raw.p99_us,
             ),
         });
-        if mode.mode == "real_rate" {
+        if mode.speed <= 1.0 {
             targets.push(Target {
                 target: format!(
-                    "(b) real rate{}: no frame lost",
+                    "(b) {}{}: no frame lost",
+                    mode.mode,
                     if stress { ", stress" } else { "" }
                 ),
                 measured: format!("{} lost", mode.frames_lost),
@@ -418,7 +559,8 @@ fn targets(modes: &[ModeReport], raw_hops: &LatencyStatsUs, stress: bool) -> Vec
             let misses = mode.deadline_misses;
             targets.push(Target {
                 target: format!(
-                    "(b) real rate{}: no deadline miss",
+                    "(b) {}{}: no deadline miss",
+                    mode.mode,
                     if stress {
                         ", stress (counted only)"
                     } else {
