@@ -36,12 +36,31 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     assert!(mode["events_received"].as_u64().unwrap() >= 45, "{mode}");
     let end_to_end = &mode["latency"]["end_to_end"];
     assert!(end_to_end["p50_us"].as_f64().unwrap() > 0.0, "{end_to_end}");
-    for stream in ["iceoryx2_cube", "unix_socket_cube", "iceoryx2_event"] {
+    // The simulator's synthesis is not in the latency: the frame is
+    // complete when built, and published right away.
+    let reader = &mode["latency"]["reader"];
+    assert!(reader["p50_us"].as_f64().unwrap() < 1000.0, "{reader}");
+    for stream in [
+        "iceoryx2_cube",
+        "unix_socket_cube",
+        "iceoryx2_imu",
+        "iceoryx2_event",
+    ] {
         assert_eq!(
             report["reference"][stream]["latency"]["count"], 50,
             "{stream}"
         );
     }
+    // The raw hops paced like the pipeline, from its first event on.
+    for stream in ["iceoryx2_cube", "iceoryx2_imu", "iceoryx2_event"] {
+        assert_eq!(
+            mode["paced_reference"][stream]["latency"]["count"], 49,
+            "{stream}"
+        );
+    }
+    let ratio = &report["pipeline_over_raw_hops"]["real_rate"];
+    assert_eq!(ratio["baseline"], "paced", "{ratio}");
+    assert!(ratio["end_to_end_over_raw_hops"]["p50"].as_f64().unwrap() > 0.0);
     let png = std::fs::read(&png).unwrap();
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);
 }

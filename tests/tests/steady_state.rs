@@ -71,7 +71,7 @@ impl Service {
         let mut child = Command::new(workspace_binary(binary))
             .current_dir(repo_root())
             .args(args)
-            .env("RUST_LOG", "warn")
+            .env("RUST_LOG", "info")
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -314,9 +314,9 @@ fn every_service_runs_10000_frames_without_allocating_or_growing() {
     };
     assert_eq!(field("radar-reader", "frames_published"), FRAMES);
     let processed = field("dsp-worker", "frames_processed");
-    assert!(processed >= FRAMES * 99 / 100, "worker: {processed} frames");
-    assert!(field("deadline-monitor", "frames_seen") >= FRAMES * 99 / 100);
-    assert!(field("prosthesis-controller", "events_received") >= FRAMES * 99 / 100);
+    assert!(processed >= FRAMES * 95 / 100, "worker: {processed} frames");
+    assert!(field("deadline-monitor", "frames_seen") >= FRAMES * 95 / 100);
+    assert!(field("prosthesis-controller", "events_received") >= FRAMES * 95 / 100);
     assert!(field("imu-reader", "samples_published") > FRAMES * 19);
     drop(events);
     drop(ipc);

@@ -9,7 +9,8 @@
 //! frames missing between two events (frame index gap: the worker or a
 //! reader lost them, or was restarted), or no event within 1.5 frame
 //! periods (a silent producer). Each miss is published on
-//! `{prefix}/deadline/misses` and logged. Once a second p50/p99/p99.9/max
+//! `{prefix}/deadline/misses` at once and logged with the report of its
+//! window (one line per window, not per miss: no formatting per event). Once a second p50/p99/p99.9/max
 //! per hop and end to end (preallocated HdrHistograms), the miss counts and
 //! the frames dropped are published on `{prefix}/deadline/report` and logged.
 
@@ -108,6 +109,19 @@ struct Monitor {
     last_phase: u32,
     frame_period: Duration,
     silent_since: Option<Instant>,
+    /// The largest over-budget latency since the last report.
+    worst_in_window: Option<WorstMiss>,
+    /// Over budget, gaps, silences and frames dropped at the last report.
+    logged_misses: [u64; 4],
+}
+
+/// The worst over-budget frame of a report window.
+#[derive(Debug, Clone, Copy)]
+struct WorstMiss {
+    frame: u64,
+    stage: u32,
+    latency_ns: u64,
+    budget_ns: u64,
 }
 
 impl Monitor {
@@ -140,23 +154,12 @@ impl Monitor {
         trace.stamp(Stage::ConsumerReceive, received_ns);
         let index = event.header.frame_index;
         self.summary.frames_seen += 1;
-        if let Some(since) = self.silent_since.take() {
-            tracing::info!(
-                silent_ms = since.elapsed().as_millis() as u64,
-                frame = index,
-                "events resumed"
-            );
-        }
+        self.silent_since = None;
         if let Some(last) = self.last_frame_index {
             if index > last + 1 {
                 let missing = index - last - 1;
                 self.summary.frames_dropped += missing;
                 self.summary.misses_gap += 1;
-                tracing::warn!(
-                    first_missing = last + 1,
-                    frames_missing = missing,
-                    "deadline miss: radar frames missing from the events"
-                );
                 let phase = self.last_phase;
                 self.publish_miss(|miss| {
                     miss.header.frame_index = last + 1;
@@ -200,14 +203,17 @@ impl Monitor {
             return;
         };
         self.summary.misses_over_budget += 1;
-        tracing::warn!(
-            frame = event.header.frame_index,
-            stage,
-            latency_us = latency_ns / 1000,
-            budget_us = budget_ns / 1000,
-            phase = event.gait_phase,
-            "deadline miss: over budget"
-        );
+        if self
+            .worst_in_window
+            .is_none_or(|worst| latency_ns > worst.latency_ns)
+        {
+            self.worst_in_window = Some(WorstMiss {
+                frame: event.header.frame_index,
+                stage,
+                latency_ns,
+                budget_ns,
+            });
+        }
         let header = event.header;
         let phase = event.gait_phase;
         self.publish_miss(|miss| {
@@ -235,11 +241,6 @@ impl Monitor {
         }
         self.silent_since = Some(last);
         self.summary.misses_silent += 1;
-        tracing::warn!(
-            silent_ms = silent.as_millis() as u64,
-            limit_ms = limit.as_millis() as u64,
-            "deadline miss: no stair event (silent producer)"
-        );
         let (frame, phase) = (self.last_frame_index.unwrap_or(0), self.last_phase);
         self.publish_miss(|miss| {
             miss.header.frame_index = frame;
@@ -263,7 +264,40 @@ impl Monitor {
         limit.max(Duration::from_millis(1))
     }
 
+    /// Logs the misses of the report window that ends now, if any: one
+    /// line per window, not one per miss, so that a burst of misses costs
+    /// no formatting on the per-event path (each miss is published on
+    /// `deadline/misses` as it happens).
+    fn log_window_misses(&mut self) {
+        let summary = &self.summary;
+        let counts = [
+            summary.misses_over_budget,
+            summary.misses_gap,
+            summary.misses_silent,
+            summary.frames_dropped,
+        ];
+        let [over_budget, gaps, silences, dropped] =
+            core::array::from_fn(|i| counts[i] - self.logged_misses[i]);
+        self.logged_misses = counts;
+        if over_budget + gaps + silences == 0 {
+            return;
+        }
+        let worst = self.worst_in_window.take();
+        tracing::warn!(
+            over_budget,
+            gaps,
+            frames_missing = dropped,
+            silences,
+            worst_frame = worst.map(|w| w.frame),
+            worst_stage = worst.map(|w| w.stage),
+            worst_latency_us = worst.map(|w| w.latency_ns / 1000),
+            worst_budget_us = worst.map(|w| w.budget_ns / 1000),
+            "deadline misses in this report window"
+        );
+    }
+
     fn report(&mut self, window: Duration) {
+        self.log_window_misses();
         let summary = &self.summary;
         let stats = self.window.take();
         let result = self.reports.publish(|report| {
@@ -331,6 +365,8 @@ pub fn run(
         last_phase: GAIT_UNKNOWN,
         frame_period: Duration::from_millis(100),
         silent_since: None,
+        worst_in_window: None,
+        logged_misses: [0; 4],
     };
     tracing::info!(service = %ipc.service_name::<StairEvent>(), "deadline monitor ready");
     let interval = settings.report_interval();

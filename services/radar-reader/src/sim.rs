@@ -4,8 +4,8 @@
 //! CLOCK_MONOTONIC (the clock origin plus the frame's time).
 //!
 //! Like a real radar, which delivers a finished frame, the simulator
-//! builds each frame ahead of its time (~1.6 ms of synthesis) and releases
-//! it when due: the frame is complete (`Stage::AcquisitionComplete`) when
+//! builds each frame ahead of its time (~1.6 ms of synthesis, started a
+//! fifth of a period before the frame is due) and releases it when due: the frame is complete (`Stage::AcquisitionComplete`) when
 //! the reader holds all of it and its time has come, so the synthesis is
 //! not counted as pipeline latency (docs/latency.md).
 
@@ -18,6 +18,12 @@ use dimrad_sim::live::LiveSimSettings;
 use crate::frames::{fill_cube_frame, FrameMeta};
 use crate::replay::linger;
 use crate::{count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary};
+
+/// How long before its due time a frame is built, as a fraction of the
+/// time since the previous frame: 20 ms at 10 Hz, well beyond the
+/// synthesis (~1.6 ms, p99 ~3.4 ms) and after the pipeline is done with
+/// the previous frame.
+const BUILD_LEAD: f64 = 0.2;
 
 /// Runs the simulation until shutdown, the frame limit, or the end of a
 /// non-looping simulation.
@@ -38,6 +44,7 @@ pub(crate) fn run(
     let pacer = Pacer::new(origin_ns, settings.pace).at_speed(settings.speed);
     let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
     let mut meter = AllocationMeter::default();
+    let mut previous_due_s: Option<f64> = None;
     tracing::info!(
         "simulating {} frames per approach ({layout}), seed {}, {} x {} cm stairs",
         live.simulation().frame_count(),
@@ -50,6 +57,14 @@ pub(crate) fn run(
         let Some(due) = live.next_frame_due() else {
             break;
         };
+        // Build the frame shortly before it is due, not right after the
+        // previous one: the synthesis (a core for ~1.6 ms) would compete
+        // with the pipeline's processing of the frame just published.
+        let lead_s = previous_due_s.map_or(0.0, |previous| (due.t_s - previous) * BUILD_LEAD);
+        previous_due_s = Some(due.t_s);
+        if !pacer.wait_until(due.t_s - lead_s, &options.shutdown) {
+            break;
+        }
         let meta = FrameMeta {
             source: SourceKind::Sim,
             frame_index: due.index,

@@ -1,8 +1,8 @@
 //! The latency distribution plot of `dimrad bench latency --plot`: the
 //! cumulative distribution of every measured latency on a logarithmic
-//! time axis — end to end and the two pipeline hops at the real rate, end
-//! to end at the fastest flat-out step without loss, and the four
-//! reference hops.
+//! time axis — end to end and the two pipeline hops at the real rate with
+//! the raw hops paced alongside, end to end at the fastest flat-out step
+//! without loss, and the five 1 kHz reference hops.
 
 use std::path::Path;
 
