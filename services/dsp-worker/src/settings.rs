@@ -95,7 +95,7 @@ impl Default for DspWorkerSettings {
             imu_queue_capacity: 256,
             imu_timeout_ms: 50,
             max_frame_hold_ms: 300,
-            wait_strategy: WaitStrategy::Event,
+            wait_strategy: WaitStrategy::TimeTriggered,
             spin_us: 200,
             wake_before_us: 500,
         }
