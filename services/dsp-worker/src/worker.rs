@@ -266,8 +266,12 @@ pub(crate) fn run<R: RadarFrame>(
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(WorkerError::WaitSetCreate)?;
-    let radar_guard = waitset
-        .attach_deadline(radar.listener(), radar_deadline)
+    // The radar deadline is kept here, from the frames processed, not
+    // with a WaitSet deadline: a frame taken by polling, or whose wake-up
+    // was cleared in a turn woken by the IMU, never reaches the WaitSet,
+    // whose deadline would then fire although frames keep coming.
+    let _radar_guard = waitset
+        .attach_notification(radar.listener())
         .map_err(WorkerError::WaitSetAttach)?;
     let _imu_guard = waitset
         .attach_notification(imu.listener())
@@ -278,26 +282,31 @@ pub(crate) fn run<R: RadarFrame>(
         "DSP worker ready"
     );
     let mut radar_silent = false;
-    // For `radar-event`, which has no WaitSet deadline.
     let mut last_frame_at = Instant::now();
     while !options.shutdown.is_requested()
         && (options.max_frames == 0 || path.summary.frames_processed < options.max_frames)
     {
-        let mut missed_deadline = false;
         let before_wait = allocations_on_this_thread();
         let now_ns = monotonic_ns();
         let radar_event = settings.wait_strategy == WaitStrategy::RadarEvent;
         let polled = radar_event
             || (settings.wait_strategy == WaitStrategy::SpinThenBlock
                 && poll_for_input(&radar, &imu, now_ns + spin_ns)?);
+        // Wake at the radar deadline at the latest (once per silence).
+        let deadline_left = if radar_silent {
+            POLL_INTERVAL
+        } else {
+            radar_deadline
+                .saturating_sub(last_frame_at.elapsed())
+                .max(Duration::from_millis(1))
+        };
         if radar_event {
-            let timeout = path.sleep_limit(Instant::now());
+            let timeout = path.sleep_limit(Instant::now()).min(deadline_left);
             if path.pending.is_some() {
                 imu.wait(timeout)?;
             } else {
                 radar.wait(timeout)?;
             }
-            missed_deadline = last_frame_at.elapsed() >= radar_deadline;
         }
         // Time-triggered: block at most until shortly before the next
         // frame is due, then poll for it.
@@ -308,18 +317,15 @@ pub(crate) fn run<R: RadarFrame>(
             _ => None,
         };
         if !polled {
-            let mut timeout = path.sleep_limit(Instant::now());
+            let mut timeout = path.sleep_limit(Instant::now()).min(deadline_left);
             if let Some((wake_at_ns, _)) = wake_ns {
                 timeout = timeout.min(Duration::from_nanos(wake_at_ns.saturating_sub(now_ns)));
             }
             let mut woke = false;
             waitset
                 .wait_and_process_once_with_timeout(
-                    |id| {
+                    |_| {
                         woke = true;
-                        if id.has_missed_deadline(&radar_guard) {
-                            missed_deadline = true;
-                        }
                         CallbackProgression::Continue
                     },
                     timeout,
@@ -338,6 +344,10 @@ pub(crate) fn run<R: RadarFrame>(
         imu.clear_wakeups()?;
         path.take_imu(&imu)?;
         path.run_ready_frames(&radar)?;
+        if path.summary.frames_processed > frames_before || path.pending.is_some() {
+            last_frame_at = Instant::now();
+        }
+        let missed_deadline = last_frame_at.elapsed() >= radar_deadline;
         if missed_deadline && path.summary.frames_processed == frames_before {
             if !radar_silent {
                 path.summary.radar_deadline_misses += 1;
@@ -349,9 +359,6 @@ pub(crate) fn run<R: RadarFrame>(
             radar_silent = true;
         } else if path.summary.frames_processed > frames_before {
             radar_silent = false;
-        }
-        if path.summary.frames_processed > frames_before {
-            last_frame_at = Instant::now();
         }
         let turn_allocations = allocations_on_this_thread() - turn_start;
         account_allocations(
