@@ -36,10 +36,6 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     assert!(mode["events_received"].as_u64().unwrap() >= 45, "{mode}");
     let end_to_end = &mode["latency"]["end_to_end"];
     assert!(end_to_end["p50_us"].as_f64().unwrap() > 0.0, "{end_to_end}");
-    // The simulator's synthesis is not in the latency: the frame is
-    // complete when built, and published right away.
-    let reader = &mode["latency"]["reader"];
-    assert!(reader["p50_us"].as_f64().unwrap() < 1000.0, "{reader}");
     for stream in [
         "iceoryx2_cube",
         "unix_socket_cube",

@@ -77,8 +77,8 @@ pub struct LatencyArgs {
     pub stress: bool,
     /// The DSP worker's wait strategy (overrides [dsp_worker]
     /// wait_strategy); several, comma-separated, run the real rate once
-    /// per strategy, side by side (flat out and the 1 kHz references use
-    /// the first).
+    /// per entry, side by side, in that order (a strategy may come again,
+    /// to interleave; flat out and the 1 kHz references use the first).
     #[arg(long, value_enum, value_delimiter = ',')]
     pub wait_strategy: Vec<dsp_worker::WaitStrategy>,
     /// Write the results as JSON to this file.
@@ -157,11 +157,17 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     };
     let mut steps: Vec<(String, dsp_worker::WaitStrategy, Option<f64>, u64)> = Vec::new();
     if real_rate {
-        for &strategy in &strategies {
-            let name = if strategies.len() > 1 {
-                format!("real_rate_{}", strategy.name())
-            } else {
-                "real_rate".into()
+        for (index, &strategy) in strategies.iter().enumerate() {
+            // A strategy given again (to interleave the runs against the
+            // VM's drift) gets its repetition in the name.
+            let repeat = strategies[..index]
+                .iter()
+                .filter(|&&s| s == strategy)
+                .count();
+            let name = match (strategies.len(), repeat) {
+                (1, _) => "real_rate".into(),
+                (_, 0) => format!("real_rate_{}", strategy.name()),
+                (_, repeat) => format!("real_rate_{}_{}", strategy.name(), repeat + 1),
             };
             steps.push((name, strategy, None, args.frames));
         }
