@@ -160,8 +160,9 @@ fn a_killed_worker_is_restarted_and_the_gap_is_reported() {
     );
     let log = run.log();
     assert!(log.contains("process died; restarting"), "{log}");
+    // The monitor logs the gap with its report window's misses.
     assert!(
-        log.contains("radar frames missing from the events"),
+        log.contains("deadline misses in this report window"),
         "{log}"
     );
     let frames: Vec<u64> = run
