@@ -5,9 +5,10 @@
 //!
 //! Like a real radar, which delivers a finished frame, the simulator
 //! builds each frame ahead of its time (~1.6 ms of synthesis, started a
-//! fifth of a period before the frame is due) and releases it when due: the frame is complete (`Stage::AcquisitionComplete`) when
-//! the reader holds all of it and its time has come, so the synthesis is
-//! not counted as pipeline latency (docs/latency.md).
+//! fifth of a period before the frame is due) and releases it when due:
+//! the frame is complete (`Stage::AcquisitionComplete`) when the reader
+//! holds all of it and its time has come, so the synthesis is not counted
+//! as pipeline latency (docs/latency.md).
 
 use dimrad_ipc::payload::{check_cube_capacity, CubeStreamStats, RadarCubeFrame, SourceKind};
 use dimrad_ipc::runtime::Pacer;
@@ -77,13 +78,14 @@ pub(crate) fn run(
             ..CubeStreamStats::default()
         };
         let mut synthesized = false;
-        let mut in_time: Option<bool> = None;
+        // Whether the wait until due ended without a shutdown request.
+        let mut running: Option<bool> = None;
         let result = publisher.publish(|out| {
             let samples = fill_cube_frame(out, capacity, &meta, stats);
             synthesized = live.next_frame_into(samples).is_some();
             out.missing_bytes = 0;
             out.complete = u32::from(synthesized);
-            in_time = Some(pacer.wait_until(due.t_s, &options.shutdown));
+            running = Some(pacer.wait_until(due.t_s, &options.shutdown));
             out.header
                 .trace
                 .stamp(Stage::AcquisitionComplete, monotonic_ns());
@@ -92,10 +94,10 @@ pub(crate) fn run(
             live.next_frame_into(unpublished.as_mut_slice());
         }
         // No sample to loan: the frame is still paced (and lost).
-        let in_time = in_time.unwrap_or_else(|| pacer.wait_until(due.t_s, &options.shutdown));
+        let running = running.unwrap_or_else(|| pacer.wait_until(due.t_s, &options.shutdown));
         count_publish(summary, result);
         meter.end(summary);
-        if !in_time {
+        if !running {
             break;
         }
     }
