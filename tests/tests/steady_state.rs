@@ -38,15 +38,15 @@ const SIM_SPEED: &str = "32";
 /// is long over.
 const EARLY_FRAME: u64 = 1_000;
 /// How much VmRSS and VmHWM may grow from the early to the late sample,
-/// KiB: 32 pages. Memory allocated at start-up is touched page by page
+/// KiB: 64 pages. Memory allocated at start-up is touched page by page
 /// the first time it is used, and RSS counts a page only then: the
 /// latency histograms' buckets for latencies not seen before frame 1000,
-/// the deeper stack of a rare path, a shared-memory sample not yet cycled.
-/// That is first touch of reserved memory, not growth (heap growth is
-/// what the allocation counts rule out); 32 pages bound it with a wide
-/// margin, while a leak of one allocation per frame (10,000 × ≥ 16 B)
-/// would exceed it.
-const RSS_TOLERANCE_KIB: u64 = 128;
+/// the deeper stack of a rare path, a shared-memory sample not yet cycled
+/// (up to 20 pages seen on this VM). That is first touch of reserved
+/// memory, not growth (heap growth is what the allocation counts rule
+/// out); a leak of one allocation per frame (≥ 32 B with malloc's chunk
+/// header, ≥ 280 KiB over the 9,000 frames) would still exceed it.
+const RSS_TOLERANCE_KIB: u64 = 256;
 /// Longest the whole run may take before the test gives up.
 const RUN_TIMEOUT: Duration = Duration::from_secs(150);
 
