@@ -114,12 +114,18 @@ pub(crate) fn run(
                 publish(&mut publisher, capacity, frame, stats, summary)
             });
             let totals = assembler.stats();
+            let before = (summary.udp_frames_without_data, summary.udp_stream_restarts);
             summary.udp_packets_received = totals.packets_received;
             summary.udp_packets_lost = totals.packets_lost;
             summary.frames_complete = totals.frames_complete;
             summary.frames_incomplete = totals.frames_incomplete;
             summary.udp_malformed_datagrams = totals.malformed_datagrams;
+            summary.udp_frames_without_data = totals.frames_without_data;
+            summary.udp_stream_restarts = totals.stream_restarts;
             meter.end(summary);
+            // Only when the stream had a gap or started over, outside the
+            // measured per-frame path.
+            report_stream_faults(before, summary);
         };
         match error {
             None => break,
@@ -140,6 +146,26 @@ pub(crate) fn run(
     summary.frames_complete = totals.frames_complete;
     summary.frames_incomplete = totals.frames_incomplete;
     Ok(())
+}
+
+/// Logs frames lost whole and stream restarts since `before`
+/// (frames without data, restarts).
+fn report_stream_faults(before: (u64, u64), summary: &RunSummary) {
+    let lost = summary.udp_frames_without_data - before.0;
+    if lost > 0 {
+        tracing::warn!(
+            frames = lost,
+            total = summary.udp_frames_without_data,
+            "DCA1000 stream gap: frames without a single packet (not published)"
+        );
+    }
+    if summary.udp_stream_restarts > before.1 {
+        tracing::warn!(
+            restarts = summary.udp_stream_restarts,
+            "the DCA1000 stream started over at byte count 0 (board restarted); \
+             frame indices continue"
+        );
+    }
 }
 
 fn publish(

@@ -130,6 +130,11 @@ pub struct RunSummary {
     pub frames_incomplete: u64,
     /// DCA1000: datagrams that were not raw-mode packets.
     pub udp_malformed_datagrams: u64,
+    /// DCA1000: frames that received no packet at all (not published: the
+    /// gap shows in the frame indices).
+    pub udp_frames_without_data: u64,
+    /// DCA1000: times the board's stream started over at byte count 0.
+    pub udp_stream_restarts: u64,
     /// Replay: bytes of a partial last frame that were ignored.
     pub replay_trailing_bytes: u64,
     /// Unpaced replay: waits for the worker that gave up after its stall

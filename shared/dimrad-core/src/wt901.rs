@@ -154,9 +154,17 @@ impl Wt901Decoder {
         self.stats
     }
 
-    /// Forgets a partial packet and the half-assembled reading (after a
-    /// reconnect); the counters are kept.
+    /// Bytes of a packet not yet complete, held for the next push.
+    pub fn buffered_bytes(&self) -> usize {
+        self.filled
+    }
+
+    /// Forgets a partial packet (its bytes are counted as skipped, so that
+    /// `bytes_in = skipped_bytes + 11 · packets + buffered_bytes` always
+    /// holds) and the half-assembled reading (after a reconnect); the
+    /// counters are kept.
     pub fn reset(&mut self) {
+        self.stats.skipped_bytes += self.filled as u64;
         self.filled = 0;
         self.fresh_accel = false;
         self.fresh_gyro = false;

@@ -487,3 +487,61 @@ fn payloads_larger_than_a_frame_fill_several_frames() {
     }
     assert_eq!(stats.frames_complete, 7);
 }
+
+#[test]
+fn a_restarted_stream_is_followed_with_indices_continuing() {
+    let layout = udp_layout();
+    let (_, stream) = recording(layout, 10, 12);
+    let packets: Vec<_> = packetize(&stream, DCA_PAYLOAD_BYTES, 1, 0).collect();
+    let mut assembler = FrameAssembler::new(layout, 2).unwrap();
+    let mut emitted = Vec::new();
+    // The board sends 10 frames, is restarted, and sends the same 10 frames
+    // again from byte count 0 and sequence number 1.
+    for packet in packets.iter().chain(&packets) {
+        assembler.push(packet, |frame| {
+            emitted.push((frame.index(), frame.missing_bytes(), frame.bytes().to_vec()));
+        });
+    }
+    assembler.flush(|frame| {
+        emitted.push((frame.index(), frame.missing_bytes(), frame.bytes().to_vec()));
+    });
+    let indices: Vec<u64> = emitted.iter().map(|frame| frame.0).collect();
+    assert_eq!(indices, (0..20).collect::<Vec<_>>());
+    for (index, missing, bytes) in &emitted {
+        assert_eq!(*missing, 0, "frame {index}");
+        assert_eq!(bytes, frame_of(&stream, layout, *index as usize % 10));
+    }
+    let stats = assembler.stats();
+    assert_eq!(stats.stream_restarts, 1);
+    assert_eq!((stats.late_dropped, stats.packets_lost), (0, 0));
+    assert_eq!(stats.frames_complete, 20);
+}
+
+#[test]
+fn a_corrupt_byte_count_far_ahead_does_not_stop_the_stream() {
+    let layout = udp_layout();
+    let (_, stream) = recording(layout, 12, 13);
+    let packets: Vec<_> = packetize(&stream, DCA_PAYLOAD_BYTES, 1, 0).collect();
+    let mut assembler = FrameAssembler::new(layout, 2).unwrap();
+    let mut complete_after_corruption = 0;
+    let mut last_index = 0;
+    let corrupt_at = packets.len() / 3;
+    for (i, packet) in packets.iter().enumerate() {
+        let mut packet = *packet;
+        if i == corrupt_at {
+            packet.byte_count = 1 << 40;
+        }
+        assembler.push(&packet, |frame| {
+            assert!(frame.index() >= last_index, "indices never go back");
+            last_index = frame.index();
+            if i > corrupt_at && frame.is_complete() {
+                complete_after_corruption += 1;
+            }
+        });
+    }
+    assert_eq!(assembler.stats().stream_restarts, 1);
+    assert!(
+        complete_after_corruption >= 6,
+        "{complete_after_corruption} complete frames after the corrupt packet"
+    );
+}

@@ -22,6 +22,10 @@ pub const DEFAULT_FRAME_SLOTS: usize = 3;
 /// Most frames a [`FrameAssembler`] may keep open.
 pub const MAX_FRAME_SLOTS: usize = 8;
 
+/// A packet more than this many windows before the oldest open frame starts
+/// a new stream; one less far behind is late.
+const RESTART_DISTANCE_WINDOWS: u64 = 2;
+
 const BITS_PER_WORD: usize = u64::BITS as usize;
 
 /// Why [`FrameAssembler::new`] refused to build an assembler.
@@ -68,6 +72,11 @@ pub struct AssemblerStats {
     /// Frames that received no byte at all before a later frame did; they are
     /// not emitted (a consumer sees the gap in frame indices).
     pub frames_without_data: u64,
+    /// Times the stream started over: a packet whose byte count lies more
+    /// than two windows before the oldest open frame (the board was
+    /// restarted, or a corrupt byte count had moved the window away). The
+    /// open frames are finished and frame indices continue after them.
+    pub stream_restarts: u64,
 }
 
 /// A frame the assembler finished, lent to the caller's callback.
@@ -194,8 +203,12 @@ fn mark_covered(words: &mut [u64], start: usize, end: usize) -> usize {
 /// hole is reported incomplete with the number of bytes missing.
 ///
 /// The stream is taken to start at byte count 0 (the DCA1000 restarts it for
-/// each recording). Sequence-number wrap-around (after 2³² packets) is not
-/// handled.
+/// each recording). A packet more than two windows before the oldest open
+/// frame cannot be reordering the window could absorb: it starts a new
+/// stream (counted in [`AssemblerStats::stream_restarts`]); the open frames
+/// are finished and the new stream's frames are numbered on after them, so
+/// frame indices never go back. Sequence-number wrap-around (after 2³²
+/// packets) is not handled.
 #[derive(Debug)]
 pub struct FrameAssembler {
     layout: RawFrameLayout,
@@ -204,6 +217,9 @@ pub struct FrameAssembler {
     base_frame: u64,
     newest_frame_with_data: Option<u64>,
     highest_sequence: u32,
+    /// Added to a frame's number in the current stream to give its index:
+    /// the frames of the streams before a restart.
+    index_offset: u64,
     stats: AssemblerStats,
 }
 
@@ -224,6 +240,7 @@ impl FrameAssembler {
             base_frame: 0,
             newest_frame_with_data: None,
             highest_sequence: 0,
+            index_offset: 0,
             stats: AssemblerStats::default(),
         })
     }
@@ -264,6 +281,12 @@ impl FrameAssembler {
     ) -> PacketDisposition {
         debug_assert!(packet.byte_count <= super::udp::MAX_BYTE_COUNT);
         self.stats.packets_received += 1;
+        let window = self.slots.len() as u64;
+        let restart_distance = RESTART_DISTANCE_WINDOWS * window;
+        if (packet.byte_count / self.frame_bytes).saturating_add(restart_distance) < self.base_frame
+        {
+            self.restart_stream(&mut on_frame);
+        }
         let arrived_out_of_order = packet.sequence <= self.highest_sequence;
         if !arrived_out_of_order {
             self.stats.packets_lost += u64::from(packet.sequence - self.highest_sequence - 1);
@@ -274,7 +297,6 @@ impl FrameAssembler {
             return PacketDisposition::Late;
         }
 
-        let window = self.slots.len() as u64;
         let mut position = packet.byte_count;
         let mut rest = packet.payload;
         let mut new_bytes = 0;
@@ -294,7 +316,7 @@ impl FrameAssembler {
                 self.newest_frame_with_data = self.newest_frame_with_data.max(Some(frame));
             }
             if slot.received_bytes == slot.bytes.len() && !slot.emitted {
-                slot.emit(frame, &mut self.stats, &mut on_frame);
+                slot.emit(self.index_offset + frame, &mut self.stats, &mut on_frame);
             }
             new_bytes += placed;
             position += piece.len() as u64;
@@ -324,6 +346,22 @@ impl FrameAssembler {
         }
     }
 
+    /// Finishes the open frames and starts over at byte count 0, numbering
+    /// the new stream's frames after the old one's.
+    fn restart_stream(&mut self, on_frame: &mut impl FnMut(AssembledFrame<'_>)) {
+        self.flush(&mut *on_frame);
+        self.stats.stream_restarts += 1;
+        self.index_offset += self.base_frame;
+        self.base_frame = 0;
+        self.newest_frame_with_data = None;
+        self.highest_sequence = 0;
+        for slot in &mut self.slots {
+            slot.frame_index = None;
+            slot.received_bytes = 0;
+            slot.emitted = false;
+        }
+    }
+
     /// Moves the window to start at `new_base`, finishing the frames it leaves.
     fn advance_to(&mut self, new_base: u64, on_frame: &mut impl FnMut(AssembledFrame<'_>)) {
         let window = self.slots.len() as u64;
@@ -333,7 +371,7 @@ impl FrameAssembler {
             if !slot.holds_data_of(frame) {
                 self.stats.frames_without_data += 1;
             } else if !slot.emitted {
-                slot.emit(frame, &mut self.stats, on_frame);
+                slot.emit(self.index_offset + frame, &mut self.stats, on_frame);
             }
         }
         self.stats.frames_without_data += new_base.saturating_sub(open_end);

@@ -1,0 +1,7 @@
+//! One module per decoder.
+
+pub mod cfg;
+pub mod dca1000;
+pub mod imu_csv;
+pub mod tlv;
+pub mod wt901;
