@@ -48,6 +48,11 @@ struct FramePath<R: RadarFrame> {
     /// When the last frame processed was published by its reader
     /// (CLOCK_MONOTONIC ns): the next is expected one period later.
     last_published_ns: Option<u64>,
+    /// A frame ran without waiting because the IMU had gone silent, and no
+    /// sample has arrived since.
+    imu_silent: bool,
+    /// `imu_silent` changed in this turn of the loop (logged after it).
+    imu_silence_changed: bool,
 }
 
 impl<R: RadarFrame> FramePath<R> {
@@ -76,6 +81,10 @@ impl<R: RadarFrame> FramePath<R> {
             self.queue.push(core, &mut self.pipeline);
             self.summary.imu_samples += 1;
             self.last_imu_at = Some(Instant::now());
+            if self.imu_silent {
+                self.imu_silent = false;
+                self.imu_silence_changed = true;
+            }
         }
         Ok(())
     }
@@ -127,6 +136,13 @@ impl<R: RadarFrame> FramePath<R> {
             };
             if !waited {
                 self.summary.frames_not_waited_for_imu += 1;
+                let imu_silent = self
+                    .last_imu_at
+                    .is_some_and(|at| now.duration_since(at) >= self.imu_timeout);
+                if imu_silent && !self.imu_silent {
+                    self.imu_silent = true;
+                    self.imu_silence_changed = true;
+                }
             }
             if let Some(frame) = self.pending.take() {
                 self.process(&frame);
@@ -187,6 +203,20 @@ impl<R: RadarFrame> FramePath<R> {
             status,
             "frame processed"
         );
+    }
+}
+
+/// Logs an IMU that went silent (frames are then flagged as sensor faults,
+/// never given a stale γ) or came back.
+fn report_imu_silence<R: RadarFrame>(path: &FramePath<R>) {
+    if path.imu_silent {
+        tracing::warn!(
+            timeout_ms = path.imu_timeout.as_millis() as u64,
+            "the IMU is silent: frames run without γ and their events are flagged as \
+             sensor faults until it resumes"
+        );
+    } else {
+        tracing::info!("the IMU resumed: frames wait for its samples again");
     }
 }
 
@@ -258,6 +288,8 @@ pub(crate) fn run<R: RadarFrame>(
         max_hold: Duration::from_millis(settings.max_frame_hold_ms),
         summary: WorkerSummary::default(),
         last_published_ns: None,
+        imu_silent: false,
+        imu_silence_changed: false,
     };
     let spin_ns = settings.spin_us * 1_000;
     let wake_before_ns = settings.wake_before_us * 1_000;
@@ -344,6 +376,10 @@ pub(crate) fn run<R: RadarFrame>(
             turn_allocations,
             waitset_allocations,
         );
+        if path.imu_silence_changed {
+            path.imu_silence_changed = false;
+            report_imu_silence(&path);
+        }
     }
     path.summary.radar_frames_lost = radar.frames_lost();
     path.summary.imu_samples_lost = imu.frames_lost();

@@ -3,7 +3,7 @@
 
 use std::collections::BTreeSet;
 use std::net::{Ipv4Addr, SocketAddr, UdpSocket};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -57,6 +57,7 @@ pub enum Dca1000StartError {
 pub struct Dca1000Emulator {
     packets_sent: Arc<AtomicU64>,
     frames_sent: Arc<AtomicU64>,
+    cable_pulled: Arc<AtomicBool>,
     _worker: Worker,
 }
 
@@ -76,11 +77,17 @@ impl Dca1000Emulator {
         let socket = UdpSocket::bind((Ipv4Addr::LOCALHOST, 0))?;
         let packets_sent = Arc::new(AtomicU64::new(0));
         let frames_sent = Arc::new(AtomicU64::new(0));
+        let cable_pulled = Arc::new(AtomicBool::new(false));
         let (packets, frames) = (Arc::clone(&packets_sent), Arc::clone(&frames_sent));
+        let pulled = Arc::clone(&cable_pulled);
         let worker = Worker::spawn("dca1000-emulator", move |stop| {
             let mut datagram = vec![0u8; PACKET_HEADER_BYTES + options.payload_bytes];
             let mut held: Option<Vec<u8>> = None;
             let send = |bytes: &[u8]| {
+                // The board keeps streaming; the cable loses it.
+                if pulled.load(Ordering::Relaxed) {
+                    return;
+                }
                 if socket.send_to(bytes, options.target).is_ok() {
                     packets.fetch_add(1, Ordering::Relaxed);
                 }
@@ -120,8 +127,16 @@ impl Dca1000Emulator {
         Ok(Self {
             packets_sent,
             frames_sent,
+            cable_pulled,
             _worker: worker,
         })
+    }
+
+    /// Pulls (`true`) or plugs back (`false`) the Ethernet cable: the board
+    /// streams on, its packets meanwhile are lost (the byte counts of the
+    /// packets after the gap continue the stream).
+    pub fn set_cable_pulled(&self, pulled: bool) {
+        self.cable_pulled.store(pulled, Ordering::Relaxed);
     }
 
     /// Datagrams sent so far.

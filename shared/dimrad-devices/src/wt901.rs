@@ -2,7 +2,7 @@
 //! at its output rate.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -18,6 +18,7 @@ pub type CycleBytes = Box<dyn FnMut(u64) -> Vec<u8> + Send>;
 pub struct Wt901Emulator {
     port: Arc<Mutex<PtyDevice>>,
     cycles: Arc<AtomicU64>,
+    silent: Arc<AtomicBool>,
     _worker: Worker,
 }
 
@@ -38,7 +39,9 @@ impl Wt901Emulator {
     ) -> std::io::Result<Self> {
         let port = Arc::new(Mutex::new(PtyDevice::open(path)?));
         let sent = Arc::new(AtomicU64::new(0));
+        let silent = Arc::new(AtomicBool::new(false));
         let (shared_port, shared_sent) = (Arc::clone(&port), Arc::clone(&sent));
+        let shared_silent = Arc::clone(&silent);
         let worker = Worker::spawn("wt901-emulator", move |stop| {
             let mut due = Instant::now() + period;
             let mut n = 0;
@@ -49,6 +52,9 @@ impl Wt901Emulator {
                     continue;
                 }
                 due += period;
+                if shared_silent.load(Ordering::Relaxed) {
+                    continue;
+                }
                 let bytes = cycle_bytes(n);
                 let mut port = shared_port.lock().unwrap_or_else(|p| p.into_inner());
                 if port.is_plugged() {
@@ -61,6 +67,7 @@ impl Wt901Emulator {
         Ok(Self {
             port,
             cycles: sent,
+            silent,
             _worker: worker,
         })
     }
@@ -68,6 +75,12 @@ impl Wt901Emulator {
     /// Output cycles sent so far (cycles while unplugged are not sent).
     pub fn cycles_sent(&self) -> u64 {
         self.cycles.load(Ordering::Relaxed)
+    }
+
+    /// A stalled module: connected, but sending nothing (`true`) until
+    /// `false` again; the stalled cycles are not sent.
+    pub fn set_silent(&self, silent: bool) {
+        self.silent.store(silent, Ordering::Relaxed);
     }
 
     /// Pulls the cable.

@@ -74,7 +74,8 @@ pub enum PortError {
     /// The service exists with another payload type or size.
     #[error(
         "service {service:?} exists with another payload type or size than this program's \
-         {type_name}: rebuild and restart every DimRad process together"
+         {type_name}: a process built from another version (or another program) holds it; \
+         stop it, or rebuild and restart every DimRad process together"
     )]
     IncompatibleTypes {
         /// The service.

@@ -55,6 +55,7 @@ struct EventJson {
     distance_to_riser_m: Option<f32>,
     targets: u32,
     imu_fault: Option<&'static str>,
+    radar_missing_bytes: u32,
     latency: LatencyJson,
 }
 
@@ -126,6 +127,7 @@ pub fn event_json(event: &StairEvent) -> String {
             Some(ImuFault::BeforeHistory) => Some("before_history"),
             None => Some("unknown"),
         },
+        radar_missing_bytes: event.radar_missing_bytes,
         latency: LatencyJson {
             reader_us: hop_us(event, Stage::AcquisitionComplete, Stage::ReaderPublish),
             transport_us: hop_us(event, Stage::ReaderPublish, Stage::WorkerReceive),

@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::bail;
 use dimrad_client::StairEvents;
+use dimrad_ipc::housekeeping::remove_dead_nodes;
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::load_section;
@@ -376,11 +377,28 @@ pub(super) fn start_system(
     })
 }
 
+/// Before anything opens a service: removes what processes killed earlier
+/// (`kill -9`, a crash, a power cut of a supervisor) left in iceoryx2 —
+/// their nodes' ports and the services only they held, which may even have
+/// another payload type or layout version than this build's — and says so.
+pub(super) fn clean_up_after_crashes(ipc: &IpcSettings) -> anyhow::Result<()> {
+    let removed = remove_dead_nodes(ipc)?;
+    if removed > 0 {
+        tracing::warn!(
+            removed,
+            "start-up: cleaned the iceoryx2 resources that {removed} dead node(s) of earlier \
+             processes left behind"
+        );
+    }
+    Ok(())
+}
+
 /// Runs `dimrad run`.
 pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let checked = check_settings(args)?;
     let ipc_settings = args.ipc.settings()?;
     let shutdown = Shutdown::install()?;
+    clean_up_after_crashes(&ipc_settings)?;
     let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
     let events = StairEvents::with_node(&ipc)?;
     let StartedSystem {

@@ -180,6 +180,7 @@ pub fn measure_pipeline(
     let frames = tuning.radar_frames;
     let checked = check_settings(run_args)?;
     let settings = run_args.ipc.settings()?;
+    crate::commands::run::clean_up_after_crashes(&settings)?;
     let ipc = Ipc::open(&settings, &format!("dimrad-bench-{}", std::process::id()))?;
     let events = StairEvents::with_node(&ipc)?;
     let misses = ipc.subscriber::<DeadlineMiss>()?;
