@@ -220,6 +220,16 @@ impl LiveSystem {
     }
 }
 
+/// A sensor-fault event names its cause: an incomplete radar frame or an
+/// IMU fault (on this shared 2-core machine the IMU's samples are now and
+/// then more than `imu_timeout_ms` late; such frames are flagged, as they
+/// must be).
+fn radar_intact_or_explained(event: &Value) -> bool {
+    event["status"] != "sensor_fault"
+        || event["radar_missing_bytes"] != 0
+        || !event["imu_fault"].is_null()
+}
+
 fn strictly_increasing(frames: &[u64]) -> bool {
     frames.windows(2).all(|pair| pair[1] > pair[0])
 }
@@ -235,6 +245,10 @@ fn a_pulled_cable_and_a_restarted_board_are_gaps_after_which_frames_resume() {
     board.set_cable_pulled(false);
     system.wait_events_after(pulled_after + 5, 5, "after the cable came back");
     let frames = system.frames();
+    assert!(
+        strictly_increasing(&frames),
+        "indices went back: {frames:?}"
+    );
     let gap = frames
         .windows(2)
         .map(|pair| pair[1] - pair[0])
@@ -258,10 +272,8 @@ fn a_pulled_cable_and_a_restarted_board_are_gaps_after_which_frames_resume() {
     );
     let events = system.events();
     assert!(
-        events
-            .iter()
-            .all(|event| event["status"] != "sensor_fault" || event["radar_missing_bytes"] != 0),
-        "only incomplete radar frames are faults here"
+        events.iter().all(radar_intact_or_explained),
+        "a fault without a cause: {events:?}"
     );
     let log = system.stop();
     assert!(log.contains("no radar frame within the deadline"), "{log}");
@@ -294,20 +306,28 @@ fn a_burst_of_lost_packets_flags_its_frames_and_later_frames_are_intact() {
     system.wait_events_after(28, 1, "the last frame");
     let events = system.events();
     let by_frame = |frame: u64| events.iter().find(|e| e["frame"] == frame);
-    for frame in [10, 12] {
-        let event = by_frame(frame).unwrap_or_else(|| panic!("no event for frame {frame}"));
-        assert_eq!(event["status"], "sensor_fault", "{event}");
-        assert!(
-            event["radar_missing_bytes"].as_u64().unwrap() > 0,
-            "{event}"
-        );
-        assert!(event["initial"].is_null(), "{event}");
-    }
+    // Frame 10 is finished (incomplete) when frame 13's packets arrive,
+    // before any newer frame was published: it is published, flagged.
+    let event = by_frame(10).expect("an event for frame 10");
+    assert_eq!(event["status"], "sensor_fault", "{event}");
+    assert!(
+        event["radar_missing_bytes"].as_u64().unwrap() > 0,
+        "{event}"
+    );
+    assert!(event["initial"].is_null(), "{event}");
+    // Frame 11 received nothing; frame 12 is finished only after frame 13
+    // was published whole: neither is published, both are counted.
     assert!(by_frame(11).is_none(), "frame 11 received nothing");
+    assert!(by_frame(12).is_none(), "frame 12 would be out of order");
+    assert!(
+        strictly_increasing(&system.frames()),
+        "{:?}",
+        system.frames()
+    );
     for frame in (0..10).chain(13..30) {
         let event = by_frame(frame).unwrap_or_else(|| panic!("no event for frame {frame}"));
         assert_eq!(event["radar_missing_bytes"], 0, "{event}");
-        assert_ne!(event["status"], "sensor_fault", "{event}");
+        assert!(radar_intact_or_explained(event), "{event}");
     }
     assert!(
         system.wait_gaps_above(0),
@@ -318,8 +338,9 @@ fn a_burst_of_lost_packets_flags_its_frames_and_later_frames_are_intact() {
     assert_eq!(reader["udp_packets_lost"], 60, "{reader}");
     assert_eq!(reader["frames_incomplete"], 2, "{reader}");
     assert_eq!(reader["udp_frames_without_data"], 1, "{reader}");
+    assert_eq!(reader["frames_out_of_order"], 1, "{reader}");
     let worker = summary(&log, "frames_processed");
-    assert!(worker["sensor_faults"].as_u64().unwrap() >= 2, "{worker}");
+    assert!(worker["sensor_faults"].as_u64().unwrap() >= 1, "{worker}");
 }
 
 #[test]
@@ -495,16 +516,26 @@ fn every_service_killed_with_sigkill_is_restarted_and_events_resume() {
 fn an_incompatible_service_is_reported_and_once_its_holder_died_cleaned_at_start_up() {
     let prefix = unique_prefix("squat");
     let ipc = test_ipc(&prefix);
-    let mut squatter = Command::new(env!("CARGO_BIN_EXE_dimrad-test-squatter"))
-        .arg(&ipc.iceoryx2_config)
-        .arg(&prefix)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .unwrap();
+    /// Killed and reaped on drop, even when the test fails.
+    struct Squatter(std::process::Child);
+    impl Drop for Squatter {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut squatter = Squatter(
+        Command::new(env!("CARGO_BIN_EXE_dimrad-test-squatter"))
+            .arg(&ipc.iceoryx2_config)
+            .arg(&prefix)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap(),
+    );
     let mut ready = String::new();
     std::io::BufRead::read_line(
-        &mut std::io::BufReader::new(squatter.stdout.take().unwrap()),
+        &mut std::io::BufReader::new(squatter.0.stdout.take().unwrap()),
         &mut ready,
     )
     .unwrap();
@@ -516,13 +547,12 @@ fn an_incompatible_service_is_reported_and_once_its_holder_died_cleaned_at_start
     let log = refused.log();
     assert!(
         log.contains(&format!("{prefix}/stairs/events"))
-            && log.contains("exists with another payload type"),
+            && log.contains("exists with another payload type or size"),
         "{log}"
     );
     assert!(refused.events().is_empty());
     // Left by a process killed with SIGKILL: cleaned at start-up.
-    squatter.kill().unwrap();
-    squatter.wait().unwrap();
+    drop(squatter);
     let mut run = SystemRun::start(&prefix, &args);
     assert_eq!(
         run.wait_exit(Duration::from_secs(60)),

@@ -54,6 +54,8 @@ pub(crate) fn run(
     // A stream that pauses for two frame periods has ended (or stalled):
     // its open frames are finished as they are.
     let idle_flush = Duration::from_secs_f64(radar.derived().frame_period_s * 2.0);
+    // The newest frame published: frames go out in acquisition order.
+    let mut newest: Option<u64> = None;
     let mut backoff = settings.reconnect.backoff();
     let mut opened_before = false;
     while !should_stop(options, summary) {
@@ -98,7 +100,7 @@ pub(crate) fn run(
                     if last_packet.elapsed() > idle_flush {
                         let stats = stream_stats(assembler.stats(), summary.reconnects);
                         assembler.flush(|frame| {
-                            publish(&mut publisher, capacity, frame, stats, summary)
+                            publish(&mut publisher, capacity, frame, stats, &mut newest, summary)
                         });
                         last_packet = Instant::now();
                     }
@@ -111,7 +113,7 @@ pub(crate) fn run(
             let stats = stream_stats(assembler.stats(), summary.reconnects);
             // A malformed datagram is counted by the assembler, never fatal.
             let _ = assembler.push_datagram(&datagram[..received], |frame| {
-                publish(&mut publisher, capacity, frame, stats, summary)
+                publish(&mut publisher, capacity, frame, stats, &mut newest, summary)
             });
             let totals = assembler.stats();
             let before = (summary.udp_frames_without_data, summary.udp_stream_restarts);
@@ -168,13 +170,25 @@ fn report_stream_faults(before: (u64, u64), summary: &RunSummary) {
     }
 }
 
+/// Publishes `frame` unless a newer one was published already: the
+/// reassembler finishes a frame that lost packets only when its window
+/// moves past it, after the newer frames that arrived whole, and a frame
+/// out of order would reach the worker and every consumer after newer
+/// ones. Such a frame is counted (`frames_out_of_order`), not published;
+/// its index is then a gap the deadline monitor reports.
 fn publish(
     publisher: &mut dimrad_ipc::port::FramePublisher<RadarCubeFrame>,
     capacity: dimrad_ipc::payload::CubeCapacity,
     frame: dimrad_core::dca1000::AssembledFrame<'_>,
     stats: CubeStreamStats,
+    newest: &mut Option<u64>,
     summary: &mut RunSummary,
 ) {
+    if newest.is_some_and(|newest| frame.index() <= newest) {
+        summary.frames_out_of_order += 1;
+        return;
+    }
+    *newest = Some(frame.index());
     let now_ns = monotonic_ns();
     let meta = FrameMeta {
         source: SourceKind::Dca1000,

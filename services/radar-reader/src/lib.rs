@@ -135,6 +135,10 @@ pub struct RunSummary {
     pub udp_frames_without_data: u64,
     /// DCA1000: times the board's stream started over at byte count 0.
     pub udp_stream_restarts: u64,
+    /// DCA1000: frames finished after a newer frame had been published
+    /// (an incomplete frame the window moved past): not published, so
+    /// that frames go out in order.
+    pub frames_out_of_order: u64,
     /// Replay: bytes of a partial last frame that were ignored.
     pub replay_trailing_bytes: u64,
     /// Unpaced replay: waits for the worker that gave up after its stall

@@ -70,10 +70,14 @@ pub enum ConnectError {
     },
     /// The service exists with another type or size under the same name.
     #[error(
-        "the stair-event service has another payload type or size than this consumer's: \
-         rebuild the consumer against the same DimRad version"
+        "the stair-event service {service:?} exists with another payload type or size than \
+         this consumer's: rebuild the consumer against the same DimRad version, or stop the \
+         other program that holds the service"
     )]
-    IncompatibleType,
+    IncompatibleType {
+        /// The service.
+        service: String,
+    },
     /// Any other failure to open the service.
     #[error(transparent)]
     Port(PortError),
@@ -85,7 +89,7 @@ impl From<PortError> for ConnectError {
             PortError::LayoutVersionMismatch {
                 expected, found, ..
             } => Self::LayoutMismatch { expected, found },
-            PortError::IncompatibleTypes { .. } => Self::IncompatibleType,
+            PortError::IncompatibleTypes { service, .. } => Self::IncompatibleType { service },
             error => Self::Port(error),
         }
     }

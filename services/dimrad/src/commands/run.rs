@@ -393,6 +393,31 @@ pub(super) fn clean_up_after_crashes(ipc: &IpcSettings) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// How long a service left by a dead process may take to disappear (another
+/// process may be cleaning the same dead node, or it died a moment ago).
+const STALE_SERVICE_GRACE: Duration = Duration::from_secs(2);
+
+/// Opens with `open`; while it fails (an incompatible service of a dead
+/// process that is still being removed), cleans dead nodes again and
+/// retries for up to [`STALE_SERVICE_GRACE`], then returns the last error.
+pub(super) fn open_after_cleanup<T, E: std::error::Error + Send + Sync + 'static>(
+    ipc: &IpcSettings,
+    mut open: impl FnMut() -> Result<T, E>,
+) -> anyhow::Result<T> {
+    let deadline = Instant::now() + STALE_SERVICE_GRACE;
+    loop {
+        match open() {
+            Ok(opened) => return Ok(opened),
+            Err(error) if Instant::now() >= deadline => return Err(error.into()),
+            Err(error) => {
+                tracing::debug!("{error}; cleaning dead nodes and retrying");
+                std::thread::sleep(Duration::from_millis(100));
+                clean_up_after_crashes(ipc)?;
+            }
+        }
+    }
+}
+
 /// Runs `dimrad run`.
 pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let checked = check_settings(args)?;
@@ -400,7 +425,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     let shutdown = Shutdown::install()?;
     clean_up_after_crashes(&ipc_settings)?;
     let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
-    let events = StairEvents::with_node(&ipc)?;
+    let events = open_after_cleanup(&ipc_settings, || StairEvents::with_node(&ipc))?;
     let StartedSystem {
         mut supervisor,
         readers_finish,

@@ -182,7 +182,8 @@ pub fn measure_pipeline(
     let settings = run_args.ipc.settings()?;
     crate::commands::run::clean_up_after_crashes(&settings)?;
     let ipc = Ipc::open(&settings, &format!("dimrad-bench-{}", std::process::id()))?;
-    let events = StairEvents::with_node(&ipc)?;
+    let events =
+        crate::commands::run::open_after_cleanup(&settings, || StairEvents::with_node(&ipc))?;
     let misses = ipc.subscriber::<DeadlineMiss>()?;
     let StartedSystem { mut supervisor, .. } = start_system(run_args, &checked, &ipc, tuning)?;
     let mut measured = PipelineMeasurement::new(frames);
