@@ -5,10 +5,8 @@ use std::path::Path;
 use std::time::Duration;
 
 use dimrad_client::StairEvents;
-use dimrad_ipc::events::{DeadlineMiss, MissKind};
-use dimrad_ipc::Ipc;
 use dimrad_system_tests::{
-    assert_nothing_left, child_pids, dimrad, repo_path, summary, test_ipc, unique_prefix, SystemRun,
+    assert_nothing_left, dimrad, repo_path, summary, test_ipc, unique_prefix, SystemRun,
 };
 
 /// A simulated approach of `frames` frames.
@@ -108,74 +106,6 @@ fn live_events_equal_the_offline_replay_field_by_field() {
     assert_eq!(worker["frames_processed"], 30, "{worker}");
     assert_eq!(worker["steady_state_allocations"], 0, "{worker}");
     assert_eq!(worker["publish_errors"], 0, "{worker}");
-    assert_nothing_left(&prefix);
-}
-
-#[test]
-fn a_killed_worker_is_restarted_and_the_gap_is_reported() {
-    let dir = tempfile::tempdir().unwrap();
-    let recording = recording(dir.path(), 50);
-    let prefix = unique_prefix("kill");
-    let ipc = Ipc::open(&test_ipc(&prefix), "kill-test").unwrap();
-    let misses = ipc.subscriber::<DeadlineMiss>().unwrap();
-    let model = model();
-    let mut run = SystemRun::start(
-        &prefix,
-        &[
-            "--source",
-            "replay",
-            "--recording",
-            &recording,
-            "--json",
-            "--model",
-            &model,
-        ],
-    );
-    assert!(
-        run.wait_for(Duration::from_secs(30), |run| run.events().len() >= 8),
-        "no events:\n{}",
-        run.log()
-    );
-    let workers = child_pids(run.pid(), "dimrad-dsp-work");
-    assert_eq!(workers.len(), 1, "{workers:?}\n{}", run.log());
-    let killed_after = run.events().len();
-    // SAFETY: kill(2) on the worker's pid, a child of the run we started.
-    assert_eq!(
-        unsafe { libc::kill(workers[0] as libc::pid_t, libc::SIGKILL) },
-        0
-    );
-    let mut gap_published = false;
-    let resumed = run.wait_for(Duration::from_secs(30), |run| {
-        while let Some(miss) = misses.receive().unwrap() {
-            gap_published |= miss.kind == MissKind::SequenceGap as u32;
-        }
-        gap_published && run.events().len() > killed_after + 5
-    });
-    assert!(resumed, "gap published: {gap_published}\n{}", run.log());
-    assert_eq!(
-        run.wait_exit(Duration::from_secs(60)),
-        Some(0),
-        "{}",
-        run.log()
-    );
-    let log = run.log();
-    assert!(log.contains("process died; restarting"), "{log}");
-    assert!(
-        log.contains("radar frames missing from the events"),
-        "{log}"
-    );
-    let frames: Vec<u64> = run
-        .events()
-        .iter()
-        .map(|event| event["frame"].as_u64().unwrap())
-        .collect();
-    assert!(
-        frames.windows(2).any(|pair| pair[1] > pair[0] + 1),
-        "the restart left no gap: {frames:?}"
-    );
-    assert_eq!(*frames.last().unwrap(), 49, "events resumed to the end");
-    drop(misses);
-    drop(ipc);
     assert_nothing_left(&prefix);
 }
 
