@@ -334,4 +334,28 @@ mod tests {
         assert!(stats.checksum_errors >= 2, "{stats:?}");
         assert!(stats.skipped_bytes >= 11 + 3, "{stats:?}");
     }
+
+    #[test]
+    fn a_reset_counts_the_partial_packet_it_drops_as_skipped() {
+        let accel = encode_wt901_packet(Wt901PacketKind::Accel, [1, 2, 3, 4]);
+        let gyro = encode_wt901_packet(Wt901PacketKind::Gyro, [5, 6, 7, 8]);
+        let mut decoder = Wt901Decoder::new(Wt901Mount::XForwardZUp);
+        decoder.push(&accel[..6], |_| {});
+        assert_eq!(decoder.buffered_bytes(), 6);
+        decoder.reset();
+        assert_eq!(decoder.buffered_bytes(), 0);
+        let mut readings = 0;
+        decoder.push(&accel, |_| {});
+        decoder.push(&gyro, |_| readings += 1);
+        let stats = decoder.stats();
+        assert_eq!(readings, 1);
+        assert_eq!(
+            (stats.bytes_in, stats.skipped_bytes, stats.packets),
+            (28, 6, 2)
+        );
+        assert_eq!(
+            stats.bytes_in,
+            stats.skipped_bytes + 11 * stats.packets + decoder.buffered_bytes() as u64
+        );
+    }
 }

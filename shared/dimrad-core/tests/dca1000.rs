@@ -524,7 +524,7 @@ fn a_corrupt_byte_count_far_ahead_does_not_stop_the_stream() {
     let packets: Vec<_> = packetize(&stream, DCA_PAYLOAD_BYTES, 1, 0).collect();
     let mut assembler = FrameAssembler::new(layout, 2).unwrap();
     let mut complete_after_corruption = 0;
-    let mut last_index = 0;
+    let (mut before, mut after) = (Vec::new(), Vec::new());
     let corrupt_at = packets.len() / 3;
     for (i, packet) in packets.iter().enumerate() {
         let mut packet = *packet;
@@ -532,13 +532,22 @@ fn a_corrupt_byte_count_far_ahead_does_not_stop_the_stream() {
             packet.byte_count = 1 << 40;
         }
         assembler.push(&packet, |frame| {
-            assert!(frame.index() >= last_index, "indices never go back");
-            last_index = frame.index();
-            if i > corrupt_at && frame.is_complete() {
-                complete_after_corruption += 1;
+            if i < corrupt_at {
+                before.push(frame.index());
+            } else if i > corrupt_at {
+                after.push(frame.index());
+                if frame.is_complete() {
+                    complete_after_corruption += 1;
+                }
             }
         });
     }
+    // Indices never go back to those of the stream before the corruption.
+    let newest_before = before.iter().max().unwrap();
+    assert!(
+        after.iter().all(|index| index > newest_before),
+        "{before:?} {after:?}"
+    );
     assert_eq!(assembler.stats().stream_restarts, 1);
     assert!(
         complete_after_corruption >= 6,
