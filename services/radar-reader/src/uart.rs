@@ -194,7 +194,10 @@ pub(crate) fn run(
     let mut publisher = ipc.publisher::<PointCloudFrame>(Stage::ReaderPublish)?;
     let cfg_file = settings.radar_cfg.display().to_string();
     let mut backoff = settings.reconnect.backoff();
-    let mut state = StreamState::default();
+    let mut state = StreamState {
+        frame_period_ns: dimrad_core::clock::to_ns(radar.derived().frame_period_s),
+        ..StreamState::default()
+    };
     let mut connected_before = false;
     while !should_stop(options, summary) {
         let result = open(&uart.cli_port, uart.cli_baud)
@@ -230,6 +233,8 @@ pub(crate) fn run(
             radar.commands().len(),
             uart.data_port.display()
         );
+        // The device numbers its frames from 1 again after sensorStart.
+        state.new_configuration();
         let lost = stream(
             &mut data,
             uart,
@@ -265,6 +270,50 @@ pub(crate) fn run(
 struct StreamState {
     last_frame_number: Option<u32>,
     frames_lost: u64,
+    /// The index the next frame gets if it follows the last one.
+    next_index: u64,
+    /// The first frame of the current configuration: its index and its
+    /// device frame number.
+    first_of_configuration: Option<(u64, u32)>,
+    /// When the last frame was published (CLOCK_MONOTONIC ns).
+    last_frame_ns: Option<u64>,
+    /// The configured frame period.
+    frame_period_ns: u64,
+}
+
+impl StreamState {
+    /// A new configuration (after a reconnect) numbers its frames from 1
+    /// again: frames are no longer counted against the old numbers.
+    fn new_configuration(&mut self) {
+        self.last_frame_number = None;
+        self.first_of_configuration = None;
+    }
+
+    /// The frame index of device frame `number`, published at `now_ns`:
+    /// the device's number in the first configuration; after a reconnect
+    /// the indices continue after the last frame, skipping the frame
+    /// periods the outage took, so they never go back and the deadline
+    /// monitor sees the gap.
+    fn index_of(&mut self, number: u32, now_ns: u64) -> u64 {
+        let (next_index, last_frame_ns, period_ns) =
+            (self.next_index, self.last_frame_ns, self.frame_period_ns);
+        let (first_index, first_number) = *self.first_of_configuration.get_or_insert_with(|| {
+            let first_index = match last_frame_ns {
+                None => u64::from(number),
+                Some(last_ns) if period_ns > 0 => {
+                    let periods =
+                        (now_ns.saturating_sub(last_ns) as f64 / period_ns as f64).round();
+                    next_index + (periods as u64).saturating_sub(1)
+                }
+                Some(_) => next_index,
+            };
+            (first_index, number)
+        });
+        let index = first_index + u64::from(number.wrapping_sub(first_number));
+        self.next_index = index + 1;
+        self.last_frame_ns = Some(now_ns);
+        index
+    }
 }
 
 /// Reads the data port and publishes each decoded frame, until shutdown
@@ -325,10 +374,11 @@ fn stream(
                     u64::from(number.wrapping_sub(last).saturating_sub(1).min(1 << 16));
             }
             state.last_frame_number = Some(number);
+            let frame_index = state.index_of(number, now_ns);
             let stats = decoder_stats_now(before, summary.reconnects, state.frames_lost);
             let meta = FrameMeta {
                 source: SourceKind::Device,
-                frame_index: u64::from(number),
+                frame_index,
                 t_ns: now_ns,
                 acquisition_complete_ns: now_ns,
             };

@@ -197,8 +197,11 @@ fn an_unplugged_device_is_reconnected_and_configured_again() {
     let ipc = unique_ipc("uart-unplug");
     let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
     let mut reader = start(&ipc, &uart_args(dir.path(), &["--data-timeout-ms", "300"]));
+    let mut last_before = 0;
     assert_eq!(
-        receive(&mut subscriber, 5, Duration::from_secs(10), |_| {}),
+        receive(&mut subscriber, 5, Duration::from_secs(10), |frame| {
+            last_before = frame.header.frame_index;
+        }),
         5
     );
     device.unplug();
@@ -209,15 +212,35 @@ fn an_unplugged_device_is_reconnected_and_configured_again() {
     );
     device.replug().unwrap();
     let mut reconnects = 0;
+    let mut indices = Vec::new();
     let received = receive(&mut subscriber, 5, Duration::from_secs(10), |frame| {
         reconnects = frame.stats.reconnects;
+        indices.push(frame.header.frame_index);
     });
     assert_eq!(received, 5);
     assert_eq!(reconnects, 1);
+    // The device numbers its frames from 1 again; the indices continue
+    // after the outage (≥ 400 ms: at least 3 of the configured 100 ms
+    // frame periods skipped) and never go back.
+    assert!(
+        indices[0] > last_before + 3,
+        "{last_before} then {indices:?}"
+    );
+    assert!(
+        indices.windows(2).all(|pair| pair[1] == pair[0] + 1),
+        "{indices:?}"
+    );
     assert_eq!(device.sensor_starts(), 2, "configuration resent");
     let finished = reader.terminate();
     assert_eq!(finished.code, Some(0), "{}", finished.stderr);
     assert_eq!(finished.summary()["reconnects"], 1);
+    // Renumbering after the reconnect is not frame loss.
+    assert_eq!(
+        finished.summary()["uart_frames_lost"],
+        0,
+        "{}",
+        finished.stdout
+    );
     assert!(
         finished.stderr.contains("radar lost"),
         "{}",
