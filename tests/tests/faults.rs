@@ -13,8 +13,10 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use dimrad_core::radar_config::RadarConfig;
+use dimrad_core::tlv::{encode_frame, DetectedPoint, EncodeFrame, SdkVersion};
 use dimrad_core::wt901::{encode_wt901_packet, Wt901PacketKind};
 use dimrad_devices::dca1000::{Dca1000Emulator, Dca1000Options, DEFAULT_PAYLOAD_BYTES};
+use dimrad_devices::iwr1642::{Iwr1642Emulator, Iwr1642Options};
 use dimrad_devices::wt901::Wt901Emulator;
 use dimrad_ipc::events::{DeadlineMiss, DeadlineReport, MissKind};
 use dimrad_ipc::port::FrameSubscriber;
@@ -84,6 +86,8 @@ struct LiveSystem {
     prefix: String,
     target: SocketAddr,
     imu: Wt901Emulator,
+    /// The IWR1642 on its UART, for `--source uart`.
+    radar: Option<Iwr1642Emulator>,
     run: SystemRun,
     misses: FrameSubscriber<DeadlineMiss>,
     reports: FrameSubscriber<DeadlineReport>,
@@ -92,8 +96,19 @@ struct LiveSystem {
 }
 
 impl LiveSystem {
+    /// The system on the DCA1000 (raw cubes over UDP) and the WT901.
     fn start(name: &str) -> Self {
-        let dir = tempfile::tempdir().unwrap();
+        Self::start_with(name, None)
+    }
+
+    /// The system on `uart` (the IWR1642 demo's point clouds from
+    /// `device`, whose ports are `cli` and `data` in `dir`) and the WT901,
+    /// or on the DCA1000 when `uart` is `None`.
+    fn start_with(name: &str, uart: Option<(tempfile::TempDir, Iwr1642Emulator)>) -> Self {
+        let (dir, radar) = match uart {
+            Some((dir, device)) => (dir, Some(device)),
+            None => (tempfile::tempdir().unwrap(), None),
+        };
         let port = dir.path().join("wt901");
         let imu = Wt901Emulator::start(
             &port,
@@ -107,7 +122,11 @@ impl LiveSystem {
         std::fs::write(
             &config,
             format!(
-                "[radar_reader.dca1000]\nbind = \"{target}\"\n\n[imu_reader]\nport = \"{}\"\n",
+                "[radar_reader.dca1000]\nbind = \"{target}\"\n\n\
+                 [radar_reader.uart]\ncli_port = \"{}\"\ndata_port = \"{}\"\n\
+                 data_timeout_ms = 300\n\n[imu_reader]\nport = \"{}\"\n",
+                dir.path().join("cli").display(),
+                dir.path().join("data").display(),
                 port.display()
             ),
         )
@@ -116,21 +135,25 @@ impl LiveSystem {
         let ipc = Ipc::open(&test_ipc(&prefix), "fault-test").unwrap();
         let misses = ipc.subscriber::<DeadlineMiss>().unwrap();
         let reports = ipc.subscriber::<DeadlineReport>().unwrap();
+        let (source, ready) = if radar.is_some() {
+            ("uart", "radar configured")
+        } else {
+            ("dca1000", "receiving raw frames")
+        };
         let run = SystemRun::spawn(
             "run",
             config.to_str().unwrap(),
             &prefix,
-            &["--source", "dca1000", "--json", "--model", ""],
+            &["--source", source, "--json", "--model", ""],
         );
-        let listening = run.wait_for(Duration::from_secs(30), |run| {
-            run.log().contains("receiving raw frames")
-        });
+        let listening = run.wait_for(Duration::from_secs(30), |run| run.log().contains(ready));
         assert!(listening, "the radar reader never listened:\n{}", run.log());
         Self {
             _dir: dir,
             prefix,
             target,
             imu,
+            radar,
             run,
             misses,
             reports,
@@ -286,6 +309,74 @@ fn a_pulled_cable_and_a_restarted_board_are_gaps_after_which_frames_resume() {
         "{reader}"
     );
     assert_eq!(reader["reconnects"], 0, "{reader}");
+}
+
+#[test]
+fn an_unplugged_uart_radar_is_a_gap_after_which_frames_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    // SDK 3.x frames of three points, one per configured frame period.
+    let frames = Box::new(|n: u32| {
+        let points: Vec<DetectedPoint> = (0..3)
+            .map(|i| DetectedPoint {
+                x_m: 0.1 * i as f32,
+                y_m: 1.5 + 0.2 * i as f32,
+                ..DetectedPoint::default()
+            })
+            .collect();
+        let mut bytes = Vec::new();
+        let frame = EncodeFrame {
+            frame_number: n,
+            points: &points,
+            ..EncodeFrame::new(SdkVersion::from_word(0x0306_0000))
+        };
+        encode_frame(&frame, &mut bytes).expect("encodable frame");
+        bytes
+    });
+    let device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        Iwr1642Options {
+            reject_command: None,
+            silent: false,
+            frame_period: FRAME_PERIOD,
+            data_baud: 921_600,
+            frames,
+        },
+    )
+    .unwrap();
+    let mut system = LiveSystem::start_with("uart-unplug", Some((dir, device)));
+    system.wait_events_after(0, 5, "start");
+    let radar = system.radar.as_ref().unwrap();
+    radar.unplug();
+    let unplugged_after = system.last_frame();
+    std::thread::sleep(Duration::from_millis(800));
+    radar.replug().unwrap();
+    system.wait_events_after(unplugged_after, 5, "after the radar came back");
+    let frames = system.frames();
+    assert!(
+        strictly_increasing(&frames),
+        "indices went back: {frames:?}"
+    );
+    assert!(
+        frames.windows(2).any(|pair| pair[1] >= pair[0] + 4),
+        "0.8 s without the radar left no gap: {frames:?}"
+    );
+    assert!(system.wait_gaps_above(0), "the monitor reported no gap");
+    let events = system.events();
+    assert!(
+        events.iter().all(radar_intact_or_explained),
+        "a fault without a cause: {events:?}"
+    );
+    assert_eq!(system.radar.as_ref().unwrap().sensor_starts(), 2);
+    let log = system.stop();
+    assert!(log.contains("radar lost"), "{log}");
+    assert!(
+        !log.contains("process died"),
+        "nothing had to be restarted: {log}"
+    );
+    let reader = summary(&log, "frames_published");
+    assert_eq!(reader["reconnects"], 1, "{reader}");
+    assert_eq!(reader["uart_frames_lost"], 0, "{reader}");
 }
 
 #[test]
