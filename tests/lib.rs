@@ -144,8 +144,19 @@ impl SystemRun {
     /// settings file `config` and the test's service prefix, from the
     /// repository's top folder.
     pub fn spawn(subcommand: &str, config: &str, prefix: &str, args: &[&str]) -> Self {
+        Self::spawn_with_ipc(subcommand, config, &test_ipc(prefix), args)
+    }
+
+    /// [`SystemRun::spawn`] with other IPC settings than [`test_ipc`]'s
+    /// (e.g. an iceoryx2 configuration of its own).
+    pub fn spawn_with_ipc(
+        subcommand: &str,
+        config: &str,
+        ipc: &dimrad_ipc::IpcSettings,
+        args: &[&str],
+    ) -> Self {
         use std::process::{Command, Stdio};
-        let ipc = test_ipc(prefix);
+        let prefix = ipc.service_prefix.as_str();
         let mut child = Command::new(workspace_binary("dimrad"))
             .current_dir(repo_root())
             .arg(subcommand)

@@ -605,8 +605,27 @@ fn every_service_killed_with_sigkill_is_restarted_and_events_resume() {
 
 #[test]
 fn an_incompatible_service_is_reported_and_once_its_holder_died_cleaned_at_start_up() {
+    // An iceoryx2 namespace of its own: iceoryx2 cleans dead nodes whenever
+    // a node is created (config/iceoryx2.toml), so in the shared namespace
+    // a parallel test could clean up after the killed holder first.
+    let dir = tempfile::tempdir().unwrap();
+    let shipped = std::fs::read_to_string(repo_path("config/iceoryx2.toml")).unwrap();
+    let own_prefix = format!("dimrad_squat_{}_", std::process::id());
+    let config = shipped.replace(
+        "prefix = \"dimrad_\"",
+        &format!("prefix = \"{own_prefix}\""),
+    );
+    assert_ne!(
+        config, shipped,
+        "the shipped iceoryx2.toml sets global.prefix"
+    );
+    let iceoryx2_config = dir.path().join("iceoryx2.toml");
+    std::fs::write(&iceoryx2_config, config).unwrap();
     let prefix = unique_prefix("squat");
-    let ipc = test_ipc(&prefix);
+    let ipc = dimrad_ipc::IpcSettings {
+        iceoryx2_config,
+        service_prefix: prefix.clone(),
+    };
     /// Killed and reaped on drop, even when the test fails.
     struct Squatter(std::process::Child);
     impl Drop for Squatter {
@@ -632,8 +651,9 @@ fn an_incompatible_service_is_reported_and_once_its_holder_died_cleaned_at_start
     .unwrap();
     assert_eq!(ready.trim(), "ready");
     let args = ["--json", "--model", "", "--duration-s", "3"];
+    let settings = repo_path("config/dimrad.toml");
     // Held by a live process: a clear error, nothing started.
-    let mut refused = SystemRun::start(&prefix, &args);
+    let mut refused = SystemRun::spawn_with_ipc("run", &settings, &ipc, &args);
     assert_eq!(refused.wait_exit(Duration::from_secs(30)), Some(1));
     let log = refused.log();
     assert!(
@@ -644,7 +664,7 @@ fn an_incompatible_service_is_reported_and_once_its_holder_died_cleaned_at_start
     assert!(refused.events().is_empty());
     // Left by a process killed with SIGKILL: cleaned at start-up.
     drop(squatter);
-    let mut run = SystemRun::start(&prefix, &args);
+    let mut run = SystemRun::spawn_with_ipc("run", &settings, &ipc, &args);
     assert_eq!(
         run.wait_exit(Duration::from_secs(60)),
         Some(0),
@@ -654,5 +674,6 @@ fn an_incompatible_service_is_reported_and_once_its_holder_died_cleaned_at_start
     let log = run.log();
     assert!(log.contains("dead node(s) of earlier processes"), "{log}");
     assert!(run.events().len() >= 5, "{log}");
-    assert_nothing_left(&prefix);
+    let left = dimrad_ipc::housekeeping::services_of(&ipc).unwrap();
+    assert!(left.is_empty(), "services left after the run: {left:?}");
 }

@@ -89,6 +89,22 @@ impl<R: RadarFrame> FramePath<R> {
         Ok(())
     }
 
+    /// Since when the pending frame has been without a new IMU sample: the
+    /// later of the last sample's arrival and the frame's. Counting from
+    /// the frame's arrival too gives every frame `imu_timeout` to get its
+    /// sample: a reader that paces its samples by the worker's own events
+    /// (an unpaced replay) sends them only after the previous frame's
+    /// event, however long ago its last sample came.
+    fn silence_start(&self) -> Option<Instant> {
+        self.last_imu_at.map(|at| at.max(self.pending_since))
+    }
+
+    /// Whether the IMU counts as silent for the pending frame at `now`.
+    fn imu_silent_at(&self, now: Instant) -> bool {
+        self.silence_start()
+            .is_some_and(|since| now.duration_since(since) >= self.imu_timeout)
+    }
+
     /// Whether the pending frame may run now, and whether it waited for
     /// an IMU sample of its time or later.
     fn ready(&self, frame: &Received<R>, now: Instant) -> Option<bool> {
@@ -97,9 +113,7 @@ impl<R: RadarFrame> FramePath<R> {
         }
         // Before the first IMU sample only the hold limit applies: the IMU
         // reader may start a little after the radar reader.
-        let imu_silent = self
-            .last_imu_at
-            .is_some_and(|at| now.duration_since(at) >= self.imu_timeout);
+        let imu_silent = self.imu_silent_at(now);
         let held_too_long = now.duration_since(self.pending_since) >= self.max_hold;
         (imu_silent || held_too_long).then_some(false)
     }
@@ -112,7 +126,7 @@ impl<R: RadarFrame> FramePath<R> {
         let hold_left = self
             .max_hold
             .saturating_sub(now.duration_since(self.pending_since));
-        let imu_left = self.last_imu_at.map_or(hold_left, |at| {
+        let imu_left = self.silence_start().map_or(hold_left, |at| {
             self.imu_timeout.saturating_sub(now.duration_since(at))
         });
         hold_left
@@ -136,10 +150,7 @@ impl<R: RadarFrame> FramePath<R> {
             };
             if !waited {
                 self.summary.frames_not_waited_for_imu += 1;
-                let imu_silent = self
-                    .last_imu_at
-                    .is_some_and(|at| now.duration_since(at) >= self.imu_timeout);
-                if imu_silent && !self.imu_silent {
+                if self.imu_silent_at(now) && !self.imu_silent {
                     self.imu_silent = true;
                     self.imu_silence_changed = true;
                 }
