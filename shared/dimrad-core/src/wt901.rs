@@ -154,9 +154,17 @@ impl Wt901Decoder {
         self.stats
     }
 
-    /// Forgets a partial packet and the half-assembled reading (after a
-    /// reconnect); the counters are kept.
+    /// Bytes of a packet not yet complete, held for the next push.
+    pub fn buffered_bytes(&self) -> usize {
+        self.filled
+    }
+
+    /// Forgets a partial packet (its bytes are counted as skipped, so that
+    /// `bytes_in = skipped_bytes + 11 · packets + buffered_bytes` always
+    /// holds) and the half-assembled reading (after a reconnect); the
+    /// counters are kept.
     pub fn reset(&mut self) {
+        self.stats.skipped_bytes += self.filled as u64;
         self.filled = 0;
         self.fresh_accel = false;
         self.fresh_gyro = false;
@@ -325,5 +333,29 @@ mod tests {
         assert_eq!(stats.packets, 2);
         assert!(stats.checksum_errors >= 2, "{stats:?}");
         assert!(stats.skipped_bytes >= 11 + 3, "{stats:?}");
+    }
+
+    #[test]
+    fn a_reset_counts_the_partial_packet_it_drops_as_skipped() {
+        let accel = encode_wt901_packet(Wt901PacketKind::Accel, [1, 2, 3, 4]);
+        let gyro = encode_wt901_packet(Wt901PacketKind::Gyro, [5, 6, 7, 8]);
+        let mut decoder = Wt901Decoder::new(Wt901Mount::XForwardZUp);
+        decoder.push(&accel[..6], |_| {});
+        assert_eq!(decoder.buffered_bytes(), 6);
+        decoder.reset();
+        assert_eq!(decoder.buffered_bytes(), 0);
+        let mut readings = 0;
+        decoder.push(&accel, |_| {});
+        decoder.push(&gyro, |_| readings += 1);
+        let stats = decoder.stats();
+        assert_eq!(readings, 1);
+        assert_eq!(
+            (stats.bytes_in, stats.skipped_bytes, stats.packets),
+            (28, 6, 2)
+        );
+        assert_eq!(
+            stats.bytes_in,
+            stats.skipped_bytes + 11 * stats.packets + decoder.buffered_bytes() as u64
+        );
     }
 }

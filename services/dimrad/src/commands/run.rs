@@ -9,6 +9,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::bail;
 use dimrad_client::StairEvents;
+use dimrad_ipc::housekeeping::remove_dead_nodes;
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::load_section;
@@ -376,13 +377,55 @@ pub(super) fn start_system(
     })
 }
 
+/// Before anything opens a service: removes what processes killed earlier
+/// (`kill -9`, a crash, a power cut of a supervisor) left in iceoryx2 —
+/// their nodes' ports and the services only they held, which may even have
+/// another payload type or layout version than this build's — and says so.
+pub(super) fn clean_up_after_crashes(ipc: &IpcSettings) -> anyhow::Result<()> {
+    let removed = remove_dead_nodes(ipc)?;
+    if removed > 0 {
+        tracing::warn!(
+            removed,
+            "start-up: cleaned the iceoryx2 resources that {removed} dead node(s) of earlier \
+             processes left behind"
+        );
+    }
+    Ok(())
+}
+
+/// How long a service left by a dead process may take to disappear (another
+/// process may be cleaning the same dead node, or it died a moment ago).
+const STALE_SERVICE_GRACE: Duration = Duration::from_secs(2);
+
+/// Opens with `open`; while it fails (an incompatible service of a dead
+/// process that is still being removed), cleans dead nodes again and
+/// retries for up to [`STALE_SERVICE_GRACE`], then returns the last error.
+pub(super) fn open_after_cleanup<T, E: std::error::Error + Send + Sync + 'static>(
+    ipc: &IpcSettings,
+    mut open: impl FnMut() -> Result<T, E>,
+) -> anyhow::Result<T> {
+    let deadline = Instant::now() + STALE_SERVICE_GRACE;
+    loop {
+        match open() {
+            Ok(opened) => return Ok(opened),
+            Err(error) if Instant::now() >= deadline => return Err(error.into()),
+            Err(error) => {
+                tracing::debug!("{error}; cleaning dead nodes and retrying");
+                std::thread::sleep(Duration::from_millis(100));
+                clean_up_after_crashes(ipc)?;
+            }
+        }
+    }
+}
+
 /// Runs `dimrad run`.
 pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let checked = check_settings(args)?;
     let ipc_settings = args.ipc.settings()?;
     let shutdown = Shutdown::install()?;
+    clean_up_after_crashes(&ipc_settings)?;
     let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
-    let events = StairEvents::with_node(&ipc)?;
+    let events = open_after_cleanup(&ipc_settings, || StairEvents::with_node(&ipc))?;
     let StartedSystem {
         mut supervisor,
         readers_finish,
