@@ -24,6 +24,33 @@ fn a_bad_setting_stops_the_start_up_naming_the_key() {
 }
 
 #[test]
+fn a_bad_realtime_setting_stops_the_start_up_naming_the_section_and_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("dimrad.toml");
+    let config = path.display().to_string();
+    for (text, expected) in [
+        (
+            "[imu_reader.realtime]\nfifo_priority = 120\n",
+            "[imu_reader.realtime] fifo_priority = 120: must be 1 to 99 (SCHED_FIFO) or 0",
+        ),
+        (
+            "[realtime]\ncpus = [1, 5000]\n",
+            "[realtime]: cpus: CPU 5000 is out of range (CPU numbers go up to 1023)",
+        ),
+        ("[realtime]\nlock_mem = true\n", "[realtime]: unknown field `lock_mem`"),
+        (
+            "[dsp_worker.realtime]\npriority = 70\n",
+            "[dsp_worker]: unknown field `priority`, expected one of `lock_memory`, `fifo_priority`, `cpus`",
+        ),
+    ] {
+        std::fs::write(&path, text).unwrap();
+        let run = dimrad(&["run", "--config", &config, "--model", ""]);
+        assert_eq!(run.code, 1, "{text}: {}", run.stderr);
+        assert!(run.stderr.contains(expected), "{text}: {}", run.stderr);
+    }
+}
+
+#[test]
 fn a_configured_model_that_is_missing_stops_the_start_up() {
     let run = dimrad(&[
         "run",

@@ -8,6 +8,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::Parser;
 use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions};
+use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::{load_section, IpcSection};
 
@@ -46,6 +47,8 @@ fn real_main() -> anyhow::Result<()> {
     if let Some(ms) = args.report_interval_ms {
         settings.report_interval_ms = ms;
     }
+    let config = args.config.exists().then_some(args.config.as_path());
+    set_up(RealtimeService::DeadlineMonitor, config, &settings.realtime)?;
     let options = MonitorOptions {
         ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
         shutdown: Shutdown::install()?,

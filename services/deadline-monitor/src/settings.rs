@@ -5,6 +5,7 @@
 use core::time::Duration;
 
 use dimrad_ipc::events::HOP_COUNT;
+use dimrad_ipc::realtime::{RealtimeSection, RealtimeService};
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -113,6 +114,9 @@ pub struct DeadlineMonitorSettings {
     pub stance: PhaseBudget,
     /// `[deadline_monitor.swing]`.
     pub swing: PhaseBudget,
+    /// `[deadline_monitor.realtime]`: this process's overrides of
+    /// `[realtime]` (`dimrad_ipc::realtime`).
+    pub realtime: RealtimeSection,
 }
 
 impl Default for DeadlineMonitorSettings {
@@ -122,6 +126,7 @@ impl Default for DeadlineMonitorSettings {
             silence_frame_periods: 1.5,
             stance: PhaseBudget::STANCE,
             swing: PhaseBudget::SWING,
+            realtime: RealtimeSection::shipped(RealtimeService::DeadlineMonitor),
         }
     }
 }

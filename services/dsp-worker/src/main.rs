@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
+use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::{load_section, IpcSection};
 use dimrad_pipeline::{PipelineConfig, DEFAULT_SETTINGS};
@@ -98,6 +99,8 @@ fn real_main() -> anyhow::Result<()> {
     if let Some(tilt) = args.mount_tilt_deg {
         settings.mount_tilt_deg = tilt;
     }
+    let config = args.config.exists().then_some(args.config.as_path());
+    set_up(RealtimeService::DspWorker, config, &settings.realtime)?;
     let options = WorkerOptions {
         ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
         shutdown: Shutdown::install()?,

@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use dimrad_ipc::realtime::{RealtimeSection, RealtimeService};
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -75,6 +76,9 @@ pub struct DspWorkerSettings {
     pub spin_us: u64,
     /// How long before the next expected frame `time-triggered` wakes, µs.
     pub wake_before_us: u64,
+    /// `[dsp_worker.realtime]`: this process's overrides of `[realtime]`
+    /// (`dimrad_ipc::realtime`).
+    pub realtime: RealtimeSection,
 }
 
 impl Default for DspWorkerSettings {
@@ -91,6 +95,7 @@ impl Default for DspWorkerSettings {
             wait_strategy: WaitStrategy::Event,
             spin_us: 200,
             wake_before_us: 500,
+            realtime: RealtimeSection::shipped(RealtimeService::DspWorker),
         }
     }
 }

@@ -20,6 +20,7 @@ use dimrad_dimensioning::inclination::{GaitPhase, ImuFilterConfig, InclinationFi
 use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GAIT_SWING};
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
+use dimrad_ipc::realtime::{RealtimeSection, RealtimeService};
 use dimrad_ipc::runtime::{Backoff, Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
@@ -78,6 +79,9 @@ pub struct ImuReaderSettings {
     pub initial_backoff_ms: u64,
     /// Longest delay between attempts, ms.
     pub max_backoff_ms: u64,
+    /// `[imu_reader.realtime]`: this process's overrides of `[realtime]`
+    /// (`dimrad_ipc::realtime`).
+    pub realtime: RealtimeSection,
     /// The inclination filter and gait-phase detector: the top-level
     /// `[imu_filter]` section, shared with the DSP worker and every replay.
     #[serde(skip)]
@@ -100,6 +104,7 @@ impl Default for ImuReaderSettings {
             pace: true,
             initial_backoff_ms: 100,
             max_backoff_ms: 2000,
+            realtime: RealtimeSection::shipped(RealtimeService::ImuReader),
             filter: ImuFilterConfig::default(),
             sim: LiveSimSettings::default(),
         }

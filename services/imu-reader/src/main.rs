@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
+use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::{load_section, IpcSection};
 use imu_reader::{run, ImuReaderSettings, ImuRunOptions, ImuSourceChoice, MountChoice};
@@ -108,6 +109,8 @@ fn real_main() -> anyhow::Result<()> {
     if let Some(seed) = args.sim_seed {
         settings.sim.seed = seed;
     }
+    let config = args.config.exists().then_some(args.config.as_path());
+    set_up(RealtimeService::ImuReader, config, &settings.realtime)?;
     let options = ImuRunOptions {
         ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
         shutdown: Shutdown::install()?,

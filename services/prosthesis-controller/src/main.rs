@@ -11,7 +11,9 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Parser;
 use dimrad_client::{IpcSettings, StairEvents};
+use dimrad_ipc::realtime::{set_up, RealtimeSection, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::settings::load_section;
 use iceoryx2::prelude::*;
 use prosthesis_controller::{Decision, Mode, ModeSwitch, SwitchSettings};
 
@@ -19,6 +21,10 @@ use prosthesis_controller::{Decision, Mode, ModeSwitch, SwitchSettings};
 #[derive(Debug, Parser)]
 #[command(name = "dimrad-prosthesis-controller", version)]
 struct Args {
+    /// The DimRad settings file: the controller reads `[realtime]` and
+    /// `[prosthesis_controller.realtime]` (a missing file: the defaults).
+    #[arg(long, default_value = "config/dimrad.toml")]
+    config: PathBuf,
     /// Service-name prefix of the running system.
     #[arg(long, default_value = dimrad_ipc::DEFAULT_SERVICE_PREFIX)]
     ipc_prefix: String,
@@ -71,6 +77,19 @@ fn real_main() -> anyhow::Result<()> {
         iceoryx2_config: args.iceoryx2_config.clone(),
         service_prefix: args.ipc_prefix.clone(),
     };
+    let (config, own) = if args.config.exists() {
+        let section = format!(
+            "{}.realtime",
+            RealtimeService::ProsthesisController.section()
+        );
+        (
+            Some(args.config.as_path()),
+            load_section::<RealtimeSection>(&args.config, &section)?,
+        )
+    } else {
+        (None, RealtimeSection::default())
+    };
+    set_up(RealtimeService::ProsthesisController, config, &own)?;
     let shutdown = Shutdown::install()?;
     let node = format!("dimrad-prosthesis-controller-{}", std::process::id());
     let events = StairEvents::open(&settings, &node)?;
@@ -115,11 +134,5 @@ fn real_main() -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    match real_main().context("prosthesis controller stopped") {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(error) => {
-            eprintln!("error: {error:#}");
-            ExitCode::from(2)
-        }
-    }
+    dimrad_ipc::runtime::run_service(|| real_main().context("prosthesis controller stopped"))
 }

@@ -9,6 +9,7 @@ use std::process::ExitCode;
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
+use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::{load_section, IpcSection};
 use dimrad_ipc::IpcSettings;
@@ -133,6 +134,8 @@ fn main() -> ExitCode {
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
     let (reader, ipc) = settings(&args)?;
+    let config = args.config.exists().then_some(args.config.as_path());
+    set_up(RealtimeService::RadarReader, config, &reader.realtime)?;
     let options = RunOptions {
         ipc,
         shutdown: Shutdown::install()?,

@@ -6,6 +6,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use dimrad_ipc::realtime::{RealtimeSection, RealtimeService};
 use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
 
@@ -51,6 +52,9 @@ pub struct RadarReaderSettings {
     pub replay: ReplaySettings,
     /// `[radar_reader.reconnect]`.
     pub reconnect: ReconnectSettings,
+    /// `[radar_reader.realtime]`: this process's overrides of `[realtime]`
+    /// (`dimrad_ipc::realtime`).
+    pub realtime: RealtimeSection,
     /// The live simulation: the top-level `[sim]` section, shared with the
     /// IMU reader so that both simulate the same approach.
     #[serde(skip)]
@@ -66,6 +70,7 @@ impl Default for RadarReaderSettings {
             dca1000: Dca1000Settings::default(),
             replay: ReplaySettings::default(),
             reconnect: ReconnectSettings::default(),
+            realtime: RealtimeSection::shipped(RealtimeService::RadarReader),
             sim: LiveSimSettings::default(),
         }
     }

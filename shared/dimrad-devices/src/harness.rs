@@ -22,6 +22,14 @@ pub fn unique_ipc(test: &str) -> IpcSettings {
     IpcSettings::isolated(&format!("t-{test}"))
 }
 
+/// CAP_SYS_NICE's number (linux/capability.h).
+pub const CAP_SYS_NICE: libc::c_ulong = 23;
+/// CAP_IPC_LOCK's number (linux/capability.h).
+pub const CAP_IPC_LOCK: libc::c_ulong = 14;
+/// RLIMIT_MEMLOCK of [`ServiceProcess::start_unprivileged`] (a common
+/// distribution default), bytes.
+pub const UNPRIVILEGED_MEMLOCK_BYTES: libc::rlim_t = 64 * 1024;
+
 /// A service process; killed on drop if the test did not stop it.
 #[derive(Debug)]
 pub struct ServiceProcess {
@@ -39,7 +47,52 @@ impl ServiceProcess {
     /// `dimrad.toml`, e.g. one `[sim]` for several readers), `args` and the
     /// test's IPC settings.
     pub fn start_with_config(exe: &str, config: &Path, ipc: &IpcSettings, args: &[&str]) -> Self {
-        let child = Command::new(exe)
+        let child = Self::command(exe, config, ipc, args)
+            .spawn()
+            .expect("starting the service");
+        Self { child: Some(child) }
+    }
+
+    /// As [`ServiceProcess::start_with_config`], but the process runs
+    /// without the privileges of real-time set-ups, whoever runs the test:
+    /// CAP_SYS_NICE and CAP_IPC_LOCK are dropped from its capability
+    /// bounding set before it executes (so even root's program starts
+    /// without them), RLIMIT_RTPRIO is 0 and RLIMIT_MEMLOCK 64 KiB.
+    pub fn start_unprivileged(exe: &str, config: &Path, ipc: &IpcSettings, args: &[&str]) -> Self {
+        use std::os::unix::process::CommandExt;
+        let mut command = Self::command(exe, config, ipc, args);
+        // SAFETY: the closure runs in the forked child before exec and
+        // only makes system calls (prctl, setrlimit), which are
+        // async-signal-safe; it touches no memory of the parent.
+        unsafe {
+            command.pre_exec(|| {
+                for cap in [CAP_SYS_NICE, CAP_IPC_LOCK] {
+                    // Fails with EPERM without CAP_SETPCAP: then the test
+                    // runs unprivileged and the process lacks both anyway.
+                    libc::prctl(libc::PR_CAPBSET_DROP, cap, 0, 0, 0);
+                }
+                for (resource, limit) in [
+                    (libc::RLIMIT_RTPRIO, 0),
+                    (libc::RLIMIT_MEMLOCK, UNPRIVILEGED_MEMLOCK_BYTES),
+                ] {
+                    let limit = libc::rlimit {
+                        rlim_cur: limit,
+                        rlim_max: limit,
+                    };
+                    if libc::setrlimit(resource, &limit) != 0 {
+                        return Err(std::io::Error::last_os_error());
+                    }
+                }
+                Ok(())
+            });
+        }
+        let child = command.spawn().expect("starting the service");
+        Self { child: Some(child) }
+    }
+
+    fn command(exe: &str, config: &Path, ipc: &IpcSettings, args: &[&str]) -> Command {
+        let mut command = Command::new(exe);
+        command
             .arg("--config")
             .arg(config)
             .arg("--iceoryx2-config")
@@ -49,10 +102,13 @@ impl ServiceProcess {
             .args(args)
             .env("RUST_LOG", "info")
             .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("starting the service");
-        Self { child: Some(child) }
+            .stderr(Stdio::piped());
+        command
+    }
+
+    /// The process id.
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().expect("running").id()
     }
 
     /// Waits up to `timeout` for the process to exit by itself.

@@ -16,6 +16,8 @@
 //! - [`runtime`]: [`runtime::Shutdown`], [`runtime::Backoff`] and the
 //!   [`runtime::Pacer`] of replays and the simulator.
 //! - [`settings`]: a process's section of `config/dimrad.toml`, and `[ipc]`.
+//! - [`realtime`]: every service's start-up `mlockall`, SCHED_FIFO priority
+//!   and CPU affinity from `[realtime]` and `[<service>.realtime]`.
 //!
 //! ```no_run
 //! use core::time::Duration;
@@ -39,6 +41,7 @@ pub mod housekeeping;
 mod node;
 pub mod payload;
 pub mod port;
+pub mod realtime;
 pub mod runtime;
 pub mod settings;
 pub mod trace;

@@ -10,6 +10,7 @@ use std::time::{Duration, Instant};
 use anyhow::bail;
 use dimrad_client::StairEvents;
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame};
+use dimrad_ipc::realtime::{RealtimeDefaults, RealtimeService, RealtimeSettings};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::load_section;
 use dimrad_ipc::trace::monotonic_ns;
@@ -75,13 +76,18 @@ pub(super) struct CheckedSettings {
 pub(super) fn check_settings(args: &RunArgs) -> anyhow::Result<CheckedSettings> {
     let mut worker = dsp_worker::DspWorkerSettings::default();
     if let Some(path) = args.ipc.config_file() {
-        load_section::<radar_reader::RadarReaderSettings>(path, "radar_reader")?;
-        load_section::<imu_reader::ImuReaderSettings>(path, "imu_reader")?;
+        let global: RealtimeDefaults = load_section(path, "realtime")?;
+        let radar: radar_reader::RadarReaderSettings = load_section(path, "radar_reader")?;
+        RealtimeSettings::resolve(RealtimeService::RadarReader, &global, &radar.realtime)?;
+        let imu: imu_reader::ImuReaderSettings = load_section(path, "imu_reader")?;
+        RealtimeSettings::resolve(RealtimeService::ImuReader, &global, &imu.realtime)?;
         load_settings(Some(path))?;
         let monitor: deadline_monitor::DeadlineMonitorSettings =
             load_section(path, "deadline_monitor")?;
         monitor.validate()?;
+        RealtimeSettings::resolve(RealtimeService::DeadlineMonitor, &global, &monitor.realtime)?;
         worker = load_section(path, "dsp_worker")?;
+        RealtimeSettings::resolve(RealtimeService::DspWorker, &global, &worker.realtime)?;
     }
     if let Some(model) = &args.model {
         worker.model = PathBuf::from(model);
