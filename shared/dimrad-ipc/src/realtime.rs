@@ -56,8 +56,9 @@ use crate::settings::{load_section, SettingsError};
 /// controller (the consumer a leg would run, woken by each event), then
 /// the DSP worker (the long per-frame computation, 25 ms budget in
 /// stance), then the deadline monitor (an observer that must never delay
-/// the pipeline). All of them stay below the kernel's per-IRQ threads at
-/// 50 only if an IRQ thread is raised: docs/deployment.md.
+/// the pipeline). All are above PREEMPT_RT's interrupt threads (50), so
+/// the sensors' interrupt threads must be raised above the readers
+/// (docs/deployment.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RealtimeService {
     /// `dimrad-radar-reader`, `[radar_reader]`.
