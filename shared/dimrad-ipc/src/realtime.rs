@@ -599,6 +599,9 @@ pub enum AffinityError {
 }
 
 /// One thing the system refused; the process runs on without it.
+// The CPU sets make the affinity variant 256 bytes; a warning is built at
+// most once per process, at start-up, so it stays a plain `Copy` value.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 pub enum RealtimeWarning {
     /// The memory is not locked.
@@ -725,6 +728,8 @@ fn set_fifo(priority: u8) -> Result<(), SchedulingError> {
     }
 }
 
+// Once at start-up: the size of the error (two CPU sets) does not matter.
+#[allow(clippy::result_large_err)]
 fn set_affinity(requested: CpuSet) -> Result<(), AffinityError> {
     let set = requested.to_libc();
     // SAFETY: a valid cpu_set_t of the size passed, read by the kernel; 0 is
