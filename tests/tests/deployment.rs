@@ -168,19 +168,31 @@ fn every_service_binary_has_a_unit_that_starts_it() {
 #[test]
 fn the_units_real_time_settings_agree_with_the_shipped_settings() {
     let units = service_units();
+    let mut priorities = std::collections::HashMap::new();
     for service in RealtimeService::ALL {
         let unit = &units[&unit_of(service)];
         let settings = shipped_realtime(service);
         let name = &unit.name;
         assert_eq!(unit.one("Service", "CPUSchedulingPolicy"), "fifo", "{name}");
-        let priority = settings.fifo_priority.to_string();
-        assert_eq!(
-            unit.one("Service", "CPUSchedulingPriority"),
-            priority,
-            "{name} against [{}.realtime] fifo_priority",
-            service.section()
+        // The unit sets the priority; the settings keep it (0) or ask for
+        // the same one (which needs no privilege then).
+        let priority: u8 = unit
+            .one("Service", "CPUSchedulingPriority")
+            .parse()
+            .unwrap();
+        assert!((1..=99).contains(&priority), "{name}: {priority}");
+        assert!(
+            settings.fifo_priority == 0 || settings.fifo_priority == priority,
+            "{name}: CPUSchedulingPriority={priority} against [{}.realtime] fifo_priority = {}",
+            service.section(),
+            settings.fifo_priority
         );
-        assert_eq!(unit.one("Service", "LimitRTPRIO"), priority, "{name}");
+        priorities.insert(service, priority);
+        assert_eq!(
+            unit.one("Service", "LimitRTPRIO"),
+            priority.to_string(),
+            "{name}"
+        );
         assert!(settings.lock_memory);
         assert_eq!(unit.one("Service", "LimitMEMLOCK"), "infinity", "{name}");
         // The CPUs: the settings' when they name any, else the unit's own
@@ -205,6 +217,14 @@ fn the_units_real_time_settings_agree_with_the_shipped_settings() {
         assert_eq!(unit.one("Unit", "PartOf"), "dimrad.target", "{name}");
         assert_eq!(unit.one("Install", "WantedBy"), "dimrad.target", "{name}");
     }
+    // The order of the priorities (docs/deployment.md): the readers above
+    // the controller, above the worker, above the monitor.
+    let p = |service| priorities[&service];
+    use RealtimeService::*;
+    assert_eq!(p(RadarReader), p(ImuReader));
+    assert!(p(ImuReader) > p(ProsthesisController), "{priorities:?}");
+    assert!(p(ProsthesisController) > p(DspWorker), "{priorities:?}");
+    assert!(p(DspWorker) > p(DeadlineMonitor), "{priorities:?}");
 }
 
 #[test]

@@ -261,23 +261,22 @@ fn the_default_run_simulates_the_sensors_and_stops_cleanly_on_sigterm() {
         .map(|event| event["frame"].as_u64().unwrap())
         .collect();
     assert_eq!(frames, (0..frames.len() as u64).collect::<Vec<_>>());
-    // Every process made its real-time set-up from the shipped settings and
-    // said what is in force (SCHED_FIFO at its priority where permitted).
-    for (binary, priority) in [
-        ("dimrad-radar-reader", 80),
-        ("dimrad-imu-reader", 80),
-        ("dimrad-dsp-worker", 70),
-        ("dimrad-deadline-monitor", 60),
+    // Every process made its real-time set-up from the shipped settings
+    // (memory locked, scheduling and CPUs as started) and said so.
+    for binary in [
+        "dimrad-radar-reader",
+        "dimrad-imu-reader",
+        "dimrad-dsp-worker",
+        "dimrad-deadline-monitor",
     ] {
         let line = log
             .lines()
             .find(|line| line.contains(&format!("{binary}: real-time set-up: ")))
             .unwrap_or_else(|| panic!("no real-time set-up line of {binary}:\n{log}"));
-        let fifo = format!("SCHED_FIFO priority {priority}");
-        let refused = format!("{binary}: SCHED_FIFO priority {priority} not permitted");
+        let refused = format!("{binary}: mlockall ");
         assert!(
-            line.contains(&fifo) || log.contains(&refused),
-            "{binary}: neither {fifo} nor a warning:\n{log}"
+            line.contains("memory locked, SCHED_OTHER, CPUs ") || log.contains(&refused),
+            "{binary}: neither locked nor a warning:\n{log}"
         );
     }
     assert_nothing_left(&prefix);

@@ -5,7 +5,7 @@
 use core::time::Duration;
 
 use dimrad_ipc::events::HOP_COUNT;
-use dimrad_ipc::realtime::{RealtimeSection, RealtimeService};
+use dimrad_ipc::realtime::RealtimeSection;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -126,7 +126,7 @@ impl Default for DeadlineMonitorSettings {
             silence_frame_periods: 1.5,
             stance: PhaseBudget::STANCE,
             swing: PhaseBudget::SWING,
-            realtime: RealtimeSection::shipped(RealtimeService::DeadlineMonitor),
+            realtime: RealtimeSection::default(),
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use std::path::PathBuf;
 
-use dimrad_ipc::realtime::{RealtimeSection, RealtimeService};
+use dimrad_ipc::realtime::RealtimeSection;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -95,7 +95,7 @@ impl Default for DspWorkerSettings {
             wait_strategy: WaitStrategy::Event,
             spin_us: 200,
             wake_before_us: 500,
-            realtime: RealtimeSection::shipped(RealtimeService::DspWorker),
+            realtime: RealtimeSection::default(),
         }
     }
 }

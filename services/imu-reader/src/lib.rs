@@ -20,7 +20,7 @@ use dimrad_dimensioning::inclination::{GaitPhase, ImuFilterConfig, InclinationFi
 use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GAIT_SWING};
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
-use dimrad_ipc::realtime::{RealtimeSection, RealtimeService};
+use dimrad_ipc::realtime::RealtimeSection;
 use dimrad_ipc::runtime::{Backoff, Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
@@ -104,7 +104,7 @@ impl Default for ImuReaderSettings {
             pace: true,
             initial_backoff_ms: 100,
             max_backoff_ms: 2000,
-            realtime: RealtimeSection::shipped(RealtimeService::ImuReader),
+            realtime: RealtimeSection::default(),
             filter: ImuFilterConfig::default(),
             sim: LiveSimSettings::default(),
         }

@@ -6,7 +6,7 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
-use dimrad_ipc::realtime::{RealtimeSection, RealtimeService};
+use dimrad_ipc::realtime::RealtimeSection;
 use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
 
@@ -70,7 +70,7 @@ impl Default for RadarReaderSettings {
             dca1000: Dca1000Settings::default(),
             replay: ReplaySettings::default(),
             reconnect: ReconnectSettings::default(),
-            realtime: RealtimeSection::shipped(RealtimeService::RadarReader),
+            realtime: RealtimeSection::default(),
             sim: LiveSimSettings::default(),
         }
     }

@@ -20,7 +20,7 @@
 //! let global = RealtimeDefaults::default();
 //! let own = RealtimeSection { cpus: Some(CpuSet::from_cpus(&[0])?), ..RealtimeSection::default() };
 //! let settings = RealtimeSettings::resolve(RealtimeService::DspWorker, &global, &own)?;
-//! assert_eq!(settings.fifo_priority, RealtimeService::DspWorker.default_fifo_priority());
+//! assert_eq!(settings.fifo_priority, 0); // keep the scheduling it was started with
 //! assert!(settings.lock_memory);
 //! assert_eq!(settings.cpus.to_string(), "0");
 //!
@@ -46,19 +46,8 @@ use thiserror::Error;
 
 use crate::settings::{load_section, SettingsError};
 
-/// The processes that make a real-time set-up: their binary, their section
-/// of `config/dimrad.toml` and the default SCHED_FIFO priority of their
-/// per-frame thread.
-///
-/// The priorities are one design, so they are in one place: the readers
-/// highest (a late reader loses bytes of the device stream and delays
-/// every stamp after it; their work per item is short), then the example
-/// controller (the consumer a leg would run, woken by each event), then
-/// the DSP worker (the long per-frame computation, 25 ms budget in
-/// stance), then the deadline monitor (an observer that must never delay
-/// the pipeline). All are above PREEMPT_RT's interrupt threads (50), so
-/// the sensors' interrupt threads must be raised above the readers
-/// (docs/deployment.md).
+/// The processes that make a real-time set-up: their binary (the name in
+/// their log lines) and their section of `config/dimrad.toml`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum RealtimeService {
     /// `dimrad-radar-reader`, `[radar_reader]`.
@@ -103,17 +92,6 @@ impl RealtimeService {
             Self::DspWorker => "dsp_worker",
             Self::DeadlineMonitor => "deadline_monitor",
             Self::ProsthesisController => "prosthesis_controller",
-        }
-    }
-
-    /// The SCHED_FIFO priority of its per-frame thread unless a setting
-    /// says otherwise.
-    pub const fn default_fifo_priority(self) -> u8 {
-        match self {
-            Self::RadarReader | Self::ImuReader => 80,
-            Self::ProsthesisController => 75,
-            Self::DspWorker => 70,
-            Self::DeadlineMonitor => 60,
         }
     }
 }
@@ -280,13 +258,15 @@ impl<'de> Deserialize<'de> for CpuSet {
 }
 
 /// `[realtime]` as written: the defaults of every process, each key
-/// optional. Priorities are per process (the order between them is the
-/// design), so they are only in the processes' own sections.
+/// optional.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RealtimeDefaults {
     /// `mlockall(MCL_CURRENT | MCL_FUTURE)` at start-up (default true).
     pub lock_memory: Option<bool>,
+    /// SCHED_FIFO priority of the per-frame threads, 1 to 99; 0 keeps the
+    /// scheduling each process was started with (default 0).
+    pub fifo_priority: Option<i64>,
     /// The CPUs the per-frame threads may run on; empty keeps the affinity
     /// each process was started with (default empty).
     pub cpus: Option<CpuSet>,
@@ -300,24 +280,11 @@ pub struct RealtimeSection {
     /// `mlockall(MCL_CURRENT | MCL_FUTURE)` at start-up.
     pub lock_memory: Option<bool>,
     /// SCHED_FIFO priority of the per-frame thread, 1 to 99; 0 keeps the
-    /// scheduling the process was started with (unset: the service's
-    /// [`RealtimeService::default_fifo_priority`]).
+    /// scheduling the process was started with.
     pub fifo_priority: Option<i64>,
     /// The CPUs the per-frame thread may run on; empty keeps the affinity
     /// the process was started with.
     pub cpus: Option<CpuSet>,
-}
-
-impl RealtimeSection {
-    /// The section as `config/dimrad.toml` ships it for `service`: its
-    /// default priority, the rest from `[realtime]`.
-    pub const fn shipped(service: RealtimeService) -> Self {
-        Self {
-            lock_memory: None,
-            fifo_priority: Some(service.default_fifo_priority() as i64),
-            cpus: None,
-        }
-    }
 }
 
 /// The real-time set-up of one process, resolved and range-checked.
@@ -335,7 +302,7 @@ pub struct RealtimeSettings {
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 #[error("[{section}] {key} = {value}: {reason}")]
 pub struct InvalidRealtimeSetting {
-    /// The section it came from: `<service>.realtime`.
+    /// The section it came from: `realtime` or `<service>.realtime`.
     pub section: String,
     /// The key.
     pub key: &'static str,
@@ -358,21 +325,23 @@ pub enum RealtimeConfigError {
 
 impl RealtimeSettings {
     /// The settings of `service`: its own section's keys first, then
-    /// `[realtime]`'s, then the defaults (memory locked, the service's
-    /// default priority, the affinity as started).
+    /// `[realtime]`'s, then the defaults (memory locked, the scheduling and
+    /// the affinity as started).
     pub fn resolve(
         service: RealtimeService,
         global: &RealtimeDefaults,
         own: &RealtimeSection,
     ) -> Result<Self, InvalidRealtimeSetting> {
-        let priority = own
-            .fifo_priority
-            .unwrap_or(i64::from(service.default_fifo_priority()));
+        let (priority, section) = match (own.fifo_priority, global.fifo_priority) {
+            (Some(p), _) => (p, format!("{}.realtime", service.section())),
+            (None, Some(p)) => (p, "realtime".to_owned()),
+            (None, None) => (0, "realtime".to_owned()),
+        };
         let fifo_priority = u8::try_from(priority)
             .ok()
             .filter(|p| *p <= 99)
             .ok_or_else(|| InvalidRealtimeSetting {
-                section: format!("{}.realtime", service.section()),
+                section,
                 key: "fifo_priority",
                 value: priority.to_string(),
                 reason: "must be 1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)",
@@ -775,7 +744,8 @@ mod tests {
 
     #[test]
     fn a_service_section_overrides_realtime_key_by_key() {
-        let global = parse_defaults("lock_memory = false\ncpus = [1]\n").unwrap();
+        let global =
+            parse_defaults("lock_memory = false\nfifo_priority = 10\ncpus = [1]\n").unwrap();
         let own = parse("fifo_priority = 42\n").unwrap();
         let settings =
             RealtimeSettings::resolve(RealtimeService::ImuReader, &global, &own).unwrap();
@@ -793,19 +763,12 @@ mod tests {
         let settings =
             RealtimeSettings::resolve(RealtimeService::ImuReader, &global, &own).unwrap();
         assert!(settings.cpus.is_empty());
-        assert_eq!(
-            settings.fifo_priority,
-            RealtimeService::ImuReader.default_fifo_priority()
-        );
-        // Priorities are per process only.
-        let global = parse_defaults("fifo_priority = 10\n")
-            .unwrap_err()
-            .to_string();
-        assert!(global.contains("unknown field `fifo_priority`"), "{global}");
+        assert_eq!(settings.fifo_priority, 10);
+        assert!(!settings.lock_memory);
     }
 
     #[test]
-    fn without_settings_each_service_takes_its_default_priority() {
+    fn without_settings_memory_is_locked_and_the_rest_kept() {
         for service in RealtimeService::ALL {
             let settings = RealtimeSettings::resolve(
                 service,
@@ -813,16 +776,7 @@ mod tests {
                 &RealtimeSection::default(),
             )
             .unwrap();
-            assert_eq!(
-                RealtimeSettings::resolve(
-                    service,
-                    &RealtimeDefaults::default(),
-                    &RealtimeSection::shipped(service)
-                )
-                .unwrap(),
-                settings
-            );
-            assert_eq!(settings.fifo_priority, service.default_fifo_priority());
+            assert_eq!(settings.fifo_priority, 0);
             assert!(settings.lock_memory);
             assert!(settings.cpus.is_empty());
         }
@@ -831,13 +785,21 @@ mod tests {
     #[test]
     fn bad_values_name_the_section_and_the_key() {
         let none = RealtimeDefaults::default();
-        let own = parse("fifo_priority = -1\n").unwrap();
+        let global = parse_defaults("fifo_priority = -1\n").unwrap();
+        let error = RealtimeSettings::resolve(
+            RealtimeService::RadarReader,
+            &global,
+            &RealtimeSection::default(),
+        )
+        .unwrap_err();
         assert_eq!(
-            RealtimeSettings::resolve(RealtimeService::RadarReader, &none, &own)
-                .unwrap_err()
-                .to_string(),
-            "[radar_reader.realtime] fifo_priority = -1: must be 1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)"
+            error.to_string(),
+            "[realtime] fifo_priority = -1: must be 1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)"
         );
+        // The process's own priority is the one checked.
+        let own = parse("fifo_priority = 5\n").unwrap();
+        let settings = RealtimeSettings::resolve(RealtimeService::RadarReader, &global, &own);
+        assert_eq!(settings.unwrap().fifo_priority, 5);
         let own = parse("fifo_priority = 100\n").unwrap();
         let error =
             RealtimeSettings::resolve(RealtimeService::DeadlineMonitor, &none, &own).unwrap_err();
