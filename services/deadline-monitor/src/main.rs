@@ -9,6 +9,7 @@ use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
 use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions};
+use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::{load_section, IpcSection};
 
@@ -52,6 +53,8 @@ fn real_main() -> anyhow::Result<()> {
     if let Some(ms) = args.report_interval_ms {
         settings.report_interval_ms = ms;
     }
+    let config = args.config.exists().then_some(args.config.as_path());
+    set_up(RealtimeService::DeadlineMonitor, config, &settings.realtime)?;
     let options = MonitorOptions {
         ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
         shutdown: Shutdown::install()?,

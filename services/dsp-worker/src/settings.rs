@@ -4,6 +4,7 @@
 
 use std::path::PathBuf;
 
+use dimrad_ipc::realtime::RealtimeSection;
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -82,6 +83,9 @@ pub struct DspWorkerSettings {
     pub spin_us: u64,
     /// How long before the next expected frame `time-triggered` wakes, µs.
     pub wake_before_us: u64,
+    /// `[dsp_worker.realtime]`: this process's overrides of `[realtime]`
+    /// (`dimrad_ipc::realtime`).
+    pub realtime: RealtimeSection,
 }
 
 impl Default for DspWorkerSettings {
@@ -98,6 +102,7 @@ impl Default for DspWorkerSettings {
             wait_strategy: WaitStrategy::TimeTriggered,
             spin_us: 200,
             wake_before_us: 500,
+            realtime: RealtimeSection::default(),
         }
     }
 }
