@@ -52,14 +52,16 @@ fn an_unprivileged_controller_warns_once_and_runs_on() {
         "{}",
         finished.stderr
     );
-    // It ran its loop to the end (no system was running: no event).
-    assert!(
-        finished
-            .stderr
-            .contains("0 events, 0 missed; final mode Walking"),
-        "{}",
-        finished.stderr
-    );
+    // It ran its loop to the end and printed its summary (no system was
+    // running: no event).
+    let summary: serde_json::Value = finished
+        .stderr
+        .lines()
+        .rev()
+        .find_map(|line| serde_json::from_str(line).ok())
+        .unwrap_or_else(|| panic!("no summary line:\n{}", finished.stderr));
+    assert_eq!(summary["events_received"], 0, "{summary}");
+    assert_eq!(summary["final_mode"], "walking", "{summary}");
 }
 
 #[test]
