@@ -210,6 +210,16 @@ fn an_unplugged_device_is_reconnected_and_configured_again() {
         reader.is_running(),
         "the reader must survive the device loss"
     );
+    // Frames already on their way when the cable was pulled (in the pty or
+    // the subscriber's queue) count as before the outage.
+    receive(
+        &mut subscriber,
+        usize::MAX,
+        Duration::from_millis(100),
+        |frame| {
+            last_before = frame.header.frame_index;
+        },
+    );
     device.replug().unwrap();
     let mut reconnects = 0;
     let mut indices = Vec::new();
