@@ -1,7 +1,7 @@
 //! `dimrad bench latency` end to end on a few frames (the benchmark itself
 //! is not run in CI: docs/latency.md).
 
-use std::process::Command;
+use std::process::{Command, Stdio};
 
 use dimrad_system_tests::{repo_path, repo_root, workspace_binary};
 
@@ -10,7 +10,7 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("latency.json");
     let png = dir.path().join("latency.png");
-    let output = Command::new(workspace_binary("dimrad"))
+    let bench = Command::new(workspace_binary("dimrad"))
         .current_dir(repo_root())
         .args(["bench", "latency", "--frames", "50", "--mode", "real-rate"])
         .args(["--config", &repo_path("config/dimrad.toml")])
@@ -19,8 +19,12 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
         .arg(&json)
         .arg("--plot")
         .arg(&png)
-        .output()
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
         .unwrap();
+    let bench_pid = u64::from(bench.id());
+    let output = bench.wait_with_output().unwrap();
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     let table = String::from_utf8_lossy(&output.stdout);
@@ -36,27 +40,72 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     assert!(mode["events_received"].as_u64().unwrap() >= 45, "{mode}");
     let end_to_end = &mode["latency"]["end_to_end"];
     assert!(end_to_end["p50_us"].as_f64().unwrap() > 0.0, "{end_to_end}");
-    for stream in [
+    // Every reference stream is sent by a peer process of its own and
+    // received by the bench; each accounts for all of its frames (1 kHz on
+    // a shared VM may drop a few from a subscriber's buffer: counted).
+    let mut senders = Vec::new();
+    let streams = [
         "iceoryx2_cube",
         "unix_socket_cube",
         "iceoryx2_imu",
         "iceoryx2_event",
-    ] {
-        assert_eq!(
-            report["reference"][stream]["latency"]["count"], 50,
-            "{stream}"
-        );
+        "unix_socket_event",
+    ];
+    for stream in streams {
+        let hop = &report["reference"][stream];
+        let count = hop["latency"]["count"].as_u64().unwrap();
+        let lost = hop["frames_lost"].as_u64().unwrap();
+        assert_eq!(count + lost, 50, "{stream}: {hop}");
+        assert!(count > 0, "{stream}: {hop}");
+        senders.push(hop["sender_pid"].as_u64().unwrap());
     }
-    // The raw hops paced like the pipeline, from its first event on.
+    // The raw hops paced like the pipeline (10 Hz), from its first event on.
     for stream in ["iceoryx2_cube", "iceoryx2_imu", "iceoryx2_event"] {
-        assert_eq!(
-            mode["paced_reference"][stream]["latency"]["count"], 49,
-            "{stream}"
-        );
+        let hop = &mode["paced_reference"][stream];
+        assert_eq!(hop["latency"]["count"], 49, "{stream}: {hop}");
+        senders.push(hop["sender_pid"].as_u64().unwrap());
     }
+    let mut distinct = senders.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    assert_eq!(distinct.len(), senders.len(), "{senders:?}");
+    assert!(
+        senders.iter().all(|&pid| pid != 0 && pid != bench_pid),
+        "{senders:?}, bench {bench_pid}"
+    );
     let ratio = &report["pipeline_over_raw_hops"]["real_rate"];
     assert_eq!(ratio["baseline"], "paced", "{ratio}");
     assert!(ratio["end_to_end_over_raw_hops"]["p50"].as_f64().unwrap() > 0.0);
     let png = std::fs::read(&png).unwrap();
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);
+}
+
+#[test]
+fn the_reference_peer_is_hidden_and_fails_with_a_clear_error() {
+    let help = Command::new(workspace_binary("dimrad"))
+        .args(["bench", "--help"])
+        .output()
+        .unwrap();
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(
+        help.contains("latency") && !help.contains("reference-peer"),
+        "{help}"
+    );
+    // A peer whose bench is not listening: an error naming the socket, no
+    // frame sent, no hang.
+    let dir = tempfile::tempdir().unwrap();
+    let socket = dir.path().join("nobody.sock");
+    let output = Command::new(workspace_binary("dimrad"))
+        .args(["bench", "reference-peer", "--hop", "unix-socket"])
+        .args(["--frames", "5", "--interval-ns", "1000000", "--socket"])
+        .arg(&socket)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(!output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("cannot connect to") && stderr.contains("nobody.sock"),
+        "{stderr}"
+    );
+    assert!(output.stdout.is_empty(), "{:?}", output.stdout);
 }

@@ -1,8 +1,9 @@
 //! `dimrad bench latency`: the latency of the real multi-process pipeline
 //! on simulated sensors, per stage and end to end, next to one raw
-//! iceoryx2 hop and the same hop over a Unix domain socket, measured in the
-//! same run (docs/latency.md).
+//! iceoryx2 hop and the same hop over a Unix domain socket between two
+//! processes, measured in the same run (docs/latency.md).
 
+mod peer;
 mod pipeline;
 mod plot;
 mod reference;
@@ -24,6 +25,7 @@ use dimrad_sim::live::LiveSimSettings;
 
 use super::ipc_args::IpcArgs;
 use super::run::{RunArgs, RunTuning, SourceArg};
+use peer::{PeerLauncher, ReferencePeerArgs};
 use pipeline::{measure_pipeline, PacedSpec};
 use reference::{iceoryx2_hop, unix_socket_hop, HopSchedule, ReceiverWait};
 use report::{BenchReport, ModeReport, ReferenceReport};
@@ -35,6 +37,10 @@ pub enum BenchCommand {
     /// Latency of the running pipeline on simulated sensors, per stage and
     /// end to end, with iceoryx2 and Unix-socket reference hops.
     Latency(LatencyArgs),
+    /// The sending process of one reference stream, started by
+    /// `bench latency` (internal).
+    #[command(hide = true)]
+    ReferencePeer(ReferencePeerArgs),
 }
 
 /// Arguments of `dimrad bench`.
@@ -99,6 +105,7 @@ const FLAT_OUT_SPEEDS: [f64; 6] = [4.0, 8.0, 16.0, 32.0, 64.0, 128.0];
 pub fn run(args: &BenchArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     match &args.command {
         BenchCommand::Latency(args) => latency(args, out, err),
+        BenchCommand::ReferencePeer(args) => peer::run_peer(args, out),
     }
 }
 
@@ -142,10 +149,9 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     let mut paced_settings = args.ipc.settings()?;
     paced_settings.service_prefix = format!("{base_prefix}-paced");
     let paced_spec = |strategy| PacedSpec {
-        settings: paced_settings.clone(),
+        peers: PeerLauncher::new(paced_settings.clone(), cube_samples),
         period: frame_period,
         worker_wait: ReceiverWait::of_worker(&worker_with(strategy)),
-        cube_samples,
     };
     let load = |what: &str| -> anyhow::Result<Option<CpuLoad>> {
         if !args.stress {
@@ -241,36 +247,17 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         args.frames
     )?;
     let worker_wait = ReceiverWait::of_worker(&worker_with(strategies[0]));
+    let peers = PeerLauncher::new(reference_settings.clone(), cube_samples);
     let reference = {
         let _load = load("the reference hops")?;
         let frames = args.frames;
         ReferenceReport::new(
             schedule(frames),
-            iceoryx2_hop::<RadarCubeFrame>(
-                &reference_settings,
-                schedule(frames),
-                worker_wait,
-                |frame| {
-                    frame.samples[..cube_samples].fill(IqSample { re: 1, im: -1 });
-                },
-            )?,
-            unix_socket_hop(cube_bytes, schedule(frames))?,
-            iceoryx2_hop::<ImuSample>(
-                &reference_settings,
-                schedule(frames),
-                worker_wait,
-                |sample| {
-                    sample.accel_mps2 = [0.0, 0.0, 9.81];
-                    sample.gyro_radps = [0.0; 3];
-                },
-            )?,
-            iceoryx2_hop::<StairEvent>(
-                &reference_settings,
-                schedule(frames),
-                ReceiverWait::Event,
-                |_| {},
-            )?,
-            unix_socket_hop(size_of::<StairEvent>(), schedule(frames))?,
+            iceoryx2_hop::<RadarCubeFrame>(&peers, schedule(frames), worker_wait)?,
+            unix_socket_hop(&peers, cube_bytes, schedule(frames))?,
+            iceoryx2_hop::<ImuSample>(&peers, schedule(frames), worker_wait)?,
+            iceoryx2_hop::<StairEvent>(&peers, schedule(frames), ReceiverWait::Event)?,
+            unix_socket_hop(&peers, size_of::<StairEvent>(), schedule(frames))?,
             cube_bytes,
         )
     };

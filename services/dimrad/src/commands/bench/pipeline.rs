@@ -9,9 +9,10 @@ use dimrad_ipc::events::{DeadlineMiss, MissKind, StairEvent};
 use dimrad_ipc::port::FrameSubscriber;
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::trace::{monotonic_ns, Stage};
-use dimrad_ipc::{Ipc, IpcSettings};
+use dimrad_ipc::Ipc;
 use serde::Serialize;
 
+use super::peer::PeerLauncher;
 use super::reference::{PacedHops, PacedReferences, ReceiverWait};
 use super::stats::LatencyHistogram;
 use crate::commands::run::{check_settings, start_system, RunArgs, RunTuning, StartedSystem};
@@ -182,14 +183,12 @@ const EVENT_SILENCE: Duration = Duration::from_secs(5);
 /// ([`PacedReferences`]).
 #[derive(Debug, Clone)]
 pub struct PacedSpec {
-    /// IPC settings with a prefix of their own.
-    pub settings: IpcSettings,
+    /// The peers of the streams, under a prefix of their own.
+    pub peers: PeerLauncher,
     /// The radar's frame period.
     pub period: Duration,
     /// How the worker waits.
     pub worker_wait: ReceiverWait,
-    /// Samples of one cube frame.
-    pub cube_samples: usize,
 }
 
 /// CPU time (user + system) of process `pid` so far, s.
@@ -264,14 +263,12 @@ pub fn measure_pipeline(
                             .trace
                             .get_ns(Stage::ReaderPublish)
                             .unwrap_or_else(monotonic_ns);
-                        let ago = Duration::from_nanos(monotonic_ns().saturating_sub(published_ns));
                         match PacedReferences::start(
-                            &spec.settings,
+                            &spec.peers,
                             frames.saturating_sub(1),
                             spec.period,
-                            Instant::now() - ago,
+                            published_ns,
                             spec.worker_wait,
-                            spec.cube_samples,
                         ) {
                             Ok(started) => references = Some(started),
                             Err(error) => {

@@ -1,12 +1,19 @@
 //! The reference points measured in the same run as the pipeline: one
-//! iceoryx2 hop alone (a publisher and an event-driven subscriber in two
-//! threads, through the same `dimrad-ipc` ports the services use), and the
-//! same hop over a copying transport (a Unix domain socket carrying the
-//! same number of bytes, the receiver blocked in `read`).
+//! iceoryx2 hop alone (through the same `dimrad-ipc` ports the services
+//! use), and the same hop over a copying transport (a Unix domain socket
+//! carrying the same number of bytes, the receiver blocked in `read`).
+//!
+//! Like the pipeline's hops, every reference hop runs between two
+//! processes: the bench receives and measures, a child process it starts
+//! for the stream ([`super::peer`], `dimrad bench reference-peer`) sends.
+//! Both ends call the functions of this module, the sender's half
+//! ([`send_iceoryx2`], [`send_unix_socket`]) in the child, the receiver's
+//! half ([`iceoryx2_hop`], [`unix_socket_hop`]) in the bench.
 //!
 //! Both measure what the pipeline's trace measures for a hop: from the
 //! publisher's stamp just before sending to the subscriber taking the
-//! frame after its wake-up.
+//! frame after its wake-up, both on CLOCK_MONOTONIC, which is one clock for
+//! every process of the machine.
 //!
 //! The iceoryx2 streams run either alone at 1 kHz (the probe of issue 8)
 //! or paced like the pipeline ([`PacedReferences`]: at the radar's frame
@@ -14,17 +21,19 @@
 //! waiting as the pipeline's do ([`ReceiverWait`]).
 
 use std::io::{Read, Write};
-use std::os::unix::net::UnixStream;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{mpsc, Arc};
-use std::time::{Duration, Instant};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::Duration;
 
 use anyhow::Context;
-use dimrad_ipc::payload::Payload;
+use dimrad_ipc::events::StairEvent;
+use dimrad_ipc::payload::{ImuSample, IqSample, Payload, RadarCubeFrame};
 use dimrad_ipc::port::FrameSubscriber;
 use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::{Ipc, IpcSettings};
 
+use super::peer::{Peer, PeerLauncher};
 use super::stats::LatencyHistogram;
 
 /// How a reference stream is sent.
@@ -34,12 +43,14 @@ pub struct HopSchedule {
     pub frames: u64,
     /// Time between two frames.
     pub interval: Duration,
-    /// When frame 0 is due (None: shortly after both ends are ready).
-    pub start: Option<Instant>,
+    /// When frame 0 is due, CLOCK_MONOTONIC ns (None: shortly after both
+    /// ends are ready, fixed by the sender).
+    pub start_ns: Option<u64>,
 }
 
-/// Time the receiver gets to subscribe before a stream's first frame.
-const START_MARGIN: Duration = Duration::from_millis(20);
+/// Time the receiver gets, after the sender said it is ready, before a
+/// stream's first frame (the message crosses a pipe and two threads).
+const START_MARGIN: Duration = Duration::from_millis(50);
 
 impl HopSchedule {
     /// `frames` frames every `interval`, the first shortly after both ends
@@ -48,29 +59,41 @@ impl HopSchedule {
         Self {
             frames,
             interval,
-            start: None,
+            start_ns: None,
         }
     }
 
-    /// This schedule with its start fixed (`START_MARGIN` from now if open).
+    /// When frame 0 is due (`START_MARGIN` from now if open).
+    fn start_ns_or_soon(&self) -> u64 {
+        self.start_ns
+            .unwrap_or_else(|| monotonic_ns() + START_MARGIN.as_nanos() as u64)
+    }
+
+    /// This schedule with its start fixed.
     fn started(self) -> Self {
         Self {
-            start: Some(self.start.unwrap_or_else(|| Instant::now() + START_MARGIN)),
+            start_ns: Some(self.start_ns_or_soon()),
             ..self
         }
     }
 
-    /// When frame `index` is due.
-    fn due(&self, index: u64) -> Instant {
-        self.start.unwrap_or_else(Instant::now) + self.interval * index as u32
+    /// When frame `index` is due, CLOCK_MONOTONIC ns.
+    fn due_ns(&self, index: u64) -> u64 {
+        let start_ns = self.start_ns.unwrap_or_else(monotonic_ns);
+        start_ns + self.interval.as_nanos() as u64 * index
+    }
+
+    /// When the last frame is due, CLOCK_MONOTONIC ns.
+    pub fn end_ns(&self) -> u64 {
+        self.due_ns(self.frames.saturating_sub(1))
     }
 
     /// Sleeps until frame `index` is due (a late frame goes at once).
     fn wait_for(&self, index: u64) {
-        let due = self.due(index);
-        let now = Instant::now();
-        if due > now {
-            std::thread::sleep(due - now);
+        let due_ns = self.due_ns(index);
+        let now_ns = monotonic_ns();
+        if due_ns > now_ns {
+            std::thread::sleep(Duration::from_nanos(due_ns - now_ns));
         }
     }
 }
@@ -113,16 +136,77 @@ impl ReceiverWait {
     }
 }
 
+/// Which reference stream a peer sends (the `--hop` of
+/// `dimrad bench reference-peer`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReferenceHop {
+    /// `RadarCubeFrame` over iceoryx2.
+    Iceoryx2Cube,
+    /// `ImuSample` over iceoryx2.
+    Iceoryx2Imu,
+    /// `StairEvent` over iceoryx2.
+    Iceoryx2Event,
+    /// `--frame-bytes` bytes per frame over a Unix domain socket.
+    UnixSocket,
+}
+
+impl ReferenceHop {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Iceoryx2Cube => "iceoryx2-cube",
+            Self::Iceoryx2Imu => "iceoryx2-imu",
+            Self::Iceoryx2Event => "iceoryx2-event",
+            Self::UnixSocket => "unix-socket",
+        }
+    }
+}
+
+/// A payload of the pipeline sent on a reference iceoryx2 stream, written
+/// in place as the pipeline's publisher of it writes it.
+pub trait ReferencePayload: Payload {
+    /// The stream that carries it.
+    const HOP: ReferenceHop;
+
+    /// Writes the payload into a loaned sample (`cube_samples`: the used
+    /// samples of a radar cube).
+    fn fill(&mut self, cube_samples: usize);
+}
+
+impl ReferencePayload for RadarCubeFrame {
+    const HOP: ReferenceHop = ReferenceHop::Iceoryx2Cube;
+
+    fn fill(&mut self, cube_samples: usize) {
+        let used = cube_samples.min(self.samples.len());
+        self.samples[..used].fill(IqSample { re: 1, im: -1 });
+    }
+}
+
+impl ReferencePayload for ImuSample {
+    const HOP: ReferenceHop = ReferenceHop::Iceoryx2Imu;
+
+    fn fill(&mut self, _cube_samples: usize) {
+        self.accel_mps2 = [0.0, 0.0, 9.81];
+        self.gyro_radps = [0.0; 3];
+    }
+}
+
+impl ReferencePayload for StairEvent {
+    const HOP: ReferenceHop = ReferenceHop::Iceoryx2Event;
+
+    fn fill(&mut self, _cube_samples: usize) {}
+}
+
 /// The longest a reference receiver blocks before it looks again.
 const RECEIVER_POLL: Duration = Duration::from_millis(100);
 
-/// Polls until a frame is queued (true) or `until` (false).
-fn poll_until<T: Payload>(subscriber: &FrameSubscriber<T>, until: Instant) -> anyhow::Result<bool> {
+/// Polls until a frame is queued (true) or `until_ns` (false).
+fn poll_until<T: Payload>(subscriber: &FrameSubscriber<T>, until_ns: u64) -> anyhow::Result<bool> {
     loop {
         if subscriber.has_frames()? {
             return Ok(true);
         }
-        if Instant::now() >= until {
+        if monotonic_ns() >= until_ns {
             return Ok(false);
         }
         core::hint::spin_loop();
@@ -139,18 +223,20 @@ fn wait_for_frame<T: Payload>(
     match wait {
         ReceiverWait::Event => {}
         ReceiverWait::SpinThenBlock { spin } => {
-            if poll_until(subscriber, Instant::now() + spin)? {
+            if poll_until(subscriber, monotonic_ns() + spin.as_nanos() as u64)? {
                 return Ok(());
             }
         }
         ReceiverWait::TimeTriggered { wake_before, spin } => {
-            let due = schedule.due(next);
-            let wake_at = due.checked_sub(wake_before).unwrap_or(due);
-            let now = Instant::now();
-            if wake_at > now {
-                subscriber.wait((wake_at - now).min(RECEIVER_POLL))?;
+            let due_ns = schedule.due_ns(next);
+            let wake_at_ns = due_ns.saturating_sub(wake_before.as_nanos() as u64);
+            let now_ns = monotonic_ns();
+            if wake_at_ns > now_ns {
+                subscriber.wait(Duration::from_nanos(wake_at_ns - now_ns).min(RECEIVER_POLL))?;
             }
-            if Instant::now() >= wake_at && poll_until(subscriber, due + spin)? {
+            if monotonic_ns() >= wake_at_ns
+                && poll_until(subscriber, due_ns + spin.as_nanos() as u64)?
+            {
                 return Ok(());
             }
         }
@@ -168,90 +254,104 @@ pub struct HopMeasurement {
     pub latency: LatencyHistogram,
     /// Frames sent but not received.
     pub frames_lost: u64,
+    /// The peer process that sent the stream.
+    pub sender_pid: u32,
 }
 
-/// How long the receiver waits for stragglers after the last frame.
+/// How long the receiver waits for stragglers after the sender ended.
 const DRAIN_TIMEOUT: Duration = Duration::from_secs(1);
+/// How long a peer may take to start and say it is ready.
+const PEER_START_TIMEOUT: Duration = Duration::from_secs(20);
+/// How long past its last frame's due time a stream may take to end
+/// before the bench gives up on it and kills the peer.
+const PEER_END_MARGIN: Duration = Duration::from_secs(10);
 
-/// One iceoryx2 hop of payload `T` (service `{prefix}/{T::TOPIC}` of
-/// `settings`, which must be the bench's own prefix): `fill` writes each
-/// frame into the loaned sample as a reader would; the receiver waits as
-/// `wait` says.
-pub fn iceoryx2_hop<T: Payload>(
+/// The sender's half of an iceoryx2 reference stream of `T` (service
+/// `{prefix}/{T::TOPIC}` of `settings`, which must be the bench's own
+/// prefix), run by the peer: opens the publisher, fixes the start, tells it
+/// to `ready` and sends every frame of `schedule`; returns the frames sent.
+pub fn send_iceoryx2<T: ReferencePayload>(
     settings: &IpcSettings,
     schedule: HopSchedule,
-    wait: ReceiverWait,
-    mut fill: impl FnMut(&mut T),
-) -> anyhow::Result<HopMeasurement> {
-    let sender_done = Arc::new(AtomicBool::new(false));
-    let (ready_tx, ready_rx) = mpsc::channel::<()>();
-    let (start_tx, start_rx) = mpsc::channel::<HopSchedule>();
-    let receiver = {
-        let settings = settings.clone();
-        let sender_done = Arc::clone(&sender_done);
-        std::thread::Builder::new()
-            .name("ref-iceoryx2-rx".into())
-            .spawn(move || -> anyhow::Result<(LatencyHistogram, u64)> {
-                let ipc = Ipc::open(&settings, "bench-reference-subscriber")?;
-                let subscriber = ipc.subscriber::<T>()?;
-                let mut latency = LatencyHistogram::new();
-                let mut received = 0u64;
-                let _ = ready_tx.send(());
-                let schedule = start_rx
-                    .recv()
-                    .context("the reference publisher did not start")?;
-                let mut idle_since: Option<Instant> = None;
-                let mut next = 0;
-                while received < schedule.frames {
-                    wait_for_frame(&subscriber, wait, &schedule, next)?;
-                    subscriber.clear_wakeups()?;
-                    let mut got_one = false;
-                    while let Some(frame) = subscriber.receive()? {
-                        next = frame.header().frame_index + 1;
-                        if let Some(sent_ns) = frame.header().trace.get_ns(Stage::ReaderPublish) {
-                            latency.record_ns(frame.received_ns().saturating_sub(sent_ns));
-                        }
-                        received += 1;
-                        got_one = true;
-                    }
-                    if got_one || !sender_done.load(Ordering::Relaxed) {
-                        idle_since = None;
-                    } else if idle_since.get_or_insert_with(Instant::now).elapsed() > DRAIN_TIMEOUT
-                    {
-                        break;
-                    }
-                }
-                Ok((latency, received))
-            })
-            .context("cannot start the reference subscriber thread")?
-    };
-    let result = (|| -> anyhow::Result<()> {
-        ready_rx
-            .recv_timeout(Duration::from_secs(10))
-            .context("the reference subscriber did not start")?;
-        let ipc = Ipc::open(settings, "bench-reference-publisher")?;
-        let mut publisher = ipc.publisher::<T>(Stage::ReaderPublish)?;
-        let schedule = schedule.started();
-        let _ = start_tx.send(schedule);
-        for index in 0..schedule.frames {
-            schedule.wait_for(index);
-            publisher.publish(|frame| {
+    cube_samples: usize,
+    ready: &mut dyn FnMut(u64) -> anyhow::Result<()>,
+) -> anyhow::Result<u64> {
+    let ipc = Ipc::open(settings, "bench-reference-publisher")?;
+    let mut publisher = ipc.publisher::<T>(Stage::ReaderPublish)?;
+    let schedule = schedule.started();
+    ready(schedule.start_ns_or_soon())?;
+    for index in 0..schedule.frames {
+        schedule.wait_for(index);
+        publisher
+            .publish(|frame| {
                 frame.header_mut().frame_index = index;
                 frame.header_mut().t_ns = monotonic_ns();
-                fill(frame);
-            })?;
+                frame.fill(cube_samples);
+            })
+            .with_context(|| format!("cannot publish reference frame {index} on {}", T::TOPIC))?;
+    }
+    Ok(schedule.frames)
+}
+
+/// The receiver's half of an iceoryx2 reference stream of `T`, in this
+/// process: subscribes, starts the peer that publishes `schedule` and
+/// receives until every frame came, the peer ended (and stragglers had
+/// [`DRAIN_TIMEOUT`]) or the stream is [`PEER_END_MARGIN`] past its end
+/// (an error; the peer is killed). The receiver waits as `wait` says.
+pub fn iceoryx2_hop<T: ReferencePayload>(
+    peers: &PeerLauncher,
+    schedule: HopSchedule,
+    wait: ReceiverWait,
+) -> anyhow::Result<HopMeasurement> {
+    let ipc = Ipc::open(peers.settings(), "bench-reference-subscriber")?;
+    let subscriber = ipc.subscriber::<T>()?;
+    let mut peer = peers.spawn(T::HOP, &schedule, None)?;
+    let schedule = HopSchedule {
+        start_ns: Some(peer.ready(PEER_START_TIMEOUT)?),
+        ..schedule
+    };
+    let give_up_ns = schedule.end_ns() + PEER_END_MARGIN.as_nanos() as u64;
+    let mut latency = LatencyHistogram::new();
+    let mut received = 0u64;
+    let mut idle_since_ns: Option<u64> = None;
+    let mut next = 0;
+    while received < schedule.frames {
+        wait_for_frame(&subscriber, wait, &schedule, next)?;
+        subscriber.clear_wakeups()?;
+        let mut got_one = false;
+        while let Some(frame) = subscriber.receive()? {
+            next = frame.header().frame_index + 1;
+            if let Some(sent_ns) = frame.header().trace.get_ns(Stage::ReaderPublish) {
+                latency.record_ns(frame.received_ns().saturating_sub(sent_ns));
+            }
+            received += 1;
+            got_one = true;
         }
-        Ok(())
-    })();
-    sender_done.store(true, Ordering::Relaxed);
-    let joined = receiver
-        .join()
-        .map_err(|_| anyhow::anyhow!("the reference subscriber panicked"))?;
-    result?;
-    let (latency, received) = joined?;
+        if got_one {
+            idle_since_ns = None;
+            continue;
+        }
+        let now_ns = monotonic_ns();
+        if now_ns > give_up_ns {
+            return Err(peer.failure(&format!(
+                "received {received} of {} frames by {} s after the last was due",
+                schedule.frames,
+                PEER_END_MARGIN.as_secs()
+            )));
+        }
+        if peer.has_exited()? {
+            let since_ns = *idle_since_ns.get_or_insert(now_ns);
+            if now_ns - since_ns > DRAIN_TIMEOUT.as_nanos() as u64 {
+                break;
+            }
+        }
+    }
+    let sender_pid = peer.pid();
+    let sent = peer.finish(PEER_END_MARGIN)?;
     Ok(HopMeasurement {
         latency,
-        frames_lost: schedule.frames.saturating_sub(received),
+        frames_lost: sent.saturating_sub(received),
+        sender_pid,
     })
 }
 
@@ -259,10 +359,11 @@ pub fn iceoryx2_hop<T: Payload>(
 /// worker, an IMU sample to the worker, a stair event to a consumer),
 /// with the pipeline's payloads and receivers' waits, sent at the radar's
 /// frame period while the real-rate pipeline runs: every stream in its
-/// own service, its frames half a period after the pipeline's and 2.5 ms
-/// off the IMU's 5 ms grid, 0.1 period apart from each other, so that a
-/// reference frame and a pipeline frame do not meet, while both wake
-/// processes that slept as long, on the same machine at the same time.
+/// own service, sent by its own peer process, its frames half a period
+/// after the pipeline's and 2.5 ms off the IMU's 5 ms grid, 0.1 period
+/// apart from each other, so that a reference frame and a pipeline frame
+/// do not meet, while both wake processes that slept as long, on the same
+/// machine at the same time.
 pub struct PacedReferences {
     streams: Vec<std::thread::JoinHandle<anyhow::Result<HopMeasurement>>>,
 }
@@ -284,21 +385,22 @@ const PACED_OFFSET_IMU_GRID: Duration = Duration::from_micros(2_500);
 
 impl PacedReferences {
     /// Starts the three streams of `frames` frames each, every `period`,
-    /// the pipeline's first frame having been published at `first_frame`.
+    /// the pipeline's first frame having been published at
+    /// `first_frame_ns` (CLOCK_MONOTONIC).
     pub fn start(
-        settings: &IpcSettings,
+        peers: &PeerLauncher,
         frames: u64,
         period: Duration,
-        first_frame: Instant,
+        first_frame_ns: u64,
         worker_wait: ReceiverWait,
-        cube_samples: usize,
     ) -> anyhow::Result<Self> {
-        use dimrad_ipc::events::StairEvent;
-        use dimrad_ipc::payload::{ImuSample, IqSample, RadarCubeFrame};
-        let schedule = |stream: u32| HopSchedule {
-            frames,
-            interval: period,
-            start: Some(first_frame + period / 2 + PACED_OFFSET_IMU_GRID + period / 10 * stream),
+        let schedule = |stream: u32| {
+            let offset = period / 2 + PACED_OFFSET_IMU_GRID + period / 10 * stream;
+            HopSchedule {
+                frames,
+                interval: period,
+                start_ns: Some(first_frame_ns + offset.as_nanos() as u64),
+            }
         };
         let spawn = |name: &str,
                      run: Box<dyn FnOnce() -> anyhow::Result<HopMeasurement> + Send>|
@@ -309,35 +411,24 @@ impl PacedReferences {
                 .with_context(|| format!("cannot start the {name} thread"))
         };
         let cube = {
-            let (settings, schedule) = (settings.clone(), schedule(0));
+            let (peers, schedule) = (peers.clone(), schedule(0));
             spawn(
                 "paced-cube",
-                Box::new(move || {
-                    iceoryx2_hop::<RadarCubeFrame>(&settings, schedule, worker_wait, |frame| {
-                        frame.samples[..cube_samples].fill(IqSample { re: 1, im: -1 });
-                    })
-                }),
+                Box::new(move || iceoryx2_hop::<RadarCubeFrame>(&peers, schedule, worker_wait)),
             )?
         };
         let imu = {
-            let (settings, schedule) = (settings.clone(), schedule(1));
+            let (peers, schedule) = (peers.clone(), schedule(1));
             spawn(
                 "paced-imu",
-                Box::new(move || {
-                    iceoryx2_hop::<ImuSample>(&settings, schedule, worker_wait, |sample| {
-                        sample.accel_mps2 = [0.0, 0.0, 9.81];
-                        sample.gyro_radps = [0.0; 3];
-                    })
-                }),
+                Box::new(move || iceoryx2_hop::<ImuSample>(&peers, schedule, worker_wait)),
             )?
         };
         let event = {
-            let (settings, schedule) = (settings.clone(), schedule(2));
+            let (peers, schedule) = (peers.clone(), schedule(2));
             spawn(
                 "paced-event",
-                Box::new(move || {
-                    iceoryx2_hop::<StairEvent>(&settings, schedule, ReceiverWait::Event, |_| {})
-                }),
+                Box::new(move || iceoryx2_hop::<StairEvent>(&peers, schedule, ReceiverWait::Event)),
             )?
         };
         Ok(Self {
@@ -362,56 +453,177 @@ impl PacedReferences {
     }
 }
 
-/// The same hop over a Unix domain socket: `frame_bytes` per frame (at
-/// least 8: the send stamp travels in the first 8 bytes), copied into the
-/// kernel by the sender and out of it by the receiver.
+/// The send stamp travels in the first 8 bytes of a socket frame.
+const STAMP_BYTES: usize = 8;
+
+/// The sender's half of the Unix-socket stream, run by the peer: tells
+/// `ready` when frame 0 is due, then writes `frame_bytes` (at least 8) per
+/// frame of `schedule` into `stream`, its send stamp in the first 8;
+/// returns the frames sent.
+pub fn send_unix_socket(
+    stream: &mut UnixStream,
+    frame_bytes: usize,
+    schedule: HopSchedule,
+    ready: &mut dyn FnMut(u64) -> anyhow::Result<()>,
+) -> anyhow::Result<u64> {
+    let mut frame = vec![0x5au8; frame_bytes.max(STAMP_BYTES)];
+    let schedule = schedule.started();
+    ready(schedule.start_ns_or_soon())?;
+    for index in 0..schedule.frames {
+        schedule.wait_for(index);
+        frame[..STAMP_BYTES].copy_from_slice(&monotonic_ns().to_ne_bytes());
+        stream
+            .write_all(&frame)
+            .with_context(|| format!("cannot write reference frame {index} to the Unix socket"))?;
+    }
+    Ok(schedule.frames)
+}
+
+/// Reads `frames` frames of `frame.len()` bytes from `stream` (which has a
+/// read timeout) and records each one's latency, until the sender closes
+/// its end; a stream still open at `give_up_ns` is an error.
+fn receive_socket_frames(
+    stream: &mut UnixStream,
+    frame: &mut [u8],
+    frames: u64,
+    give_up_ns: u64,
+) -> anyhow::Result<(LatencyHistogram, u64)> {
+    let mut latency = LatencyHistogram::new();
+    let mut received = 0u64;
+    let mut filled = 0;
+    while received < frames {
+        match stream.read(&mut frame[filled..]) {
+            // The sender closed its end.
+            Ok(0) => break,
+            Ok(read) => {
+                filled += read;
+                if filled == frame.len() {
+                    let received_ns = monotonic_ns();
+                    let mut stamp = [0u8; STAMP_BYTES];
+                    stamp.copy_from_slice(&frame[..STAMP_BYTES]);
+                    latency.record_ns(received_ns.saturating_sub(u64::from_ne_bytes(stamp)));
+                    received += 1;
+                    filled = 0;
+                }
+            }
+            Err(error)
+                if matches!(
+                    error.kind(),
+                    std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::Interrupted
+                ) =>
+            {
+                anyhow::ensure!(
+                    monotonic_ns() <= give_up_ns,
+                    "received {received} of {frames} socket frames by {} s after the last was due",
+                    PEER_END_MARGIN.as_secs()
+                );
+            }
+            Err(error) => {
+                return Err(error).context("cannot read from the reference Unix socket");
+            }
+        }
+    }
+    Ok((latency, received))
+}
+
+/// Socket files of this process get a number each.
+static SOCKET_COUNTER: AtomicU32 = AtomicU32::new(0);
+
+/// A listening Unix socket in the temporary directory, its file removed
+/// when dropped.
+struct SocketFile {
+    path: PathBuf,
+    listener: UnixListener,
+}
+
+impl SocketFile {
+    fn bind() -> anyhow::Result<Self> {
+        let path = std::env::temp_dir().join(format!(
+            "dimrad-bench-{}-{}.sock",
+            std::process::id(),
+            SOCKET_COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        // A file of a crashed earlier process with this pid.
+        let _ = std::fs::remove_file(&path);
+        let listener = UnixListener::bind(&path)
+            .with_context(|| format!("cannot listen on {}", path.display()))?;
+        listener
+            .set_nonblocking(true)
+            .context("cannot make the reference socket listener non-blocking")?;
+        Ok(Self { path, listener })
+    }
+
+    /// The peer's connection, or an error if it exits or takes `timeout`.
+    fn accept(&self, peer: &mut Peer, timeout: Duration) -> anyhow::Result<UnixStream> {
+        let give_up_ns = monotonic_ns() + timeout.as_nanos() as u64;
+        loop {
+            match self.listener.accept() {
+                Ok((stream, _)) => return Ok(stream),
+                Err(error) if error.kind() == std::io::ErrorKind::WouldBlock => {}
+                Err(error) => {
+                    return Err(error)
+                        .with_context(|| format!("cannot accept on {}", self.path.display()))
+                }
+            }
+            if peer.has_exited()? || monotonic_ns() > give_up_ns {
+                return Err(peer.failure(&format!(
+                    "did not connect to {} within {} s",
+                    self.path.display(),
+                    timeout.as_secs()
+                )));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
+impl Drop for SocketFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// The receiver's half of the same hop over a Unix domain socket, in this
+/// process: `frame_bytes` per frame (at least 8), copied into the kernel
+/// by the peer that sends `schedule` and out of it by this process,
+/// blocked in `read`.
 pub fn unix_socket_hop(
+    peers: &PeerLauncher,
     frame_bytes: usize,
     schedule: HopSchedule,
 ) -> anyhow::Result<HopMeasurement> {
-    let frame_bytes = frame_bytes.max(8);
-    let (mut tx, mut rx) = UnixStream::pair().context("cannot create a Unix socket pair")?;
-    let receiver = std::thread::Builder::new()
-        .name("ref-uds-rx".into())
-        .spawn(move || -> std::io::Result<(LatencyHistogram, u64)> {
-            let mut latency = LatencyHistogram::new();
-            let mut frame = vec![0u8; frame_bytes];
-            let mut received = 0u64;
-            while received < schedule.frames {
-                match rx.read_exact(&mut frame) {
-                    Ok(()) => {}
-                    Err(error) if error.kind() == std::io::ErrorKind::UnexpectedEof => break,
-                    Err(error) => return Err(error),
-                }
-                let received_ns = monotonic_ns();
-                let mut stamp = [0u8; 8];
-                stamp.copy_from_slice(&frame[..8]);
-                latency.record_ns(received_ns.saturating_sub(u64::from_ne_bytes(stamp)));
-                received += 1;
-            }
-            Ok((latency, received))
-        })
-        .context("cannot start the reference socket reader")?;
-    let mut frame = vec![0x5au8; frame_bytes];
-    let mut sent = Ok(());
-    let schedule = schedule.started();
-    for index in 0..schedule.frames {
-        schedule.wait_for(index);
-        frame[..8].copy_from_slice(&monotonic_ns().to_ne_bytes());
-        sent = tx.write_all(&frame);
-        if sent.is_err() {
-            break;
-        }
-    }
-    drop(tx);
-    let joined = receiver
-        .join()
-        .map_err(|_| anyhow::anyhow!("the reference socket reader panicked"))?;
-    sent.context("writing to the Unix socket failed")?;
-    let (latency, received) = joined.context("reading from the Unix socket failed")?;
+    let frame_bytes = frame_bytes.max(STAMP_BYTES);
+    let socket = SocketFile::bind()?;
+    let mut peer = peers.spawn(
+        ReferenceHop::UnixSocket,
+        &schedule,
+        Some((&socket.path, frame_bytes)),
+    )?;
+    let mut stream = socket.accept(&mut peer, PEER_START_TIMEOUT)?;
+    drop(socket);
+    stream
+        .set_nonblocking(false)
+        .and_then(|()| stream.set_read_timeout(Some(RECEIVER_POLL)))
+        .context("cannot set up the reference Unix socket")?;
+    let schedule = HopSchedule {
+        start_ns: Some(peer.ready(PEER_START_TIMEOUT)?),
+        ..schedule
+    };
+    let give_up_ns = schedule.end_ns() + PEER_END_MARGIN.as_nanos() as u64;
+    let mut frame = vec![0u8; frame_bytes];
+    let received = receive_socket_frames(&mut stream, &mut frame, schedule.frames, give_up_ns);
+    let (latency, received) = match received {
+        Ok(received) => received,
+        Err(error) => return Err(peer.failure(&format!("{error:#}"))),
+    };
+    let sender_pid = peer.pid();
+    let sent = peer.finish(PEER_END_MARGIN)?;
     Ok(HopMeasurement {
         latency,
-        frames_lost: schedule.frames.saturating_sub(received),
+        frames_lost: sent.saturating_sub(received),
+        sender_pid,
     })
 }
 
@@ -420,10 +632,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_socket_hop_delivers_every_frame() {
+    fn the_socket_halves_deliver_every_frame() {
+        let (mut tx, mut rx) = UnixStream::pair().unwrap();
+        rx.set_read_timeout(Some(RECEIVER_POLL)).unwrap();
         let schedule = HopSchedule::when_ready(20, Duration::from_micros(200));
-        let measured = unix_socket_hop(36_944, schedule).unwrap();
-        assert_eq!(measured.frames_lost, 0);
-        assert_eq!(measured.latency.stats().count, 20);
+        let sender = std::thread::spawn(move || {
+            send_unix_socket(&mut tx, 36_944, schedule, &mut |_| Ok(())).unwrap()
+        });
+        let mut frame = vec![0u8; 36_944];
+        let give_up_ns = monotonic_ns() + 10_000_000_000;
+        let (latency, received) =
+            receive_socket_frames(&mut rx, &mut frame, 20, give_up_ns).unwrap();
+        assert_eq!(sender.join().unwrap(), 20);
+        assert_eq!(received, 20);
+        assert_eq!(latency.stats().count, 20);
+    }
+
+    #[test]
+    fn a_schedule_is_due_on_the_monotonic_clock() {
+        let schedule = HopSchedule {
+            frames: 3,
+            interval: Duration::from_millis(1),
+            start_ns: Some(5_000),
+        };
+        assert_eq!(schedule.due_ns(2), 2_005_000);
+        assert_eq!(schedule.end_ns(), 2_005_000);
     }
 }

@@ -181,6 +181,8 @@ pub struct HopReport {
     pub latency: LatencyStatsUs,
     /// Frames that never arrived.
     pub frames_lost: u64,
+    /// The process that sent the stream (the bench received it).
+    pub sender_pid: u32,
     #[serde(skip)]
     curve: Curve,
 }
@@ -191,6 +193,7 @@ impl HopReport {
             frame_bytes,
             latency: measured.latency.stats(),
             frames_lost: measured.frames_lost,
+            sender_pid: measured.sender_pid,
             curve: Curve {
                 label: label.into(),
                 cdf_us: measured.latency.cdf_us(CDF_POINTS),

@@ -1,0 +1,348 @@
+//! The other process of a reference hop: `dimrad bench reference-peer`
+//! (hidden from `--help`), which the bench starts from its own executable
+//! for every reference stream. The peer sends the stream with the sender's
+//! half of [`super::reference`] and tells the bench on its stdout, one
+//! JSON object a line ([`PeerMessage`]), when frame 0 is due and, at the
+//! end, how many frames it sent. The bench ([`Peer`]) reads those lines
+//! with timeouts, turns a failed, silent or hung peer into an error that
+//! names the stream and quotes the peer's stderr, and kills a peer that it
+//! gives up on (also when it is dropped on an error path).
+
+use std::ffi::OsString;
+use std::io::{BufRead, BufReader, Read, Write};
+use std::os::unix::net::UnixStream;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
+use dimrad_ipc::events::StairEvent;
+use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
+use dimrad_ipc::IpcSettings;
+use serde::{Deserialize, Serialize};
+
+use super::reference::{send_iceoryx2, send_unix_socket, HopSchedule, ReferenceHop};
+
+/// Arguments of the hidden `dimrad bench reference-peer`: one reference
+/// stream to send (the bench fills them in; not meant to be typed).
+#[derive(Debug, clap::Args)]
+pub struct ReferencePeerArgs {
+    /// Which stream.
+    #[arg(long, value_enum)]
+    pub hop: ReferenceHop,
+    /// Frames to send.
+    #[arg(long)]
+    pub frames: u64,
+    /// Time between two frames, ns.
+    #[arg(long)]
+    pub interval_ns: u64,
+    /// When frame 0 is due, CLOCK_MONOTONIC ns (default: shortly after
+    /// this peer is ready).
+    #[arg(long)]
+    pub start_ns: Option<u64>,
+    /// The iceoryx2 configuration file (iceoryx2 streams).
+    #[arg(long)]
+    pub iceoryx2_config: Option<PathBuf>,
+    /// The bench's service prefix for the reference streams (iceoryx2
+    /// streams).
+    #[arg(long)]
+    pub ipc_prefix: Option<String>,
+    /// Used samples of a radar cube frame (the cube stream).
+    #[arg(long, default_value_t = 0)]
+    pub cube_samples: usize,
+    /// The bench's listening socket (the Unix-socket stream).
+    #[arg(long, required_if_eq("hop", "unix-socket"))]
+    pub socket: Option<PathBuf>,
+    /// Bytes per frame (the Unix-socket stream).
+    #[arg(long, default_value_t = 8)]
+    pub frame_bytes: usize,
+}
+
+/// What a peer tells the bench, one JSON object a line on its stdout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PeerMessage {
+    /// The sender is connected; frame 0 is due at `start_ns`
+    /// (CLOCK_MONOTONIC).
+    Ready {
+        /// When frame 0 is due, ns.
+        start_ns: u64,
+    },
+    /// Every frame went out.
+    Done {
+        /// Frames sent.
+        frames_sent: u64,
+    },
+}
+
+fn tell(out: &mut dyn Write, message: PeerMessage) -> anyhow::Result<()> {
+    serde_json::to_writer(&mut *out, &message)?;
+    writeln!(out)?;
+    out.flush().context("cannot write to the bench (stdout)")
+}
+
+/// Runs `dimrad bench reference-peer`: sends the stream of `args`.
+pub fn run_peer(args: &ReferencePeerArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let schedule = HopSchedule {
+        frames: args.frames,
+        interval: Duration::from_nanos(args.interval_ns),
+        start_ns: args.start_ns,
+    };
+    let mut ready = |start_ns| tell(out, PeerMessage::Ready { start_ns });
+    let settings = || -> anyhow::Result<IpcSettings> {
+        match (&args.iceoryx2_config, &args.ipc_prefix) {
+            (Some(iceoryx2_config), Some(prefix)) => Ok(IpcSettings {
+                iceoryx2_config: iceoryx2_config.clone(),
+                service_prefix: prefix.clone(),
+            }),
+            _ => anyhow::bail!("an iceoryx2 stream needs --iceoryx2-config and --ipc-prefix"),
+        }
+    };
+    let frames_sent = match args.hop {
+        ReferenceHop::Iceoryx2Cube => {
+            send_iceoryx2::<RadarCubeFrame>(&settings()?, schedule, args.cube_samples, &mut ready)?
+        }
+        ReferenceHop::Iceoryx2Imu => {
+            send_iceoryx2::<ImuSample>(&settings()?, schedule, args.cube_samples, &mut ready)?
+        }
+        ReferenceHop::Iceoryx2Event => {
+            send_iceoryx2::<StairEvent>(&settings()?, schedule, args.cube_samples, &mut ready)?
+        }
+        ReferenceHop::UnixSocket => {
+            let path = args
+                .socket
+                .as_deref()
+                .context("the Unix-socket stream needs --socket")?;
+            let mut stream = UnixStream::connect(path)
+                .with_context(|| format!("cannot connect to {}", path.display()))?;
+            send_unix_socket(&mut stream, args.frame_bytes, schedule, &mut ready)?
+        }
+    };
+    tell(out, PeerMessage::Done { frames_sent })
+}
+
+/// Starts peers for the reference streams of one service prefix.
+#[derive(Debug, Clone)]
+pub struct PeerLauncher {
+    settings: IpcSettings,
+    cube_samples: usize,
+}
+
+impl PeerLauncher {
+    /// Peers for the streams under `settings` (the bench's own prefix),
+    /// cube frames with `cube_samples` used samples.
+    pub fn new(settings: IpcSettings, cube_samples: usize) -> Self {
+        Self {
+            settings,
+            cube_samples,
+        }
+    }
+
+    /// The IPC settings of the streams.
+    pub fn settings(&self) -> &IpcSettings {
+        &self.settings
+    }
+
+    /// Starts the peer that sends `hop` on `schedule` (for the Unix-socket
+    /// stream: to the listening socket at the path, frames of the bytes).
+    pub fn spawn(
+        &self,
+        hop: ReferenceHop,
+        schedule: &HopSchedule,
+        socket: Option<(&Path, usize)>,
+    ) -> anyhow::Result<Peer> {
+        let what = format!("the reference peer of the {} stream", hop.name());
+        let exe = std::env::current_exe().context("cannot find the dimrad executable")?;
+        let mut args: Vec<OsString> = vec![
+            "bench".into(),
+            "reference-peer".into(),
+            "--hop".into(),
+            hop.name().into(),
+            "--frames".into(),
+            schedule.frames.to_string().into(),
+            "--interval-ns".into(),
+            schedule.interval.as_nanos().to_string().into(),
+            "--iceoryx2-config".into(),
+            self.settings.iceoryx2_config.clone().into(),
+            "--ipc-prefix".into(),
+            self.settings.service_prefix.clone().into(),
+            "--cube-samples".into(),
+            self.cube_samples.to_string().into(),
+        ];
+        if let Some(start_ns) = schedule.start_ns {
+            args.extend(["--start-ns".into(), start_ns.to_string().into()]);
+        }
+        if let Some((path, frame_bytes)) = socket {
+            args.extend([
+                "--socket".into(),
+                path.into(),
+                "--frame-bytes".into(),
+                frame_bytes.to_string().into(),
+            ]);
+        }
+        let mut child = Command::new(&exe)
+            .args(&args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .with_context(|| format!("cannot start {what} ({})", exe.display()))?;
+        let (Some(stdout), Some(stderr)) = (child.stdout.take(), child.stderr.take()) else {
+            let _ = child.kill();
+            let _ = child.wait();
+            anyhow::bail!("{what} has no stdout or stderr pipe");
+        };
+        let (lines_tx, lines) = mpsc::channel();
+        let spawned = std::thread::Builder::new()
+            .name("ref-peer-stdout".into())
+            .spawn(move || {
+                for line in BufReader::new(stdout).lines() {
+                    if lines_tx.send(line).is_err() {
+                        break;
+                    }
+                }
+            })
+            .and_then(|_| {
+                std::thread::Builder::new()
+                    .name("ref-peer-stderr".into())
+                    .spawn(move || {
+                        let mut text = String::new();
+                        let _ = BufReader::new(stderr).read_to_string(&mut text);
+                        text
+                    })
+            });
+        let stderr = match spawned {
+            Ok(stderr) => stderr,
+            Err(error) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return Err(error).context(format!("cannot start the readers of {what}"));
+            }
+        };
+        Ok(Peer {
+            child,
+            lines,
+            stderr: Some(stderr),
+            what,
+            status: None,
+        })
+    }
+}
+
+/// A running peer; killed if it is still running when dropped.
+#[derive(Debug)]
+pub struct Peer {
+    child: Child,
+    lines: mpsc::Receiver<std::io::Result<String>>,
+    stderr: Option<JoinHandle<String>>,
+    what: String,
+    status: Option<ExitStatus>,
+}
+
+/// Lines of a failed peer's stderr quoted in the error.
+const STDERR_LINES: usize = 12;
+
+impl Peer {
+    /// Waits up to `timeout` for the peer's next message.
+    fn next_message(&mut self, timeout: Duration, expected: &str) -> anyhow::Result<PeerMessage> {
+        match self.lines.recv_timeout(timeout) {
+            Ok(Ok(line)) => serde_json::from_str(&line).map_err(|error| {
+                self.failure(&format!("said {line:?} instead of {expected} ({error})"))
+            }),
+            Ok(Err(error)) => Err(self.failure(&format!("cannot be read ({error})"))),
+            Err(mpsc::RecvTimeoutError::Timeout) => Err(self.failure(&format!(
+                "did not say {expected} within {} s",
+                timeout.as_secs()
+            ))),
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                Err(self.failure(&format!("ended before it said {expected}")))
+            }
+        }
+    }
+
+    /// Waits up to `timeout` for the peer to be ready; returns when frame 0
+    /// is due (CLOCK_MONOTONIC ns).
+    pub fn ready(&mut self, timeout: Duration) -> anyhow::Result<u64> {
+        match self.next_message(timeout, "it is ready")? {
+            PeerMessage::Ready { start_ns } => Ok(start_ns),
+            other => Err(self.failure(&format!("said {other:?} before it was ready"))),
+        }
+    }
+
+    /// The peer's process id.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Whether the peer process has ended (without blocking).
+    pub fn has_exited(&mut self) -> anyhow::Result<bool> {
+        if self.status.is_none() {
+            self.status = self
+                .child
+                .try_wait()
+                .with_context(|| format!("cannot query {}", self.what))?;
+        }
+        Ok(self.status.is_some())
+    }
+
+    /// Waits up to `timeout` for the peer's last message and its exit;
+    /// returns the frames it sent. A peer that fails, says something else
+    /// or takes longer is an error (and is killed).
+    pub fn finish(mut self, timeout: Duration) -> anyhow::Result<u64> {
+        let give_up = Instant::now() + timeout;
+        let frames_sent = match self.next_message(timeout, "it is done")? {
+            PeerMessage::Done { frames_sent } => frames_sent,
+            other => return Err(self.failure(&format!("said {other:?} at the end"))),
+        };
+        while !self.has_exited()? {
+            if Instant::now() > give_up {
+                return Err(self.failure("did not exit after its last frame"));
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        match self.status {
+            Some(status) if status.success() => Ok(frames_sent),
+            _ => Err(self.failure("failed after its last frame")),
+        }
+    }
+
+    /// Kills the peer if it still runs and describes its failure: `what`,
+    /// its exit status and the end of its stderr.
+    pub fn failure(&mut self, what: &str) -> anyhow::Error {
+        self.stop();
+        let status = match self.status {
+            Some(status) => format!("{status}"),
+            None => "status unknown".into(),
+        };
+        let stderr = self
+            .stderr
+            .take()
+            .and_then(|reader| reader.join().ok())
+            .unwrap_or_default();
+        let lines: Vec<&str> = stderr.lines().collect();
+        let tail = lines[lines.len().saturating_sub(STDERR_LINES)..].join("\n");
+        if tail.is_empty() {
+            anyhow::anyhow!("{} {what} ({status}, nothing on stderr)", self.what)
+        } else {
+            anyhow::anyhow!("{} {what} ({status}); its stderr:\n{tail}", self.what)
+        }
+    }
+
+    /// Kills the peer unless it has ended, and reaps it.
+    fn stop(&mut self) {
+        if self.status.is_none() {
+            if let Ok(None) = self.child.try_wait() {
+                let _ = self.child.kill();
+            }
+            self.status = self.child.wait().ok();
+        }
+    }
+}
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
