@@ -182,13 +182,36 @@ impl PeerLauncher {
                 frame_bytes.to_string().into(),
             ]);
         }
-        let mut child = Command::new(&exe)
-            .args(&args)
+        let mut command = Command::new(&exe);
+        command.args(&args);
+        Peer::start(command, what).with_context(|| format!("cannot start {}", exe.display()))
+    }
+}
+
+/// A running peer; killed if it is still running when dropped.
+#[derive(Debug)]
+pub struct Peer {
+    child: Child,
+    lines: mpsc::Receiver<std::io::Result<String>>,
+    stderr: Option<JoinHandle<String>>,
+    what: String,
+    status: Option<ExitStatus>,
+}
+
+/// Lines of a failed peer's stderr quoted in the error.
+const STDERR_LINES: usize = 12;
+/// How long a failed peer's stderr may take to end after its exit.
+const STDERR_WAIT: Duration = Duration::from_secs(1);
+
+impl Peer {
+    /// Starts `command` (its stdio piped) as the peer described by `what`.
+    fn start(mut command: Command, what: String) -> anyhow::Result<Self> {
+        let mut child = command
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
             .spawn()
-            .with_context(|| format!("cannot start {what} ({})", exe.display()))?;
+            .with_context(|| format!("cannot start {what}"))?;
         let (Some(stdout), Some(stderr)) = (child.stdout.take(), child.stderr.take()) else {
             let _ = child.kill();
             let _ = child.wait();
@@ -221,7 +244,7 @@ impl PeerLauncher {
                 return Err(error).context(format!("cannot start the readers of {what}"));
             }
         };
-        Ok(Peer {
+        Ok(Self {
             child,
             lines,
             stderr: Some(stderr),
@@ -229,22 +252,7 @@ impl PeerLauncher {
             status: None,
         })
     }
-}
 
-/// A running peer; killed if it is still running when dropped.
-#[derive(Debug)]
-pub struct Peer {
-    child: Child,
-    lines: mpsc::Receiver<std::io::Result<String>>,
-    stderr: Option<JoinHandle<String>>,
-    what: String,
-    status: Option<ExitStatus>,
-}
-
-/// Lines of a failed peer's stderr quoted in the error.
-const STDERR_LINES: usize = 12;
-
-impl Peer {
     /// Waits up to `timeout` for the peer's next message.
     fn next_message(&mut self, timeout: Duration, expected: &str) -> anyhow::Result<PeerMessage> {
         match self.lines.recv_timeout(timeout) {
@@ -253,8 +261,8 @@ impl Peer {
             }),
             Ok(Err(error)) => Err(self.failure(&format!("cannot be read ({error})"))),
             Err(mpsc::RecvTimeoutError::Timeout) => Err(self.failure(&format!(
-                "did not say {expected} within {} s",
-                timeout.as_secs()
+                "did not say {expected} within {:.1} s",
+                timeout.as_secs_f64()
             ))),
             Err(mpsc::RecvTimeoutError::Disconnected) => {
                 Err(self.failure(&format!("ended before it said {expected}")))
@@ -316,11 +324,22 @@ impl Peer {
             Some(status) => format!("{status}"),
             None => "status unknown".into(),
         };
-        let stderr = self
+        // The pipe ends with the peer (a process it started could keep it
+        // open: then its stderr is not waited for).
+        let give_up = Instant::now() + STDERR_WAIT;
+        while self
             .stderr
-            .take()
-            .and_then(|reader| reader.join().ok())
-            .unwrap_or_default();
+            .as_ref()
+            .is_some_and(|reader| !reader.is_finished())
+            && Instant::now() < give_up
+        {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        let stderr = match self.stderr.take() {
+            Some(reader) if reader.is_finished() => reader.join().unwrap_or_default(),
+            Some(_) => "(its stderr is still open)".into(),
+            None => String::new(),
+        };
         let lines: Vec<&str> = stderr.lines().collect();
         let tail = lines[lines.len().saturating_sub(STDERR_LINES)..].join("\n");
         if tail.is_empty() {
@@ -344,5 +363,59 @@ impl Peer {
 impl Drop for Peer {
     fn drop(&mut self) {
         self.stop();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shell(script: &str) -> Peer {
+        let mut command = Command::new("sh");
+        command.args(["-c", script]);
+        Peer::start(command, "the test peer".into()).unwrap()
+    }
+
+    #[test]
+    fn a_silent_peer_times_out_and_is_killed() {
+        let mut peer = shell("sleep 30");
+        let error = peer.ready(Duration::from_millis(200)).unwrap_err();
+        let message = format!("{error:#}");
+        assert!(
+            message.contains("the test peer did not say it is ready"),
+            "{message}"
+        );
+        assert!(message.contains("SIGKILL"), "{message}");
+        assert!(peer.has_exited().unwrap());
+    }
+
+    #[test]
+    fn a_failing_peer_is_reported_with_its_stderr() {
+        let mut peer = shell("echo 'error: no shared memory' >&2; exit 3");
+        let message = format!("{:#}", peer.ready(Duration::from_secs(10)).unwrap_err());
+        assert!(
+            message.contains("ended before it said it is ready"),
+            "{message}"
+        );
+        assert!(message.contains("exit status: 3"), "{message}");
+        assert!(message.contains("error: no shared memory"), "{message}");
+    }
+
+    #[test]
+    fn a_peer_saying_something_else_is_an_error() {
+        let mut peer = shell("echo hello; sleep 30");
+        let message = format!("{:#}", peer.ready(Duration::from_secs(10)).unwrap_err());
+        assert!(
+            message.contains("said \"hello\" instead of it is ready"),
+            "{message}"
+        );
+    }
+
+    #[test]
+    fn a_well_behaved_peer_reports_its_frames() {
+        let mut peer =
+            shell(r#"echo '{"ready":{"start_ns":42}}'; echo '{"done":{"frames_sent":7}}'"#);
+        assert_eq!(peer.ready(Duration::from_secs(10)).unwrap(), 42);
+        assert_eq!(peer.finish(Duration::from_secs(10)).unwrap(), 7);
     }
 }
