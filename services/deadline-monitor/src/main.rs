@@ -11,7 +11,7 @@ use clap::Parser;
 use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions};
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
 
 // Counts allocations so that the monitor can prove its steady state
 // allocates nothing (MonitorSummary::steady_state_allocations).
@@ -28,12 +28,9 @@ struct Args {
     /// Report interval in ms (overrides report_interval_ms).
     #[arg(long)]
     report_interval_ms: Option<u64>,
-    /// Service-name prefix (overrides [ipc] service_prefix).
-    #[arg(long)]
-    ipc_prefix: Option<String>,
-    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
-    #[arg(long)]
-    iceoryx2_config: Option<PathBuf>,
+    /// Overrides of [ipc].
+    #[command(flatten)]
+    ipc: IpcOverrides,
 }
 
 fn main() -> ExitCode {
@@ -56,7 +53,7 @@ fn real_main() -> anyhow::Result<()> {
     let config = args.config.exists().then_some(args.config.as_path());
     set_up(RealtimeService::DeadlineMonitor, config, &settings.realtime)?;
     let options = MonitorOptions {
-        ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
+        ipc: ipc_section.resolve(&args.ipc),
         shutdown: Shutdown::install()?,
     };
     let summary = run(&settings, &options).context("deadline monitor stopped")?;

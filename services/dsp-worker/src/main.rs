@@ -12,7 +12,7 @@ use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
 use dimrad_pipeline::{PipelineConfig, DEFAULT_SETTINGS};
 use dsp_worker::{run, DspWorkerSettings, RadarInput, WaitStrategy, WorkerOptions};
 
@@ -52,12 +52,9 @@ struct Args {
     /// Stop after this many frames (default: run until SIGINT/SIGTERM).
     #[arg(long, default_value_t = 0)]
     frames: u64,
-    /// Service-name prefix (overrides [ipc] service_prefix).
-    #[arg(long)]
-    ipc_prefix: Option<String>,
-    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
-    #[arg(long)]
-    iceoryx2_config: Option<PathBuf>,
+    /// Overrides of [ipc].
+    #[command(flatten)]
+    ipc: IpcOverrides,
 }
 
 fn main() -> ExitCode {
@@ -102,7 +99,7 @@ fn real_main() -> anyhow::Result<()> {
     let config = args.config.exists().then_some(args.config.as_path());
     set_up(RealtimeService::DspWorker, config, &settings.realtime)?;
     let options = WorkerOptions {
-        ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
+        ipc: ipc_section.resolve(&args.ipc),
         shutdown: Shutdown::install()?,
         clock_origin_ns: args.clock_origin_ns,
         max_frames: args.frames,

@@ -509,6 +509,9 @@ mod tests {
         assert_eq!(sim, LiveSimSettings::default());
         let ipc: dimrad_ipc::settings::IpcSection =
             dimrad_ipc::settings::load_section(&path, "ipc").unwrap();
-        assert_eq!(ipc.resolve(None, None), IpcSettings::default());
+        assert_eq!(
+            ipc.resolve(&dimrad_ipc::settings::IpcOverrides::default()),
+            IpcSettings::default()
+        );
     }
 }

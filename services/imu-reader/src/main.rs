@@ -11,7 +11,7 @@ use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
 use imu_reader::{run, ImuReaderSettings, ImuRunOptions, ImuSourceChoice, MountChoice};
 
 // Counts allocations so that the reader can prove its steady state
@@ -59,12 +59,9 @@ struct Args {
     /// Sensor-clock time in ns of the csv's or simulation's t = 0 (default: now).
     #[arg(long)]
     clock_origin_ns: Option<u64>,
-    /// Service-name prefix (overrides [ipc] service_prefix).
-    #[arg(long)]
-    ipc_prefix: Option<String>,
-    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
-    #[arg(long)]
-    iceoryx2_config: Option<PathBuf>,
+    /// Overrides of [ipc].
+    #[command(flatten)]
+    ipc: IpcOverrides,
 }
 
 fn main() -> ExitCode {
@@ -112,7 +109,7 @@ fn real_main() -> anyhow::Result<()> {
     let config = args.config.exists().then_some(args.config.as_path());
     set_up(RealtimeService::ImuReader, config, &settings.realtime)?;
     let options = ImuRunOptions {
-        ipc: ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref()),
+        ipc: ipc_section.resolve(&args.ipc),
         shutdown: Shutdown::install()?,
         max_samples: args.samples,
         clock_origin_ns: args.clock_origin_ns,

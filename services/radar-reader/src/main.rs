@@ -11,7 +11,7 @@ use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
 use dimrad_ipc::IpcSettings;
 use radar_reader::settings::ReplayFile;
 use radar_reader::{run, RadarReaderSettings, RunOptions, SourceChoice};
@@ -70,12 +70,9 @@ struct Args {
     /// Sensor-clock time in ns of the replay's or simulation's t = 0 (default: now).
     #[arg(long)]
     clock_origin_ns: Option<u64>,
-    /// Service-name prefix (overrides [ipc] service_prefix).
-    #[arg(long)]
-    ipc_prefix: Option<String>,
-    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
-    #[arg(long)]
-    iceoryx2_config: Option<PathBuf>,
+    /// Overrides of [ipc].
+    #[command(flatten)]
+    ipc: IpcOverrides,
 }
 
 fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
@@ -86,7 +83,7 @@ fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
     } else {
         (RadarReaderSettings::default(), IpcSection::default())
     };
-    let ipc = ipc_section.resolve(args.iceoryx2_config.as_deref(), args.ipc_prefix.as_deref());
+    let ipc = ipc_section.resolve(&args.ipc);
     if let Some(source) = args.source {
         reader.source = source;
     }

@@ -2,14 +2,14 @@
 //! section every process shares.
 //!
 //! ```
-//! use dimrad_ipc::settings::{load_section, IpcSection};
+//! use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
 //!
 //! let dir = std::env::temp_dir().join(format!("dimrad-doc-{}", std::process::id()));
 //! std::fs::create_dir_all(&dir)?;
 //! let path = dir.join("dimrad.toml");
 //! std::fs::write(&path, "[ipc]\nservice_prefix = \"bench\"\n")?;
 //! let ipc: IpcSection = load_section(&path, "ipc")?;
-//! assert_eq!(ipc.resolve(None, None).service_prefix, "bench");
+//! assert_eq!(ipc.resolve(&IpcOverrides::default()).service_prefix, "bench");
 //! # std::fs::remove_dir_all(&dir)?;
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -85,18 +85,32 @@ pub struct IpcSection {
     pub service_prefix: Option<String>,
 }
 
+/// The command-line options of every process that override `[ipc]`
+/// (flattened into each one's arguments).
+#[derive(Debug, Clone, Default, PartialEq, Eq, clap::Args)]
+pub struct IpcOverrides {
+    /// Service-name prefix (overrides [ipc] service_prefix).
+    #[arg(long)]
+    pub ipc_prefix: Option<String>,
+    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
+    #[arg(long)]
+    pub iceoryx2_config: Option<PathBuf>,
+}
+
 impl IpcSection {
     /// The settings in force: command-line values first, then this
     /// section's, then the defaults.
-    pub fn resolve(&self, config: Option<&Path>, prefix: Option<&str>) -> IpcSettings {
+    pub fn resolve(&self, overrides: &IpcOverrides) -> IpcSettings {
         let defaults = IpcSettings::default();
         IpcSettings {
-            iceoryx2_config: config
-                .map(Path::to_owned)
+            iceoryx2_config: overrides
+                .iceoryx2_config
+                .clone()
                 .or_else(|| self.iceoryx2_config.clone())
                 .unwrap_or(defaults.iceoryx2_config),
-            service_prefix: prefix
-                .map(str::to_owned)
+            service_prefix: overrides
+                .ipc_prefix
+                .clone()
                 .or_else(|| self.service_prefix.clone())
                 .unwrap_or(defaults.service_prefix),
         }

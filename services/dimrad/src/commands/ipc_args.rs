@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use dimrad_ipc::settings::{load_section, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
 use dimrad_ipc::IpcSettings;
 
 /// Where the running system is.
@@ -12,12 +12,9 @@ pub struct IpcArgs {
     /// The DimRad settings file ([ipc] and the processes' sections).
     #[arg(long, default_value = "config/dimrad.toml")]
     pub config: PathBuf,
-    /// Service-name prefix (overrides [ipc] service_prefix).
-    #[arg(long)]
-    pub ipc_prefix: Option<String>,
-    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
-    #[arg(long)]
-    pub iceoryx2_config: Option<PathBuf>,
+    /// Overrides of [ipc].
+    #[command(flatten)]
+    pub overrides: IpcOverrides,
 }
 
 impl IpcArgs {
@@ -33,6 +30,6 @@ impl IpcArgs {
             Some(path) => load_section::<IpcSection>(path, "ipc")?,
             None => IpcSection::default(),
         };
-        Ok(section.resolve(self.iceoryx2_config.as_deref(), self.ipc_prefix.as_deref()))
+        Ok(section.resolve(&self.overrides))
     }
 }

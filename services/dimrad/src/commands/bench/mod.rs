@@ -25,6 +25,7 @@ use dimrad_sim::live::LiveSimSettings;
 
 use super::ipc_args::IpcArgs;
 use super::run::{RunArgs, RunTuning, SourceArg};
+use dimrad_ipc::settings::IpcOverrides;
 use peer::{PeerLauncher, ReferencePeerArgs};
 use pipeline::{measure_pipeline, PacedSpec};
 use reference::{iceoryx2_hop, unix_socket_hop, HopSchedule, ReceiverWait};
@@ -186,7 +187,10 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
      -> anyhow::Result<ModeReport> {
         let run_args = RunArgs {
             ipc: IpcArgs {
-                ipc_prefix: Some(format!("{base_prefix}-{name}")),
+                overrides: IpcOverrides {
+                    ipc_prefix: Some(format!("{base_prefix}-{name}")),
+                    ..args.ipc.overrides.clone()
+                },
                 ..args.ipc.clone()
             },
             source: SourceArg::Sim,
