@@ -11,7 +11,7 @@ use clap::Parser;
 use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions};
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides};
 
 // Counts allocations so that the monitor can prove its steady state
 // allocates nothing (MonitorSummary::steady_state_allocations).
@@ -39,21 +39,17 @@ fn main() -> ExitCode {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let (mut settings, ipc_section) = if args.config.exists() {
-        (
-            load_section::<DeadlineMonitorSettings>(&args.config, "deadline_monitor")?,
-            load_section::<IpcSection>(&args.config, "ipc")?,
-        )
-    } else {
-        (DeadlineMonitorSettings::default(), IpcSection::default())
+    let config = args.config.exists().then_some(args.config.as_path());
+    let mut settings = match config {
+        Some(path) => load_section::<DeadlineMonitorSettings>(path, "deadline_monitor")?,
+        None => DeadlineMonitorSettings::default(),
     };
     if let Some(ms) = args.report_interval_ms {
         settings.report_interval_ms = ms;
     }
-    let config = args.config.exists().then_some(args.config.as_path());
     set_up(RealtimeService::DeadlineMonitor, config, &settings.realtime)?;
     let options = MonitorOptions {
-        ipc: ipc_section.resolve(&args.ipc),
+        ipc: args.ipc.settings(config)?,
         shutdown: Shutdown::install()?,
     };
     let summary = run(&settings, &options).context("deadline monitor stopped")?;

@@ -12,7 +12,7 @@ use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides};
 use dimrad_pipeline::{PipelineConfig, DEFAULT_SETTINGS};
 use dsp_worker::{run, DspWorkerSettings, RadarInput, WaitStrategy, WorkerOptions};
 
@@ -63,19 +63,17 @@ fn main() -> ExitCode {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let (mut settings, chain, ipc_section) = if args.config.exists() {
+    let (mut settings, chain) = if args.config.exists() {
         let text = std::fs::read_to_string(&args.config)
             .with_context(|| format!("cannot read {}", args.config.display()))?;
         (
             load_section::<DspWorkerSettings>(&args.config, "dsp_worker")?,
             PipelineConfig::from_toml(&text, &args.config.display().to_string())?,
-            load_section::<IpcSection>(&args.config, "ipc")?,
         )
     } else {
         (
             DspWorkerSettings::default(),
             PipelineConfig::from_toml(DEFAULT_SETTINGS, "config/dimrad.toml (built in)")?,
-            IpcSection::default(),
         )
     };
     if let Some(input) = args.radar_input {
@@ -99,7 +97,7 @@ fn real_main() -> anyhow::Result<()> {
     let config = args.config.exists().then_some(args.config.as_path());
     set_up(RealtimeService::DspWorker, config, &settings.realtime)?;
     let options = WorkerOptions {
-        ipc: ipc_section.resolve(&args.ipc),
+        ipc: args.ipc.settings(config)?,
         shutdown: Shutdown::install()?,
         clock_origin_ns: args.clock_origin_ns,
         max_frames: args.frames,

@@ -11,7 +11,7 @@ use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides};
 use imu_reader::{run, ImuReaderSettings, ImuRunOptions, ImuSourceChoice, MountChoice};
 
 // Counts allocations so that the reader can prove its steady state
@@ -70,13 +70,13 @@ fn main() -> ExitCode {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let (mut settings, ipc_section) = if args.config.exists() {
+    let mut settings = if args.config.exists() {
         let mut settings = load_section::<ImuReaderSettings>(&args.config, "imu_reader")?;
         settings.filter = load_section(&args.config, "imu_filter")?;
         settings.sim = load_section(&args.config, "sim")?;
-        (settings, load_section::<IpcSection>(&args.config, "ipc")?)
+        settings
     } else {
-        (ImuReaderSettings::default(), IpcSection::default())
+        ImuReaderSettings::default()
     };
     if let Some(source) = args.source {
         settings.source = source;
@@ -109,7 +109,7 @@ fn real_main() -> anyhow::Result<()> {
     let config = args.config.exists().then_some(args.config.as_path());
     set_up(RealtimeService::ImuReader, config, &settings.realtime)?;
     let options = ImuRunOptions {
-        ipc: ipc_section.resolve(&args.ipc),
+        ipc: args.ipc.settings(config)?,
         shutdown: Shutdown::install()?,
         max_samples: args.samples,
         clock_origin_ns: args.clock_origin_ns,

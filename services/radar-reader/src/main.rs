@@ -11,7 +11,7 @@ use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
+use dimrad_ipc::settings::{load_section, IpcOverrides};
 use dimrad_ipc::IpcSettings;
 use radar_reader::settings::ReplayFile;
 use radar_reader::{run, RadarReaderSettings, RunOptions, SourceChoice};
@@ -76,14 +76,16 @@ struct Args {
 }
 
 fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
-    let (mut reader, ipc_section) = if args.config.exists() {
-        let mut reader = load_section::<RadarReaderSettings>(&args.config, "radar_reader")?;
-        reader.sim = load_section(&args.config, "sim")?;
-        (reader, load_section::<IpcSection>(&args.config, "ipc")?)
-    } else {
-        (RadarReaderSettings::default(), IpcSection::default())
+    let config = args.config.exists().then_some(args.config.as_path());
+    let mut reader = match config {
+        Some(path) => {
+            let mut reader = load_section::<RadarReaderSettings>(path, "radar_reader")?;
+            reader.sim = load_section(path, "sim")?;
+            reader
+        }
+        None => RadarReaderSettings::default(),
     };
-    let ipc = ipc_section.resolve(&args.ipc);
+    let ipc = args.ipc.settings(config)?;
     if let Some(source) = args.source {
         reader.source = source;
     }

@@ -97,6 +97,18 @@ pub struct IpcOverrides {
     pub iceoryx2_config: Option<PathBuf>,
 }
 
+impl IpcOverrides {
+    /// The settings in force: these overrides, then the `[ipc]` section of
+    /// `config` (when a settings file is given), then the defaults.
+    pub fn settings(&self, config: Option<&Path>) -> Result<IpcSettings, SettingsError> {
+        let section = match config {
+            Some(path) => load_section::<IpcSection>(path, "ipc")?,
+            None => IpcSection::default(),
+        };
+        Ok(section.resolve(self))
+    }
+}
+
 impl IpcSection {
     /// The settings in force: command-line values first, then this
     /// section's, then the defaults.
@@ -114,5 +126,41 @@ impl IpcSection {
                 .or_else(|| self.service_prefix.clone())
                 .unwrap_or(defaults.service_prefix),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn command_line_then_file_then_defaults() {
+        let dir = std::env::temp_dir().join(format!("dimrad-ipc-settings-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("dimrad.toml");
+        std::fs::write(&path, "[ipc]\nservice_prefix = \"from-file\"\n").unwrap();
+        let none = IpcOverrides::default();
+        assert_eq!(none.settings(None).unwrap(), IpcSettings::default());
+        let from_file = none.settings(Some(&path)).unwrap();
+        assert_eq!(from_file.service_prefix, "from-file");
+        assert_eq!(
+            from_file.iceoryx2_config,
+            IpcSettings::default().iceoryx2_config
+        );
+        let overridden = IpcOverrides {
+            ipc_prefix: Some("from-cli".into()),
+            iceoryx2_config: Some("other.toml".into()),
+        }
+        .settings(Some(&path))
+        .unwrap();
+        assert_eq!(overridden.service_prefix, "from-cli");
+        assert_eq!(overridden.iceoryx2_config, PathBuf::from("other.toml"));
+        std::fs::write(&path, "[ipc]\nprefix = 1\n").unwrap();
+        let error = none.settings(Some(&path)).unwrap_err().to_string();
+        assert!(
+            error.contains("[ipc]") && error.contains("prefix"),
+            "{error}"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use dimrad_ipc::settings::{load_section, IpcOverrides, IpcSection};
+use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::IpcSettings;
 
 /// Where the running system is.
@@ -26,10 +26,6 @@ impl IpcArgs {
 
     /// The IPC settings in force.
     pub fn settings(&self) -> anyhow::Result<IpcSettings> {
-        let section = match self.config_file() {
-            Some(path) => load_section::<IpcSection>(path, "ipc")?,
-            None => IpcSection::default(),
-        };
-        Ok(section.resolve(&self.overrides))
+        Ok(self.overrides.settings(self.config_file())?)
     }
 }
