@@ -201,6 +201,17 @@ fn train_then_eval_gives_the_table_and_the_plot() {
             .unwrap()
             > 0
     );
+    let gains = model_file["training"]["validation_gain_standard_errors"]
+        .as_array()
+        .unwrap();
+    assert_eq!(gains.len(), 2, "{gains:?}");
+    assert!(
+        trained
+            .stdout
+            .contains("height_correction_cm: validation gain"),
+        "{}",
+        trained.stdout
+    );
 
     // Without --validation, staircases and walkers are held out of the
     // training split itself.

@@ -196,6 +196,11 @@ pub struct TrainingMetadata {
     /// an output whose gain on the validation staircases was within chance
     /// is fixed at a correction of 0 cm.
     pub corrected_outputs: [bool; OUTPUTS],
+    /// Each output's mean validation gain over no correction, in standard
+    /// errors of that mean (what the gate compared with 2; absent in older
+    /// files and without validation samples).
+    #[serde(default)]
+    pub validation_gain_standard_errors: Option<[f32; OUTPUTS]>,
     /// Mean squared error on normalised outputs after the kept epoch.
     pub final_train_loss: f32,
     /// The same on the validation samples (`None` without any).

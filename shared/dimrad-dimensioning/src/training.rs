@@ -149,7 +149,7 @@ pub fn train(
         };
         (report, layers)
     });
-    let corrected_outputs = gate_outputs(&mut layers, &normalisation, &validation_set);
+    let gate = gate_outputs(&mut layers, &normalisation, &validation_set);
     Ok(EnhancementNetwork {
         layers,
         normalisation,
@@ -163,7 +163,8 @@ pub fn train(
             train_samples: train.len() as u64,
             validation_samples: validation.len() as u64,
             kept_epoch: report.epoch,
-            corrected_outputs,
+            corrected_outputs: gate.map_or([true; OUTPUTS], |gate| gate.kept),
+            validation_gain_standard_errors: gate.map(|gate| gate.gain_standard_errors),
             final_train_loss: report.train_loss,
             final_validation_loss: report.validation_loss,
         },
@@ -184,18 +185,21 @@ pub const GATE_STANDARD_ERRORS: f64 = 2.0;
 /// recording are correlated, so the test is optimistic rather than strict;
 /// it still stops a correction whose gain is within the noise, which on the
 /// simulator's held-out staircases made depth worse. Without validation
-/// samples every output is kept.
+/// samples there is no gate (`None`): every output is kept.
 fn gate_outputs(
     layers: &mut Layers,
     normalisation: &Normalisation,
     validation: &[NormalisedSample],
-) -> [bool; OUTPUTS] {
+) -> Option<OutputGate> {
     if validation.is_empty() {
-        return [true; OUTPUTS];
+        return None;
     }
     let zero_correction = normalisation.output([0.0; OUTPUTS]);
-    let mut keep = [true; OUTPUTS];
-    for (output, keep) in keep.iter_mut().enumerate() {
+    let mut gate = OutputGate {
+        kept: [true; OUTPUTS],
+        gain_standard_errors: [0.0; OUTPUTS],
+    };
+    for output in 0..OUTPUTS {
         let gains = validation.iter().map(|sample| {
             let predicted = layers.forward(&sample.input).output[output];
             let with_network = f64::from(predicted - sample.target[output]).powi(2);
@@ -206,13 +210,28 @@ fn gate_outputs(
         let mean = gains.clone().sum::<f64>() / count;
         let variance = gains.map(|gain| (gain - mean).powi(2)).sum::<f64>() / count;
         let standard_error = (variance / count).sqrt();
-        *keep = mean > GATE_STANDARD_ERRORS * standard_error && mean > 0.0;
-        if !*keep {
+        let keep = mean > GATE_STANDARD_ERRORS * standard_error && mean > 0.0;
+        gate.kept[output] = keep;
+        gate.gain_standard_errors[output] = if standard_error > 0.0 {
+            (mean / standard_error) as f32
+        } else {
+            0.0
+        };
+        if !keep {
             layers.w3.row_mut(output).fill(0.0);
             layers.b3[output] = zero_correction[output];
         }
     }
-    keep
+    Some(gate)
+}
+
+/// What the output gate decided.
+#[derive(Debug, Clone, Copy)]
+struct OutputGate {
+    /// Whether each output's correction was kept.
+    kept: [bool; OUTPUTS],
+    /// Each output's mean gain in standard errors of the mean.
+    gain_standard_errors: [f32; OUTPUTS],
 }
 
 /// A sample in the network's normalised units.
@@ -480,6 +499,9 @@ mod tests {
         )
         .unwrap();
         assert_eq!(network.metadata.corrected_outputs, [true, false]);
+        let gains = network.metadata.validation_gain_standard_errors.unwrap();
+        assert!(gains[0] > GATE_STANDARD_ERRORS as f32, "{gains:?}");
+        assert!(gains[1] <= GATE_STANDARD_ERRORS as f32, "{gains:?}");
         for sample in &validation {
             assert!(network.correction(&sample.features).height_cm.abs() < 1e-4);
         }

@@ -5,6 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+use dimrad_dimensioning::network::OUTPUT_NAMES;
 use dimrad_dimensioning::training::{train, TrainingOptions, TrainingSample};
 use dimrad_pipeline::evaluation::training_samples;
 use dimrad_pipeline::PipelineConfig;
@@ -119,6 +120,19 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow
             .final_validation_loss
             .map_or("n/a".to_string(), |loss| format!("{loss:.4}"))
     )?;
+    if let Some(gains) = metadata.validation_gain_standard_errors {
+        for ((name, gain), kept) in OUTPUT_NAMES
+            .iter()
+            .zip(gains)
+            .zip(metadata.corrected_outputs)
+        {
+            writeln!(
+                out,
+                "{name}: validation gain {gain:.1} standard errors ({})",
+                if kept { "kept" } else { "within chance: off" }
+            )?;
+        }
+    }
     Ok(())
 }
 

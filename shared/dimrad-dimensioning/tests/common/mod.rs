@@ -62,6 +62,7 @@ pub fn some_network() -> EnhancementNetwork {
             epochs: 0,
             kept_epoch: 0,
             corrected_outputs: [true; 2],
+            validation_gain_standard_errors: None,
             batch_size: 1,
             learning_rate: 0.0,
             train_samples: 0,
