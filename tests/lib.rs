@@ -83,6 +83,7 @@ pub fn test_ipc(prefix: &str) -> dimrad_ipc::IpcSettings {
     dimrad_ipc::IpcSettings {
         iceoryx2_config: repo_root().join("config/iceoryx2.toml"),
         service_prefix: prefix.to_owned(),
+        transport: dimrad_ipc::Transport::SharedMemory,
     }
 }
 

@@ -625,6 +625,7 @@ fn an_incompatible_service_is_reported_and_once_its_holder_died_cleaned_at_start
     let ipc = dimrad_ipc::IpcSettings {
         iceoryx2_config,
         service_prefix: prefix.clone(),
+        transport: dimrad_ipc::Transport::SharedMemory,
     };
     /// Killed and reaped on drop, even when the test fails.
     struct Squatter(std::process::Child);

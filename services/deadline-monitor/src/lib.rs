@@ -25,9 +25,7 @@ use dimrad_ipc::events::{
     DeadlineMiss, DeadlineReport, MissKind, StairEvent, END_TO_END, GAIT_UNKNOWN,
 };
 use dimrad_ipc::payload::GAIT_SWING;
-use dimrad_ipc::port::{
-    FramePublisher, PortError, PublishError, ReceiveFrameError, ICEORYX2_ALLOCATIONS_PER_LOAN,
-};
+use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ReceiveFrameError};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::trace::{monotonic_ns, LatencyTrace, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
@@ -390,7 +388,7 @@ pub fn run(
         if steady {
             let turn = allocations_on_this_thread() - turn_start;
             let sent = monitor.misses.frames_sent() + monitor.reports.frames_sent() - sent_before;
-            let loans = (sent * ICEORYX2_ALLOCATIONS_PER_LOAN).min(turn);
+            let loans = (sent * monitor.misses.allocations_per_publish()).min(turn);
             let summary = &mut monitor.summary;
             summary.iceoryx2_wait_allocations += turn_start - before_wait;
             summary.iceoryx2_loan_allocations += loans;

@@ -10,9 +10,7 @@ use dimrad_core::imu::ImuSample as CoreSample;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::{StairEvent, StairStatus, StairTargets};
 use dimrad_ipc::payload::ImuSample;
-use dimrad_ipc::port::{
-    FramePublisher, FrameSubscriber, PublishError, Received, ICEORYX2_ALLOCATIONS_PER_LOAN,
-};
+use dimrad_ipc::port::{FramePublisher, FrameSubscriber, PublishError, Received};
 use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::Ipc;
 use dimrad_pipeline::FramePipeline;
@@ -234,6 +232,7 @@ fn report_imu_silence<R: RadarFrame>(path: &FramePath<R>) {
 /// Allocations of one turn of the loop, split into ours and iceoryx2's.
 fn account_allocations(
     summary: &mut WorkerSummary,
+    allocations_per_publish: u64,
     frames_before: u64,
     turn_allocations: u64,
     waitset_allocations: u64,
@@ -241,9 +240,8 @@ fn account_allocations(
     if frames_before < WARMUP_FRAMES {
         return;
     }
-    let loans = (summary.frames_processed - frames_before)
-        * LOANS_PER_FRAME
-        * ICEORYX2_ALLOCATIONS_PER_LOAN;
+    let loans =
+        (summary.frames_processed - frames_before) * LOANS_PER_FRAME * allocations_per_publish;
     let loans = loans.min(turn_allocations);
     summary.iceoryx2_loan_allocations += loans;
     summary.steady_state_allocations += turn_allocations - loans;
@@ -406,6 +404,7 @@ pub(crate) fn run<R: RadarFrame>(
         let turn_allocations = allocations_on_this_thread() - turn_start;
         account_allocations(
             &mut path.summary,
+            path.events.allocations_per_publish(),
             frames_before,
             turn_allocations,
             waitset_allocations,

@@ -19,7 +19,7 @@ use dimrad_core::wt901::{Wt901Decoder, Wt901Mount};
 use dimrad_dimensioning::inclination::{GaitPhase, ImuFilterConfig, InclinationFilter};
 use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GAIT_SWING};
-use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
+use dimrad_ipc::port::{FramePublisher, PortError, PublishError};
 use dimrad_ipc::realtime::RealtimeSection;
 use dimrad_ipc::runtime::{Backoff, Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
@@ -204,8 +204,8 @@ impl SamplePath {
         }
         let allocations = allocations_on_this_thread() - self.allocations_at;
         let loans = ((self.summary.samples_published - self.published_at)
-            * ICEORYX2_ALLOCATIONS_PER_LOAN)
-            .min(allocations);
+            * self.publisher.allocations_per_publish())
+        .min(allocations);
         self.summary.iceoryx2_loan_allocations += loans;
         self.summary.steady_state_allocations += allocations - loans;
     }

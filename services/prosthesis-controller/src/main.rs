@@ -14,10 +14,10 @@ use std::io::Write;
 use alloc_counter::{allocations_on_this_thread, CountingAllocator};
 use anyhow::Context;
 use clap::Parser;
-use dimrad_client::{IpcSettings, StairEvents};
+use dimrad_client::StairEvents;
 use dimrad_ipc::realtime::{set_up, RealtimeSection, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::load_section;
+use dimrad_ipc::settings::{load_section, IpcOverrides};
 use iceoryx2::prelude::*;
 use prosthesis_controller::{Decision, Mode, ModeSwitch, SwitchSettings};
 use serde::Serialize;
@@ -52,16 +52,13 @@ struct Summary {
 #[derive(Debug, Parser)]
 #[command(name = "dimrad-prosthesis-controller", version)]
 struct Args {
-    /// The DimRad settings file: the controller reads `[realtime]` and
-    /// `[prosthesis_controller.realtime]` (a missing file: the defaults).
+    /// The DimRad settings file: the controller reads `[ipc]`, `[realtime]`
+    /// and `[prosthesis_controller.realtime]` (a missing file: the defaults).
     #[arg(long, default_value = "config/dimrad.toml")]
     config: PathBuf,
-    /// Service-name prefix of the running system.
-    #[arg(long, default_value = dimrad_ipc::DEFAULT_SERVICE_PREFIX)]
-    ipc_prefix: String,
-    /// iceoryx2 configuration file.
-    #[arg(long, default_value = dimrad_ipc::DEFAULT_ICEORYX2_CONFIG)]
-    iceoryx2_config: PathBuf,
+    /// Overrides of the running system's `[ipc]` settings.
+    #[command(flatten)]
+    ipc: IpcOverrides,
     /// Consecutive stair frames to enter stair ascent.
     #[arg(long, default_value_t = SwitchSettings::default().enter_frames)]
     enter_frames: u32,
@@ -112,10 +109,6 @@ fn print_decision(decision: &Decision, json: bool) -> anyhow::Result<()> {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let settings = IpcSettings {
-        iceoryx2_config: args.iceoryx2_config.clone(),
-        service_prefix: args.ipc_prefix.clone(),
-    };
     let (config, own) = if args.config.exists() {
         let section = format!(
             "{}.realtime",
@@ -128,6 +121,7 @@ fn real_main() -> anyhow::Result<()> {
     } else {
         (None, RealtimeSection::default())
     };
+    let settings = args.ipc.settings(config)?;
     set_up(RealtimeService::ProsthesisController, config, &own)?;
     let shutdown = Shutdown::install()?;
     let node = format!("dimrad-prosthesis-controller-{}", std::process::id());

@@ -83,7 +83,7 @@ pub(crate) fn run(
         backoff.reset();
         tracing::info!("receiving raw frames ({layout}) on {}", dca.bind);
         let mut last_packet = Instant::now();
-        let mut meter = AllocationMeter::default();
+        let mut meter = AllocationMeter::new(&publisher);
         let error = loop {
             if should_stop(options, summary) {
                 break None;

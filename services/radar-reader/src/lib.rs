@@ -27,7 +27,7 @@ use std::path::{Path, PathBuf};
 use alloc_counter::allocations_on_this_thread;
 use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
 use dimrad_ipc::payload::CapacityError;
-use dimrad_ipc::port::{PortError, PublishError, ICEORYX2_ALLOCATIONS_PER_LOAN};
+use dimrad_ipc::port::{FramePublisher, PortError, PublishError};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
 use serde::Serialize;
@@ -148,13 +148,24 @@ pub struct RunSummary {
 }
 
 /// Measures the per-frame path's allocations once the warm-up is over.
-#[derive(Debug, Default)]
+#[derive(Debug)]
 pub(crate) struct AllocationMeter {
     start: u64,
     frames_at_start: u64,
+    /// The transport's own allocations per published frame.
+    per_publish: u64,
 }
 
 impl AllocationMeter {
+    /// A meter for frames sent by `publisher`.
+    pub(crate) fn new<T: dimrad_ipc::payload::Payload>(publisher: &FramePublisher<T>) -> Self {
+        Self {
+            start: 0,
+            frames_at_start: 0,
+            per_publish: publisher.allocations_per_publish(),
+        }
+    }
+
     /// Marks the start of one turn of the per-frame loop.
     pub(crate) fn begin(&mut self, frames_published: u64) {
         self.start = allocations_on_this_thread();
@@ -167,8 +178,7 @@ impl AllocationMeter {
             return;
         }
         let allocations = allocations_on_this_thread() - self.start;
-        let loans =
-            (summary.frames_published - self.frames_at_start) * ICEORYX2_ALLOCATIONS_PER_LOAN;
+        let loans = (summary.frames_published - self.frames_at_start) * self.per_publish;
         let loans = loans.min(allocations);
         summary.iceoryx2_loan_allocations += loans;
         summary.steady_state_allocations += allocations - loans;

@@ -148,7 +148,7 @@ fn replay_adc(
     let mut file = open(&path)?;
     let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
     let mut bytes = vec![0u8; layout.frame_bytes()].into_boxed_slice();
-    let mut meter = AllocationMeter::default();
+    let mut meter = AllocationMeter::new(&publisher);
     let mut index = 0u64;
     while !should_stop(options, summary) {
         meter.begin(summary.frames_published);
@@ -225,7 +225,7 @@ fn replay_uart(
     let mut first_frame_number: Option<u32> = None;
     let mut stopped = false;
     let mut failed = None;
-    let mut meter = AllocationMeter::default();
+    let mut meter = AllocationMeter::new(&publisher);
     while !stopped && !should_stop(options, summary) {
         meter.begin(summary.frames_published);
         let read = match file.read(&mut buf) {

@@ -44,7 +44,7 @@ pub(crate) fn run(
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
     let pacer = Pacer::new(origin_ns, settings.pace).at_speed(settings.speed);
     let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
-    let mut meter = AllocationMeter::default();
+    let mut meter = AllocationMeter::new(&publisher);
     let mut previous_due_s: Option<f64> = None;
     tracing::info!(
         "simulating {} frames per approach ({layout}), seed {}, {} x {} cm stairs",

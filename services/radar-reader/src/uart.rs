@@ -329,7 +329,7 @@ fn stream(
 ) -> Option<DeviceLost> {
     let mut buf = [0u8; 4096];
     let mut last_data = Instant::now();
-    let mut meter = AllocationMeter::default();
+    let mut meter = AllocationMeter::new(publisher);
     loop {
         if should_stop(options, summary) {
             return None;

@@ -37,10 +37,8 @@ pub mod layout;
 use core::time::Duration;
 use std::time::Instant;
 
-use dimrad_ipc::port::{FrameSubscriber, PortError, ReceiveFrameError};
+use dimrad_ipc::port::{FrameSubscriber, PortError, ReceiveFrameError, WakeSource};
 use dimrad_ipc::{Ipc, IpcOpenError};
-use iceoryx2::port::listener::Listener;
-use iceoryx2::prelude::ipc;
 use thiserror::Error;
 
 pub use dimrad_ipc::events::{
@@ -193,9 +191,9 @@ impl StairEvents {
         }
     }
 
-    /// The listener to attach to a caller's WaitSet (it wakes once per
-    /// published event).
-    pub fn listener(&self) -> &Listener<ipc::Service> {
+    /// What to attach to a caller's WaitSet (it wakes when events arrive;
+    /// call [`StairEvents::try_receive`] until `None` after each wake-up).
+    pub fn listener(&self) -> &WakeSource {
         self.subscriber.listener()
     }
 

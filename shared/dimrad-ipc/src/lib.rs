@@ -16,6 +16,8 @@
 //! - [`runtime`]: [`runtime::Shutdown`], [`runtime::Backoff`] and the
 //!   [`runtime::Pacer`] of replays and the simulator.
 //! - [`settings`]: a process's section of `config/dimrad.toml`, and `[ipc]`.
+//! - [`Transport`]: shared memory (the default), or the copying Unix-socket
+//!   transport the zero-copy design is measured against.
 //! - [`realtime`]: every service's start-up `mlockall`, SCHED_FIFO priority
 //!   and CPU affinity from `[realtime]` and `[<service>.realtime]`.
 //!
@@ -44,9 +46,10 @@ pub mod port;
 pub mod realtime;
 pub mod runtime;
 pub mod settings;
+mod socket;
 pub mod trace;
 
 pub use node::{
-    unique_service_prefix, Ipc, IpcOpenError, IpcSettings, DEFAULT_ICEORYX2_CONFIG,
+    unique_service_prefix, Ipc, IpcOpenError, IpcSettings, Transport, DEFAULT_ICEORYX2_CONFIG,
     DEFAULT_SERVICE_PREFIX,
 };

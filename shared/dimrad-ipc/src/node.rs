@@ -18,9 +18,42 @@ pub const DEFAULT_ICEORYX2_CONFIG: &str = "config/iceoryx2.toml";
 /// The service-name prefix of a normal run.
 pub const DEFAULT_SERVICE_PREFIX: &str = "dimrad";
 
-/// Where the iceoryx2 configuration comes from and which prefix separates
+/// How frames travel between the processes.
+#[derive(
+    Debug,
+    Clone,
+    Copy,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Deserialize,
+    serde::Serialize,
+    clap::ValueEnum,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum Transport {
+    /// iceoryx2 shared memory: frames are written in place and never copied.
+    #[default]
+    SharedMemory,
+    /// Unix domain datagram sockets: each frame is copied into the kernel
+    /// and out again, once per subscriber. The reference the zero-copy
+    /// design is measured against (`dimrad bench latency`).
+    UnixSocket,
+}
+
+impl Transport {
+    /// The name in settings files and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SharedMemory => "shared-memory",
+            Self::UnixSocket => "unix-socket",
+        }
+    }
+}
+
+/// Where the iceoryx2 configuration comes from, which prefix separates
 /// this deployment's services from every other run on the machine (tests
-/// give each run a unique prefix).
+/// give each run a unique prefix), and the transport.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IpcSettings {
     /// The iceoryx2 configuration file (sets iceoryx2's global prefix and
@@ -28,6 +61,8 @@ pub struct IpcSettings {
     pub iceoryx2_config: PathBuf,
     /// The first component of every service name: `{prefix}/radar/cube`.
     pub service_prefix: String,
+    /// How the frames travel (every process of a deployment uses the same).
+    pub transport: Transport,
 }
 
 impl Default for IpcSettings {
@@ -35,6 +70,7 @@ impl Default for IpcSettings {
         Self {
             iceoryx2_config: PathBuf::from(DEFAULT_ICEORYX2_CONFIG),
             service_prefix: DEFAULT_SERVICE_PREFIX.to_owned(),
+            transport: Transport::default(),
         }
     }
 }
@@ -50,6 +86,7 @@ impl IpcSettings {
                 "/../../config/iceoryx2.toml"
             )),
             service_prefix: unique_service_prefix(label),
+            transport: Transport::default(),
         }
     }
 }
@@ -114,6 +151,7 @@ pub enum IpcOpenError {
 pub struct Ipc {
     node: Node<ipc::Service>,
     service_prefix: String,
+    transport: Transport,
 }
 
 impl Ipc {
@@ -142,12 +180,18 @@ impl Ipc {
         Ok(Self {
             node,
             service_prefix: prefix.clone(),
+            transport: settings.transport,
         })
     }
 
     /// The underlying iceoryx2 node (for WaitSets and services of later crates).
     pub fn node(&self) -> &Node<ipc::Service> {
         &self.node
+    }
+
+    /// How this process's ports carry frames.
+    pub fn transport(&self) -> Transport {
+        self.transport
     }
 
     /// The service prefix of this deployment.
@@ -163,19 +207,19 @@ impl Ipc {
     /// A publisher of `T` that stamps `stage` in every frame's trace when it
     /// sends it (the readers stamp [`Stage::ReaderPublish`]).
     pub fn publisher<T: Payload>(&self, stage: Stage) -> Result<FramePublisher<T>, PortError> {
-        FramePublisher::create(&self.node, &self.service_name::<T>(), stage)
+        FramePublisher::create(&self.node, self.transport, &self.service_name::<T>(), stage)
     }
 
     /// A subscriber of `T` with its wake-up listener.
     pub fn subscriber<T: Payload>(&self) -> Result<FrameSubscriber<T>, PortError> {
-        FrameSubscriber::create(&self.node, &self.service_name::<T>())
+        FrameSubscriber::create(&self.node, self.transport, &self.service_name::<T>())
     }
 
     /// How many publishers and subscribers `T`'s service has now (opening
     /// or creating it): lets a supervisor start a process only once the
     /// ones it depends on are connected.
     pub fn connections<T: Payload>(&self) -> Result<Connections, PortError> {
-        crate::port::connections::<T>(&self.node, &self.service_name::<T>())
+        crate::port::connections::<T>(&self.node, self.transport, &self.service_name::<T>())
     }
 }
 

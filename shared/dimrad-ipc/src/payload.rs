@@ -35,8 +35,9 @@ pub const MAX_POINTS: usize = 512;
 /// # Safety
 /// Implementors must be `#[repr(C)]` types made of integers, floats and
 /// arrays of them only, without padding-dependent meaning, so that every bit
-/// pattern of their size is a valid value; [`crate::port::FramePublisher`]
-/// relies on this to write them in place into shared memory.
+/// pattern of their size is a valid value, and without padding bytes;
+/// [`crate::port::FramePublisher`] relies on this to write them in place
+/// into shared memory, and the copying transport to send them as bytes.
 pub unsafe trait Payload: ZeroCopySend + core::fmt::Debug + Copy + 'static {
     /// Version of this type's layout; bump it with every change of the type.
     /// Services carry it as an attribute, so that processes built from
@@ -51,13 +52,21 @@ pub unsafe trait Payload: ZeroCopySend + core::fmt::Debug + Copy + 'static {
     fn header(&self) -> &FrameHeader;
     /// The common header, mutable.
     fn header_mut(&mut self) -> &mut FrameHeader;
+
+    /// Bytes of this frame a copying transport sends: the whole type, or
+    /// for a frame with a partly used array, the bytes up to the end of its
+    /// used part (read from the frame's own counts).
+    fn wire_len(&self) -> usize {
+        size_of::<Self>()
+    }
 }
 
 /// Implements [`Payload`] for a type whose common header is its `header`
 /// field. The caller states the safety argument in a `// SAFETY:` comment
 /// above the invocation (the type must meet the trait's contract).
 macro_rules! unsafe_impl_payload {
-    ($type:ty, version $version:expr, topic $topic:expr, buffer $buffer:expr) => {
+    ($type:ty, version $version:expr, topic $topic:expr, buffer $buffer:expr
+     $(, wire_len |$frame:ident| $wire_len:expr)?) => {
         // SAFETY: stated at the invocation.
         unsafe impl $crate::payload::Payload for $type {
             const LAYOUT_VERSION: u32 = $version;
@@ -71,6 +80,11 @@ macro_rules! unsafe_impl_payload {
             fn header_mut(&mut self) -> &mut $crate::payload::FrameHeader {
                 &mut self.header
             }
+
+            $(fn wire_len(&self) -> usize {
+                let $frame = self;
+                $wire_len
+            })?
         }
     };
 }
@@ -238,7 +252,9 @@ impl RadarCubeFrame {
 }
 
 // SAFETY: repr(C), integers and arrays of them only.
-unsafe_impl_payload!(RadarCubeFrame, version 1, topic "radar/cube", buffer 4);
+unsafe_impl_payload!(RadarCubeFrame, version 1, topic "radar/cube", buffer 4,
+    wire_len |frame| core::mem::offset_of!(RadarCubeFrame, samples)
+        + frame.sample_count() * size_of::<IqSample>());
 
 /// One point of the chip's own point cloud (TLV type 1), in the chip frame
 /// (x along the antenna array, y along the boresight; conventions §1).
@@ -305,7 +321,9 @@ impl PointCloudFrame {
 }
 
 // SAFETY: repr(C), integers, floats and arrays of them only.
-unsafe_impl_payload!(PointCloudFrame, version 1, topic "radar/points", buffer 4);
+unsafe_impl_payload!(PointCloudFrame, version 1, topic "radar/points", buffer 4,
+    wire_len |frame| core::mem::offset_of!(PointCloudFrame, points)
+        + size_of_val(frame.points()));
 
 /// Counters of an IMU stream up to and including this sample.
 #[repr(C)]

@@ -5,10 +5,14 @@
 //! service `{prefix}/{topic}/event`: the publisher notifies
 //! [`FRAME_PUBLISHED`] after each send, so a consumer can sleep in a listener
 //! or a WaitSet (iceoryx2 WaitSets multiplex listeners, not subscribers).
+//!
+//! The same ports run over the copying transport of [`crate::socket`]
+//! when the settings choose [`Transport::UnixSocket`]; callers see no
+//! difference but the cost.
 
 use core::cell::Cell;
-use core::marker::PhantomData;
 use core::time::Duration;
+use std::io;
 
 use iceoryx2::port::listener::{Listener, ListenerCreateError, ListenerWaitError};
 use iceoryx2::port::notifier::{Notifier, NotifierCreateError, NotifierNotifyError};
@@ -22,9 +26,13 @@ use iceoryx2::service::builder::event::EventOpenOrCreateError;
 use iceoryx2::service::builder::publish_subscribe::{
     PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError,
 };
+use iceoryx2_bb_posix::file_descriptor::{FileDescriptor, FileDescriptorBased};
+use iceoryx2_bb_posix::file_descriptor_set::SynchronousMultiplexing;
 use thiserror::Error;
 
+use crate::node::Transport;
 use crate::payload::{FrameHeader, Payload};
+use crate::socket::{PooledFrame, SocketPublisher, SocketSubscriber};
 use crate::trace::{monotonic_ns, LatencyTrace, Stage};
 
 /// Event id a publisher notifies after each frame it sends.
@@ -131,6 +139,14 @@ pub enum PortError {
         /// iceoryx2's reason.
         error: ListenerCreateError,
     },
+    /// A port of the Unix-socket transport could not be set up.
+    #[error("Unix-socket port on {service:?}: {reason}")]
+    Socket {
+        /// The service.
+        service: String,
+        /// What failed.
+        reason: String,
+    },
 }
 
 /// Why [`FramePublisher::publish`] failed; the frame was not sent.
@@ -145,6 +161,9 @@ pub enum PublishError {
     /// The frame was sent but the wake-up event could not be signalled.
     #[error("the frame was sent but its wake-up event failed: {0:?}")]
     Notify(NotifierNotifyError),
+    /// A subscriber's socket refused the frame (Unix-socket transport).
+    #[error("sending to a subscriber's socket failed: {0}")]
+    Socket(io::ErrorKind),
 }
 
 /// Why [`FrameSubscriber::receive`] or [`FrameSubscriber::wait`] failed.
@@ -164,6 +183,9 @@ pub enum ReceiveFrameError {
     /// Waiting on the listener failed.
     #[error("waiting for frames failed: {0:?}")]
     Wait(ListenerWaitError),
+    /// Reading or polling the socket failed (Unix-socket transport).
+    #[error("receiving from the socket failed: {0}")]
+    Socket(io::ErrorKind),
 }
 
 fn layout_verifier<T: Payload>(service: &str) -> Result<AttributeVerifier, PortError> {
@@ -282,11 +304,19 @@ pub struct Connections {
     pub subscribers: usize,
 }
 
-/// The ports of `service` now.
+/// The ports of `service` now, on `transport`.
 pub(crate) fn connections<T: Payload>(
     node: &Node<ipc::Service>,
+    transport: Transport,
     service: &str,
 ) -> Result<Connections, PortError> {
+    if transport == Transport::UnixSocket {
+        let (publishers, subscribers) = crate::socket::connected_ports(service)?;
+        return Ok(Connections {
+            publishers,
+            subscribers,
+        });
+    }
     let (pubsub, _event) = open_services::<T>(node, service)?;
     let dynamic = pubsub.dynamic_config();
     Ok(Connections {
@@ -295,7 +325,9 @@ pub(crate) fn connections<T: Payload>(
     })
 }
 
-/// Publishes frames of `T`, written in place into loaned shared memory.
+/// Publishes frames of `T`, written in place into loaned shared memory
+/// (or, on the Unix-socket transport, into the publisher's own buffer and
+/// sent as a datagram to each subscriber).
 ///
 /// ```no_run
 /// use dimrad_ipc::{Ipc, IpcSettings, payload::ImuSample, trace::Stage};
@@ -310,39 +342,62 @@ pub(crate) fn connections<T: Payload>(
 /// ```
 #[derive(Debug)]
 pub struct FramePublisher<T: Payload> {
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
-    _services: (PubSubFactory<T>, EventFactory),
+    port: PublisherPort<T>,
     stage: Stage,
     sequence: u64,
+}
+
+/// The transport side of a [`FramePublisher`].
+#[derive(Debug)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one per port, made at start-up; a box would add an indirection to every frame"
+)]
+enum PublisherPort<T: Payload> {
+    SharedMemory {
+        publisher: Publisher<ipc::Service, T, ()>,
+        notifier: Notifier<ipc::Service>,
+        _services: (PubSubFactory<T>, EventFactory),
+    },
+    UnixSocket(SocketPublisher<T>),
 }
 
 impl<T: Payload> FramePublisher<T> {
     pub(crate) fn create(
         node: &Node<ipc::Service>,
+        transport: Transport,
         service: &str,
         stage: Stage,
     ) -> Result<Self, PortError> {
-        let (pubsub, event) = open_services::<T>(node, service)?;
-        let publisher =
-            pubsub
-                .publisher_builder()
-                .create()
-                .map_err(|error| PortError::Publisher {
-                    service: service.to_owned(),
-                    error,
-                })?;
-        let notifier = event
-            .notifier_builder()
-            .create()
-            .map_err(|error| PortError::Notifier {
-                service: format!("{service}/event"),
-                error,
-            })?;
+        let port = match transport {
+            Transport::SharedMemory => {
+                let (pubsub, event) = open_services::<T>(node, service)?;
+                let publisher =
+                    pubsub
+                        .publisher_builder()
+                        .create()
+                        .map_err(|error| PortError::Publisher {
+                            service: service.to_owned(),
+                            error,
+                        })?;
+                let notifier =
+                    event
+                        .notifier_builder()
+                        .create()
+                        .map_err(|error| PortError::Notifier {
+                            service: format!("{service}/event"),
+                            error,
+                        })?;
+                PublisherPort::SharedMemory {
+                    publisher,
+                    notifier,
+                    _services: (pubsub, event),
+                }
+            }
+            Transport::UnixSocket => PublisherPort::UnixSocket(SocketPublisher::create(service)?),
+        };
         Ok(Self {
-            publisher,
-            notifier,
-            _services: (pubsub, event),
+            port,
             stage,
             sequence: 0,
         })
@@ -357,34 +412,37 @@ impl<T: Payload> FramePublisher<T> {
     /// bytes of an earlier frame (or zeros), so `fill` writes every field the
     /// frame uses and only the used part of its arrays — nothing of the
     /// payload is built on the stack. Allocates nothing but iceoryx2's own
-    /// [`ICEORYX2_ALLOCATIONS_PER_LOAN`].
+    /// [`ICEORYX2_ALLOCATIONS_PER_LOAN`] (nothing on the Unix-socket
+    /// transport).
     pub fn publish(&mut self, fill: impl FnOnce(&mut T)) -> Result<u64, PublishError> {
-        let sample = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
-        // SAFETY: `T: Payload` promises a repr(C) type whose every bit pattern
-        // is valid, and the loaned memory is an mmap'ed shared-memory segment:
-        // the kernel zero-fills it when it is created and every later byte was
-        // written by an earlier frame, so all its bytes are initialised.
-        let mut sample = unsafe { sample.assume_init() };
-        let payload = sample.payload_mut();
-        *payload.header_mut() = FrameHeader {
-            layout_version: T::LAYOUT_VERSION,
-            source: 0,
-            sequence: self.sequence,
-            frame_index: 0,
-            t_ns: 0,
-            trace: LatencyTrace::EMPTY,
-        };
-        fill(payload);
-        let header = payload.header_mut();
-        header.layout_version = T::LAYOUT_VERSION;
-        header.sequence = self.sequence;
-        header.trace.stamp(self.stage, monotonic_ns());
-        sample.send().map_err(PublishError::Send)?;
         let sequence = self.sequence;
-        self.sequence += 1;
-        self.notifier
-            .notify_with_custom_event_id(FRAME_PUBLISHED)
-            .map_err(PublishError::Notify)?;
+        let stage = self.stage;
+        match &mut self.port {
+            PublisherPort::SharedMemory {
+                publisher,
+                notifier,
+                ..
+            } => {
+                let sample = publisher.loan_uninit().map_err(PublishError::Loan)?;
+                // SAFETY: `T: Payload` promises a repr(C) type whose every bit
+                // pattern is valid, and the loaned memory is an mmap'ed
+                // shared-memory segment: the kernel zero-fills it when it is
+                // created and every later byte was written by an earlier
+                // frame, so all its bytes are initialised.
+                let mut sample = unsafe { sample.assume_init() };
+                write_frame(sample.payload_mut(), sequence, stage, fill);
+                sample.send().map_err(PublishError::Send)?;
+                self.sequence += 1;
+                notifier
+                    .notify_with_custom_event_id(FRAME_PUBLISHED)
+                    .map_err(PublishError::Notify)?;
+            }
+            PublisherPort::UnixSocket(port) => {
+                write_frame(port.frame_mut(), sequence, stage, fill);
+                port.send()?;
+                self.sequence += 1;
+            }
+        }
         Ok(sequence)
     }
 
@@ -392,13 +450,50 @@ impl<T: Payload> FramePublisher<T> {
     pub fn frames_sent(&self) -> u64 {
         self.sequence
     }
+
+    /// Heap allocations each [`FramePublisher::publish`] makes inside the
+    /// transport: [`ICEORYX2_ALLOCATIONS_PER_LOAN`] on shared memory, none
+    /// on the Unix-socket transport. The zero-allocation accounting of the
+    /// services subtracts exactly this.
+    pub fn allocations_per_publish(&self) -> u64 {
+        match self.port {
+            PublisherPort::SharedMemory { .. } => ICEORYX2_ALLOCATIONS_PER_LOAN,
+            PublisherPort::UnixSocket(_) => 0,
+        }
+    }
 }
 
-/// A received frame; dereferences to the payload in shared memory.
+/// Resets the header of `frame`, lets `fill` write the frame, then stamps
+/// the layout version, `sequence` and `stage`.
+fn write_frame<T: Payload>(frame: &mut T, sequence: u64, stage: Stage, fill: impl FnOnce(&mut T)) {
+    *frame.header_mut() = FrameHeader {
+        layout_version: T::LAYOUT_VERSION,
+        source: 0,
+        sequence,
+        frame_index: 0,
+        t_ns: 0,
+        trace: LatencyTrace::EMPTY,
+    };
+    fill(frame);
+    let header = frame.header_mut();
+    header.layout_version = T::LAYOUT_VERSION;
+    header.sequence = sequence;
+    header.trace.stamp(stage, monotonic_ns());
+}
+
+/// A received frame; dereferences to the payload in shared memory (or in
+/// the subscriber's buffer, on the Unix-socket transport).
 #[derive(Debug)]
 pub struct Received<T: Payload> {
-    sample: Sample<ipc::Service, T, ()>,
+    frame: ReceivedFrame<T>,
     received_ns: u64,
+}
+
+/// Where a [`Received`] frame lives.
+#[derive(Debug)]
+enum ReceivedFrame<T: Payload> {
+    SharedMemory(Sample<ipc::Service, T, ()>),
+    UnixSocket(PooledFrame<T>),
 }
 
 impl<T: Payload> Received<T> {
@@ -412,61 +507,122 @@ impl<T: Payload> core::ops::Deref for Received<T> {
     type Target = T;
 
     fn deref(&self) -> &T {
-        self.sample.payload()
+        match &self.frame {
+            ReceivedFrame::SharedMemory(sample) => sample.payload(),
+            ReceivedFrame::UnixSocket(frame) => frame,
+        }
     }
 }
+
+/// What a subscriber's caller attaches to a WaitSet: the descriptor that
+/// becomes readable when frames arrive (the listener's, or the socket's on
+/// the Unix-socket transport). It does not own the descriptor.
+#[derive(Debug)]
+pub struct WakeSource(FileDescriptor);
+
+impl FileDescriptorBased for WakeSource {
+    fn file_descriptor(&self) -> &FileDescriptor {
+        &self.0
+    }
+}
+
+impl SynchronousMultiplexing for WakeSource {}
 
 /// Receives frames of `T` and waits for them on the paired event service.
 #[derive(Debug)]
 pub struct FrameSubscriber<T: Payload> {
-    subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
-    _services: (PubSubFactory<T>, EventFactory),
+    port: SubscriberPort<T>,
+    wake: WakeSource,
     next_sequence: Cell<Option<u64>>,
     lost: Cell<u64>,
-    _payload: PhantomData<T>,
+}
+
+/// The transport side of a [`FrameSubscriber`].
+#[derive(Debug)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one per port, made at start-up; a box would add an indirection to every frame"
+)]
+enum SubscriberPort<T: Payload> {
+    SharedMemory {
+        subscriber: Subscriber<ipc::Service, T, ()>,
+        listener: Listener<ipc::Service>,
+        _services: (PubSubFactory<T>, EventFactory),
+    },
+    UnixSocket(SocketSubscriber<T>),
 }
 
 impl<T: Payload> FrameSubscriber<T> {
-    pub(crate) fn create(node: &Node<ipc::Service>, service: &str) -> Result<Self, PortError> {
-        let (pubsub, event) = open_services::<T>(node, service)?;
-        let subscriber =
-            pubsub
-                .subscriber_builder()
-                .create()
-                .map_err(|error| PortError::Subscriber {
-                    service: service.to_owned(),
-                    error,
+    pub(crate) fn create(
+        node: &Node<ipc::Service>,
+        transport: Transport,
+        service: &str,
+    ) -> Result<Self, PortError> {
+        let (port, fd) = match transport {
+            Transport::SharedMemory => {
+                let (pubsub, event) = open_services::<T>(node, service)?;
+                let subscriber = pubsub.subscriber_builder().create().map_err(|error| {
+                    PortError::Subscriber {
+                        service: service.to_owned(),
+                        error,
+                    }
                 })?;
-        let listener = event
-            .listener_builder()
-            .create()
-            .map_err(|error| PortError::Listener {
-                service: format!("{service}/event"),
-                error,
+                let listener =
+                    event
+                        .listener_builder()
+                        .create()
+                        .map_err(|error| PortError::Listener {
+                            service: format!("{service}/event"),
+                            error,
+                        })?;
+                // SAFETY: only reads the number; the listener keeps the
+                // descriptor open as long as this subscriber lives.
+                let fd = unsafe { listener.file_descriptor().native_handle() };
+                let port = SubscriberPort::SharedMemory {
+                    subscriber,
+                    listener,
+                    _services: (pubsub, event),
+                };
+                (port, fd)
+            }
+            Transport::UnixSocket => {
+                let socket = SocketSubscriber::create(service)?;
+                let fd = socket.raw_fd();
+                (SubscriberPort::UnixSocket(socket), fd)
+            }
+        };
+        let wake = FileDescriptor::non_owning_new(fd)
+            .map(WakeSource)
+            .ok_or_else(|| PortError::Socket {
+                service: service.to_owned(),
+                reason: format!("the wake-up descriptor {fd} is not open"),
             })?;
         Ok(Self {
-            subscriber,
-            listener,
-            _services: (pubsub, event),
+            port,
+            wake,
             next_sequence: Cell::new(None),
             lost: Cell::new(0),
-            _payload: PhantomData,
         })
     }
 
     /// The next queued frame, if any. Allocation-free. Takes `&self`, so
     /// that the listener can stay attached to a WaitSet meanwhile.
     pub fn receive(&self) -> Result<Option<Received<T>>, ReceiveFrameError> {
-        let Some(sample) = self
-            .subscriber
-            .receive()
-            .map_err(ReceiveFrameError::Receive)?
-        else {
+        let frame = match &self.port {
+            SubscriberPort::SharedMemory { subscriber, .. } => subscriber
+                .receive()
+                .map_err(ReceiveFrameError::Receive)?
+                .map(ReceivedFrame::SharedMemory),
+            SubscriberPort::UnixSocket(socket) => socket.take()?.map(ReceivedFrame::UnixSocket),
+        };
+        let Some(frame) = frame else {
             return Ok(None);
         };
-        let received_ns = monotonic_ns();
-        let header = sample.payload().header();
+        let received = Received {
+            frame,
+            received_ns: monotonic_ns(),
+        };
+        let header = received.header();
         if header.layout_version != T::LAYOUT_VERSION {
             return Err(ReceiveFrameError::LayoutVersion {
                 expected: T::LAYOUT_VERSION,
@@ -479,18 +635,20 @@ impl<T: Payload> FrameSubscriber<T> {
                 .set(self.lost.get() + header.sequence.saturating_sub(expected));
         }
         self.next_sequence.set(Some(header.sequence + 1));
-        Ok(Some(Received {
-            sample,
-            received_ns,
-        }))
+        Ok(Some(received))
     }
 
     /// Whether a frame is queued, without taking it: for a caller that
     /// polls (spins) instead of waiting. Allocation-free.
     pub fn has_frames(&self) -> Result<bool, ReceiveFrameError> {
-        self.subscriber
-            .has_samples()
-            .map_err(|error| ReceiveFrameError::Receive(ReceiveError::ConnectionFailure(error)))
+        match &self.port {
+            SubscriberPort::SharedMemory { subscriber, .. } => {
+                subscriber.has_samples().map_err(|error| {
+                    ReceiveFrameError::Receive(ReceiveError::ConnectionFailure(error))
+                })
+            }
+            SubscriberPort::UnixSocket(socket) => socket.has_frames(),
+        }
     }
 
     /// Waits up to `timeout` for a wake-up; true when at least one event
@@ -498,21 +656,31 @@ impl<T: Payload> FrameSubscriber<T> {
     /// signal (SIGTERM, SIGINT) ends the wait early with `false`, so that
     /// the caller can look at its shutdown flag.
     pub fn wait(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
-        match self.listener.timed_wait(|_| {}, timeout) {
-            Ok(events) => Ok(events > 0),
-            Err(ListenerWaitError::InterruptSignal) => Ok(false),
-            Err(error) => Err(ReceiveFrameError::Wait(error)),
+        match &self.port {
+            SubscriberPort::SharedMemory { listener, .. } => {
+                match listener.timed_wait(|_| {}, timeout) {
+                    Ok(events) => Ok(events > 0),
+                    Err(ListenerWaitError::InterruptSignal) => Ok(false),
+                    Err(error) => Err(ReceiveFrameError::Wait(error)),
+                }
+            }
+            SubscriberPort::UnixSocket(socket) => socket.wait(timeout),
         }
     }
 
     /// Takes the pending wake-ups without waiting: call it after a
     /// caller's WaitSet woke on [`FrameSubscriber::listener`], so that the
-    /// WaitSet does not wake again for the same events. Allocation-free.
+    /// WaitSet does not wake again for the same events (on the Unix-socket
+    /// transport: moves the frames off the socket into the subscriber's
+    /// queue). Allocation-free.
     pub fn clear_wakeups(&self) -> Result<(), ReceiveFrameError> {
-        self.listener
-            .try_wait(|_| {})
-            .map(|_| ())
-            .map_err(ReceiveFrameError::Wait)
+        match &self.port {
+            SubscriberPort::SharedMemory { listener, .. } => listener
+                .try_wait(|_| {})
+                .map(|_| ())
+                .map_err(ReceiveFrameError::Wait),
+            SubscriberPort::UnixSocket(socket) => socket.drain(),
+        }
     }
 
     /// Frames this subscriber never saw (sequence gaps: its buffer overflowed).
@@ -520,8 +688,17 @@ impl<T: Payload> FrameSubscriber<T> {
         self.lost.get()
     }
 
-    /// The listener to attach to a caller's WaitSet.
-    pub fn listener(&self) -> &Listener<ipc::Service> {
-        &self.listener
+    /// Datagrams that were not a whole frame and were skipped (Unix-socket
+    /// transport; always 0 on shared memory).
+    pub fn datagrams_rejected(&self) -> u64 {
+        match &self.port {
+            SubscriberPort::SharedMemory { .. } => 0,
+            SubscriberPort::UnixSocket(socket) => socket.datagrams_rejected(),
+        }
+    }
+
+    /// What to attach to a caller's WaitSet.
+    pub fn listener(&self) -> &WakeSource {
+        &self.wake
     }
 }

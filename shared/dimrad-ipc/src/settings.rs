@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 use serde::Deserialize;
 use thiserror::Error;
 
-use crate::IpcSettings;
+use crate::{IpcSettings, Transport};
 
 /// Why `config/dimrad.toml` could not be used.
 #[derive(Debug, Error)]
@@ -75,7 +75,8 @@ pub fn load_section<T: serde::de::DeserializeOwned + Default>(
     }
 }
 
-/// `[ipc]`: where the iceoryx2 configuration is and the service prefix.
+/// `[ipc]`: where the iceoryx2 configuration is, the service prefix and
+/// the transport.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct IpcSection {
@@ -83,6 +84,8 @@ pub struct IpcSection {
     pub iceoryx2_config: Option<PathBuf>,
     /// The service-name prefix (default `dimrad`).
     pub service_prefix: Option<String>,
+    /// `"shared-memory"` (default) or `"unix-socket"`.
+    pub transport: Option<Transport>,
 }
 
 /// The command-line options of every process that override `[ipc]`
@@ -95,6 +98,9 @@ pub struct IpcOverrides {
     /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
     #[arg(long)]
     pub iceoryx2_config: Option<PathBuf>,
+    /// How frames travel between the processes (overrides [ipc] transport).
+    #[arg(long, value_enum)]
+    pub ipc_transport: Option<Transport>,
 }
 
 impl IpcOverrides {
@@ -125,6 +131,10 @@ impl IpcSection {
                 .clone()
                 .or_else(|| self.service_prefix.clone())
                 .unwrap_or(defaults.service_prefix),
+            transport: overrides
+                .ipc_transport
+                .or(self.transport)
+                .unwrap_or(defaults.transport),
         }
     }
 }
@@ -138,11 +148,16 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("dimrad-ipc-settings-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("dimrad.toml");
-        std::fs::write(&path, "[ipc]\nservice_prefix = \"from-file\"\n").unwrap();
+        std::fs::write(
+            &path,
+            "[ipc]\nservice_prefix = \"from-file\"\ntransport = \"unix-socket\"\n",
+        )
+        .unwrap();
         let none = IpcOverrides::default();
         assert_eq!(none.settings(None).unwrap(), IpcSettings::default());
         let from_file = none.settings(Some(&path)).unwrap();
         assert_eq!(from_file.service_prefix, "from-file");
+        assert_eq!(from_file.transport, Transport::UnixSocket);
         assert_eq!(
             from_file.iceoryx2_config,
             IpcSettings::default().iceoryx2_config
@@ -150,11 +165,13 @@ mod tests {
         let overridden = IpcOverrides {
             ipc_prefix: Some("from-cli".into()),
             iceoryx2_config: Some("other.toml".into()),
+            ipc_transport: Some(Transport::SharedMemory),
         }
         .settings(Some(&path))
         .unwrap();
         assert_eq!(overridden.service_prefix, "from-cli");
         assert_eq!(overridden.iceoryx2_config, PathBuf::from("other.toml"));
+        assert_eq!(overridden.transport, Transport::SharedMemory);
         std::fs::write(&path, "[ipc]\nprefix = 1\n").unwrap();
         let error = none.settings(Some(&path)).unwrap_err().to_string();
         assert!(

@@ -1,5 +1,6 @@
-//! Publish-subscribe through real iceoryx2 shared memory: frames arrive
-//! intact, versions are checked, and the publish path allocates nothing.
+//! Publish-subscribe through real iceoryx2 shared memory, and through the
+//! copying Unix-socket transport: frames arrive intact, overflows are
+//! counted, versions are checked, and the per-frame paths allocate nothing.
 
 use core::time::Duration;
 use std::path::PathBuf;
@@ -10,7 +11,7 @@ use dimrad_ipc::port::{
     version_value, PortError, ICEORYX2_ALLOCATIONS_PER_LOAN, LAYOUT_VERSION_KEY,
 };
 use dimrad_ipc::trace::Stage;
-use dimrad_ipc::{Ipc, IpcSettings};
+use dimrad_ipc::{Ipc, IpcSettings, Transport};
 use iceoryx2::prelude::*;
 use iceoryx2::service::attribute::{AttributeKey, AttributeSpecifier, AttributeValue};
 
@@ -21,9 +22,23 @@ fn settings() -> IpcSettings {
     IpcSettings::isolated("ipc-test")
 }
 
+/// Both transports, each with its own prefix.
+fn each_transport() -> [IpcSettings; 2] {
+    [Transport::SharedMemory, Transport::UnixSocket].map(|transport| IpcSettings {
+        transport,
+        ..settings()
+    })
+}
+
 #[test]
 fn a_point_cloud_arrives_intact_and_wakes_the_subscriber() {
-    let ipc = Ipc::open(&settings(), "ipc-test").unwrap();
+    for settings in each_transport() {
+        point_cloud_round_trip(&settings);
+    }
+}
+
+fn point_cloud_round_trip(settings: &IpcSettings) {
+    let ipc = Ipc::open(settings, "ipc-test").unwrap();
     let subscriber = ipc.subscriber::<PointCloudFrame>().unwrap();
     let mut publisher = ipc
         .publisher::<PointCloudFrame>(Stage::ReaderPublish)
@@ -62,7 +77,13 @@ fn a_point_cloud_arrives_intact_and_wakes_the_subscriber() {
 
 #[test]
 fn a_slow_subscriber_loses_the_oldest_frames_and_counts_them() {
-    let ipc = Ipc::open(&settings(), "ipc-test").unwrap();
+    for settings in each_transport() {
+        slow_subscriber(&settings);
+    }
+}
+
+fn slow_subscriber(settings: &IpcSettings) {
+    let ipc = Ipc::open(settings, "ipc-test").unwrap();
     let subscriber = ipc.subscriber::<RadarCubeFrame>().unwrap();
     let mut publisher = ipc
         .publisher::<RadarCubeFrame>(Stage::ReaderPublish)
@@ -78,16 +99,29 @@ fn a_slow_subscriber_loses_the_oldest_frames_and_counts_them() {
             .unwrap();
     }
     let mut seen = 0;
-    while subscriber.receive().unwrap().is_some() {
+    let mut last = 0;
+    while let Some(cube) = subscriber.receive().unwrap() {
         seen += 1;
+        last = cube.header.frame_index;
     }
-    assert_eq!(seen, RadarCubeFrame::SUBSCRIBER_BUFFER as u64);
-    assert_eq!(subscriber.frames_lost(), 3);
+    assert_eq!(
+        seen,
+        RadarCubeFrame::SUBSCRIBER_BUFFER as u64,
+        "{settings:?}"
+    );
+    assert_eq!(last, frames, "{settings:?}");
+    assert_eq!(subscriber.frames_lost(), 3, "{settings:?}");
 }
 
 #[test]
 fn publishing_allocates_only_iceoryx2s_loan_and_receiving_nothing() {
-    let ipc = Ipc::open(&settings(), "ipc-test").unwrap();
+    for settings in each_transport() {
+        allocations_per_frame(&settings);
+    }
+}
+
+fn allocations_per_frame(settings: &IpcSettings) {
+    let ipc = Ipc::open(settings, "ipc-test").unwrap();
     let subscriber = ipc.subscriber::<RadarCubeFrame>().unwrap();
     let mut publisher = ipc
         .publisher::<RadarCubeFrame>(Stage::ReaderPublish)
@@ -98,6 +132,9 @@ fn publishing_allocates_only_iceoryx2s_loan_and_receiving_nothing() {
         publisher
             .publish(|cube| {
                 cube.header.frame_index = index;
+                // The shipped profile: 16 samples × 4 RX × 2 TX × 72 loops.
+                (cube.samples_per_chirp, cube.rx_channels) = (16, 4);
+                (cube.tx_channels, cube.loops) = (2, 72);
                 cube.samples[..9216]
                     .iter_mut()
                     .for_each(|s| s.re = index as i16);
@@ -113,17 +150,22 @@ fn publishing_allocates_only_iceoryx2s_loan_and_receiving_nothing() {
     cycle(0);
     cycle(1);
     // Our code allocates nothing; iceoryx2 0.10 allocates one reference
-    // count per loaned sample (two loans per cycle).
+    // count per loaned sample (two loans per cycle), the sockets nothing.
+    let per_loan = match settings.transport {
+        Transport::SharedMemory => ICEORYX2_ALLOCATIONS_PER_LOAN,
+        Transport::UnixSocket => 0,
+    };
     let counted = allocations_during(|| (2..200).for_each(&mut cycle));
-    assert_eq!(counted, 198 * 2 * ICEORYX2_ALLOCATIONS_PER_LOAN, "cycle");
+    assert_eq!(counted, 198 * 2 * per_loan, "cycle, {settings:?}");
     let counted = allocations_during(|| {
         publisher
             .publish(|cube| cube.header.frame_index = 7)
             .unwrap();
     });
-    assert_eq!(counted, ICEORYX2_ALLOCATIONS_PER_LOAN, "publish");
+    assert_eq!(counted, per_loan, "publish, {settings:?}");
+    assert_eq!(publisher.allocations_per_publish(), per_loan);
     let counted = allocations_during(|| drop(subscriber.receive().unwrap().unwrap()));
-    assert_eq!(counted, 0, "receive");
+    assert_eq!(counted, 0, "receive, {settings:?}");
 }
 
 #[test]

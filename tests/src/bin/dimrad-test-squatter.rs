@@ -17,6 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let settings = IpcSettings {
         iceoryx2_config: config.into(),
         service_prefix: prefix,
+        transport: dimrad_ipc::Transport::SharedMemory,
     };
     let ipc = Ipc::open(&settings, "squatter")?;
     let name = ServiceName::new(&ipc.service_name::<StairEvent>())?;

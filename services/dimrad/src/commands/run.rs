@@ -218,6 +218,8 @@ fn common_args(ipc_args: &IpcArgs, ipc: &IpcSettings) -> Vec<String> {
         arg(&ipc.iceoryx2_config),
         "--ipc-prefix".into(),
         ipc.service_prefix.clone(),
+        "--ipc-transport".into(),
+        ipc.transport.name().into(),
     ]
 }
 

@@ -96,6 +96,7 @@ pub fn run_peer(args: &ReferencePeerArgs, out: &mut dyn Write) -> anyhow::Result
             (Some(iceoryx2_config), Some(prefix)) => Ok(IpcSettings {
                 iceoryx2_config: iceoryx2_config.clone(),
                 service_prefix: prefix.clone(),
+                transport: dimrad_ipc::Transport::SharedMemory,
             }),
             _ => anyhow::bail!("an iceoryx2 stream needs --iceoryx2-config and --ipc-prefix"),
         }

@@ -1,0 +1,396 @@
+//! The copying transport: the same frames as the shared-memory ports,
+//! carried as datagrams over Unix domain sockets. It is there so that the
+//! zero-copy design can be measured against the obvious alternative in the
+//! same five-process pipeline (`[ipc] transport = "unix-socket"`,
+//! `dimrad bench latency`); shared memory stays the default.
+//!
+//! Every port binds a name in Linux's abstract socket namespace, which
+//! vanishes with its process, so a killed process leaves nothing behind:
+//! a subscriber binds the first free `dimrad/{service}/s{i}` (i below
+//! [`MAX_SUBSCRIBERS`]), a publisher the first free `dimrad/{service}/p{i}`
+//! (i below [`MAX_PUBLISHERS`]). A publisher sends each frame to every bound
+//! subscriber name: one copy into the kernel per subscriber, one copy out
+//! in each subscriber. A subscriber whose kernel queue is full misses the
+//! frame (it shows as a sequence gap, as an overflow does in shared memory).
+//!
+//! Buffers are allocated at start-up: the publisher's frame, and per
+//! subscriber [`Payload::SUBSCRIBER_BUFFER`] queued frames plus
+//! [`MAX_BORROWED_FRAMES`] frames the caller may hold.
+
+use core::cell::{Cell, RefCell};
+use core::time::Duration;
+use std::collections::VecDeque;
+use std::io;
+use std::os::fd::AsRawFd;
+use std::os::linux::net::SocketAddrExt;
+use std::os::unix::net::{SocketAddr, UnixDatagram};
+use std::sync::Arc;
+
+use crossbeam_queue::ArrayQueue;
+
+use crate::payload::Payload;
+use crate::port::{PortError, PublishError, ReceiveFrameError, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
+
+/// Frames a subscriber's caller may hold at once (a worker holds the frame
+/// that waits for its IMU sample, and takes the next).
+pub const MAX_BORROWED_FRAMES: usize = 2;
+
+/// Longest abstract socket name Linux accepts (`sun_path` less its NUL).
+const MAX_NAME_BYTES: usize = 107;
+
+/// The abstract name of port `index` of `role` (`'p'` or `'s'`) on `service`.
+fn port_address(service: &str, role: char, index: usize) -> Result<SocketAddr, PortError> {
+    let name = format!("dimrad/{service}/{role}{index}");
+    if name.len() > MAX_NAME_BYTES {
+        return Err(PortError::Socket {
+            service: service.to_owned(),
+            reason: format!(
+                "the socket name {name:?} is longer than the {MAX_NAME_BYTES} bytes Linux \
+                 accepts: use a shorter service prefix"
+            ),
+        });
+    }
+    SocketAddr::from_abstract_name(name.as_bytes()).map_err(|error| PortError::Socket {
+        service: service.to_owned(),
+        reason: format!("the socket name {name:?} is not usable: {error}"),
+    })
+}
+
+/// Binds the first free port name of `role` below `count`, non-blocking.
+fn bind_first_free(service: &str, role: char, count: usize) -> Result<UnixDatagram, PortError> {
+    let socket_error = |reason: String| PortError::Socket {
+        service: service.to_owned(),
+        reason,
+    };
+    for index in 0..count {
+        match UnixDatagram::bind_addr(&port_address(service, role, index)?) {
+            Ok(socket) => {
+                socket.set_nonblocking(true).map_err(|error| {
+                    socket_error(format!("cannot make it non-blocking: {error}"))
+                })?;
+                return Ok(socket);
+            }
+            Err(error) if error.kind() == io::ErrorKind::AddrInUse => continue,
+            Err(error) => return Err(socket_error(format!("cannot bind a socket: {error}"))),
+        }
+    }
+    let what = if role == 'p' {
+        "publishers"
+    } else {
+        "subscribers"
+    };
+    Err(socket_error(format!("all {count} {what} are connected")))
+}
+
+/// How many port names of `role` below `count` are bound now.
+fn bound_ports(service: &str, role: char, count: usize) -> Result<usize, PortError> {
+    let probe = UnixDatagram::unbound().map_err(|error| PortError::Socket {
+        service: service.to_owned(),
+        reason: format!("cannot create a probe socket: {error}"),
+    })?;
+    let mut bound = 0;
+    for index in 0..count {
+        // Connecting a datagram socket sends nothing; it fails when no
+        // socket has the name.
+        if probe
+            .connect_addr(&port_address(service, role, index)?)
+            .is_ok()
+        {
+            bound += 1;
+        }
+    }
+    Ok(bound)
+}
+
+/// Publishers and subscribers bound on `service` now.
+pub(crate) fn connected_ports(service: &str) -> Result<(usize, usize), PortError> {
+    Ok((
+        bound_ports(service, 'p', MAX_PUBLISHERS)?,
+        bound_ports(service, 's', MAX_SUBSCRIBERS)?,
+    ))
+}
+
+/// A zeroed frame on the heap (payloads are up to 130 KiB: never on the stack).
+fn zeroed_frame<T: Payload>() -> Box<T> {
+    let layout = std::alloc::Layout::new::<T>();
+    // SAFETY: payloads are never zero-sized (they hold a header).
+    let memory = unsafe { std::alloc::alloc_zeroed(layout) };
+    if memory.is_null() {
+        std::alloc::handle_alloc_error(layout);
+    }
+    // SAFETY: the memory was allocated with `T`'s layout by the global
+    // allocator, and `T: Payload` promises that every bit pattern, zeros
+    // included, is a valid value.
+    unsafe { Box::from_raw(memory.cast::<T>()) }
+}
+
+/// The bytes of `frame`.
+fn frame_bytes<T: Payload>(frame: &T) -> &[u8] {
+    // SAFETY: `T: Payload` is a repr(C) type of integers, floats and arrays
+    // of them; frames live in zero-initialised boxes and are written field
+    // by field, so every byte is initialised.
+    unsafe { core::slice::from_raw_parts((frame as *const T).cast::<u8>(), size_of::<T>()) }
+}
+
+/// The bytes of `frame`, writable.
+fn frame_bytes_mut<T: Payload>(frame: &mut T) -> &mut [u8] {
+    // SAFETY: as `frame_bytes`; any bytes written form a valid `T`.
+    unsafe { core::slice::from_raw_parts_mut((frame as *mut T).cast::<u8>(), size_of::<T>()) }
+}
+
+/// The sending side of the copying transport.
+#[derive(Debug)]
+pub(crate) struct SocketPublisher<T: Payload> {
+    socket: UnixDatagram,
+    subscribers: Vec<SocketAddr>,
+    frame: Box<T>,
+}
+
+impl<T: Payload> SocketPublisher<T> {
+    /// Binds a publisher name on `service` and sizes its send buffer for
+    /// every subscriber's queue of frames.
+    pub(crate) fn create(service: &str) -> Result<Self, PortError> {
+        let socket = bind_first_free(service, 'p', MAX_PUBLISHERS)?;
+        let queued_bytes = size_of::<T>() * T::SUBSCRIBER_BUFFER * MAX_SUBSCRIBERS;
+        // Best effort: the kernel caps it at net.core.wmem_max; a smaller
+        // buffer shows as frames missed by a slow subscriber.
+        let size = libc::c_int::try_from(queued_bytes).unwrap_or(libc::c_int::MAX);
+        // SAFETY: a valid socket, option and pointer to a c_int of the given length.
+        unsafe {
+            libc::setsockopt(
+                socket.as_raw_fd(),
+                libc::SOL_SOCKET,
+                libc::SO_SNDBUF,
+                (&size as *const libc::c_int).cast(),
+                size_of::<libc::c_int>() as libc::socklen_t,
+            );
+        }
+        let subscribers = (0..MAX_SUBSCRIBERS)
+            .map(|index| port_address(service, 's', index))
+            .collect::<Result<_, _>>()?;
+        Ok(Self {
+            socket,
+            subscribers,
+            frame: zeroed_frame(),
+        })
+    }
+
+    /// The frame the next [`SocketPublisher::send`] sends.
+    pub(crate) fn frame_mut(&mut self) -> &mut T {
+        &mut self.frame
+    }
+
+    /// Sends the frame's used bytes to every bound subscriber. A name
+    /// nobody binds, or a subscriber whose queue is full, is passed over.
+    /// Allocation-free.
+    pub(crate) fn send(&self) -> Result<(), PublishError> {
+        let bytes = &frame_bytes(&*self.frame)[..self.frame.wire_len().min(size_of::<T>())];
+        for address in &self.subscribers {
+            match self.socket.send_to_addr(bytes, address) {
+                Ok(_) => {}
+                Err(error) => match error.kind() {
+                    io::ErrorKind::ConnectionRefused
+                    | io::ErrorKind::NotFound
+                    | io::ErrorKind::WouldBlock => {}
+                    kind => return Err(PublishError::Socket(kind)),
+                },
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A received frame in one of a subscriber's buffers; the buffer returns
+/// to the subscriber when this is dropped.
+pub(crate) struct PooledFrame<T: Payload> {
+    frame: Option<Box<T>>,
+    free: Arc<ArrayQueue<Box<T>>>,
+}
+
+impl<T: Payload> core::ops::Deref for PooledFrame<T> {
+    type Target = T;
+
+    fn deref(&self) -> &T {
+        // Only `drop` takes the frame out.
+        self.frame.as_deref().unwrap_or_else(|| unreachable!())
+    }
+}
+
+impl<T: Payload> Drop for PooledFrame<T> {
+    fn drop(&mut self) {
+        if let Some(frame) = self.frame.take() {
+            // The queue holds every buffer the subscriber made: never full.
+            let _ = self.free.push(frame);
+        }
+    }
+}
+
+impl<T: Payload> core::fmt::Debug for PooledFrame<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("PooledFrame")
+            .field("header", self.header())
+            .finish()
+    }
+}
+
+/// The receiving side of the copying transport.
+#[derive(Debug)]
+pub(crate) struct SocketSubscriber<T: Payload> {
+    socket: UnixDatagram,
+    /// Frames taken off the socket by [`SocketSubscriber::drain`], oldest first.
+    queued: RefCell<VecDeque<Box<T>>>,
+    free: Arc<ArrayQueue<Box<T>>>,
+    rejected: Cell<u64>,
+}
+
+impl<T: Payload> SocketSubscriber<T> {
+    /// Binds a subscriber name on `service` and allocates its buffers.
+    pub(crate) fn create(service: &str) -> Result<Self, PortError> {
+        let socket = bind_first_free(service, 's', MAX_SUBSCRIBERS)?;
+        let buffers = T::SUBSCRIBER_BUFFER + MAX_BORROWED_FRAMES;
+        let free = Arc::new(ArrayQueue::new(buffers));
+        for _ in 0..buffers {
+            let _ = free.push(zeroed_frame::<T>());
+        }
+        Ok(Self {
+            socket,
+            queued: RefCell::new(VecDeque::with_capacity(T::SUBSCRIBER_BUFFER)),
+            free,
+            rejected: Cell::new(0),
+        })
+    }
+
+    /// The socket's descriptor: readable while a frame waits in the kernel.
+    pub(crate) fn raw_fd(&self) -> i32 {
+        self.socket.as_raw_fd()
+    }
+
+    /// Reads one datagram into `frame`: true when it holds a whole frame.
+    /// Datagrams of the wrong length are counted and skipped.
+    fn read_into(&self, frame: &mut T) -> Result<bool, ReceiveFrameError> {
+        loop {
+            match self.recv_datagram(frame_bytes_mut(frame)) {
+                // A datagram shorter than the frame's counts leaves them at
+                // an older frame's values, which then claim more bytes.
+                Ok(length) if length == frame.wire_len() => return Ok(true),
+                Ok(_) => self.rejected.set(self.rejected.get() + 1),
+                Err(error) if error.kind() == io::ErrorKind::WouldBlock => return Ok(false),
+                Err(error) if error.kind() == io::ErrorKind::Interrupted => {}
+                Err(error) => return Err(ReceiveFrameError::Socket(error.kind())),
+            }
+        }
+    }
+
+    /// Reads one datagram into `buffer`; its whole length, also when it
+    /// was longer than the buffer (and so cut short).
+    fn recv_datagram(&self, buffer: &mut [u8]) -> io::Result<usize> {
+        // SAFETY: a valid socket and a writable buffer of the given length.
+        let length = unsafe {
+            libc::recv(
+                self.socket.as_raw_fd(),
+                buffer.as_mut_ptr().cast(),
+                buffer.len(),
+                libc::MSG_TRUNC | libc::MSG_DONTWAIT,
+            )
+        };
+        usize::try_from(length).map_err(|_| io::Error::last_os_error())
+    }
+
+    /// The oldest frame, after moving the socket's frames into the queue
+    /// (so that, as on shared memory, at most
+    /// [`Payload::SUBSCRIBER_BUFFER`] frames wait and older ones are
+    /// dropped). `None` when there is none;
+    /// [`ReceiveFrameError::Receive`] with `ExceedsMaxBorrows` when the
+    /// caller holds every buffer.
+    pub(crate) fn take(&self) -> Result<Option<PooledFrame<T>>, ReceiveFrameError> {
+        self.drain()?;
+        if let Some(frame) = self.queued.borrow_mut().pop_front() {
+            return Ok(Some(self.pooled(frame)));
+        }
+        if self.free.is_empty() {
+            return Err(ReceiveFrameError::Receive(
+                iceoryx2::port::ReceiveError::ExceedsMaxBorrows,
+            ));
+        }
+        Ok(None)
+    }
+
+    fn pooled(&self, frame: Box<T>) -> PooledFrame<T> {
+        PooledFrame {
+            frame: Some(frame),
+            free: Arc::clone(&self.free),
+        }
+    }
+
+    /// Moves every frame waiting on the socket into the queue, dropping
+    /// the oldest queued one when the queue is full (as shared memory's
+    /// safe overflow does), so that the socket stops being readable and a
+    /// WaitSet does not wake again for the same frames. Allocation-free.
+    pub(crate) fn drain(&self) -> Result<(), ReceiveFrameError> {
+        let mut queued = self.queued.borrow_mut();
+        loop {
+            let buffer = match self.free.pop() {
+                Some(buffer) => buffer,
+                None => match queued.pop_front() {
+                    Some(oldest) => oldest,
+                    // The caller holds every buffer: leave the rest in the kernel.
+                    None => return Ok(()),
+                },
+            };
+            let mut frame = buffer;
+            let read = self.read_into(&mut frame);
+            if !matches!(read, Ok(true)) {
+                let _ = self.free.push(frame);
+                return read.map(|_| ());
+            }
+            if queued.len() == T::SUBSCRIBER_BUFFER {
+                if let Some(oldest) = queued.pop_front() {
+                    let _ = self.free.push(oldest);
+                }
+            }
+            queued.push_back(frame);
+        }
+    }
+
+    /// Whether a frame is queued or waits on the socket. Allocation-free.
+    pub(crate) fn has_frames(&self) -> Result<bool, ReceiveFrameError> {
+        if !self.queued.borrow().is_empty() {
+            return Ok(true);
+        }
+        self.poll(Duration::ZERO)
+    }
+
+    /// Waits up to `timeout` for a frame; false on timeout or a signal.
+    pub(crate) fn wait(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
+        if !self.queued.borrow().is_empty() {
+            return Ok(true);
+        }
+        self.poll(timeout)
+    }
+
+    fn poll(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
+        let mut fds = [libc::pollfd {
+            fd: self.socket.as_raw_fd(),
+            events: libc::POLLIN,
+            revents: 0,
+        }];
+        let timeout = libc::timespec {
+            tv_sec: libc::time_t::try_from(timeout.as_secs()).unwrap_or(libc::time_t::MAX),
+            tv_nsec: timeout.subsec_nanos() as libc::c_long,
+        };
+        // SAFETY: one valid pollfd, a valid timespec and no signal mask.
+        let ready = unsafe { libc::ppoll(fds.as_mut_ptr(), 1, &timeout, core::ptr::null()) };
+        if ready >= 0 {
+            return Ok(ready > 0);
+        }
+        match io::Error::last_os_error().kind() {
+            io::ErrorKind::Interrupted => Ok(false),
+            kind => Err(ReceiveFrameError::Socket(kind)),
+        }
+    }
+
+    /// Datagrams skipped because their length was not a frame's.
+    pub(crate) fn datagrams_rejected(&self) -> u64 {
+        self.rejected.get()
+    }
+}

@@ -1,0 +1,134 @@
+//! What only the copying Unix-socket transport has: datagrams from other
+//! senders, port counting by bound names, the socket as a WaitSet wake-up,
+//! and its name-length limit. What both transports share is in `ipc.rs`.
+
+use core::time::Duration;
+use std::os::linux::net::SocketAddrExt;
+use std::os::unix::net::{SocketAddr, UnixDatagram};
+
+use dimrad_ipc::payload::ImuSample;
+use dimrad_ipc::port::{Connections, PortError};
+use dimrad_ipc::trace::Stage;
+use dimrad_ipc::{Ipc, IpcSettings, Transport};
+use iceoryx2::prelude::*;
+
+fn open(label: &str) -> Ipc {
+    let settings = IpcSettings {
+        transport: Transport::UnixSocket,
+        ..IpcSettings::isolated(label)
+    };
+    Ipc::open(&settings, "socket-test").unwrap()
+}
+
+#[test]
+fn a_datagram_that_is_not_a_frame_is_skipped_and_counted() {
+    let ipc = open("sock-junk");
+    let subscriber = ipc.subscriber::<ImuSample>().unwrap();
+    let mut publisher = ipc.publisher::<ImuSample>(Stage::ReaderPublish).unwrap();
+    // Another local process writing to the subscriber's name.
+    let name = format!("dimrad/{}/s0", ipc.service_name::<ImuSample>());
+    let address = SocketAddr::from_abstract_name(name.as_bytes()).unwrap();
+    let stranger = UnixDatagram::unbound().unwrap();
+    stranger.send_to_addr(b"not a frame", &address).unwrap();
+    let too_long = vec![0u8; size_of::<ImuSample>() + 1];
+    stranger.send_to_addr(&too_long, &address).unwrap();
+    publisher.publish(|sample| sample.header.t_ns = 42).unwrap();
+    let sample = subscriber.receive().unwrap().expect("the real frame");
+    assert_eq!(sample.header.t_ns, 42);
+    assert_eq!(subscriber.datagrams_rejected(), 2);
+    assert_eq!(subscriber.frames_lost(), 0);
+    assert!(subscriber.receive().unwrap().is_none());
+}
+
+#[test]
+fn connections_count_the_bound_ports_and_forget_a_closed_one() {
+    let ipc = open("sock-count");
+    let count = || ipc.connections::<ImuSample>().unwrap();
+    assert_eq!(
+        count(),
+        Connections {
+            publishers: 0,
+            subscribers: 0
+        }
+    );
+    let first = ipc.subscriber::<ImuSample>().unwrap();
+    let second = ipc.subscriber::<ImuSample>().unwrap();
+    let mut publisher = ipc.publisher::<ImuSample>(Stage::ReaderPublish).unwrap();
+    assert_eq!(
+        count(),
+        Connections {
+            publishers: 1,
+            subscribers: 2
+        }
+    );
+    // A closed (or killed) subscriber's name is gone at once; the
+    // publisher passes over it.
+    drop(first);
+    assert_eq!(count().subscribers, 1);
+    publisher.publish(|sample| sample.header.t_ns = 7).unwrap();
+    assert_eq!(second.receive().unwrap().unwrap().header.t_ns, 7);
+}
+
+#[test]
+fn a_waitset_wakes_on_the_socket_and_every_subscriber_gets_every_frame() {
+    let ipc = open("sock-wait");
+    let woken = ipc.subscriber::<ImuSample>().unwrap();
+    let other = ipc.subscriber::<ImuSample>().unwrap();
+    let mut publisher = ipc.publisher::<ImuSample>(Stage::ReaderPublish).unwrap();
+    let waitset = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
+    let guard = waitset.attach_notification(woken.listener()).unwrap();
+    for t_ns in 1..=3 {
+        publisher
+            .publish(|sample| sample.header.t_ns = t_ns)
+            .unwrap();
+    }
+    let mut wake_ups = 0;
+    waitset
+        .wait_and_process_once_with_timeout(
+            |id| {
+                if id.has_event_from(&guard) {
+                    wake_ups += 1;
+                }
+                CallbackProgression::Continue
+            },
+            Duration::from_secs(1),
+        )
+        .unwrap();
+    assert_eq!(wake_ups, 1);
+    // Taking the wake-up moves the frames off the socket: the WaitSet
+    // does not wake again for them.
+    woken.clear_wakeups().unwrap();
+    waitset
+        .wait_and_process_once_with_timeout(
+            |_| {
+                wake_ups += 1;
+                CallbackProgression::Continue
+            },
+            Duration::from_millis(20),
+        )
+        .unwrap();
+    assert_eq!(wake_ups, 1);
+    for subscriber in [&woken, &other] {
+        let mut times = Vec::new();
+        while let Some(sample) = subscriber.receive().unwrap() {
+            times.push(sample.header.t_ns);
+        }
+        assert_eq!(times, [1, 2, 3]);
+    }
+}
+
+#[test]
+fn a_prefix_too_long_for_a_socket_name_is_a_clear_error() {
+    let settings = IpcSettings {
+        transport: Transport::UnixSocket,
+        service_prefix: "p".repeat(100),
+        ..IpcSettings::isolated("unused")
+    };
+    let ipc = Ipc::open(&settings, "socket-test").unwrap();
+    let error = ipc.subscriber::<ImuSample>().unwrap_err();
+    assert!(matches!(error, PortError::Socket { .. }), "{error:?}");
+    assert!(
+        error.to_string().contains("longer than the 107 bytes"),
+        "{error}"
+    );
+}
