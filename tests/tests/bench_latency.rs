@@ -76,6 +76,26 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     let ratio = &report["pipeline_over_raw_hops"]["real_rate"];
     assert_eq!(ratio["baseline"], "paced", "{ratio}");
     assert!(ratio["end_to_end_over_raw_hops"]["p50"].as_f64().unwrap() > 0.0);
+    // The same pipeline on the copying transport, right after it.
+    let copying = &report["modes"][1];
+    assert_eq!(copying["mode"], "real_rate_unix_socket");
+    assert_eq!(copying["transport"], "unix-socket");
+    assert_eq!(mode["transport"], "shared-memory");
+    assert!(
+        copying["events_received"].as_u64().unwrap() >= 45,
+        "{copying}"
+    );
+    assert!(copying["paced_reference"].is_null(), "{copying}");
+    let versus = &report["copying_over_zero_copy"]["real_rate_unix_socket"];
+    assert_eq!(versus["shared_memory"], "real_rate", "{versus}");
+    assert!(
+        versus["end_to_end"]["p50"].as_f64().unwrap() > 0.0,
+        "{versus}"
+    );
+    assert!(
+        table.contains("real_rate_unix_socket / real_rate: end to end p50"),
+        "{table}"
+    );
     let png = std::fs::read(&png).unwrap();
     assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000);
 }

@@ -1,8 +1,9 @@
 //! The steady state of every service, proved on a long run (issue 8): the
 //! radar reader, the IMU reader, the DSP worker, the deadline monitor and
 //! a consumer (the example prosthesis controller) run 10,000 radar frames
-//! of the simulator, paced many times faster than real (flat out: the
-//! radar at 10 Hz would take 1000 s), and
+//! of the simulator over shared memory (and 3,000 over the copying
+//! Unix-socket transport), paced many times faster than real (flat out:
+//! the radar at 10 Hz would take 1000 s), and
 //!
 //! - none of them allocates on the heap after its warm-up: each counts
 //!   its own allocations with the counting allocator and prints them in
@@ -21,13 +22,11 @@ use dimrad_client::StairEvents;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
 use dimrad_ipc::trace::monotonic_ns;
-use dimrad_ipc::Ipc;
+use dimrad_ipc::{Ipc, Transport};
 use dimrad_system_tests::{
     assert_nothing_left, repo_path, repo_root, test_ipc, unique_prefix, workspace_binary,
 };
 
-/// Radar frames of the run.
-const FRAMES: u64 = 10_000;
 /// Pacing speed of both simulated sensors: 10 Hz × 32 = 320 frames/s
 /// (and 6400 IMU samples/s), about 31 s for the run; slower than the
 /// fastest the debug build sustains on 2 cores, so that the run measures
@@ -45,7 +44,8 @@ const EARLY_FRAME: u64 = 1_000;
 /// (up to 20 pages seen on this VM). That is first touch of reserved
 /// memory, not growth (heap growth is what the allocation counts rule
 /// out); a leak of one allocation per frame (≥ 32 B with malloc's chunk
-/// header, ≥ 280 KiB over the 9,000 frames) would still exceed it.
+/// header, ≥ 280 KiB over the 9,000 frames of the shared-memory run) would
+/// still exceed it.
 const RSS_TOLERANCE_KIB: u64 = 256;
 /// Longest the whole run may take before the test gives up.
 const RUN_TIMEOUT: Duration = Duration::from_secs(150);
@@ -159,8 +159,27 @@ fn wait_until(what: &str, mut done: impl FnMut() -> bool) {
 
 #[test]
 fn every_service_runs_10000_frames_without_allocating_or_growing() {
+    steady_state(Transport::SharedMemory, 10_000);
+}
+
+#[test]
+fn every_service_runs_3000_frames_over_unix_sockets_without_allocating_or_growing() {
+    steady_state(Transport::UnixSocket, 3_000);
+}
+
+/// Runs the five services for `frames` radar frames on `transport` and
+/// checks their allocations and memory.
+fn steady_state(transport: Transport, frames: u64) {
+    // One run at a time: two would share the 2 cores and measure an overload.
+    static ONE_RUN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_run = ONE_RUN
+        .lock()
+        .unwrap_or_else(|poisoned| poisoned.into_inner());
     let prefix = unique_prefix("steady");
-    let ipc_settings = test_ipc(&prefix);
+    let ipc_settings = dimrad_ipc::IpcSettings {
+        transport,
+        ..test_ipc(&prefix)
+    };
     let ipc = Ipc::open(&ipc_settings, "steady-state-test").unwrap();
     let events = StairEvents::with_node(&ipc).unwrap();
     let config = repo_path("config/dimrad.toml");
@@ -172,6 +191,8 @@ fn every_service_runs_10000_frames_without_allocating_or_growing() {
             prefix.clone(),
             "--iceoryx2-config".into(),
             ipc_settings.iceoryx2_config.display().to_string(),
+            "--ipc-transport".into(),
+            transport.name().into(),
         ];
         args.extend(extra.iter().map(|arg| arg.to_string()));
         args
@@ -193,6 +214,8 @@ fn every_service_runs_10000_frames_without_allocating_or_growing() {
             prefix.clone(),
             "--iceoryx2-config".to_string(),
             ipc_settings.iceoryx2_config.display().to_string(),
+            "--ipc-transport".to_string(),
+            transport.name().to_string(),
         ],
     );
     wait_until("the worker and the consumers to subscribe", || {
@@ -213,7 +236,7 @@ fn every_service_runs_10000_frames_without_allocating_or_growing() {
             &origin,
         ]),
     );
-    let frames = FRAMES.to_string();
+    let frame_count = frames.to_string();
     let radar = Service::start(
         "radar-reader",
         "dimrad-radar-reader",
@@ -223,7 +246,7 @@ fn every_service_runs_10000_frames_without_allocating_or_growing() {
             "--sim-speed",
             SIM_SPEED,
             "--frames",
-            &frames,
+            &frame_count,
             "--clock-origin-ns",
             &origin,
         ]),
@@ -250,7 +273,7 @@ fn every_service_runs_10000_frames_without_allocating_or_growing() {
         if early.is_none() && event.radar_sequence + 1 >= EARLY_FRAME {
             early = Some(sample());
         }
-        if event.radar_sequence + 1 >= FRAMES {
+        if event.radar_sequence + 1 >= frames {
             // The radar reader lingers 1 s after its last frame; the
             // others run until stopped.
             late = Some(sample());
@@ -267,7 +290,7 @@ fn every_service_runs_10000_frames_without_allocating_or_growing() {
     let early = early.expect("the run reached the early sample");
     let late = late.unwrap_or_else(|| {
         panic!(
-            "the run did not reach frame {FRAMES} within {RUN_TIMEOUT:?} ({received} events)\n{}",
+            "the run did not reach frame {frames} within {RUN_TIMEOUT:?} ({received} events)\n{}",
             results
                 .iter()
                 .map(|(name, _, _, stderr)| format!("{name}: {stderr}"))
@@ -312,12 +335,12 @@ fn every_service_runs_10000_frames_without_allocating_or_growing() {
             .and_then(|summary| summary[key].as_u64())
             .unwrap_or_else(|| panic!("{service}: no {key}"))
     };
-    assert_eq!(field("radar-reader", "frames_published"), FRAMES);
+    assert_eq!(field("radar-reader", "frames_published"), frames);
     let processed = field("dsp-worker", "frames_processed");
-    assert!(processed >= FRAMES * 95 / 100, "worker: {processed} frames");
-    assert!(field("deadline-monitor", "frames_seen") >= FRAMES * 95 / 100);
-    assert!(field("prosthesis-controller", "events_received") >= FRAMES * 95 / 100);
-    assert!(field("imu-reader", "samples_published") > FRAMES * 19);
+    assert!(processed >= frames * 95 / 100, "worker: {processed} frames");
+    assert!(field("deadline-monitor", "frames_seen") >= frames * 95 / 100);
+    assert!(field("prosthesis-controller", "events_received") >= frames * 95 / 100);
+    assert!(field("imu-reader", "samples_published") > frames * 19);
     drop(events);
     drop(ipc);
     dimrad_ipc::housekeeping::remove_dead_nodes(&ipc_settings).unwrap();

@@ -1,7 +1,8 @@
 //! `dimrad bench latency`: the latency of the real multi-process pipeline
-//! on simulated sensors, per stage and end to end, next to one raw
-//! iceoryx2 hop and the same hop over a Unix domain socket between two
-//! processes, measured in the same run (docs/latency.md).
+//! on simulated sensors, per stage and end to end, on shared memory and on
+//! the copying Unix-socket transport, next to one raw iceoryx2 hop and the
+//! same hop over a Unix domain socket between two processes, measured in
+//! the same run (docs/latency.md).
 
 mod peer;
 mod pipeline;
@@ -26,6 +27,7 @@ use dimrad_sim::live::LiveSimSettings;
 use super::ipc_args::IpcArgs;
 use super::run::{RunArgs, RunTuning, SourceArg};
 use dimrad_ipc::settings::IpcOverrides;
+use dimrad_ipc::Transport;
 use peer::{PeerLauncher, ReferencePeerArgs};
 use pipeline::{measure_pipeline, PacedSpec};
 use reference::{iceoryx2_hop, unix_socket_hop, HopSchedule, ReceiverWait};
@@ -88,6 +90,11 @@ pub struct LatencyArgs {
     /// to interleave; flat out and the 1 kHz references use the first).
     #[arg(long, value_enum, value_delimiter = ',')]
     pub wait_strategy: Vec<dsp_worker::WaitStrategy>,
+    /// The transports the real rate runs on, each once per wait strategy,
+    /// side by side (default: shared-memory,unix-socket; flat out uses
+    /// the first).
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub transport: Vec<Transport>,
     /// Write the results as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -101,6 +108,54 @@ pub struct LatencyArgs {
 const REFERENCE_INTERVAL: Duration = Duration::from_millis(1);
 /// Speeds of the flat-out ramp.
 const FLAT_OUT_SPEEDS: [f64; 6] = [4.0, 8.0, 16.0, 32.0, 64.0, 128.0];
+
+/// One pipeline run of the bench.
+struct Step {
+    /// The mode's name in the table and the JSON.
+    name: String,
+    strategy: dsp_worker::WaitStrategy,
+    transport: Transport,
+    /// Pacing speed of the simulated sensors (None: the real rate).
+    speed: Option<f64>,
+    frames: u64,
+}
+
+/// The real-rate runs: each wait strategy on each transport, in the order
+/// given. A strategy given again (to interleave the runs against the VM's
+/// drift) gets its repetition in the name; the shared-memory runs keep
+/// the names of a bench without the copying transport.
+fn real_rate_steps(
+    strategies: &[dsp_worker::WaitStrategy],
+    transports: &[Transport],
+    frames: u64,
+) -> Vec<Step> {
+    let mut steps = Vec::new();
+    for (index, &strategy) in strategies.iter().enumerate() {
+        let repeat = strategies[..index]
+            .iter()
+            .filter(|&&s| s == strategy)
+            .count();
+        let base = match (strategies.len(), repeat) {
+            (1, _) => "real_rate".to_owned(),
+            (_, 0) => format!("real_rate_{}", strategy.name()),
+            (_, repeat) => format!("real_rate_{}_{}", strategy.name(), repeat + 1),
+        };
+        for &transport in transports {
+            let name = match transport {
+                Transport::SharedMemory => base.clone(),
+                Transport::UnixSocket => format!("{base}_unix_socket"),
+            };
+            steps.push(Step {
+                name,
+                strategy,
+                transport,
+                speed: None,
+                frames,
+            });
+        }
+    }
+    steps
+}
 
 /// Runs `dimrad bench`.
 pub fn run(args: &BenchArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
@@ -162,33 +217,30 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         tracing::info!(threads = load.threads(), "stress load on for {what}");
         Ok(Some(load))
     };
-    let mut steps: Vec<(String, dsp_worker::WaitStrategy, Option<f64>, u64)> = Vec::new();
-    if real_rate {
-        for (index, &strategy) in strategies.iter().enumerate() {
-            // A strategy given again (to interleave the runs against the
-            // VM's drift) gets its repetition in the name.
-            let repeat = strategies[..index]
-                .iter()
-                .filter(|&&s| s == strategy)
-                .count();
-            let name = match (strategies.len(), repeat) {
-                (1, _) => "real_rate".into(),
-                (_, 0) => format!("real_rate_{}", strategy.name()),
-                (_, repeat) => format!("real_rate_{}_{}", strategy.name(), repeat + 1),
-            };
-            steps.push((name, strategy, None, args.frames));
-        }
-    }
+    let transports = if args.transport.is_empty() {
+        vec![Transport::SharedMemory, Transport::UnixSocket]
+    } else {
+        args.transport.clone()
+    };
+    let steps = if real_rate {
+        real_rate_steps(&strategies, &transports, args.frames)
+    } else {
+        Vec::new()
+    };
     let mut mode_reports = Vec::new();
-    let mut run_step = |name: &str,
-                        strategy: dsp_worker::WaitStrategy,
-                        speed: Option<f64>,
-                        frames: u64|
-     -> anyhow::Result<ModeReport> {
+    let mut run_step = |step: &Step| -> anyhow::Result<ModeReport> {
+        let Step {
+            name,
+            strategy,
+            transport,
+            speed,
+            frames,
+        } = step;
         let run_args = RunArgs {
             ipc: IpcArgs {
                 overrides: IpcOverrides {
                     ipc_prefix: Some(format!("{base_prefix}-{name}")),
+                    ipc_transport: Some(*transport),
                     ..args.ipc.overrides.clone()
                 },
                 ..args.ipc.clone()
@@ -203,38 +255,43 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         };
         writeln!(
             err,
-            "bench: pipeline, {name}, {frames} frames, wait strategy {}",
-            strategy.name()
+            "bench: pipeline, {name}, {frames} frames, wait strategy {}, transport {}",
+            strategy.name(),
+            transport.name()
         )?;
         let _load = load(name)?;
         let tuning = RunTuning {
-            radar_frames: frames,
+            radar_frames: *frames,
             worker_args: vec!["--wait-strategy".into(), strategy.name().into()],
-            sim_speed: speed,
+            sim_speed: *speed,
         };
-        // The raw hops paced like the pipeline run alongside the real rate.
-        let paced = speed.is_none().then(|| paced_spec(strategy));
+        // The raw iceoryx2 hops paced like the pipeline run alongside the
+        // real rate on shared memory (target (a) compares the two).
+        let paced = (speed.is_none() && *transport == Transport::SharedMemory)
+            .then(|| paced_spec(*strategy));
         let measured = measure_pipeline(&run_args, &tuning, paced.as_ref(), &shutdown)?;
         Ok(ModeReport::new(
             name,
-            strategy,
+            *strategy,
+            *transport,
             speed.unwrap_or(1.0),
             &measured,
             cube_bytes,
         ))
     };
-    for (name, strategy, speed, frames) in steps {
-        mode_reports.push(run_step(&name, strategy, speed, frames)?);
+    for step in &steps {
+        mode_reports.push(run_step(step)?);
     }
     if flat_out {
         let frames = (args.frames / 5).max(50);
         for speed in FLAT_OUT_SPEEDS {
-            let report = run_step(
-                &format!("flat_out_{speed}x"),
-                strategies[0],
-                Some(speed),
+            let report = run_step(&Step {
+                name: format!("flat_out_{speed}x"),
+                strategy: strategies[0],
+                transport: transports[0],
+                speed: Some(speed),
                 frames,
-            )?;
+            })?;
             let lost = report.frames_lost > 0;
             mode_reports.push(report);
             if lost || shutdown.is_requested() {

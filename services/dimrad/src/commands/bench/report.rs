@@ -11,6 +11,7 @@ use super::pipeline::{MissCounts, PipelineMeasurement, END_TO_END_INDEX, QUANTIT
 use super::reference::{HopMeasurement, HopSchedule, PacedHops};
 use super::stats::LatencyStatsUs;
 use super::LatencyArgs;
+use dimrad_ipc::Transport;
 
 /// Points of each plotted distribution.
 const CDF_POINTS: usize = 1000;
@@ -33,6 +34,8 @@ pub struct ModeReport {
     pub mode: String,
     /// The DSP worker's wait strategy.
     pub wait_strategy: &'static str,
+    /// How the frames travelled: `shared-memory` or `unix-socket`.
+    pub transport: &'static str,
     /// Pacing speed of the simulated sensors (1: real rate).
     pub speed: f64,
     /// Frames the radar reader sent.
@@ -116,6 +119,7 @@ impl ModeReport {
     pub fn new(
         mode: &str,
         wait_strategy: dsp_worker::WaitStrategy,
+        transport: Transport,
         speed: f64,
         measured: &PipelineMeasurement,
         cube_bytes: usize,
@@ -149,6 +153,7 @@ impl ModeReport {
         Self {
             mode: mode.to_owned(),
             wait_strategy: wait_strategy.name(),
+            transport: transport.name(),
             speed,
             frames_requested: measured.frames_requested,
             events_received: measured.events_received,
@@ -312,6 +317,20 @@ pub struct ModeRatios {
     pub ipc_over_raw_cube_and_event: Ratio,
 }
 
+/// A run on the copying transport against the shared-memory run of the
+/// same wait strategy in the same bench.
+#[derive(Debug, Clone, Serialize)]
+pub struct CopyingOverZeroCopy {
+    /// The shared-memory run.
+    pub shared_memory: String,
+    /// End to end, Unix sockets over shared memory.
+    pub end_to_end: Ratio,
+    /// The pipeline's IPC part (transport + publish + delivery).
+    pub ipc: Ratio,
+    /// The DSP worker's CPU use, Unix sockets over shared memory.
+    pub worker_cpu: Option<f64>,
+}
+
 /// Everything the bench measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct BenchReport {
@@ -333,9 +352,12 @@ pub struct BenchReport {
     pub unix_socket_over_iceoryx2_cube: Ratio,
     /// Unix socket over iceoryx2, stair event.
     pub unix_socket_over_iceoryx2_event: Ratio,
-    /// Per mode: the pipeline against the raw hops it uses (the paced ones
-    /// for the real rate, the 1 kHz ones flat out).
+    /// Per shared-memory mode: the pipeline against the raw hops it uses
+    /// (the paced ones for the real rate, the 1 kHz ones flat out).
     pub pipeline_over_raw_hops: BTreeMap<String, ModeRatios>,
+    /// Per Unix-socket mode: the same pipeline on the copying transport
+    /// against its shared-memory run.
+    pub copying_over_zero_copy: BTreeMap<String, CopyingOverZeroCopy>,
     /// Issue 8's targets.
     pub targets: Vec<Target>,
 }
@@ -384,8 +406,10 @@ impl BenchReport {
     ) -> Self {
         let pipeline_over_raw_hops: BTreeMap<String, ModeRatios> = modes
             .iter()
+            .filter(|mode| mode.transport == Transport::SharedMemory.name())
             .map(|mode| (mode.mode.clone(), mode_ratios(mode, &reference)))
             .collect();
+        let copying_over_zero_copy = copying_over_zero_copy(&modes);
         let targets = targets(&modes, &pipeline_over_raw_hops, args.stress);
         Self {
             cpus: std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -410,6 +434,7 @@ impl BenchReport {
                 &reference.iceoryx2_event.latency,
             ),
             pipeline_over_raw_hops,
+            copying_over_zero_copy,
             modes,
             reference,
             targets,
@@ -445,11 +470,12 @@ impl BenchReport {
             heading(
                 out,
                 &format!(
-                    "\n{} ({}): {} events of {} frames, {} lost ({} by this consumer), {:.1} frames/s \
+                    "\n{} ({}, {}): {} events of {} frames, {} lost ({} by this consumer), {:.1} frames/s \
                      ({:.1} before the first loss); deadline misses: {} over budget, {} gaps, {} \
                      silences",
                     mode.mode,
                     mode.wait_strategy,
+                    mode.transport,
                     mode.events_received,
                     mode.frames_requested,
                     mode.frames_lost,
@@ -505,6 +531,21 @@ impl BenchReport {
                 ratios.ipc_over_raw_cube_and_event.p99
             )?;
         }
+        for (mode, ratios) in &self.copying_over_zero_copy {
+            write!(
+                out,
+                "{mode} / {}: end to end p50 {:.2}×, p99 {:.2}×; ipc p50 {:.2}×, p99 {:.2}×",
+                ratios.shared_memory,
+                ratios.end_to_end.p50,
+                ratios.end_to_end.p99,
+                ratios.ipc.p50,
+                ratios.ipc.p99
+            )?;
+            match ratios.worker_cpu {
+                Some(cpu) => writeln!(out, "; DSP worker CPU {cpu:.2}×")?,
+                None => writeln!(out)?,
+            }
+        }
         writeln!(out, "\ntargets:")?;
         for target in &self.targets {
             let verdict = match target.met {
@@ -518,6 +559,41 @@ impl BenchReport {
     }
 }
 
+/// Each Unix-socket mode against the shared-memory mode of the same wait
+/// strategy: the one just before it in the bench's order.
+fn copying_over_zero_copy(modes: &[ModeReport]) -> BTreeMap<String, CopyingOverZeroCopy> {
+    let mut ratios = BTreeMap::new();
+    for (index, mode) in modes.iter().enumerate() {
+        if mode.transport != Transport::UnixSocket.name() {
+            continue;
+        }
+        let Some(zero_copy) = modes[..index].iter().rev().find(|other| {
+            other.transport == Transport::SharedMemory.name()
+                && other.wait_strategy == mode.wait_strategy
+                && other.speed == mode.speed
+        }) else {
+            continue;
+        };
+        let worker_cpu = match (mode.worker_cpu_percent, zero_copy.worker_cpu_percent) {
+            (Some(copying), Some(shared)) if shared > 0.0 => Some(copying / shared),
+            _ => None,
+        };
+        ratios.insert(
+            mode.mode.clone(),
+            CopyingOverZeroCopy {
+                shared_memory: zero_copy.mode.clone(),
+                end_to_end: Ratio::of(
+                    &mode.latency["end_to_end"],
+                    &zero_copy.latency["end_to_end"],
+                ),
+                ipc: Ratio::of(&mode.ipc_latency, &zero_copy.ipc_latency),
+                worker_cpu,
+            },
+        );
+    }
+    ratios
+}
+
 fn targets(
     modes: &[ModeReport],
     ratios: &BTreeMap<String, ModeRatios>,
@@ -526,7 +602,11 @@ fn targets(
     let mut targets = Vec::new();
     for mode in modes {
         let e2e = &mode.latency["end_to_end"];
-        let ratio = &ratios[&mode.mode];
+        let Some(ratio) = ratios.get(&mode.mode) else {
+            // A run on the copying transport: compared with its
+            // shared-memory run, not held to the targets.
+            continue;
+        };
         let raw = &ratio.raw_hops;
         targets.push(Target {
             target: format!(
