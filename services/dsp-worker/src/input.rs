@@ -1,7 +1,8 @@
 //! The two kinds of radar frame the worker reads, turned into the chain's
-//! inputs in buffers reserved at start-up.
+//! inputs: a raw cube is read in place in shared memory, a point cloud is
+//! converted into a buffer reserved at start-up.
 
-use dimrad_core::dca1000::RawCube;
+use dimrad_core::dca1000::{RawCube, RawCubeView};
 use dimrad_core::radar_config::{RadarConfig, RawLayoutError};
 use dimrad_core::tlv::{DetectedPoint, UartFrame};
 use dimrad_ipc::payload::{as_complex, Payload, PointCloudFrame, RadarCubeFrame, MAX_POINTS};
@@ -9,7 +10,8 @@ use dimrad_pipeline::{FramePipeline, FrameResult};
 
 /// A radar payload the worker can run through the chain.
 pub(crate) trait RadarFrame: Payload {
-    /// Scratch memory for one frame's chain input.
+    /// Memory reserved at start-up for the chain's input: the converted
+    /// point cloud, or the silence that replaces a cube of another profile.
     type Scratch;
 
     /// The scratch for frames of the radar configuration `radar`.
@@ -28,6 +30,8 @@ pub(crate) trait RadarFrame: Payload {
 }
 
 impl RadarFrame for RadarCubeFrame {
+    /// A zeroed cube of the worker's layout: the silence the chain sees in
+    /// place of a frame of another profile.
     type Scratch = RawCube;
 
     fn scratch(radar: &RadarConfig) -> Result<RawCube, RawLayoutError> {
@@ -44,19 +48,15 @@ impl RadarFrame for RadarCubeFrame {
 
     fn process<'a>(
         &self,
-        cube: &mut RawCube,
+        silence: &mut RawCube,
         pipeline: &'a mut FramePipeline,
         t_s: f64,
     ) -> FrameResult<'a> {
-        let target = cube.as_mut_slice();
-        let samples = as_complex(self.samples());
-        if samples.len() == target.len() {
-            target.copy_from_slice(samples);
-        } else {
-            // A frame of another profile than the worker's: its samples
-            // would be misread, so the chain sees silence instead.
-            target.fill(Default::default());
-        }
+        // The chain reads the samples where they lie, in shared memory. A
+        // frame of another profile than the worker's would be misread, so
+        // the chain sees silence instead.
+        let cube = RawCubeView::new(silence.layout(), as_complex(self.samples()))
+            .unwrap_or_else(|_| silence.view());
         pipeline.process_cube(cube, t_s)
     }
 }

@@ -104,7 +104,7 @@ impl SimulatedPointClouds {
             .is_some()
         {
             let float = self.version.point_layout() == PointLayout::Float;
-            for target in self.chain.process(&self.cube, None).iter() {
+            for target in self.chain.process(self.cube.view(), None).iter() {
                 let [x_m, y_m, z_m] = polar_to_chip_point(
                     target.range_m,
                     target.angle_rad,

@@ -25,18 +25,18 @@ fn dsp_chain(c: &mut Criterion) {
     ];
     let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 15.0), 1);
     let mut chain = DspChain::new(&radar, &DspConfig::default()).unwrap();
-    let found = chain.process(&cube, None).len();
+    let found = chain.process(cube.view(), None).len();
     assert!(found >= 3, "only {found} targets in the bench scene");
 
     let mut group = c.benchmark_group("dsp_chain");
     group.bench_function("fast_zero_doppler", |b| {
-        b.iter(|| black_box(chain.process(black_box(&cube), None).len()))
+        b.iter(|| black_box(chain.process(black_box(cube.view()), None).len()))
     });
     group.bench_function("fast_zero_doppler_host_velocity", |b| {
-        b.iter(|| black_box(chain.process(black_box(&cube), Some(-0.6)).len()))
+        b.iter(|| black_box(chain.process(black_box(cube.view()), Some(-0.6)).len()))
     });
     group.bench_function("full_3d_fft", |b| {
-        b.iter(|| black_box(chain.process_full(black_box(&cube), None).len()))
+        b.iter(|| black_box(chain.process_full(black_box(cube.view()), None).len()))
     });
     group.finish();
 }

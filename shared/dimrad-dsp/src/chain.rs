@@ -1,7 +1,7 @@
 //! The whole chain, built once from the radar and DSP configurations, then
 //! run frame after frame without allocating.
 
-use dimrad_core::dca1000::{RawCube, RawFrameLayout};
+use dimrad_core::dca1000::{RawCubeView, RawFrameLayout};
 use dimrad_core::radar_config::{
     RadarConfig, RawLayoutError, SDK_SPEED_OF_LIGHT_M_PER_S, VIRTUAL_CHANNELS,
 };
@@ -95,7 +95,7 @@ pub enum DspBuildError {
 /// let radar = RadarConfig::parse(include_str!("../../../config/iwr1642_dimrad.cfg"), "radar.cfg")?;
 /// let mut chain = DspChain::new(&radar, &DspConfig::default())?;
 /// let cube = RawCube::new(radar.raw_frame_layout()?);
-/// let targets = chain.process(&cube, None);
+/// let targets = chain.process(cube.view(), None);
 /// assert!(targets.is_empty()); // an all-zero frame has no target
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
@@ -184,7 +184,9 @@ impl DspChain {
         })
     }
 
-    /// The fast path: detects the stationary targets of `cube`.
+    /// The fast path: detects the stationary targets of `cube` (read in
+    /// place: a [`RawCubeView`] of a frame in shared memory is processed
+    /// without a copy).
     ///
     /// `host_radial_velocity_mps` is the rate at which the range to a
     /// stationary point changes because the radar itself moves (m/s,
@@ -194,10 +196,10 @@ impl DspChain {
     /// instead of points at rest. Allocates nothing.
     ///
     /// # Panics
-    /// If `cube` was allocated for another layout than the configuration's.
+    /// If `cube` has another layout than the configuration's.
     pub fn process(
         &mut self,
-        cube: &RawCube,
+        cube: RawCubeView<'_>,
         host_radial_velocity_mps: Option<f32>,
     ) -> &TargetList {
         self.check_layout(cube);
@@ -224,10 +226,10 @@ impl DspChain {
     /// to check the fast path. Allocates nothing.
     ///
     /// # Panics
-    /// If `cube` was allocated for another layout than the configuration's.
+    /// If `cube` has another layout than the configuration's.
     pub fn process_full(
         &mut self,
-        cube: &RawCube,
+        cube: RawCubeView<'_>,
         host_radial_velocity_mps: Option<f32>,
     ) -> &TargetList {
         self.check_layout(cube);
@@ -325,7 +327,7 @@ impl DspChain {
         }
     }
 
-    fn check_layout(&self, cube: &RawCube) {
+    fn check_layout(&self, cube: RawCubeView<'_>) {
         assert!(
             cube.layout() == self.layout,
             "cube holds {}, the chain was built for {}",

@@ -18,7 +18,7 @@
 use std::f64::consts::PI;
 use std::sync::Arc;
 
-use dimrad_core::dca1000::{RawCube, RawFrameLayout};
+use dimrad_core::dca1000::{RawCubeView, RawFrameLayout};
 use num_complex::Complex;
 use rustfft::{Fft, FftPlanner};
 
@@ -68,7 +68,11 @@ const LOOP_SUM_CHUNK: usize = 256;
 ///
 /// # Panics
 /// If `sum` is not one loop long or `compensation` not one phasor per chirp.
-pub fn sum_loops(cube: &RawCube, compensation: Option<&[Complex<f32>]>, sum: &mut [Complex<f32>]) {
+pub fn sum_loops(
+    cube: RawCubeView<'_>,
+    compensation: Option<&[Complex<f32>]>,
+    sum: &mut [Complex<f32>],
+) {
     let layout = cube.layout();
     let chirp_len = layout.rx_channels() * layout.samples_per_chirp();
     let loop_len = layout.tx_channels() * chirp_len;
@@ -175,7 +179,7 @@ impl RangeDoppler {
     /// `compensation` as for [`sum_loops`].
     pub fn compute(
         &mut self,
-        cube: &RawCube,
+        cube: RawCubeView<'_>,
         compensation: Option<&[Complex<f32>]>,
         range_fft: &mut RangeFft,
         position: &[usize],
@@ -237,6 +241,8 @@ impl RangeDoppler {
 
 #[cfg(test)]
 mod tests {
+    use dimrad_core::dca1000::RawCube;
+
     use super::*;
 
     #[test]
@@ -260,14 +266,14 @@ mod tests {
             *x = Complex::new(i as i16, 1);
         }
         let mut sum = [Complex::new(0.0, 0.0); 4];
-        sum_loops(&cube, None, &mut sum);
+        sum_loops(cube.view(), None, &mut sum);
         // Sample j of the loop at index j, j + 4, j + 8.
         for (j, value) in sum.iter().enumerate() {
             assert_eq!(*value, Complex::new((3 * j + 12) as f32, 3.0));
         }
         let unit = [Complex::new(1.0, 0.0); 6];
         let mut compensated = [Complex::new(0.0, 0.0); 4];
-        sum_loops(&cube, Some(&unit), &mut compensated);
+        sum_loops(cube.view(), Some(&unit), &mut compensated);
         assert_eq!(compensated, sum);
     }
 }

@@ -20,13 +20,13 @@ fn processing_a_frame_allocates_nothing() {
     let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 15.0), 5);
     let mut chain = DspChain::new(&radar, &DspConfig::default()).unwrap();
     // Warm-up: the first call may let rustfft or the OS settle lazily.
-    chain.process(&cube, None);
-    chain.process_full(&cube, None);
+    chain.process(cube.view(), None);
+    chain.process_full(cube.view(), None);
     let mut found = 0;
     let allocations = allocations_during(|| {
         for velocity in [None, Some(0.5), Some(-1.0)] {
-            found += chain.process(&cube, velocity).len();
-            found += chain.process_full(&cube, velocity).len();
+            found += chain.process(cube.view(), velocity).len();
+            found += chain.process_full(cube.view(), velocity).len();
             found += chain.range_angle_map().range_bins();
         }
     });

@@ -48,7 +48,7 @@ fn a_single_scatterer_is_found_within_a_quarter_range_resolution_and_1_5_degrees
             noise_rms_for(1000.0, 20.0),
             seed as u64,
         );
-        let targets = chain.process(&cube, None);
+        let targets = chain.process(cube.view(), None);
         // No range or angle sidelobe, no false alarm: one target.
         assert_eq!(targets.len(), 1, "{range_m} m, {angle_deg}°: {targets:?}");
         let strongest = targets.as_slice()[0];
@@ -88,7 +88,7 @@ fn the_sign_of_the_angle_follows_the_conventions_on_a_cube_built_by_hand() {
         }
     }
     let mut chain = chain();
-    let strongest = chain.process(&cube, None).as_slice()[0];
+    let strongest = chain.process(cube.view(), None).as_slice()[0];
     assert!((strongest.range_m - 1.5).abs() < 0.005, "{strongest:?}");
     assert!(
         (strongest.angle_rad.to_degrees() - 30.0).abs() < 1.0,
@@ -107,7 +107,7 @@ fn two_scatterers_beyond_the_range_resolution_are_both_found() {
     ];
     let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 20.0), 11);
     let mut chain = chain();
-    let targets = chain.process(&cube, None).as_slice().to_vec();
+    let targets = chain.process(cube.view(), None).as_slice().to_vec();
     for scatterer in scene {
         let found = targets
             .iter()
@@ -123,7 +123,7 @@ fn two_scatterers_beyond_the_angular_resolution_are_both_found() {
     let scene = [Scatterer::at(2.5, -10.0), Scatterer::at(2.5, 12.0)];
     let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 20.0), 12);
     let mut chain = chain();
-    let targets = chain.process(&cube, None).as_slice().to_vec();
+    let targets = chain.process(cube.view(), None).as_slice().to_vec();
     for scatterer in scene {
         let found = targets.iter().any(|t| {
             (f64::from(t.range_m) - 2.5).abs() < 0.02
@@ -145,11 +145,11 @@ fn a_target_moving_at_2_mps_is_absent_unless_the_host_velocity_matches() {
     let cube = synthesize(&radar, &[still, moving], noise_rms_for(1000.0, 0.0), 21);
     let mut chain = chain();
 
-    let targets = chain.process(&cube, None).as_slice().to_vec();
+    let targets = chain.process(cube.view(), None).as_slice().to_vec();
     assert!(target_near(&targets, 2.0, 0.0).is_some(), "{targets:?}");
     assert!(target_near(&targets, 3.0, 10.0).is_none(), "{targets:?}");
 
-    let targets = chain.process(&cube, Some(2.0)).as_slice().to_vec();
+    let targets = chain.process(cube.view(), Some(2.0)).as_slice().to_vec();
     let found = target_near(&targets, 3.0, 10.0).expect("moving target with compensation");
     assert!(
         (found.angle_rad.to_degrees() - 10.0).abs() < 1.5,
@@ -169,9 +169,9 @@ fn the_fast_zero_doppler_path_equals_the_full_fft_path() {
     let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 10.0), 31);
     let mut chain = chain();
     for velocity in [None, Some(0.4), Some(-1.5)] {
-        let fast_targets = chain.process(&cube, velocity).clone();
+        let fast_targets = chain.process(cube.view(), velocity).clone();
         let fast = chain.stationary_slice().to_vec();
-        let full_targets = chain.process_full(&cube, velocity).clone();
+        let full_targets = chain.process_full(cube.view(), velocity).clone();
         let full = chain.stationary_slice();
         let peak = fast.iter().map(|x| x.norm()).fold(0.0, f32::max);
         for (a, b) in fast.iter().zip(full) {
@@ -193,7 +193,7 @@ fn the_full_path_puts_a_moving_target_in_its_doppler_bin() {
     let v_res = radar.derived().velocity_resolution_tdm_mps;
     let cube = synthesize(&radar, &[Scatterer::at(2.0, 0.0).moving(v_res)], 0.0, 0);
     let mut chain = chain();
-    chain.process_full(&cube, None);
+    chain.process_full(cube.view(), None);
     let bins = chain.range_bins();
     let loops = 8;
     let range_bin = (2.0 / chain.range_of_bin_m(1.0)).round() as usize;
@@ -218,7 +218,7 @@ fn the_range_angle_map_peaks_at_the_target() {
         41,
     );
     let mut chain = chain();
-    chain.process(&cube, None);
+    chain.process(cube.view(), None);
     let profile_peak = (0..chain.range_bins())
         .max_by(|&a, &b| chain.range_profile()[a].total_cmp(&chain.range_profile()[b]))
         .unwrap();
@@ -265,7 +265,7 @@ fn every_window_and_cfar_kind_finds_the_scatterer() {
                 ..DspConfig::default()
             };
             let mut chain = DspChain::new(&radar, &config).unwrap();
-            let strongest = chain.process(&cube, None).as_slice()[0];
+            let strongest = chain.process(cube.view(), None).as_slice()[0];
             assert!(
                 (strongest.range_m - 2.2).abs() < 0.01
                     && (strongest.angle_rad.to_degrees() + 17.0).abs() < 1.5,
@@ -290,7 +290,7 @@ fn without_a_window_scatterers_1_5_range_resolutions_apart_are_both_found() {
         ..DspConfig::default()
     };
     let mut chain = DspChain::new(&radar, &config).unwrap();
-    let targets = chain.process(&cube, None).as_slice().to_vec();
+    let targets = chain.process(cube.view(), None).as_slice().to_vec();
     for scatterer in scene {
         let found = targets
             .iter()

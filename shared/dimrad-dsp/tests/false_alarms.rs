@@ -25,7 +25,7 @@ fn false_alarms(config: &DspConfig, frames: u64) -> (usize, usize, usize) {
     let (mut hits, mut targets) = (0, 0);
     for seed in 0..frames {
         let cube = synthesize(&radar, &[], NOISE_RMS, 1000 + seed);
-        targets += chain.process(&cube, None).len();
+        targets += chain.process(cube.view(), None).len();
         hits += chain.range_detections();
     }
     // Bins 9..=254 at the default 0.2 m minimum range.

@@ -21,7 +21,7 @@ fn stance_frames_show_the_visible_corners() {
             continue;
         }
         stance_frames += 1;
-        let list = chain.process(&cube, None);
+        let list = chain.process(cube.view(), None);
         let on_a_corner = |range_m: f32, angle_rad: f32| {
             truth.corners.iter().filter(|c| c.visible).any(|corner| {
                 (f64::from(range_m) - corner.range_m).abs() < 0.06

@@ -1,7 +1,7 @@
 //! [`FramePipeline`]: one radar frame and the IMU samples before it in, the
 //! frame's targets and stair estimate out.
 
-use dimrad_core::dca1000::RawCube;
+use dimrad_core::dca1000::RawCubeView;
 use dimrad_core::geometry::{BoardOrientation, RadarTarget};
 use dimrad_core::imu::ImuSample;
 use dimrad_core::radar_config::RadarConfig;
@@ -103,8 +103,12 @@ impl FramePipeline {
     }
 
     /// Runs a raw ADC cube acquired at `t_s` through the DSP chain and the
-    /// dimensioning.
-    pub fn process_cube(&mut self, cube: &RawCube, t_s: f64) -> FrameResult<'_> {
+    /// dimensioning. The samples are read where they lie (a view of a frame
+    /// in shared memory needs no copy).
+    ///
+    /// # Panics
+    /// If `cube` has another layout than the radar configuration's.
+    pub fn process_cube(&mut self, cube: RawCubeView<'_>, t_s: f64) -> FrameResult<'_> {
         let targets = self.dsp.process(cube, None);
         let dropped = targets.dropped();
         let (inclination, estimate) = Self::dimension(

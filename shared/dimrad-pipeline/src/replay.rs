@@ -201,7 +201,7 @@ pub fn replay(
             {
                 let t_s = quantize_s(info.t_s);
                 imu.feed_until(t_s, pipeline, &mut summary);
-                let result = pipeline.process_cube(&cube, t_s);
+                let result = pipeline.process_cube(cube.view(), t_s);
                 account(
                     &mut summary,
                     &ReplayFrame {

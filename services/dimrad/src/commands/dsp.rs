@@ -51,7 +51,7 @@ pub fn run(args: &DspArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         .next_frame(&mut cube)
         .with_context(|| format!("cannot read {}", adc_path.display()))?
     {
-        let targets = chain.process(&cube, None);
+        let targets = chain.process(cube.view(), None);
         if args.json {
             writeln!(out, "{}", frame_json(frame.index, targets)?)?;
         } else {

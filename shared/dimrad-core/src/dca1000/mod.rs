@@ -2,7 +2,9 @@
 //! streams them (raw-mode UDP), for the xWR16xx 2-lane complex 16-bit format.
 //!
 //! - [`RawFrameLayout`]: the validated dimensions of a frame; [`RawCube`]:
-//!   one frame of samples in preallocated `[chirp][rx][sample]` storage.
+//!   one frame of samples in preallocated `[chirp][rx][sample]` storage;
+//!   [`RawCubeView`]: one frame in borrowed storage (e.g. shared memory),
+//!   what the DSP chain reads.
 //! - [`decode_frame`] / [`encode_frame`]: one frame of bytes to and from a cube.
 //! - [`AdcFileReader`] / [`AdcFileWriter`]: `adc_data.bin` frame by frame over
 //!   any [`std::io::Read`] / [`std::io::Write`].
@@ -71,7 +73,7 @@ pub use codec::{
     decode_frame, decode_samples_into, encode_frame, DecodeFrameError, DecodeSamplesError,
     EncodeFrameError,
 };
-pub use cube::RawCube;
+pub use cube::{CubeLengthError, RawCube, RawCubeView};
 pub use file::{AdcFileReader, AdcFileWriter, AdcReadError, AdcWriteError, FrameInfo};
 pub use layout::{
     LayoutError, RawFrameLayout, BYTES_PER_COMPLEX_SAMPLE, MAX_LOOPS, MAX_RX_CHANNELS,
