@@ -109,3 +109,53 @@ fn the_reference_peer_is_hidden_and_fails_with_a_clear_error() {
     );
     assert!(output.stdout.is_empty(), "{:?}", output.stdout);
 }
+
+#[test]
+fn the_reference_peer_makes_the_real_time_set_up_of_the_service_it_stands_in_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("dimrad.toml");
+    std::fs::write(
+        &config,
+        "[realtime]\nlock_memory = false\n\
+         [imu_reader.realtime]\ncpus = [0]\n\
+         [dsp_worker.realtime]\nfifo_priority = 120\n",
+    )
+    .unwrap();
+    // Without the iceoryx2 arguments every stream fails, after its set-up.
+    let peer = |hop: &str| {
+        let output = Command::new(workspace_binary("dimrad"))
+            .args(["bench", "reference-peer", "--hop", hop])
+            .args(["--frames", "1", "--interval-ns", "1000000", "--config"])
+            .arg(&config)
+            .output()
+            .unwrap();
+        assert!(!output.status.success());
+        assert!(output.stdout.is_empty(), "{:?}", output.stdout);
+        String::from_utf8_lossy(&output.stderr).into_owned()
+    };
+    // The cube stream's peer takes the radar reader's settings: [realtime]
+    // alone here.
+    let cube = peer("iceoryx2-cube");
+    assert!(
+        cube.contains(
+            "dimrad bench reference-peer iceoryx2-cube (standing in for dimrad-radar-reader): \
+             real-time set-up: memory not locked"
+        ) && cube.contains("needs --iceoryx2-config"),
+        "{cube}"
+    );
+    // The IMU stream's, the IMU reader's own section.
+    let imu = peer("iceoryx2-imu");
+    assert!(
+        imu.contains("(standing in for dimrad-imu-reader): real-time set-up: memory not locked")
+            && imu.contains("CPUs 0\n"),
+        "{imu}"
+    );
+    // The event stream's, the DSP worker's: its bad priority stops the peer
+    // before it sends anything.
+    let event = peer("iceoryx2-event");
+    assert!(
+        event.contains("[dsp_worker.realtime] fifo_priority = 120")
+            && !event.contains("needs --iceoryx2-config"),
+        "{event}"
+    );
+}

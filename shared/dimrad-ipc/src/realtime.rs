@@ -36,7 +36,9 @@
 //!
 //! Applying them (`RealtimeSettings::apply`) changes the calling thread
 //! (and, for the memory lock, the process); threads it starts afterwards
-//! inherit the scheduling and the affinity.
+//! inherit the scheduling and the affinity. A process that sends in a
+//! service's place (the latency bench's reference peers) makes that
+//! service's set-up with [`set_up_standing_in`].
 
 use core::fmt;
 use std::path::Path;
@@ -415,7 +417,30 @@ pub fn set_up(
 ) -> Result<RealtimeReport, RealtimeConfigError> {
     let settings = RealtimeSettings::load(service, config, own)?;
     let report = settings.apply();
-    report.log(service);
+    report.log(&service);
+    Ok(report)
+}
+
+/// The real-time set-up of a process that stands in for `service` without
+/// being it (the latency bench's reference peers, which send a stream in
+/// the service's place): `service`'s own `[<service>.realtime]` and
+/// `[realtime]` of `config`, resolved, applied and logged as [`set_up`]
+/// does, the lines naming `process` and the service. Only bad settings are
+/// an error.
+pub fn set_up_standing_in(
+    service: RealtimeService,
+    process: &str,
+    config: Option<&Path>,
+) -> Result<RealtimeReport, RealtimeConfigError> {
+    let own = match config {
+        Some(path) => {
+            load_section::<RealtimeSection>(path, &format!("{}.realtime", service.section()))?
+        }
+        None => RealtimeSection::default(),
+    };
+    let settings = RealtimeSettings::load(service, config, &own)?;
+    let report = settings.apply();
+    report.log(&format_args!("{process} (standing in for {service})"));
     Ok(report)
 }
 
@@ -598,9 +623,10 @@ pub struct RealtimeReport {
 }
 
 impl RealtimeReport {
-    /// Logs each warning as one line, `<binary>: <what failed and why>;
-    /// <what it runs with>`, then what is in force as one info line.
-    pub fn log(&self, service: RealtimeService) {
+    /// Logs each warning as one line, `<process>: <what failed and why>;
+    /// <what it runs with>`, then what is in force as one info line
+    /// (`process`: a service's binary name, or who stands in for it).
+    pub fn log(&self, process: &dyn fmt::Display) {
         for warning in &self.warnings {
             let consequence = match warning {
                 RealtimeWarning::MemoryLock(_) => "memory not locked".to_owned(),
@@ -610,9 +636,9 @@ impl RealtimeReport {
                 RealtimeWarning::Scheduling(_) => format!("running with {}", self.scheduling),
                 RealtimeWarning::Affinity(_) => format!("running on CPUs {}", self.cpus),
             };
-            tracing::warn!("{service}: {warning}; {consequence}");
+            tracing::warn!("{process}: {warning}; {consequence}");
         }
-        tracing::info!("{service}: real-time set-up: {self}");
+        tracing::info!("{process}: real-time set-up: {self}");
     }
 }
 

@@ -150,7 +150,7 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     let mut paced_settings = args.ipc.settings()?;
     paced_settings.service_prefix = format!("{base_prefix}-paced");
     let paced_spec = |strategy| PacedSpec {
-        peers: PeerLauncher::new(paced_settings.clone(), cube_samples),
+        peers: PeerLauncher::new(paced_settings.clone(), cube_samples, args.ipc.config_file()),
         period: frame_period,
         worker_wait: ReceiverWait::of_worker(&worker_with(strategy)),
     };
@@ -251,7 +251,11 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         args.frames
     )?;
     let worker_wait = ReceiverWait::of_worker(&worker_with(strategies[0]));
-    let peers = PeerLauncher::new(reference_settings.clone(), cube_samples);
+    let peers = PeerLauncher::new(
+        reference_settings.clone(),
+        cube_samples,
+        args.ipc.config_file(),
+    );
     let reference = {
         let _load = load("the reference hops")?;
         let frames = args.frames;

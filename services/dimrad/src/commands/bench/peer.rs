@@ -1,15 +1,22 @@
 //! The other process of a reference hop: `dimrad bench reference-peer`
 //! (hidden from `--help`), which the bench starts from its own executable
-//! for every reference stream. The peer sends the stream with the sender's
-//! half of [`super::reference`] and tells the bench on its stdout, one
+//! for every reference stream. The peer first makes the real-time set-up
+//! of the service that sends the stream in the pipeline
+//! ([`ReferenceHop::stands_in_for`]: the same `[realtime]` and
+//! `[<service>.realtime]` of the bench's settings file, so that reference
+//! and pipeline hops run under the same conditions), then sends the stream
+//! with the sender's half of [`super::reference`] and tells the bench on
+//! its stdout, one
 //! JSON object a line ([`PeerMessage`]), when frame 0 is due and, at the
 //! end, how many frames it sent. The bench ([`Peer`]) reads those lines
 //! with timeouts, turns a failed, silent or hung peer into an error that
 //! names the stream and quotes the peer's stderr, and kills a peer that it
-//! gives up on (also when it is dropped on an error path).
+//! gives up on (also when it is dropped on an error path). The peer's
+//! stderr (its real-time set-up line and any warning) is passed on to the
+//! bench's as it comes, as the services' is.
 
 use std::ffi::OsString;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, BufReader, Write};
 use std::os::unix::net::UnixStream;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -20,6 +27,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
+use dimrad_ipc::realtime::set_up_standing_in;
 use dimrad_ipc::IpcSettings;
 use serde::{Deserialize, Serialize};
 
@@ -58,6 +66,10 @@ pub struct ReferencePeerArgs {
     /// Bytes per frame (the Unix-socket stream).
     #[arg(long, default_value_t = 8)]
     pub frame_bytes: usize,
+    /// The DimRad settings file whose `[realtime]` and
+    /// `[<service>.realtime]` apply (none: the defaults).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
 }
 
 /// What a peer tells the bench, one JSON object a line on its stdout.
@@ -83,8 +95,14 @@ fn tell(out: &mut dyn Write, message: PeerMessage) -> anyhow::Result<()> {
     out.flush().context("cannot write to the bench (stdout)")
 }
 
-/// Runs `dimrad bench reference-peer`: sends the stream of `args`.
+/// Runs `dimrad bench reference-peer`: makes the real-time set-up of the
+/// service it stands in for, then sends the stream of `args`.
 pub fn run_peer(args: &ReferencePeerArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    set_up_standing_in(
+        args.hop.stands_in_for(),
+        &format!("dimrad bench reference-peer {}", args.hop.name()),
+        args.config.as_deref(),
+    )?;
     let schedule = HopSchedule {
         frames: args.frames,
         interval: Duration::from_nanos(args.interval_ns),
@@ -128,15 +146,18 @@ pub fn run_peer(args: &ReferencePeerArgs, out: &mut dyn Write) -> anyhow::Result
 pub struct PeerLauncher {
     settings: IpcSettings,
     cube_samples: usize,
+    config: Option<PathBuf>,
 }
 
 impl PeerLauncher {
     /// Peers for the streams under `settings` (the bench's own prefix),
-    /// cube frames with `cube_samples` used samples.
-    pub fn new(settings: IpcSettings, cube_samples: usize) -> Self {
+    /// cube frames with `cube_samples` used samples, with the real-time
+    /// settings of the settings file `config` (none: the defaults).
+    pub fn new(settings: IpcSettings, cube_samples: usize, config: Option<&Path>) -> Self {
         Self {
             settings,
             cube_samples,
+            config: config.map(Path::to_owned),
         }
     }
 
@@ -171,6 +192,9 @@ impl PeerLauncher {
             "--cube-samples".into(),
             self.cube_samples.to_string().into(),
         ];
+        if let Some(config) = &self.config {
+            args.extend(["--config".into(), config.into()]);
+        }
         if let Some(start_ns) = schedule.start_ns {
             args.extend(["--start-ns".into(), start_ns.to_string().into()]);
         }
@@ -232,7 +256,12 @@ impl Peer {
                     .name("ref-peer-stderr".into())
                     .spawn(move || {
                         let mut text = String::new();
-                        let _ = BufReader::new(stderr).read_to_string(&mut text);
+                        for line in BufReader::new(stderr).lines() {
+                            let Ok(line) = line else { break };
+                            let _ = writeln!(std::io::stderr(), "{line}");
+                            text.push_str(&line);
+                            text.push('\n');
+                        }
                         text
                     })
             });

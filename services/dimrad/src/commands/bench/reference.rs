@@ -30,6 +30,7 @@ use anyhow::Context;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, IqSample, Payload, RadarCubeFrame};
 use dimrad_ipc::port::FrameSubscriber;
+use dimrad_ipc::realtime::RealtimeService;
 use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::{Ipc, IpcSettings};
 
@@ -158,6 +159,19 @@ impl ReferenceHop {
             Self::Iceoryx2Imu => "iceoryx2-imu",
             Self::Iceoryx2Event => "iceoryx2-event",
             Self::UnixSocket => "unix-socket",
+        }
+    }
+
+    /// The service whose real-time set-up the peer of this stream makes:
+    /// the one that sends the stream in the pipeline (the radar reader the
+    /// cubes, the IMU reader the IMU samples, the DSP worker the events).
+    /// The Unix-socket stream, the copying counterpart of the raw hops, is
+    /// sent as the first hop's sender, the radar reader.
+    pub fn stands_in_for(self) -> RealtimeService {
+        match self {
+            Self::Iceoryx2Cube | Self::UnixSocket => RealtimeService::RadarReader,
+            Self::Iceoryx2Imu => RealtimeService::ImuReader,
+            Self::Iceoryx2Event => RealtimeService::DspWorker,
         }
     }
 }
