@@ -94,3 +94,71 @@ impl RadarFrame for PointCloudFrame {
         pipeline.process_points(frame, t_s)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::f64::consts::PI;
+
+    use dimrad_dimensioning::pipeline::Mount;
+    use dimrad_pipeline::PipelineConfig;
+
+    use super::*;
+
+    const PROFILE: &str = include_str!("../../../config/iwr1642_dimrad.cfg");
+
+    /// A complete cube frame with the dimensions of `radar` but `loops`
+    /// loops: one stationary point 2 m away on the boresight (the same tone
+    /// on every chirp and receiver) in uniform noise of ±50 counts.
+    fn point_frame(radar: &RadarConfig, loops: u16) -> Box<RadarCubeFrame> {
+        let layout = radar.raw_frame_layout().unwrap();
+        // SAFETY: every bit pattern of a payload is a valid value (`Payload`).
+        let mut frame = unsafe { Box::<RadarCubeFrame>::new_zeroed().assume_init() };
+        frame.samples_per_chirp = layout.samples_per_chirp() as u16;
+        frame.rx_channels = layout.rx_channels() as u16;
+        frame.tx_channels = layout.tx_channels() as u16;
+        frame.loops = loops;
+        frame.complete = 1;
+        let derived = radar.derived();
+        let beat_hz = 2.0 * derived.slope_hz_per_s * 2.0 / 3.0e8;
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut noise = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 100.0 - 50.0
+        };
+        let count = frame.sample_count();
+        for (i, sample) in frame.samples[..count].iter_mut().enumerate() {
+            let n = i % layout.samples_per_chirp();
+            let phase = 2.0 * PI * beat_hz * n as f64 / derived.sample_rate_hz;
+            sample.re = (2000.0 * phase.cos() + noise()).round() as i16;
+            sample.im = (2000.0 * phase.sin() + noise()).round() as i16;
+        }
+        frame
+    }
+
+    #[test]
+    fn a_cube_of_the_profile_is_read_in_place_and_one_of_another_is_silence() {
+        let radar = RadarConfig::parse(PROFILE, "iwr1642_dimrad.cfg").unwrap();
+        let mount = Mount {
+            height_cm: 30.0,
+            tilt_rad: -0.35,
+        };
+        let mut pipeline =
+            FramePipeline::new(&radar, &PipelineConfig::default(), mount, None).unwrap();
+        let mut silence = RadarCubeFrame::scratch(&radar).unwrap();
+        let loops = radar.raw_frame_layout().unwrap().loops() as u16;
+
+        let own = point_frame(&radar, loops);
+        let targets = own.process(&mut silence, &mut pipeline, 0.0).targets;
+        assert!(
+            targets.iter().any(|t| (t.range_m - 2.0).abs() < 0.05),
+            "{targets:?}"
+        );
+        // Half the loops: the samples would be misread, the chain sees silence.
+        let other = point_frame(&radar, loops / 2);
+        let targets = other.process(&mut silence, &mut pipeline, 0.1).targets;
+        assert!(targets.is_empty(), "{targets:?}");
+        assert!(silence.as_slice().iter().all(|x| x.re == 0 && x.im == 0));
+    }
+}
