@@ -6,14 +6,13 @@
 //! `[<service>.realtime]` of the bench's settings file, so that reference
 //! and pipeline hops run under the same conditions), then sends the stream
 //! with the sender's half of [`super::reference`] and tells the bench on
-//! its stdout, one
-//! JSON object a line ([`PeerMessage`]), when frame 0 is due and, at the
-//! end, how many frames it sent. The bench ([`Peer`]) reads those lines
-//! with timeouts, turns a failed, silent or hung peer into an error that
-//! names the stream and quotes the peer's stderr, and kills a peer that it
-//! gives up on (also when it is dropped on an error path). The peer's
-//! stderr (its real-time set-up line and any warning) is passed on to the
-//! bench's as it comes, as the services' is.
+//! its stdout, one JSON object a line ([`PeerMessage`]), when frame 0 is
+//! due and, at the end, how many frames it sent. The bench ([`Peer`])
+//! reads those lines with timeouts, turns a failed, silent or hung peer
+//! into an error that names the stream and quotes the peer's stderr, and
+//! kills a peer that it gives up on (also when it is dropped on an error
+//! path). The peer's stderr (its real-time set-up line and any warning) is
+//! passed on to the bench's as it comes, as the services' is.
 
 use std::ffi::OsString;
 use std::io::{BufRead, BufReader, Write};

@@ -165,8 +165,8 @@ impl ReferenceHop {
     /// The service whose real-time set-up the peer of this stream makes:
     /// the one that sends the stream in the pipeline (the radar reader the
     /// cubes, the IMU reader the IMU samples, the DSP worker the events).
-    /// The Unix-socket stream, the copying counterpart of the raw hops, is
-    /// sent as the first hop's sender, the radar reader.
+    /// The Unix-socket stream, the copying counterpart of the cube hop,
+    /// takes the radar reader's as well.
     pub fn stands_in_for(self) -> RealtimeService {
         match self {
             Self::Iceoryx2Cube | Self::UnixSocket => RealtimeService::RadarReader,
