@@ -117,7 +117,7 @@ fn the_reference_peer_makes_the_real_time_set_up_of_the_service_it_stands_in_for
     std::fs::write(
         &config,
         "[realtime]\nlock_memory = false\n\
-         [imu_reader.realtime]\ncpus = [0]\n\
+         [imu_reader.realtime]\ncpus = [1023]\n\
          [dsp_worker.realtime]\nfifo_priority = 120\n",
     )
     .unwrap();
@@ -143,11 +143,15 @@ fn the_reference_peer_makes_the_real_time_set_up_of_the_service_it_stands_in_for
         ) && cube.contains("needs --iceoryx2-config"),
         "{cube}"
     );
-    // The IMU stream's, the IMU reader's own section.
+    // The IMU stream's, the IMU reader's own section, whose CPU no machine
+    // here has: one warning line, and the peer runs on.
     let imu = peer("iceoryx2-imu");
     assert!(
-        imu.contains("(standing in for dimrad-imu-reader): real-time set-up: memory not locked")
-            && imu.contains("CPUs 0\n"),
+        imu.contains(
+            "dimrad bench reference-peer iceoryx2-imu (standing in for dimrad-imu-reader): \
+             CPU affinity 1023 not applied"
+        ) && imu.contains("(standing in for dimrad-imu-reader): real-time set-up")
+            && imu.contains("needs --iceoryx2-config"),
         "{imu}"
     );
     // The event stream's, the DSP worker's: its bad priority stops the peer
