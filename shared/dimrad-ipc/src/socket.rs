@@ -331,11 +331,17 @@ impl<T: Payload> SocketSubscriber<T> {
         loop {
             let buffer = match self.free.pop() {
                 Some(buffer) => buffer,
-                None => match queued.pop_front() {
-                    Some(oldest) => oldest,
-                    // The caller holds every buffer: leave the rest in the kernel.
-                    None => return Ok(()),
-                },
+                // Every spare buffer is queued: the oldest frame makes
+                // room, but only for a datagram that is there.
+                None if !queued.is_empty() && self.poll(Duration::ZERO)? => {
+                    match queued.pop_front() {
+                        Some(oldest) => oldest,
+                        None => return Ok(()),
+                    }
+                }
+                // Nothing waits, or the caller holds every buffer (then
+                // the rest stays in the kernel).
+                None => return Ok(()),
             };
             let mut frame = buffer;
             let read = self.read_into(&mut frame);

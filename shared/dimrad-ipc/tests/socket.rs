@@ -132,3 +132,30 @@ fn a_prefix_too_long_for_a_socket_name_is_a_clear_error() {
         "{error}"
     );
 }
+
+#[test]
+fn a_caller_holding_frames_while_the_queue_is_full_loses_none() {
+    use dimrad_ipc::payload::RadarCubeFrame;
+    let ipc = open("sock-hold");
+    let subscriber = ipc.subscriber::<RadarCubeFrame>().unwrap();
+    let mut publisher = ipc
+        .publisher::<RadarCubeFrame>(Stage::ReaderPublish)
+        .unwrap();
+    let mut publish = |index: u64| {
+        publisher
+            .publish(|cube| cube.header.frame_index = index)
+            .unwrap();
+    };
+    (0..4).for_each(&mut publish);
+    // Held as the worker holds the frame that waits for its IMU sample.
+    let first = subscriber.receive().unwrap().unwrap();
+    let second = subscriber.receive().unwrap().unwrap();
+    // Fills the queue (4) while both spare buffers are held.
+    (4..6).for_each(&mut publish);
+    let mut indices = vec![first.header.frame_index, second.header.frame_index];
+    while let Some(cube) = subscriber.receive().unwrap() {
+        indices.push(cube.header.frame_index);
+    }
+    assert_eq!(indices, [0, 1, 2, 3, 4, 5]);
+    assert_eq!(subscriber.frames_lost(), 0);
+}
