@@ -118,6 +118,10 @@ pub struct WorkerSummary {
     pub imu_samples: u64,
     /// IMU samples lost before the worker took them.
     pub imu_samples_lost: u64,
+    /// Datagrams on the radar and IMU sockets that were not a whole frame
+    /// of this build and were skipped (Unix-socket transport; 0 on shared
+    /// memory).
+    pub datagrams_rejected: u64,
     /// IMU samples handed to the chain before their frame (queue full).
     pub imu_fed_early: u64,
     /// Frames processed without an IMU sample of their time or later

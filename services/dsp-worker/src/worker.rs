@@ -61,7 +61,7 @@ impl<R: RadarFrame> FramePath<R> {
             return None;
         }
         self.last_published_ns
-            .map(|published_ns| published_ns + self.frame_period_ns)
+            .map(|published_ns| published_ns.saturating_add(self.frame_period_ns))
     }
 
     fn t_s(&self, t_ns: u64) -> f64 {
@@ -312,10 +312,10 @@ pub(crate) fn run<R: RadarFrame>(
     // was cleared in a turn woken by the IMU, never reaches the WaitSet,
     // whose deadline would then fire although frames keep coming.
     let _radar_guard = waitset
-        .attach_notification(radar.listener())
+        .attach_notification(radar.wake_source())
         .map_err(WorkerError::WaitSetAttach)?;
     let _imu_guard = waitset
-        .attach_notification(imu.listener())
+        .attach_notification(imu.wake_source())
         .map_err(WorkerError::WaitSetAttach)?;
     tracing::info!(
         service = %ipc.service_name::<R>(),
@@ -352,8 +352,13 @@ pub(crate) fn run<R: RadarFrame>(
         // Time-triggered: block at most until shortly before the next
         // frame is due, then poll for it.
         let wake_ns = match (settings.wait_strategy, path.next_frame_due_ns()) {
-            (WaitStrategy::TimeTriggered, Some(due_ns)) if due_ns + spin_ns > now_ns => {
-                Some((due_ns.saturating_sub(wake_before_ns), due_ns + spin_ns))
+            (WaitStrategy::TimeTriggered, Some(due_ns))
+                if due_ns.saturating_add(spin_ns) > now_ns =>
+            {
+                Some((
+                    due_ns.saturating_sub(wake_before_ns),
+                    due_ns.saturating_add(spin_ns),
+                ))
             }
             _ => None,
         };
@@ -416,6 +421,7 @@ pub(crate) fn run<R: RadarFrame>(
     }
     path.summary.radar_frames_lost = radar.frames_lost();
     path.summary.imu_samples_lost = imu.frames_lost();
+    path.summary.datagrams_rejected = radar.datagrams_rejected() + imu.datagrams_rejected();
     path.summary.imu_fed_early = path.queue.fed_early();
     Ok(path.summary)
 }

@@ -136,7 +136,7 @@ fn real_main() -> anyhow::Result<()> {
         .create::<ipc::Service>()
         .map_err(|e| anyhow::anyhow!("WaitSet: {e:?}"))?;
     let _guard = waitset
-        .attach_notification(events.listener())
+        .attach_notification(events.wake_source())
         .map_err(|e| anyhow::anyhow!("WaitSet attach: {e:?}"))?;
     // Creates stdout and its buffer now, not at the first decision.
     std::io::stdout().flush()?;

@@ -193,8 +193,8 @@ impl StairEvents {
 
     /// What to attach to a caller's WaitSet (it wakes when events arrive;
     /// call [`StairEvents::try_receive`] until `None` after each wake-up).
-    pub fn listener(&self) -> &WakeSource {
-        self.subscriber.listener()
+    pub fn wake_source(&self) -> &WakeSource {
+        self.subscriber.wake_source()
     }
 
     /// Events this consumer missed because it read too slowly.

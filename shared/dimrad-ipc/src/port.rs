@@ -6,9 +6,9 @@
 //! [`FRAME_PUBLISHED`] after each send, so a consumer can sleep in a listener
 //! or a WaitSet (iceoryx2 WaitSets multiplex listeners, not subscribers).
 //!
-//! The same ports run over the copying transport of [`crate::socket`]
-//! when the settings choose [`Transport::UnixSocket`]; callers see no
-//! difference but the cost.
+//! The same ports run over the copying transport (Unix domain datagram
+//! sockets, docs/ipc.md) when the settings choose
+//! [`Transport::UnixSocket`]; callers see no difference but the cost.
 
 use core::cell::Cell;
 use core::time::Duration;
@@ -139,6 +139,15 @@ pub enum PortError {
         /// iceoryx2's reason.
         error: ListenerCreateError,
     },
+    /// The subscriber's wake-up descriptor is not open (iceoryx2's
+    /// listener or the socket gave none).
+    #[error("subscriber on {service:?}: its wake-up descriptor {fd} is not open")]
+    WakeSource {
+        /// The service.
+        service: String,
+        /// The descriptor number.
+        fd: i32,
+    },
     /// A port of the Unix-socket transport could not be set up.
     #[error("Unix-socket port on {service:?}: {reason}")]
     Socket {
@@ -149,7 +158,7 @@ pub enum PortError {
     },
 }
 
-/// Why [`FramePublisher::publish`] failed; the frame was not sent.
+/// Why [`FramePublisher::publish`] failed; no subscriber got the frame.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 pub enum PublishError {
     /// No sample could be loaned (all are held by slow subscribers).
@@ -161,15 +170,17 @@ pub enum PublishError {
     /// The frame was sent but the wake-up event could not be signalled.
     #[error("the frame was sent but its wake-up event failed: {0:?}")]
     Notify(NotifierNotifyError),
-    /// A subscriber's socket refused the frame (Unix-socket transport).
-    #[error("sending to a subscriber's socket failed: {0}")]
-    Socket(io::ErrorKind),
+    /// Every subscriber's socket refused the frame, at least one for
+    /// another reason than a full queue (Unix-socket transport; the errno).
+    #[error("no subscriber's socket took the frame: {}", io::Error::from_raw_os_error(*.0))]
+    Socket(i32),
 }
 
 /// Why [`FrameSubscriber::receive`] or [`FrameSubscriber::wait`] failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
 pub enum ReceiveFrameError {
-    /// iceoryx2 could not receive.
+    /// iceoryx2 could not receive, or (both transports) the caller holds
+    /// as many frames as it may (`ExceedsMaxBorrows`).
     #[error("receiving failed: {0:?}")]
     Receive(ReceiveError),
     /// A frame carries another layout version than this program's.
@@ -183,9 +194,9 @@ pub enum ReceiveFrameError {
     /// Waiting on the listener failed.
     #[error("waiting for frames failed: {0:?}")]
     Wait(ListenerWaitError),
-    /// Reading or polling the socket failed (Unix-socket transport).
-    #[error("receiving from the socket failed: {0}")]
-    Socket(io::ErrorKind),
+    /// Reading or polling the socket failed (Unix-socket transport; the errno).
+    #[error("receiving from the socket failed: {}", io::Error::from_raw_os_error(*.0))]
+    Socket(i32),
 }
 
 fn layout_verifier<T: Payload>(service: &str) -> Result<AttributeVerifier, PortError> {
@@ -528,7 +539,8 @@ impl FileDescriptorBased for WakeSource {
 
 impl SynchronousMultiplexing for WakeSource {}
 
-/// Receives frames of `T` and waits for them on the paired event service.
+/// Receives frames of `T` and waits for them: on the paired event service
+/// (shared memory) or on the socket (Unix-socket transport).
 #[derive(Debug)]
 pub struct FrameSubscriber<T: Payload> {
     port: SubscriberPort<T>,
@@ -593,9 +605,9 @@ impl<T: Payload> FrameSubscriber<T> {
         };
         let wake = FileDescriptor::non_owning_new(fd)
             .map(WakeSource)
-            .ok_or_else(|| PortError::Socket {
+            .ok_or_else(|| PortError::WakeSource {
                 service: service.to_owned(),
-                reason: format!("the wake-up descriptor {fd} is not open"),
+                fd,
             })?;
         Ok(Self {
             port,
@@ -631,10 +643,14 @@ impl<T: Payload> FrameSubscriber<T> {
         }
         if let Some(expected) = self.next_sequence.get() {
             // A restarted publisher counts from 0 again: not a loss.
-            self.lost
-                .set(self.lost.get() + header.sequence.saturating_sub(expected));
+            self.lost.set(
+                self.lost
+                    .get()
+                    .saturating_add(header.sequence.saturating_sub(expected)),
+            );
         }
-        self.next_sequence.set(Some(header.sequence + 1));
+        self.next_sequence
+            .set(Some(header.sequence.wrapping_add(1)));
         Ok(Some(received))
     }
 
@@ -652,7 +668,8 @@ impl<T: Payload> FrameSubscriber<T> {
     }
 
     /// Waits up to `timeout` for a wake-up; true when at least one event
-    /// arrived (then drain [`FrameSubscriber::receive`] until `None`). A
+    /// arrived (then drain [`FrameSubscriber::receive`] until `None`; on
+    /// the Unix-socket transport also at once when frames are queued). A
     /// signal (SIGTERM, SIGINT) ends the wait early with `false`, so that
     /// the caller can look at its shutdown flag.
     pub fn wait(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
@@ -669,7 +686,7 @@ impl<T: Payload> FrameSubscriber<T> {
     }
 
     /// Takes the pending wake-ups without waiting: call it after a
-    /// caller's WaitSet woke on [`FrameSubscriber::listener`], so that the
+    /// caller's WaitSet woke on [`FrameSubscriber::wake_source`], so that the
     /// WaitSet does not wake again for the same events (on the Unix-socket
     /// transport: moves the frames off the socket into the subscriber's
     /// queue). Allocation-free.
@@ -698,7 +715,7 @@ impl<T: Payload> FrameSubscriber<T> {
     }
 
     /// What to attach to a caller's WaitSet.
-    pub fn listener(&self) -> &WakeSource {
+    pub fn wake_source(&self) -> &WakeSource {
         &self.wake
     }
 }

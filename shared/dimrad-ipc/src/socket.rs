@@ -138,39 +138,98 @@ fn frame_bytes_mut<T: Payload>(frame: &mut T) -> &mut [u8] {
     unsafe { core::slice::from_raw_parts_mut((frame as *mut T).cast::<u8>(), size_of::<T>()) }
 }
 
-/// The sending side of the copying transport.
-#[derive(Debug)]
-pub(crate) struct SocketPublisher<T: Payload> {
+/// Frames of `T` each sending socket asks the kernel to buffer: more than
+/// a receiver's queue holds (`net.unix.max_dgram_qlen`, 10 by default).
+const SEND_BUFFER_FRAMES: usize = 16;
+
+/// Sets the send buffer of `socket` to `bytes` (the kernel caps the
+/// request at `net.core.wmem_max` and doubles it) and returns what it
+/// grants.
+fn set_send_buffer(socket: &UnixDatagram, bytes: usize) -> usize {
+    let requested = libc::c_int::try_from(bytes).unwrap_or(libc::c_int::MAX);
+    let mut granted: libc::c_int = 0;
+    let mut length = size_of::<libc::c_int>() as libc::socklen_t;
+    // SAFETY: a valid socket, options of type c_int, and pointers to a
+    // c_int and its length.
+    unsafe {
+        libc::setsockopt(
+            socket.as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_SNDBUF,
+            (&requested as *const libc::c_int).cast(),
+            size_of::<libc::c_int>() as libc::socklen_t,
+        );
+        libc::getsockopt(
+            socket.as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_SNDBUF,
+            (&mut granted as *mut libc::c_int).cast(),
+            &mut length,
+        );
+    }
+    usize::try_from(granted).unwrap_or(0)
+}
+
+/// One subscriber name the publisher sends to, with a socket of its own:
+/// the kernel charges every queued datagram to the sending socket, so one
+/// socket per destination keeps a stalled subscriber from using up the
+/// budget of the others.
+struct Destination {
+    address: SocketAddr,
     socket: UnixDatagram,
-    subscribers: Vec<SocketAddr>,
+}
+
+/// The sending side of the copying transport.
+pub(crate) struct SocketPublisher<T: Payload> {
+    /// Bound to the publisher's name (for [`connected_ports`]); sends nothing.
+    _name: UnixDatagram,
+    destinations: Vec<Destination>,
     frame: Box<T>,
 }
 
+impl<T: Payload> core::fmt::Debug for SocketPublisher<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SocketPublisher")
+            .field("destinations", &self.destinations.len())
+            .field("header", self.frame.header())
+            .finish()
+    }
+}
+
 impl<T: Payload> SocketPublisher<T> {
-    /// Binds a publisher name on `service` and sizes its send buffer for
-    /// every subscriber's queue of frames.
+    /// Binds a publisher name on `service` and makes one sending socket
+    /// per subscriber name. A send buffer too small for two whole frames
+    /// (`net.core.wmem_max` below the frame size) is one warning.
     pub(crate) fn create(service: &str) -> Result<Self, PortError> {
-        let socket = bind_first_free(service, 'p', MAX_PUBLISHERS)?;
-        let queued_bytes = size_of::<T>() * T::SUBSCRIBER_BUFFER * MAX_SUBSCRIBERS;
-        // Best effort: the kernel caps it at net.core.wmem_max; a smaller
-        // buffer shows as frames missed by a slow subscriber.
-        let size = libc::c_int::try_from(queued_bytes).unwrap_or(libc::c_int::MAX);
-        // SAFETY: a valid socket, option and pointer to a c_int of the given length.
-        unsafe {
-            libc::setsockopt(
-                socket.as_raw_fd(),
-                libc::SOL_SOCKET,
-                libc::SO_SNDBUF,
-                (&size as *const libc::c_int).cast(),
-                size_of::<libc::c_int>() as libc::socklen_t,
+        let name = bind_first_free(service, 'p', MAX_PUBLISHERS)?;
+        let mut destinations = Vec::with_capacity(MAX_SUBSCRIBERS);
+        let mut smallest_buffer = usize::MAX;
+        for index in 0..MAX_SUBSCRIBERS {
+            let socket = UnixDatagram::unbound()
+                .and_then(|socket| socket.set_nonblocking(true).map(|()| socket))
+                .map_err(|error| PortError::Socket {
+                    service: service.to_owned(),
+                    reason: format!("cannot create a sending socket: {error}"),
+                })?;
+            smallest_buffer = smallest_buffer.min(set_send_buffer(
+                &socket,
+                SEND_BUFFER_FRAMES * size_of::<T>(),
+            ));
+            destinations.push(Destination {
+                address: port_address(service, 's', index)?,
+                socket,
+            });
+        }
+        if smallest_buffer < 2 * size_of::<T>() {
+            tracing::warn!(
+                "{service}: the kernel grants a send buffer of {smallest_buffer} bytes per \
+                 subscriber, less than two {}-byte frames; raise net.core.wmem_max",
+                size_of::<T>()
             );
         }
-        let subscribers = (0..MAX_SUBSCRIBERS)
-            .map(|index| port_address(service, 's', index))
-            .collect::<Result<_, _>>()?;
         Ok(Self {
-            socket,
-            subscribers,
+            _name: name,
+            destinations,
             frame: zeroed_frame(),
         })
     }
@@ -181,22 +240,30 @@ impl<T: Payload> SocketPublisher<T> {
     }
 
     /// Sends the frame's used bytes to every bound subscriber. A name
-    /// nobody binds, or a subscriber whose queue is full, is passed over.
-    /// Allocation-free.
+    /// nobody binds is passed over; a subscriber that cannot take the
+    /// frame (its queue full, or any other refusal) misses it and sees a
+    /// sequence gap. An error only when no subscriber got the frame and
+    /// one refused it for another reason than a full queue (the raw
+    /// errno). Allocation-free.
     pub(crate) fn send(&self) -> Result<(), PublishError> {
         let bytes = &frame_bytes(&*self.frame)[..self.frame.wire_len().min(size_of::<T>())];
-        for address in &self.subscribers {
-            match self.socket.send_to_addr(bytes, address) {
-                Ok(_) => {}
+        let mut delivered = false;
+        let mut refusal = None;
+        for destination in &self.destinations {
+            match destination.socket.send_to_addr(bytes, &destination.address) {
+                Ok(_) => delivered = true,
                 Err(error) => match error.kind() {
                     io::ErrorKind::ConnectionRefused
                     | io::ErrorKind::NotFound
                     | io::ErrorKind::WouldBlock => {}
-                    kind => return Err(PublishError::Socket(kind)),
+                    _ => refusal = refusal.or(error.raw_os_error()),
                 },
             }
         }
-        Ok(())
+        match refusal {
+            Some(errno) if !delivered => Err(PublishError::Socket(errno)),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -234,13 +301,24 @@ impl<T: Payload> core::fmt::Debug for PooledFrame<T> {
 }
 
 /// The receiving side of the copying transport.
-#[derive(Debug)]
 pub(crate) struct SocketSubscriber<T: Payload> {
     socket: UnixDatagram,
     /// Frames taken off the socket by [`SocketSubscriber::drain`], oldest first.
     queued: RefCell<VecDeque<Box<T>>>,
     free: Arc<ArrayQueue<Box<T>>>,
+    /// Every buffer this subscriber made: queued, free or held by the caller.
+    buffers: usize,
     rejected: Cell<u64>,
+}
+
+impl<T: Payload> core::fmt::Debug for SocketSubscriber<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("SocketSubscriber")
+            .field("queued", &self.queued.borrow().len())
+            .field("free", &self.free.len())
+            .field("rejected", &self.rejected.get())
+            .finish()
+    }
 }
 
 impl<T: Payload> SocketSubscriber<T> {
@@ -256,6 +334,7 @@ impl<T: Payload> SocketSubscriber<T> {
             socket,
             queued: RefCell::new(VecDeque::with_capacity(T::SUBSCRIBER_BUFFER)),
             free,
+            buffers,
             rejected: Cell::new(0),
         })
     }
@@ -266,17 +345,24 @@ impl<T: Payload> SocketSubscriber<T> {
     }
 
     /// Reads one datagram into `frame`: true when it holds a whole frame.
-    /// Datagrams of the wrong length are counted and skipped.
+    /// Datagrams of the wrong length or layout version (any local process
+    /// can send to an abstract name) are counted and skipped, so that they
+    /// never stop the caller.
     fn read_into(&self, frame: &mut T) -> Result<bool, ReceiveFrameError> {
         loop {
             match self.recv_datagram(frame_bytes_mut(frame)) {
                 // A datagram shorter than the frame's counts leaves them at
                 // an older frame's values, which then claim more bytes.
-                Ok(length) if length == frame.wire_len() => return Ok(true),
+                Ok(length)
+                    if length == frame.wire_len().min(size_of::<T>())
+                        && frame.header().layout_version == T::LAYOUT_VERSION =>
+                {
+                    return Ok(true)
+                }
                 Ok(_) => self.rejected.set(self.rejected.get() + 1),
                 Err(error) if error.kind() == io::ErrorKind::WouldBlock => return Ok(false),
                 Err(error) if error.kind() == io::ErrorKind::Interrupted => {}
-                Err(error) => return Err(ReceiveFrameError::Socket(error.kind())),
+                Err(error) => return Err(ReceiveFrameError::Socket(errno_of(&error))),
             }
         }
     }
@@ -301,18 +387,18 @@ impl<T: Payload> SocketSubscriber<T> {
     /// [`Payload::SUBSCRIBER_BUFFER`] frames wait and older ones are
     /// dropped). `None` when there is none;
     /// [`ReceiveFrameError::Receive`] with `ExceedsMaxBorrows` when the
-    /// caller holds every buffer.
+    /// caller already holds [`MAX_BORROWED_FRAMES`] (iceoryx2's default
+    /// limit on shared memory too).
     pub(crate) fn take(&self) -> Result<Option<PooledFrame<T>>, ReceiveFrameError> {
         self.drain()?;
-        if let Some(frame) = self.queued.borrow_mut().pop_front() {
-            return Ok(Some(self.pooled(frame)));
-        }
-        if self.free.is_empty() {
+        let mut queued = self.queued.borrow_mut();
+        let held = self.buffers.saturating_sub(self.free.len() + queued.len());
+        if held >= MAX_BORROWED_FRAMES {
             return Err(ReceiveFrameError::Receive(
                 iceoryx2::port::ReceiveError::ExceedsMaxBorrows,
             ));
         }
-        Ok(None)
+        Ok(queued.pop_front().map(|frame| self.pooled(frame)))
     }
 
     fn pooled(&self, frame: Box<T>) -> PooledFrame<T> {
@@ -389,9 +475,10 @@ impl<T: Payload> SocketSubscriber<T> {
         if ready >= 0 {
             return Ok(ready > 0);
         }
-        match io::Error::last_os_error().kind() {
+        let error = io::Error::last_os_error();
+        match error.kind() {
             io::ErrorKind::Interrupted => Ok(false),
-            kind => Err(ReceiveFrameError::Socket(kind)),
+            _ => Err(ReceiveFrameError::Socket(errno_of(&error))),
         }
     }
 
@@ -399,4 +486,9 @@ impl<T: Payload> SocketSubscriber<T> {
     pub(crate) fn datagrams_rejected(&self) -> u64 {
         self.rejected.get()
     }
+}
+
+/// The errno of an OS error (`EIO` for one without).
+fn errno_of(error: &io::Error) -> i32 {
+    error.raw_os_error().unwrap_or(libc::EIO)
 }

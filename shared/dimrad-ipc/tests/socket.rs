@@ -7,7 +7,7 @@ use std::os::linux::net::SocketAddrExt;
 use std::os::unix::net::{SocketAddr, UnixDatagram};
 
 use dimrad_ipc::payload::ImuSample;
-use dimrad_ipc::port::{Connections, PortError};
+use dimrad_ipc::port::{Connections, PortError, ReceiveFrameError};
 use dimrad_ipc::trace::Stage;
 use dimrad_ipc::{Ipc, IpcSettings, Transport};
 use iceoryx2::prelude::*;
@@ -32,10 +32,15 @@ fn a_datagram_that_is_not_a_frame_is_skipped_and_counted() {
     stranger.send_to_addr(b"not a frame", &address).unwrap();
     let too_long = vec![0u8; size_of::<ImuSample>() + 1];
     stranger.send_to_addr(&too_long, &address).unwrap();
+    // The right length, another layout version (the first field): skipped,
+    // not an error that would stop the caller.
+    let mut other_version = vec![0u8; size_of::<ImuSample>()];
+    other_version[..4].copy_from_slice(&999u32.to_ne_bytes());
+    stranger.send_to_addr(&other_version, &address).unwrap();
     publisher.publish(|sample| sample.header.t_ns = 42).unwrap();
     let sample = subscriber.receive().unwrap().expect("the real frame");
     assert_eq!(sample.header.t_ns, 42);
-    assert_eq!(subscriber.datagrams_rejected(), 2);
+    assert_eq!(subscriber.datagrams_rejected(), 3);
     assert_eq!(subscriber.frames_lost(), 0);
     assert!(subscriber.receive().unwrap().is_none());
 }
@@ -76,7 +81,7 @@ fn a_waitset_wakes_on_the_socket_and_every_subscriber_gets_every_frame() {
     let other = ipc.subscriber::<ImuSample>().unwrap();
     let mut publisher = ipc.publisher::<ImuSample>(Stage::ReaderPublish).unwrap();
     let waitset = WaitSetBuilder::new().create::<ipc::Service>().unwrap();
-    let guard = waitset.attach_notification(woken.listener()).unwrap();
+    let guard = waitset.attach_notification(woken.wake_source()).unwrap();
     for t_ns in 1..=3 {
         publisher
             .publish(|sample| sample.header.t_ns = t_ns)
@@ -152,10 +157,46 @@ fn a_caller_holding_frames_while_the_queue_is_full_loses_none() {
     let second = subscriber.receive().unwrap().unwrap();
     // Fills the queue (4) while both spare buffers are held.
     (4..6).for_each(&mut publish);
+    subscriber.clear_wakeups().unwrap();
+    // A third frame held at once is refused, as on shared memory.
+    let error = subscriber.receive().unwrap_err();
+    assert!(
+        matches!(
+            error,
+            ReceiveFrameError::Receive(iceoryx2::port::ReceiveError::ExceedsMaxBorrows)
+        ),
+        "{error:?}"
+    );
     let mut indices = vec![first.header.frame_index, second.header.frame_index];
+    drop((first, second));
     while let Some(cube) = subscriber.receive().unwrap() {
         indices.push(cube.header.frame_index);
     }
     assert_eq!(indices, [0, 1, 2, 3, 4, 5]);
+    assert_eq!(subscriber.frames_lost(), 0);
+}
+
+#[test]
+fn a_name_that_refuses_frames_does_not_cut_off_the_other_subscribers() {
+    let ipc = open("sock-squat");
+    // A squatter on the first subscriber name: a datagram socket connected
+    // elsewhere, to which the kernel refuses every send (EPERM).
+    let name = format!("dimrad/{}/s0", ipc.service_name::<ImuSample>());
+    let squatter =
+        UnixDatagram::bind_addr(&SocketAddr::from_abstract_name(name.as_bytes()).unwrap()).unwrap();
+    let target_name = format!("dimrad-test-{}-elsewhere", std::process::id());
+    let target_address = SocketAddr::from_abstract_name(target_name.as_bytes()).unwrap();
+    let _target = UnixDatagram::bind_addr(&target_address).unwrap();
+    squatter.connect_addr(&target_address).unwrap();
+    let subscriber = ipc.subscriber::<ImuSample>().unwrap();
+    let mut publisher = ipc.publisher::<ImuSample>(Stage::ReaderPublish).unwrap();
+    for t_ns in [5, 6] {
+        publisher
+            .publish(|sample| sample.header.t_ns = t_ns)
+            .unwrap();
+    }
+    assert_eq!(subscriber.receive().unwrap().unwrap().header.t_ns, 5);
+    let second = subscriber.receive().unwrap().unwrap();
+    assert_eq!((second.header.t_ns, second.header.sequence), (6, 1));
     assert_eq!(subscriber.frames_lost(), 0);
 }

@@ -232,9 +232,9 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
             .attach_notification(listener)
             .map_err(|error| anyhow::anyhow!("attaching to the WaitSet: {error:?}"))
     };
-    let _cube_guard = attach(cubes.listener())?;
-    let _imu_guard = attach(imu.listener())?;
-    let _event_guard = attach(events.listener())?;
+    let _cube_guard = attach(cubes.wake_source())?;
+    let _imu_guard = attach(imu.wake_source())?;
+    let _event_guard = attach(events.wake_source())?;
 
     let mut summary = RecorderSummary::default();
     let start = Instant::now();
