@@ -101,6 +101,8 @@ mod tests {
 
     use dimrad_dimensioning::pipeline::Mount;
     use dimrad_pipeline::PipelineConfig;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     use super::*;
 
@@ -112,7 +114,7 @@ mod tests {
     fn point_frame(radar: &RadarConfig, loops: u16) -> Box<RadarCubeFrame> {
         let layout = radar.raw_frame_layout().unwrap();
         // SAFETY: every bit pattern of a payload is a valid value (`Payload`).
-        let mut frame = unsafe { Box::<RadarCubeFrame>::new_zeroed().assume_init() };
+        let mut frame: Box<RadarCubeFrame> = Box::new(unsafe { core::mem::zeroed() });
         frame.samples_per_chirp = layout.samples_per_chirp() as u16;
         frame.rx_channels = layout.rx_channels() as u16;
         frame.tx_channels = layout.tx_channels() as u16;
@@ -120,13 +122,8 @@ mod tests {
         frame.complete = 1;
         let derived = radar.derived();
         let beat_hz = 2.0 * derived.slope_hz_per_s * 2.0 / 3.0e8;
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut noise = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64 * 100.0 - 50.0
-        };
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut noise = move || rng.random_range(-50.0..50.0);
         let count = frame.sample_count();
         for (i, sample) in frame.samples[..count].iter_mut().enumerate() {
             let n = i % layout.samples_per_chirp();

@@ -92,13 +92,13 @@ pub struct IpcSection {
 /// (flattened into each one's arguments).
 #[derive(Debug, Clone, Default, PartialEq, Eq, clap::Args)]
 pub struct IpcOverrides {
-    /// Service-name prefix (overrides [ipc] service_prefix).
+    /// Service-name prefix (overrides ipc.service_prefix of the settings file).
     #[arg(long)]
     pub ipc_prefix: Option<String>,
-    /// iceoryx2 configuration file (overrides [ipc] iceoryx2_config).
+    /// iceoryx2 configuration file (overrides ipc.iceoryx2_config of the settings file).
     #[arg(long)]
     pub iceoryx2_config: Option<PathBuf>,
-    /// How frames travel between the processes (overrides [ipc] transport).
+    /// How frames travel between the processes (overrides ipc.transport of the settings file).
     #[arg(long, value_enum)]
     pub ipc_transport: Option<Transport>,
 }

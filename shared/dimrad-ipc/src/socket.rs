@@ -9,9 +9,12 @@
 //! a subscriber binds the first free `dimrad/{service}/s{i}` (i below
 //! [`MAX_SUBSCRIBERS`]), a publisher the first free `dimrad/{service}/p{i}`
 //! (i below [`MAX_PUBLISHERS`]). A publisher sends each frame to every bound
-//! subscriber name: one copy into the kernel per subscriber, one copy out
-//! in each subscriber. A subscriber whose kernel queue is full misses the
-//! frame (it shows as a sequence gap, as an overflow does in shared memory).
+//! subscriber name, from a sending socket per name: one copy into the
+//! kernel per subscriber, one copy out in each subscriber. A subscriber
+//! that cannot take a frame (its kernel queue full) misses it; it shows as
+//! a sequence gap, as an overflow does in shared memory. Datagrams that are
+//! not a frame of this build are skipped and counted, never an error: any
+//! local process can send to an abstract name.
 //!
 //! Buffers are allocated at start-up: the publisher's frame, and per
 //! subscriber [`Payload::SUBSCRIBER_BUFFER`] queued frames plus
@@ -33,7 +36,7 @@ use crate::port::{PortError, PublishError, ReceiveFrameError, MAX_PUBLISHERS, MA
 
 /// Frames a subscriber's caller may hold at once (a worker holds the frame
 /// that waits for its IMU sample, and takes the next).
-pub const MAX_BORROWED_FRAMES: usize = 2;
+pub(crate) const MAX_BORROWED_FRAMES: usize = 2;
 
 /// Longest abstract socket name Linux accepts (`sun_path` less its NUL).
 const MAX_NAME_BYTES: usize = 107;
