@@ -149,7 +149,7 @@ impl SystemRun {
     }
 
     /// [`SystemRun::spawn`] with other IPC settings than [`test_ipc`]'s
-    /// (e.g. an iceoryx2 configuration of its own).
+    /// (e.g. an iceoryx2 configuration of its own, or another transport).
     pub fn spawn_with_ipc(
         subcommand: &str,
         config: &str,
@@ -164,6 +164,7 @@ impl SystemRun {
             .args(["--config", config, "--ipc-prefix", prefix])
             .arg("--iceoryx2-config")
             .arg(&ipc.iceoryx2_config)
+            .args(["--ipc-transport", ipc.transport.name()])
             .args(args)
             .env("RUST_LOG", "info")
             .env_remove("CARGO")

@@ -20,7 +20,7 @@ use dimrad_devices::iwr1642::{Iwr1642Emulator, Iwr1642Options};
 use dimrad_devices::wt901::Wt901Emulator;
 use dimrad_ipc::events::{DeadlineMiss, DeadlineReport, MissKind};
 use dimrad_ipc::port::FrameSubscriber;
-use dimrad_ipc::Ipc;
+use dimrad_ipc::{Ipc, IpcSettings, Transport};
 use dimrad_system_tests::{
     assert_nothing_left, child_pids, repo_path, summary, test_ipc, unique_prefix, SystemRun,
 };
@@ -98,13 +98,17 @@ struct LiveSystem {
 impl LiveSystem {
     /// The system on the DCA1000 (raw cubes over UDP) and the WT901.
     fn start(name: &str) -> Self {
-        Self::start_with(name, None)
+        Self::start_with(name, None, Transport::SharedMemory)
     }
 
     /// The system on `uart` (the IWR1642 demo's point clouds from
     /// `device`, whose ports are `cli` and `data` in `dir`) and the WT901,
-    /// or on the DCA1000 when `uart` is `None`.
-    fn start_with(name: &str, uart: Option<(tempfile::TempDir, Iwr1642Emulator)>) -> Self {
+    /// or on the DCA1000 when `uart` is `None`; frames travel on `transport`.
+    fn start_with(
+        name: &str,
+        uart: Option<(tempfile::TempDir, Iwr1642Emulator)>,
+        transport: Transport,
+    ) -> Self {
         let (dir, radar) = match uart {
             Some((dir, device)) => (dir, Some(device)),
             None => (tempfile::tempdir().unwrap(), None),
@@ -132,7 +136,11 @@ impl LiveSystem {
         )
         .unwrap();
         let prefix = unique_prefix(name);
-        let ipc = Ipc::open(&test_ipc(&prefix), "fault-test").unwrap();
+        let ipc_settings = IpcSettings {
+            transport,
+            ..test_ipc(&prefix)
+        };
+        let ipc = Ipc::open(&ipc_settings, "fault-test").unwrap();
         let misses = ipc.subscriber::<DeadlineMiss>().unwrap();
         let reports = ipc.subscriber::<DeadlineReport>().unwrap();
         let (source, ready) = if radar.is_some() {
@@ -140,10 +148,10 @@ impl LiveSystem {
         } else {
             ("dca1000", "receiving raw frames")
         };
-        let run = SystemRun::spawn(
+        let run = SystemRun::spawn_with_ipc(
             "run",
             config.to_str().unwrap(),
-            &prefix,
+            &ipc_settings,
             &["--source", source, "--json", "--model", ""],
         );
         let listening = run.wait_for(Duration::from_secs(30), |run| run.log().contains(ready));
@@ -344,7 +352,8 @@ fn an_unplugged_uart_radar_is_a_gap_after_which_frames_resume() {
         },
     )
     .unwrap();
-    let mut system = LiveSystem::start_with("uart-unplug", Some((dir, device)));
+    let mut system =
+        LiveSystem::start_with("uart-unplug", Some((dir, device)), Transport::SharedMemory);
     system.wait_events_after(0, 5, "start");
     let radar = system.radar.as_ref().unwrap();
     radar.unplug();
@@ -503,42 +512,64 @@ fn a_stalled_imu_flags_events_as_sensor_faults_and_estimates_resume() {
     assert!(worker["sensor_faults"].as_u64().unwrap() >= 8, "{worker}");
 }
 
+/// A service of the live system that `kill -9` takes down.
+#[derive(Clone, Copy)]
+struct KillCase {
+    binary: &'static str,
+    /// As /proc/PID/comm shows it (15 characters).
+    comm: &'static str,
+    /// Radar frames are lost while it is down: the monitor reports a
+    /// sequence gap.
+    loses_frames: bool,
+}
+
+/// The radar reader, the IMU reader, the DSP worker, the deadline monitor.
+const KILL_CASES: [KillCase; 4] = [
+    KillCase {
+        binary: "dimrad-radar-reader",
+        comm: "dimrad-radar-re",
+        loses_frames: true,
+    },
+    KillCase {
+        binary: "dimrad-imu-reader",
+        comm: "dimrad-imu-read",
+        loses_frames: false,
+    },
+    KillCase {
+        binary: "dimrad-dsp-worker",
+        comm: "dimrad-dsp-work",
+        loses_frames: true,
+    },
+    KillCase {
+        binary: "dimrad-deadline-monitor",
+        comm: "dimrad-deadline",
+        loses_frames: false,
+    },
+];
+
 #[test]
 fn every_service_killed_with_sigkill_is_restarted_and_events_resume() {
-    struct Case {
-        binary: &'static str,
-        /// As /proc/PID/comm shows it (15 characters).
-        comm: &'static str,
-        /// Radar frames are lost while it is down: the monitor reports a
-        /// sequence gap.
-        loses_frames: bool,
-    }
-    let cases = [
-        Case {
-            binary: "dimrad-radar-reader",
-            comm: "dimrad-radar-re",
-            loses_frames: true,
-        },
-        Case {
-            binary: "dimrad-imu-reader",
-            comm: "dimrad-imu-read",
-            loses_frames: false,
-        },
-        Case {
-            binary: "dimrad-dsp-worker",
-            comm: "dimrad-dsp-work",
-            loses_frames: true,
-        },
-        Case {
-            binary: "dimrad-deadline-monitor",
-            comm: "dimrad-deadline",
-            loses_frames: false,
-        },
-    ];
-    let mut system = LiveSystem::start("kill");
+    kill_each_in_turn("kill", Transport::SharedMemory, &KILL_CASES);
+}
+
+#[test]
+fn over_unix_sockets_a_killed_reader_and_worker_are_restarted_and_events_resume() {
+    // A killed process's socket names vanish with it: the restarted one
+    // binds them again, and the others send to it without being told.
+    kill_each_in_turn(
+        "kill-sock",
+        Transport::UnixSocket,
+        &[KILL_CASES[0], KILL_CASES[2]],
+    );
+}
+
+/// Runs the live system on `transport` and kills each of `cases` in turn:
+/// each is restarted once, events resume, frames stay in order.
+fn kill_each_in_turn(name: &str, transport: Transport, cases: &[KillCase]) {
+    let mut system = LiveSystem::start_with(name, None, transport);
     let _board = system.board(400, BTreeSet::new());
     system.wait_events_after(0, 5, "start");
-    for case in &cases {
+    for case in cases {
         let pids = child_pids(system.run.pid(), case.comm);
         assert_eq!(pids.len(), 1, "{}: {pids:?}", case.binary);
         let gaps_before = system.take_gaps();
@@ -595,7 +626,7 @@ fn every_service_killed_with_sigkill_is_restarted_and_events_resume() {
     let frames = system.frames();
     assert!(strictly_increasing(&frames), "{frames:?}");
     let log = system.stop();
-    for case in &cases {
+    for case in cases {
         assert!(
             log.contains(&format!("{} ×1", case.binary)),
             "restarts: {log}"
