@@ -183,3 +183,27 @@ fn the_reference_peer_makes_the_real_time_set_up_of_the_service_it_stands_in_for
         "{event}"
     );
 }
+
+#[test]
+fn the_max_cube_bench_settings_name_a_profile_that_fills_a_cube_frame() {
+    use dimrad_core::radar_config::RadarConfig;
+    use dimrad_ipc::payload::{check_cube_capacity, MAX_CUBE_SAMPLES};
+    let profile = "config/bench/iwr1642_max_cube.cfg";
+    let text = std::fs::read_to_string(repo_path(profile)).unwrap();
+    let radar = RadarConfig::parse(&text, profile).unwrap();
+    let layout = radar.raw_frame_layout().unwrap();
+    assert_eq!(layout.complex_samples_per_frame(), MAX_CUBE_SAMPLES);
+    check_cube_capacity(layout).unwrap();
+    // Every process that reads a radar profile gets this one.
+    let settings: toml::Table = std::fs::read_to_string(repo_path("config/bench/max-cube.toml"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    for section in ["radar_reader", "sim", "dsp_worker"] {
+        assert_eq!(
+            settings[section]["radar_cfg"].as_str(),
+            Some(profile),
+            "[{section}]"
+        );
+    }
+}
