@@ -53,10 +53,15 @@ impl RadarFrame for RadarCubeFrame {
         t_s: f64,
     ) -> FrameResult<'a> {
         // The chain reads the samples where they lie, in shared memory. A
-        // frame of another profile than the worker's would be misread, so
-        // the chain sees silence instead.
-        let cube = RawCubeView::new(silence.layout(), as_complex(self.samples()))
-            .unwrap_or_else(|_| silence.view());
+        // frame of another profile than the worker's (other dimensions, even
+        // with as many samples) would be misread, so the chain sees silence.
+        let cube = match self.layout() {
+            Some(layout) if layout == silence.layout() => {
+                RawCubeView::new(layout, as_complex(self.samples()))
+                    .unwrap_or_else(|_| silence.view())
+            }
+            _ => silence.view(),
+        };
         pipeline.process_cube(cube, t_s)
     }
 }
@@ -155,6 +160,14 @@ mod tests {
         // Half the loops: the samples would be misread, the chain sees silence.
         let other = point_frame(&radar, loops / 2);
         let targets = other.process(&mut silence, &mut pipeline, 0.1).targets;
+        assert!(targets.is_empty(), "{targets:?}");
+        // As many samples in other dimensions (twice the samples per chirp,
+        // half the loops): silence too, not a misread frame.
+        let mut reshaped = point_frame(&radar, loops);
+        reshaped.samples_per_chirp *= 2;
+        reshaped.loops /= 2;
+        assert_eq!(reshaped.sample_count(), own.sample_count());
+        let targets = reshaped.process(&mut silence, &mut pipeline, 0.2).targets;
         assert!(targets.is_empty(), "{targets:?}");
         assert!(silence.as_slice().iter().all(|x| x.re == 0 && x.im == 0));
     }
