@@ -218,6 +218,13 @@ impl RadarCubeFrame {
         .min(MAX_CUBE_SAMPLES)
     }
 
+    /// Bytes of a frame of `sample_count` samples up to the end of its
+    /// used samples: what the copying transport sends
+    /// ([`Payload::wire_len`]).
+    pub const fn wire_bytes(sample_count: usize) -> usize {
+        core::mem::offset_of!(RadarCubeFrame, samples) + sample_count * size_of::<IqSample>()
+    }
+
     /// The frame's samples.
     pub fn samples(&self) -> &[IqSample] {
         &self.samples[..self.sample_count()]
@@ -253,8 +260,7 @@ impl RadarCubeFrame {
 
 // SAFETY: repr(C), integers and arrays of them only.
 unsafe_impl_payload!(RadarCubeFrame, version 1, topic "radar/cube", buffer 4,
-    wire_len |frame| core::mem::offset_of!(RadarCubeFrame, samples)
-        + frame.sample_count() * size_of::<IqSample>());
+    wire_len |frame| RadarCubeFrame::wire_bytes(frame.sample_count()));
 
 /// One point of the chip's own point cloud (TLV type 1), in the chip frame
 /// (x along the antenna array, y along the boresight; conventions §1).

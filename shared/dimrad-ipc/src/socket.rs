@@ -41,9 +41,44 @@ pub(crate) const MAX_BORROWED_FRAMES: usize = 2;
 /// Longest abstract socket name Linux accepts (`sun_path` less its NUL).
 const MAX_NAME_BYTES: usize = 107;
 
-/// The abstract name of port `index` of `role` (`'p'` or `'s'`) on `service`.
-fn port_address(service: &str, role: char, index: usize) -> Result<SocketAddr, PortError> {
-    let name = format!("dimrad/{service}/{role}{index}");
+/// Which side of a service a port name belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Role {
+    /// `…/p{i}`, i below [`MAX_PUBLISHERS`].
+    Publisher,
+    /// `…/s{i}`, i below [`MAX_SUBSCRIBERS`].
+    Subscriber,
+}
+
+impl Role {
+    /// The letter of the role's names.
+    fn letter(self) -> char {
+        match self {
+            Self::Publisher => 'p',
+            Self::Subscriber => 's',
+        }
+    }
+
+    /// How many names of the role a service has.
+    fn count(self) -> usize {
+        match self {
+            Self::Publisher => MAX_PUBLISHERS,
+            Self::Subscriber => MAX_SUBSCRIBERS,
+        }
+    }
+
+    /// The role's ports, plural, for messages.
+    fn plural(self) -> &'static str {
+        match self {
+            Self::Publisher => "publishers",
+            Self::Subscriber => "subscribers",
+        }
+    }
+}
+
+/// The abstract name of port `index` of `role` on `service`.
+fn port_address(service: &str, role: Role, index: usize) -> Result<SocketAddr, PortError> {
+    let name = format!("dimrad/{service}/{}{index}", role.letter());
     if name.len() > MAX_NAME_BYTES {
         return Err(PortError::Socket {
             service: service.to_owned(),
@@ -59,13 +94,13 @@ fn port_address(service: &str, role: char, index: usize) -> Result<SocketAddr, P
     })
 }
 
-/// Binds the first free port name of `role` below `count`, non-blocking.
-fn bind_first_free(service: &str, role: char, count: usize) -> Result<UnixDatagram, PortError> {
+/// Binds the first free port name of `role`, non-blocking.
+fn bind_first_free(service: &str, role: Role) -> Result<UnixDatagram, PortError> {
     let socket_error = |reason: String| PortError::Socket {
         service: service.to_owned(),
         reason,
     };
-    for index in 0..count {
+    for index in 0..role.count() {
         match UnixDatagram::bind_addr(&port_address(service, role, index)?) {
             Ok(socket) => {
                 socket.set_nonblocking(true).map_err(|error| {
@@ -77,22 +112,21 @@ fn bind_first_free(service: &str, role: char, count: usize) -> Result<UnixDatagr
             Err(error) => return Err(socket_error(format!("cannot bind a socket: {error}"))),
         }
     }
-    let what = if role == 'p' {
-        "publishers"
-    } else {
-        "subscribers"
-    };
-    Err(socket_error(format!("all {count} {what} are connected")))
+    Err(socket_error(format!(
+        "all {} {} are connected",
+        role.count(),
+        role.plural()
+    )))
 }
 
-/// How many port names of `role` below `count` are bound now.
-fn bound_ports(service: &str, role: char, count: usize) -> Result<usize, PortError> {
+/// How many port names of `role` are bound now.
+fn bound_ports(service: &str, role: Role) -> Result<usize, PortError> {
     let probe = UnixDatagram::unbound().map_err(|error| PortError::Socket {
         service: service.to_owned(),
         reason: format!("cannot create a probe socket: {error}"),
     })?;
     let mut bound = 0;
-    for index in 0..count {
+    for index in 0..role.count() {
         // Connecting a datagram socket sends nothing; it fails when no
         // socket has the name.
         if probe
@@ -108,8 +142,8 @@ fn bound_ports(service: &str, role: char, count: usize) -> Result<usize, PortErr
 /// Publishers and subscribers bound on `service` now.
 pub(crate) fn connected_ports(service: &str) -> Result<(usize, usize), PortError> {
     Ok((
-        bound_ports(service, 'p', MAX_PUBLISHERS)?,
-        bound_ports(service, 's', MAX_SUBSCRIBERS)?,
+        bound_ports(service, Role::Publisher)?,
+        bound_ports(service, Role::Subscriber)?,
     ))
 }
 
@@ -204,7 +238,7 @@ impl<T: Payload> SocketPublisher<T> {
     /// per subscriber name. A send buffer too small for two whole frames
     /// (`net.core.wmem_max` below the frame size) is one warning.
     pub(crate) fn create(service: &str) -> Result<Self, PortError> {
-        let name = bind_first_free(service, 'p', MAX_PUBLISHERS)?;
+        let name = bind_first_free(service, Role::Publisher)?;
         let mut destinations = Vec::with_capacity(MAX_SUBSCRIBERS);
         let mut smallest_buffer = usize::MAX;
         for index in 0..MAX_SUBSCRIBERS {
@@ -219,7 +253,7 @@ impl<T: Payload> SocketPublisher<T> {
                 SEND_BUFFER_FRAMES * size_of::<T>(),
             ));
             destinations.push(Destination {
-                address: port_address(service, 's', index)?,
+                address: port_address(service, Role::Subscriber, index)?,
                 socket,
             });
         }
@@ -327,7 +361,7 @@ impl<T: Payload> core::fmt::Debug for SocketSubscriber<T> {
 impl<T: Payload> SocketSubscriber<T> {
     /// Binds a subscriber name on `service` and allocates its buffers.
     pub(crate) fn create(service: &str) -> Result<Self, PortError> {
-        let socket = bind_first_free(service, 's', MAX_SUBSCRIBERS)?;
+        let socket = bind_first_free(service, Role::Subscriber)?;
         let buffers = T::SUBSCRIBER_BUFFER + MAX_BORROWED_FRAMES;
         let free = Arc::new(ArrayQueue::new(buffers));
         for _ in 0..buffers {

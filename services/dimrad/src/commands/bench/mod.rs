@@ -19,7 +19,7 @@ use std::time::Duration;
 use anyhow::Context;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::StairEvent;
-use dimrad_ipc::payload::{ImuSample, IqSample, RadarCubeFrame};
+use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::load_section;
 use dimrad_sim::live::LiveSimSettings;
@@ -177,7 +177,7 @@ fn sim_frame(ipc: &IpcArgs) -> anyhow::Result<(Duration, usize, usize)> {
         .with_context(|| format!("cannot read {}", sim.radar_cfg.display()))?;
     let config = RadarConfig::parse(&text, &sim.radar_cfg.display().to_string())?;
     let samples = config.raw_frame_layout()?.complex_samples_per_frame();
-    let bytes = core::mem::offset_of!(RadarCubeFrame, samples) + samples * size_of::<IqSample>();
+    let bytes = RadarCubeFrame::wire_bytes(samples);
     let period = Duration::from_secs_f64(config.derived().frame_period_s);
     Ok((period, samples, bytes))
 }

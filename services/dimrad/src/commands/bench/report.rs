@@ -34,8 +34,8 @@ pub struct ModeReport {
     pub mode: String,
     /// The DSP worker's wait strategy.
     pub wait_strategy: &'static str,
-    /// How the frames travelled: `shared-memory` or `unix-socket`.
-    pub transport: &'static str,
+    /// How the frames travelled (`shared-memory` or `unix-socket` in JSON).
+    pub transport: Transport,
     /// Pacing speed of the simulated sensors (1: real rate).
     pub speed: f64,
     /// Frames the radar reader sent.
@@ -153,7 +153,7 @@ impl ModeReport {
         Self {
             mode: mode.to_owned(),
             wait_strategy: wait_strategy.name(),
-            transport: transport.name(),
+            transport,
             speed,
             frames_requested: measured.frames_requested,
             events_received: measured.events_received,
@@ -406,7 +406,7 @@ impl BenchReport {
     ) -> Self {
         let pipeline_over_raw_hops: BTreeMap<String, ModeRatios> = modes
             .iter()
-            .filter(|mode| mode.transport == Transport::SharedMemory.name())
+            .filter(|mode| mode.transport == Transport::SharedMemory)
             .map(|mode| (mode.mode.clone(), mode_ratios(mode, &reference)))
             .collect();
         let copying_over_zero_copy = copying_over_zero_copy(&modes);
@@ -475,7 +475,7 @@ impl BenchReport {
                      silences",
                     mode.mode,
                     mode.wait_strategy,
-                    mode.transport,
+                    mode.transport.name(),
                     mode.events_received,
                     mode.frames_requested,
                     mode.frames_lost,
@@ -564,11 +564,11 @@ impl BenchReport {
 fn copying_over_zero_copy(modes: &[ModeReport]) -> BTreeMap<String, CopyingOverZeroCopy> {
     let mut ratios = BTreeMap::new();
     for (index, mode) in modes.iter().enumerate() {
-        if mode.transport != Transport::UnixSocket.name() {
+        if mode.transport != Transport::UnixSocket {
             continue;
         }
         let Some(zero_copy) = modes[..index].iter().rev().find(|other| {
-            other.transport == Transport::SharedMemory.name()
+            other.transport == Transport::SharedMemory
                 && other.wait_strategy == mode.wait_strategy
                 && other.speed == mode.speed
         }) else {
