@@ -207,3 +207,31 @@ fn the_max_cube_bench_settings_name_a_profile_that_fills_a_cube_frame() {
         );
     }
 }
+
+#[test]
+fn the_fifo_bench_settings_give_each_service_its_systemd_units_priority() {
+    let settings: toml::Table =
+        std::fs::read_to_string(repo_path("config/bench/fifo-priorities.toml"))
+            .unwrap()
+            .parse()
+            .unwrap();
+    for (section, unit) in [
+        ("radar_reader", "dimrad-radar-reader"),
+        ("imu_reader", "dimrad-imu-reader"),
+        ("dsp_worker", "dimrad-dsp-worker"),
+        ("deadline_monitor", "dimrad-deadline-monitor"),
+    ] {
+        let unit_text =
+            std::fs::read_to_string(repo_path(&format!("config/systemd/{unit}.service"))).unwrap();
+        let unit_priority = unit_text
+            .lines()
+            .find_map(|line| line.strip_prefix("CPUSchedulingPriority="))
+            .and_then(|value| value.trim().parse::<i64>().ok())
+            .unwrap_or_else(|| panic!("{unit}: no CPUSchedulingPriority"));
+        assert_eq!(
+            settings[section]["realtime"]["fifo_priority"].as_integer(),
+            Some(unit_priority),
+            "[{section}.realtime] against {unit}.service"
+        );
+    }
+}
