@@ -239,9 +239,9 @@ impl<T: Payload> SocketPublisher<T> {
     /// (`net.core.wmem_max` below the frame size) is one warning.
     pub(crate) fn create(service: &str) -> Result<Self, PortError> {
         let name = bind_first_free(service, Role::Publisher)?;
-        let mut destinations = Vec::with_capacity(MAX_SUBSCRIBERS);
+        let mut destinations = Vec::with_capacity(Role::Subscriber.count());
         let mut smallest_buffer = usize::MAX;
-        for index in 0..MAX_SUBSCRIBERS {
+        for index in 0..Role::Subscriber.count() {
             let socket = UnixDatagram::unbound()
                 .and_then(|socket| socket.set_nonblocking(true).map(|()| socket))
                 .map_err(|error| PortError::Socket {
