@@ -40,6 +40,32 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     assert!(mode["events_received"].as_u64().unwrap() >= 45, "{mode}");
     let end_to_end = &mode["latency"]["end_to_end"];
     assert!(end_to_end["p50_us"].as_f64().unwrap() > 0.0, "{end_to_end}");
+    // The machine's stall probe ran through the run on every CPU, and the
+    // misses it sets beside its stalls are the run's over budget and
+    // silences.
+    let machine = &mode["machine_stalls"];
+    let wakeups = machine["wakeup_lateness"]["count"].as_u64().unwrap();
+    assert!(wakeups > 1_000, "{machine}");
+    let cpus = machine["per_cpu"].as_array().unwrap();
+    assert_eq!(
+        cpus.len(),
+        report["cpus"].as_u64().unwrap() as usize,
+        "{machine}"
+    );
+    let misses = &mode["deadline_misses"];
+    assert_eq!(
+        machine["misses_measured"].as_u64().unwrap(),
+        misses["over_budget"].as_u64().unwrap() + misses["silent_producer"].as_u64().unwrap(),
+        "{machine} {misses}"
+    );
+    assert!(
+        machine["misses_explained_by_stalls"].as_u64().unwrap()
+            <= machine["misses_measured"].as_u64().unwrap()
+    );
+    assert!(
+        table.contains("deadline misses explained by stalls"),
+        "{table}"
+    );
     // Every reference stream is sent by a peer process of its own and
     // received by the bench; each accounts for all of its frames (1 kHz on
     // a shared VM may drop a few from a subscriber's buffer: counted).

@@ -9,6 +9,7 @@ mod pipeline;
 mod plot;
 mod reference;
 mod report;
+mod stall_probe;
 mod stats;
 mod stress;
 
@@ -101,6 +102,11 @@ pub struct LatencyArgs {
     /// Draw the latency distributions into this PNG.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Run the pipeline without the machine's stall probe (a SCHED_FIFO
+    /// thread per CPU waking every millisecond, docs/latency.md "Machine
+    /// stalls"), e.g. to see that the probe does not change the figures.
+    #[arg(long)]
+    pub no_stall_probe: bool,
 }
 
 /// Interval of the reference streams: the 1 kHz of the probe in issue 8
@@ -269,7 +275,13 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         // real rate on shared memory (target (a) compares the two).
         let paced = (speed.is_none() && *transport == Transport::SharedMemory)
             .then(|| paced_spec(*strategy));
-        let measured = measure_pipeline(&run_args, &tuning, paced.as_ref(), &shutdown)?;
+        let measured = measure_pipeline(
+            &run_args,
+            &tuning,
+            paced.as_ref(),
+            !args.no_stall_probe,
+            &shutdown,
+        )?;
         Ok(ModeReport::new(
             name,
             *strategy,

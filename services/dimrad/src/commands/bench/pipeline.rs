@@ -5,7 +5,7 @@
 use std::time::{Duration, Instant};
 
 use dimrad_client::StairEvents;
-use dimrad_ipc::events::{DeadlineMiss, MissKind, StairEvent};
+use dimrad_ipc::events::{DeadlineMiss, MissKind, StairEvent, END_TO_END};
 use dimrad_ipc::port::FrameSubscriber;
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::trace::{monotonic_ns, Stage};
@@ -14,6 +14,7 @@ use serde::Serialize;
 
 use super::peer::PeerLauncher;
 use super::reference::{PacedHops, PacedReferences, ReceiverWait};
+use super::stall_probe::{MachineStalls, MissSpan, Span, StallProbe};
 use super::stats::LatencyHistogram;
 use crate::commands::run::{check_settings, start_system, RunArgs, RunTuning, StartedSystem};
 
@@ -76,6 +77,10 @@ pub struct PipelineMeasurement {
     pub worker_cpu_percent: Option<f64>,
     /// The reference hops paced like this run, measured during it.
     pub paced: Option<PacedHops>,
+    /// The over-budget misses and silences, as spans of time.
+    pub miss_spans: Vec<MissSpan>,
+    /// The machine's stalls during the run (None: no probe).
+    pub machine: Option<MachineStalls>,
     /// When this consumer received the last event (CLOCK_MONOTONIC ns).
     last_received_ns: Option<u64>,
 }
@@ -96,6 +101,8 @@ impl PipelineMeasurement {
             misses: MissCounts::default(),
             worker_cpu_percent: None,
             paced: None,
+            miss_spans: Vec::new(),
+            machine: None,
             last_received_ns: None,
         }
     }
@@ -139,9 +146,16 @@ impl PipelineMeasurement {
             && self.events_received >= self.frames_requested;
         match MissKind::from_code(miss.kind) {
             Some(MissKind::SilentProducer) if after_the_run => {}
-            Some(MissKind::OverBudget) => self.misses.over_budget += 1,
+            Some(MissKind::OverBudget) => {
+                self.misses.over_budget += 1;
+                self.miss_spans.push(miss_span(miss, MissKind::OverBudget));
+            }
             Some(MissKind::SequenceGap) => self.misses.sequence_gap += 1,
-            Some(MissKind::SilentProducer) => self.misses.silent_producer += 1,
+            Some(MissKind::SilentProducer) => {
+                self.misses.silent_producer += 1;
+                self.miss_spans
+                    .push(miss_span(miss, MissKind::SilentProducer));
+            }
             None => {}
         }
     }
@@ -165,6 +179,26 @@ impl PipelineMeasurement {
             self.events_before_loss,
             self.last_before_loss_ns - self.first_acquisition_ns,
         )
+    }
+}
+
+/// The time a miss covers: the late hop, ending at the trace's stamp of
+/// the stage that ended it (end to end: the monitor's receive), or the
+/// silence, ending when the monitor noticed it.
+fn miss_span(miss: &DeadlineMiss, kind: MissKind) -> MissSpan {
+    let end_stage = match kind {
+        MissKind::OverBudget if miss.stage == END_TO_END => Some(Stage::ConsumerReceive),
+        MissKind::OverBudget => Stage::ALL
+            .into_iter()
+            .find(|&stage| stage as u32 == miss.stage),
+        _ => None,
+    };
+    let end_ns = end_stage
+        .and_then(|stage| miss.header.trace.get_ns(stage))
+        .unwrap_or(miss.header.t_ns);
+    MissSpan {
+        span: Span::ending_at(end_ns, miss.latency_ns),
+        budget_ns: miss.budget_ns,
     }
 }
 
@@ -225,11 +259,13 @@ fn worker_pid() -> Option<u32> {
 
 /// Runs the system (`run_args`: `--source sim`, the bench's own prefix) for
 /// `tuning.radar_frames` radar frames and records every event; with
-/// `paced`, the raw hops run alongside from the first event on.
+/// `paced`, the raw hops run alongside from the first event on, and with
+/// `probe_stalls`, the machine's stall probe.
 pub fn measure_pipeline(
     run_args: &RunArgs,
     tuning: &RunTuning,
     paced: Option<&PacedSpec>,
+    probe_stalls: bool,
     shutdown: &Shutdown,
 ) -> anyhow::Result<PipelineMeasurement> {
     let frames = tuning.radar_frames;
@@ -246,6 +282,7 @@ pub fn measure_pipeline(
     // The first frame comes after the start-up margin of the clock origin.
     let mut silence_limit = EVENT_SILENCE + Duration::from_secs(10);
     let mut references: Option<PacedReferences> = None;
+    let mut stall_probe: Option<StallProbe> = None;
     let mut worker_cpu_start: Option<(u32, f64, Instant)> = None;
     let mut result = Ok(());
     while !shutdown.is_requested() {
@@ -255,6 +292,16 @@ pub fn measure_pipeline(
                 last_event_at = Instant::now();
                 silence_limit = EVENT_SILENCE;
                 if measured.events_received == 1 {
+                    if probe_stalls {
+                        match StallProbe::start() {
+                            Ok(probe) => stall_probe = Some(probe),
+                            Err(error) => {
+                                result = Err(anyhow::Error::new(error)
+                                    .context("cannot start the stall probe"));
+                                break;
+                            }
+                        }
+                    }
                     worker_cpu_start = worker_pid()
                         .and_then(|pid| Some((pid, process_cpu_s(pid)?, Instant::now())));
                     if let Some(spec) = paced {
@@ -314,6 +361,7 @@ pub fn measure_pipeline(
     std::thread::sleep(Duration::from_millis(200));
     let drained = drain_misses(&misses, &mut measured);
     measured.events_lost_by_consumer = events.events_lost();
+    measured.machine = stall_probe.map(StallProbe::finish);
     let paced_result = references.map(PacedReferences::finish).transpose();
     supervisor.stop()?;
     measured.paced = paced_result?;

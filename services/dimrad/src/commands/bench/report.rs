@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use super::pipeline::{MissCounts, PipelineMeasurement, END_TO_END_INDEX, QUANTITIES};
 use super::reference::{HopMeasurement, HopSchedule, PacedHops};
+use super::stall_probe::MachineStallReport;
 use super::stats::LatencyStatsUs;
 use super::LatencyArgs;
 use dimrad_ipc::Transport;
@@ -64,6 +65,9 @@ pub struct ModeReport {
     /// The raw iceoryx2 hops the pipeline uses, measured during this run
     /// at its frame period (real rate only).
     pub paced_reference: Option<PacedReport>,
+    /// The machine's stalls during this run, and the deadline misses they
+    /// explain (None: `--no-stall-probe`).
+    pub machine_stalls: Option<MachineStallReport>,
     #[serde(skip)]
     curves: Vec<Curve>,
 }
@@ -167,6 +171,10 @@ impl ModeReport {
             ipc_latency: measured.ipc_latency.stats(),
             worker_cpu_percent: measured.worker_cpu_percent,
             paced_reference,
+            machine_stalls: measured
+                .machine
+                .as_ref()
+                .map(|machine| machine.report(&measured.miss_spans)),
             curves,
         }
     }
@@ -500,6 +508,27 @@ impl BenchReport {
             if let Some(cpu) = mode.worker_cpu_percent {
                 writeln!(out, "  DSP worker CPU: {cpu:.1} % of one core")?;
             }
+            if let Some(machine) = &mode.machine_stalls {
+                let lateness = &machine.wakeup_lateness;
+                writeln!(
+                    out,
+                    "  machine: probe wake-up lateness p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs; {} \
+                     stalls ≥ 0.5 ms ({} ≥ 5 ms, longest {:.1} ms); steal {}; deadline misses \
+                     explained by stalls: {} of {}",
+                    lateness.p50_us,
+                    lateness.p99_us,
+                    lateness.max_us,
+                    machine.stalls,
+                    machine.stalls_over_5_ms,
+                    machine.longest_stall_ms,
+                    machine
+                        .steal_ms
+                        .map_or_else(|| "not readable".to_owned(), |ms| format!("{ms:.0} ms")),
+                    machine.misses_explained_by_stalls,
+                    machine.misses_measured
+                )?;
+                writeln!(out, "  stall probe: {}", machine.probe)?;
+            }
         }
         heading(
             out,
@@ -651,8 +680,16 @@ fn targets(
                     }
                 ),
                 measured: format!(
-                    "{} over budget, {} gaps, {} silences",
-                    misses.over_budget, misses.sequence_gap, misses.silent_producer
+                    "{} over budget, {} gaps, {} silences{}",
+                    misses.over_budget,
+                    misses.sequence_gap,
+                    misses.silent_producer,
+                    mode.machine_stalls
+                        .as_ref()
+                        .map_or(String::new(), |machine| format!(
+                        " ({} of the {} over budget or silent explained by the machine's stalls)",
+                        machine.misses_explained_by_stalls, machine.misses_measured
+                    ))
                 ),
                 met: (!stress).then_some(misses == MissCounts::default()),
             });

@@ -31,6 +31,14 @@ impl LatencyHistogram {
         self.histogram.saturating_record(latency_ns.max(1));
     }
 
+    /// Adds every latency `other` recorded.
+    pub fn merge(&mut self, other: &Self) {
+        // Both have the same constant bounds, so no value is out of range.
+        self.histogram
+            .add(&other.histogram)
+            .expect("histograms of the same bounds merge");
+    }
+
     /// The percentiles (all zero when nothing was recorded).
     pub fn stats(&self) -> LatencyStatsUs {
         let us = |ns: u64| ns as f64 / 1e3;
