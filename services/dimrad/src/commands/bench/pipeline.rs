@@ -83,6 +83,8 @@ pub struct PipelineMeasurement {
     pub machine: Option<MachineStalls>,
     /// When this consumer received the last event (CLOCK_MONOTONIC ns).
     last_received_ns: Option<u64>,
+    /// The radar's frame period as the last event gave it, ns.
+    frame_period_ns: u64,
 }
 
 impl PipelineMeasurement {
@@ -104,6 +106,7 @@ impl PipelineMeasurement {
             miss_spans: Vec::new(),
             machine: None,
             last_received_ns: None,
+            frame_period_ns: 0,
         }
     }
 
@@ -136,6 +139,7 @@ impl PipelineMeasurement {
         }
         self.events_received += 1;
         self.last_received_ns = trace.get_ns(Stage::ConsumerReceive);
+        self.frame_period_ns = event.frame_period_ns;
     }
 
     fn count_miss(&mut self, miss: &DeadlineMiss) {
@@ -148,13 +152,13 @@ impl PipelineMeasurement {
             Some(MissKind::SilentProducer) if after_the_run => {}
             Some(MissKind::OverBudget) => {
                 self.misses.over_budget += 1;
-                self.miss_spans.push(miss_span(miss, MissKind::OverBudget));
+                self.miss_spans.push(late_hop_span(miss));
             }
             Some(MissKind::SequenceGap) => self.misses.sequence_gap += 1,
             Some(MissKind::SilentProducer) => {
                 self.misses.silent_producer += 1;
                 self.miss_spans
-                    .push(miss_span(miss, MissKind::SilentProducer));
+                    .push(silence_span(miss, self.frame_period_ns));
             }
             None => {}
         }
@@ -182,16 +186,16 @@ impl PipelineMeasurement {
     }
 }
 
-/// The time a miss covers: the late hop, ending at the trace's stamp of
-/// the stage that ended it (end to end: the monitor's receive), or the
-/// silence, ending when the monitor noticed it.
-fn miss_span(miss: &DeadlineMiss, kind: MissKind) -> MissSpan {
-    let end_stage = match kind {
-        MissKind::OverBudget if miss.stage == END_TO_END => Some(Stage::ConsumerReceive),
-        MissKind::OverBudget => Stage::ALL
+/// An over-budget miss as a span: the late hop, ending at the trace's
+/// stamp of the stage that ended it (end to end: the monitor's receive),
+/// against the hop's budget.
+fn late_hop_span(miss: &DeadlineMiss) -> MissSpan {
+    let end_stage = if miss.stage == END_TO_END {
+        Some(Stage::ConsumerReceive)
+    } else {
+        Stage::ALL
             .into_iter()
-            .find(|&stage| stage as u32 == miss.stage),
-        _ => None,
+            .find(|&stage| stage as u32 == miss.stage)
     };
     let end_ns = end_stage
         .and_then(|stage| miss.header.trace.get_ns(stage))
@@ -199,6 +203,21 @@ fn miss_span(miss: &DeadlineMiss, kind: MissKind) -> MissSpan {
     MissSpan {
         span: Span::ending_at(end_ns, miss.latency_ns),
         budget_ns: miss.budget_ns,
+    }
+}
+
+/// A silence as a span: from the last event to when the monitor noticed,
+/// against one frame period (the usual gap between events; the monitor's
+/// limit of 1.5 periods is only when it speaks up). Without a period seen
+/// yet, against the monitor's limit.
+fn silence_span(miss: &DeadlineMiss, frame_period_ns: u64) -> MissSpan {
+    MissSpan {
+        span: Span::ending_at(miss.header.t_ns, miss.latency_ns),
+        budget_ns: if frame_period_ns > 0 {
+            frame_period_ns
+        } else {
+            miss.budget_ns
+        },
     }
 }
 
@@ -377,4 +396,60 @@ fn drain_misses(
         measured.count_miss(&miss);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use dimrad_ipc::payload::FrameHeader;
+    use dimrad_ipc::trace::LatencyTrace;
+
+    fn miss(kind: MissKind, stage: u32, latency_ns: u64, budget_ns: u64) -> DeadlineMiss {
+        let mut trace = LatencyTrace::EMPTY;
+        trace.stamp(Stage::WorkerReceive, 1_000_000);
+        trace.stamp(Stage::ConsumerReceive, 3_000_000);
+        DeadlineMiss {
+            header: FrameHeader {
+                layout_version: 1,
+                source: 0,
+                sequence: 0,
+                frame_index: 0,
+                t_ns: 9_000_000,
+                trace,
+            },
+            kind: kind as u32,
+            gait_phase: 0,
+            stage,
+            frames_missing: 0,
+            latency_ns,
+            budget_ns,
+        }
+    }
+
+    #[test]
+    fn a_late_hop_ends_at_its_stage_stamp_and_a_silence_when_it_was_noticed() {
+        let hop = late_hop_span(&miss(
+            MissKind::OverBudget,
+            Stage::WorkerReceive as u32,
+            600_000,
+            500_000,
+        ));
+        assert_eq!((hop.span.start_ns, hop.span.end_ns), (400_000, 1_000_000));
+        assert_eq!(hop.budget_ns, 500_000);
+        let end_to_end = late_hop_span(&miss(MissKind::OverBudget, END_TO_END, 2_500_000, 0));
+        assert_eq!(end_to_end.span.end_ns, 3_000_000);
+        // A silence of 7 ms noticed at 9 ms, at a 4 ms frame period.
+        let silence = silence_span(
+            &miss(MissKind::SilentProducer, 0, 7_000_000, 6_000_000),
+            4_000_000,
+        );
+        assert_eq!(
+            (silence.span.start_ns, silence.span.end_ns),
+            (2_000_000, 9_000_000)
+        );
+        assert_eq!(silence.budget_ns, 4_000_000);
+        // Before any event gave the period: the monitor's limit.
+        let early = silence_span(&miss(MissKind::SilentProducer, 0, 7_000_000, 6_000_000), 0);
+        assert_eq!(early.budget_ns, 6_000_000);
+    }
 }
