@@ -12,6 +12,7 @@ mod report;
 mod stall_probe;
 mod stats;
 mod stress;
+mod threads;
 
 use std::io::Write;
 use std::path::PathBuf;

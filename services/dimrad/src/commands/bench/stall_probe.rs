@@ -8,8 +8,6 @@
 //! the stalls that overlapped it (docs/latency.md, "Machine stalls").
 
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::Duration;
 
 use dimrad_ipc::realtime::{current_affinity, CpuSet, Policy, RealtimeSettings, Scheduling};
@@ -17,6 +15,7 @@ use dimrad_ipc::trace::monotonic_ns;
 use serde::Serialize;
 
 use super::stats::{LatencyHistogram, LatencyStatsUs};
+use super::threads::StoppableThreads;
 
 /// Wake-up interval of the probe threads.
 pub const PROBE_INTERVAL: Duration = Duration::from_millis(1);
@@ -82,8 +81,7 @@ pub struct CpuStalls {
 /// [`StallProbe::finish`] (or drop) stops them.
 #[derive(Debug)]
 pub struct StallProbe {
-    stop: Arc<AtomicBool>,
-    threads: Vec<JoinHandle<CpuStalls>>,
+    threads: StoppableThreads<CpuStalls>,
     steal_at_start: Option<Vec<(usize, u64)>>,
 }
 
@@ -96,44 +94,27 @@ impl StallProbe {
             Some(set) if !set.is_empty() => set.iter().collect(),
             _ => (0..std::thread::available_parallelism().map_or(1, |n| n.get())).collect(),
         };
-        let stop = Arc::new(AtomicBool::new(false));
-        let mut probe = Self {
-            stop: Arc::clone(&stop),
-            threads: Vec::with_capacity(cpus.len()),
-            steal_at_start: steal_ticks(),
-        };
+        let mut threads = StoppableThreads::with_capacity(cpus.len());
+        let steal_at_start = steal_ticks();
         for cpu in cpus {
-            let stop = Arc::clone(&stop);
-            let thread = std::thread::Builder::new()
-                .name(format!("stall-probe-{cpu}"))
-                .spawn(move || probe_cpu(cpu, &stop))?;
-            probe.threads.push(thread);
+            threads.spawn(format!("stall-probe-{cpu}"), move |stop| {
+                probe_cpu(cpu, stop)
+            })?;
         }
-        Ok(probe)
+        Ok(Self {
+            threads,
+            steal_at_start,
+        })
     }
 
     /// Stops the threads and collects what they saw.
     pub fn finish(mut self) -> MachineStalls {
-        self.stop.store(true, Ordering::Relaxed);
-        let cpus = self
-            .threads
-            .drain(..)
-            .filter_map(|thread| thread.join().ok())
-            .collect();
+        let cpus = self.threads.stop_and_join();
         let steal_ms = match (self.steal_at_start.take(), steal_ticks()) {
             (Some(start), Some(end)) => Some(steal_ms_between(&start, &end)),
             _ => None,
         };
         MachineStalls { cpus, steal_ms }
-    }
-}
-
-impl Drop for StallProbe {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        for thread in self.threads.drain(..) {
-            let _ = thread.join();
-        }
     }
 }
 

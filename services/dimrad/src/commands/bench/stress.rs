@@ -3,55 +3,37 @@
 //! load stops when [`CpuLoad`] is dropped).
 
 use std::hint::black_box;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
+use std::sync::atomic::Ordering;
+
+use super::threads::StoppableThreads;
 
 /// One busy thread per core, at normal priority, until dropped.
 #[derive(Debug)]
 pub struct CpuLoad {
-    stop: Arc<AtomicBool>,
-    threads: Vec<JoinHandle<()>>,
+    threads: StoppableThreads<()>,
 }
 
 impl CpuLoad {
     /// Starts one spinning thread per available core.
     pub fn start() -> std::io::Result<Self> {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        let stop = Arc::new(AtomicBool::new(false));
-        let mut load = Self {
-            stop: Arc::clone(&stop),
-            threads: Vec::with_capacity(cores),
-        };
+        let mut threads = StoppableThreads::with_capacity(cores);
         for core in 0..cores {
-            let stop = Arc::clone(&stop);
-            let thread = std::thread::Builder::new()
-                .name(format!("stress-{core}"))
-                .spawn(move || {
-                    let mut x = 0u64;
-                    while !stop.load(Ordering::Relaxed) {
-                        for _ in 0..10_000 {
-                            x = black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
-                        }
+            threads.spawn(format!("stress-{core}"), |stop| {
+                let mut x = 0u64;
+                while !stop.load(Ordering::Relaxed) {
+                    for _ in 0..10_000 {
+                        x = black_box(x.wrapping_mul(6364136223846793005).wrapping_add(1));
                     }
-                })?;
-            load.threads.push(thread);
+                }
+            })?;
         }
-        Ok(load)
+        Ok(Self { threads })
     }
 
     /// Busy threads running.
     pub fn threads(&self) -> usize {
-        self.threads.len()
-    }
-}
-
-impl Drop for CpuLoad {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        for thread in self.threads.drain(..) {
-            let _ = thread.join();
-        }
+        self.threads.running()
     }
 }
 
