@@ -10,10 +10,21 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
     let dir = tempfile::tempdir().unwrap();
     let json = dir.path().join("latency.json");
     let png = dir.path().join("latency.png");
+    // The shipped settings, and a SCHED_FIFO priority for the consumer,
+    // which the bench's consumer takes and must not pass on to the
+    // services it starts.
+    let config = dir.path().join("dimrad.toml");
+    std::fs::write(
+        &config,
+        std::fs::read_to_string(repo_path("config/dimrad.toml")).unwrap()
+            + "\n[prosthesis_controller.realtime]\nfifo_priority = 1\n",
+    )
+    .unwrap();
     let bench = Command::new(workspace_binary("dimrad"))
         .current_dir(repo_root())
         .args(["bench", "latency", "--frames", "50", "--mode", "real-rate"])
-        .args(["--config", &repo_path("config/dimrad.toml")])
+        .arg("--config")
+        .arg(&config)
         .args(["--iceoryx2-config", &repo_path("config/iceoryx2.toml")])
         .arg("--json")
         .arg(&json)
@@ -32,6 +43,47 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
         table.contains("end_to_end") && table.contains("targets:"),
         "{table}"
     );
+    // Every receiving end of the bench makes the set-up of the pipeline's
+    // receiver it stands in for.
+    for (end, service) in [
+        ("consumer", "dimrad-prosthesis-controller"),
+        ("paced-cube", "dimrad-dsp-worker"),
+        ("paced-imu", "dimrad-dsp-worker"),
+        ("paced-event", "dimrad-prosthesis-controller"),
+        ("reference-cube", "dimrad-dsp-worker"),
+        ("reference-socket-cube", "dimrad-dsp-worker"),
+        ("reference-imu", "dimrad-dsp-worker"),
+        ("reference-event", "dimrad-prosthesis-controller"),
+        ("reference-socket-event", "dimrad-prosthesis-controller"),
+    ] {
+        let line = format!("dimrad bench {end} (standing in for {service}): ");
+        assert!(stderr.contains(&line), "{line}\n{stderr}");
+    }
+    // The consumer got its priority where the system permits it (else it
+    // warned); either way the services it started began with normal
+    // scheduling and kept it (the shipped settings ask for no priority).
+    let consumer_fifo = stderr.contains(
+        "dimrad bench consumer (standing in for dimrad-prosthesis-controller): real-time set-up: \
+         memory locked, SCHED_FIFO priority 1",
+    ) || stderr.contains(
+        "dimrad bench consumer (standing in for dimrad-prosthesis-controller): real-time set-up: \
+         memory not locked, SCHED_FIFO priority 1",
+    );
+    assert!(
+        consumer_fifo || stderr.contains("SCHED_FIFO priority 1 not permitted"),
+        "{stderr}"
+    );
+    for service in [
+        "dimrad-dsp-worker",
+        "dimrad-deadline-monitor",
+        "dimrad-radar-reader",
+    ] {
+        let set_up = stderr
+            .lines()
+            .find(|line| line.contains(&format!("{service}: real-time set-up: ")))
+            .unwrap_or_else(|| panic!("{service}: no set-up line\n{stderr}"));
+        assert!(set_up.contains("SCHED_OTHER"), "{set_up}");
+    }
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let mode = &report["modes"][0];
@@ -246,6 +298,7 @@ fn the_fifo_bench_settings_give_each_service_its_systemd_units_priority() {
         ("imu_reader", "dimrad-imu-reader"),
         ("dsp_worker", "dimrad-dsp-worker"),
         ("deadline_monitor", "dimrad-deadline-monitor"),
+        ("prosthesis_controller", "dimrad-prosthesis-controller"),
     ] {
         let unit_text =
             std::fs::read_to_string(repo_path(&format!("config/systemd/{unit}.service"))).unwrap();

@@ -36,9 +36,12 @@
 //!
 //! Applying them (`RealtimeSettings::apply`) changes the calling thread
 //! (and, for the memory lock, the process); threads it starts afterwards
-//! inherit the scheduling and the affinity. A process that sends in a
-//! service's place (the latency bench's reference peers) makes that
-//! service's set-up with [`set_up_standing_in`].
+//! inherit the scheduling and the affinity. A thread that must not pass
+//! its priority on, because it starts other processes or threads that
+//! make their own set-up, applies them with [`Inheritance::NotInherited`]
+//! (`SCHED_RESET_ON_FORK`). A process or thread that works in a service's
+//! place (the latency bench's reference peers and receiving ends) makes
+//! that service's set-up with [`set_up_standing_in`].
 
 use core::fmt;
 use std::path::Path;
@@ -373,8 +376,15 @@ impl RealtimeSettings {
     /// Applies the settings to the calling thread (the memory lock to the
     /// whole process) and reads back what is in force. Never fails: what
     /// the system refuses is in [`RealtimeReport::warnings`]. Call it on
-    /// the per-frame thread before its loop starts.
+    /// the per-frame thread before its loop starts. Threads and processes
+    /// the thread starts afterwards inherit its scheduling and affinity.
     pub fn apply(&self) -> RealtimeReport {
+        self.apply_with(Inheritance::Inherited)
+    }
+
+    /// As [`RealtimeSettings::apply`], with `inheritance` saying whether
+    /// what the thread starts afterwards inherits the set-up.
+    pub fn apply_with(&self, inheritance: Inheritance) -> RealtimeReport {
         let mut warnings = Vec::new();
         let memory_locked = if self.lock_memory {
             match lock_memory() {
@@ -388,11 +398,11 @@ impl RealtimeSettings {
             false
         };
         if self.fifo_priority > 0 {
-            if let Err(error) = set_fifo(self.fifo_priority) {
+            if let Err(error) = set_fifo(self.fifo_priority, inheritance) {
                 warnings.push(RealtimeWarning::Scheduling(error));
             }
         }
-        if !self.cpus.is_empty() {
+        if !self.cpus.is_empty() && inheritance == Inheritance::Inherited {
             if let Err(error) = set_affinity(self.cpus) {
                 warnings.push(RealtimeWarning::Affinity(error));
             }
@@ -421,16 +431,32 @@ pub fn set_up(
     Ok(report)
 }
 
-/// The real-time set-up of a process that stands in for `service` without
-/// being it (the latency bench's reference peers, which send a stream in
-/// the service's place): `service`'s own `[<service>.realtime]` and
-/// `[realtime]` of `config`, resolved, applied and logged as [`set_up`]
-/// does, the lines naming `process` and the service. Only bad settings are
-/// an error.
+/// Whether the threads and processes a thread starts after its real-time
+/// set-up inherit it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Inheritance {
+    /// They inherit the priority and the affinity (a service's per-frame
+    /// thread, which starts nothing that should run otherwise).
+    Inherited,
+    /// They begin with normal scheduling (`SCHED_FIFO |
+    /// SCHED_RESET_ON_FORK`), and the affinity is not set at all, since
+    /// no flag keeps it from being inherited: for a thread that starts
+    /// processes or threads that make their own set-up (the latency
+    /// bench's receiving ends).
+    NotInherited,
+}
+
+/// The real-time set-up of a process or thread that stands in for
+/// `service` without being it (the latency bench's reference peers, which
+/// send a stream in the service's place, and its receiving ends):
+/// `service`'s own `[<service>.realtime]` and `[realtime]` of `config`,
+/// resolved, applied with `inheritance` and logged as [`set_up`] does, the
+/// lines naming `process` and the service. Only bad settings are an error.
 pub fn set_up_standing_in(
     service: RealtimeService,
     process: &str,
     config: Option<&Path>,
+    inheritance: Inheritance,
 ) -> Result<RealtimeReport, RealtimeConfigError> {
     let own = match config {
         Some(path) => {
@@ -439,7 +465,7 @@ pub fn set_up_standing_in(
         None => RealtimeSection::default(),
     };
     let settings = RealtimeSettings::load(service, config, &own)?;
-    let report = settings.apply();
+    let report = settings.apply_with(inheritance);
     report.log(&format_args!("{process} (standing in for {service})"));
     Ok(report)
 }
@@ -476,6 +502,12 @@ impl Scheduling {
     pub fn current() -> Self {
         // SAFETY: sched_getscheduler takes no pointer; 0 is the calling thread.
         let raw = unsafe { libc::sched_getscheduler(0) };
+        // The reset-on-fork flag is or-ed into the policy when set.
+        let raw = if raw < 0 {
+            raw
+        } else {
+            raw & !libc::SCHED_RESET_ON_FORK
+        };
         let policy = match raw {
             libc::SCHED_OTHER => Policy::Other,
             libc::SCHED_FIFO => Policy::Fifo,
@@ -706,12 +738,16 @@ fn lock_memory() -> Result<(), MemoryLockError> {
     Ok(())
 }
 
-fn set_fifo(priority: u8) -> Result<(), SchedulingError> {
+fn set_fifo(priority: u8, inheritance: Inheritance) -> Result<(), SchedulingError> {
     let param = libc::sched_param {
         sched_priority: i32::from(priority),
     };
+    let policy = match inheritance {
+        Inheritance::Inherited => libc::SCHED_FIFO,
+        Inheritance::NotInherited => libc::SCHED_FIFO | libc::SCHED_RESET_ON_FORK,
+    };
     // SAFETY: one valid sched_param read by the kernel; 0 is the calling thread.
-    if unsafe { libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) } == 0 {
+    if unsafe { libc::sched_setscheduler(0, policy, &param) } == 0 {
         return Ok(());
     }
     match errno() {
@@ -874,6 +910,47 @@ mod tests {
         assert!(!report.memory_locked);
         assert_eq!(Some(report.cpus), current_affinity());
         assert!(report.to_string().starts_with("memory not locked, "));
+    }
+
+    #[test]
+    fn a_priority_not_inherited_is_not_passed_on_to_threads_started_after_it() {
+        let settings = RealtimeSettings {
+            lock_memory: false,
+            fifo_priority: 10,
+            cpus: CpuSet::from_cpus(&[0]).unwrap(),
+        };
+        let before = current_affinity().unwrap();
+        let (report, child, child_cpus) = std::thread::spawn(move || {
+            let report = settings.apply_with(Inheritance::NotInherited);
+            let child = std::thread::spawn(|| (Scheduling::current(), current_affinity()))
+                .join()
+                .unwrap();
+            (report, child.0, child.1)
+        })
+        .join()
+        .unwrap();
+        // The affinity is left alone (it would be passed on).
+        assert_eq!(report.cpus, before);
+        assert_eq!(child_cpus, Some(before));
+        match report.warnings.as_slice() {
+            // Permitted (root, CAP_SYS_NICE or an rtprio limit): the thread
+            // runs SCHED_FIFO 10, the thread it started normally.
+            [] => {
+                assert_eq!(
+                    report.scheduling,
+                    Scheduling {
+                        policy: Policy::Fifo,
+                        priority: 10
+                    }
+                );
+                assert_eq!(child.policy, Policy::Other, "{child}");
+            }
+            // Not permitted: one warning, both run as they were started.
+            [RealtimeWarning::Scheduling(SchedulingError::NotPermitted { priority: 10, .. })] => {
+                assert_eq!(report.scheduling, child);
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

@@ -7,6 +7,7 @@
 mod peer;
 mod pipeline;
 mod plot;
+mod receiving_end;
 mod reference;
 mod report;
 mod stall_probe;
@@ -22,6 +23,7 @@ use anyhow::Context;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
+use dimrad_ipc::realtime::RealtimeService;
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::load_section;
 use dimrad_sim::live::LiveSimSettings;
@@ -32,6 +34,7 @@ use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::Transport;
 use peer::{PeerLauncher, ReferencePeerArgs};
 use pipeline::{measure_pipeline, PacedSpec};
+use receiving_end::on_receiving_thread;
 use reference::{iceoryx2_hop, unix_socket_hop, HopSchedule, ReceiverWait};
 use report::{BenchReport, ModeReport, ReferenceReport};
 use stress::CpuLoad;
@@ -276,12 +279,20 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         // real rate on shared memory (target (a) compares the two).
         let paced = (speed.is_none() && *transport == Transport::SharedMemory)
             .then(|| paced_spec(*strategy));
-        let measured = measure_pipeline(
-            &run_args,
-            &tuning,
-            paced.as_ref(),
-            !args.no_stall_probe,
-            &shutdown,
+        // The bench is the pipeline's consumer: the controller's set-up.
+        let measured = on_receiving_thread(
+            RealtimeService::ProsthesisController,
+            "consumer",
+            args.ipc.config_file(),
+            || {
+                measure_pipeline(
+                    &run_args,
+                    &tuning,
+                    paced.as_ref(),
+                    !args.no_stall_probe,
+                    &shutdown,
+                )
+            },
         )?;
         Ok(ModeReport::new(
             name,
@@ -329,13 +340,30 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     let reference = {
         let _load = load("the reference hops")?;
         let frames = args.frames;
+        // Each receiver with the set-up of the pipeline's receiver of its
+        // stream: the worker the cube and IMU frames, the consumer the events.
+        let config = args.ipc.config_file();
+        let (worker, consumer) = (
+            RealtimeService::DspWorker,
+            RealtimeService::ProsthesisController,
+        );
         ReferenceReport::new(
             schedule(frames),
-            iceoryx2_hop::<RadarCubeFrame>(&peers, schedule(frames), worker_wait)?,
-            unix_socket_hop(&peers, cube_bytes, schedule(frames))?,
-            iceoryx2_hop::<ImuSample>(&peers, schedule(frames), worker_wait)?,
-            iceoryx2_hop::<StairEvent>(&peers, schedule(frames), ReceiverWait::Event)?,
-            unix_socket_hop(&peers, size_of::<StairEvent>(), schedule(frames))?,
+            on_receiving_thread(worker, "reference-cube", config, || {
+                iceoryx2_hop::<RadarCubeFrame>(&peers, schedule(frames), worker_wait)
+            })?,
+            on_receiving_thread(worker, "reference-socket-cube", config, || {
+                unix_socket_hop(&peers, cube_bytes, schedule(frames))
+            })?,
+            on_receiving_thread(worker, "reference-imu", config, || {
+                iceoryx2_hop::<ImuSample>(&peers, schedule(frames), worker_wait)
+            })?,
+            on_receiving_thread(consumer, "reference-event", config, || {
+                iceoryx2_hop::<StairEvent>(&peers, schedule(frames), ReceiverWait::Event)
+            })?,
+            on_receiving_thread(consumer, "reference-socket-event", config, || {
+                unix_socket_hop(&peers, size_of::<StairEvent>(), schedule(frames))
+            })?,
             cube_bytes,
         )
     };

@@ -26,7 +26,7 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
-use dimrad_ipc::realtime::set_up_standing_in;
+use dimrad_ipc::realtime::{set_up_standing_in, Inheritance};
 use dimrad_ipc::IpcSettings;
 use serde::{Deserialize, Serialize};
 
@@ -101,6 +101,7 @@ pub fn run_peer(args: &ReferencePeerArgs, out: &mut dyn Write) -> anyhow::Result
         args.hop.stands_in_for(),
         &format!("dimrad bench reference-peer {}", args.hop.name()),
         args.config.as_deref(),
+        Inheritance::Inherited,
     )?;
     let schedule = HopSchedule {
         frames: args.frames,
@@ -164,6 +165,11 @@ impl PeerLauncher {
     /// The IPC settings of the streams.
     pub fn settings(&self) -> &IpcSettings {
         &self.settings
+    }
+
+    /// The settings file the real-time set-ups come from.
+    pub fn config(&self) -> Option<&Path> {
+        self.config.as_deref()
     }
 
     /// Starts the peer that sends `hop` on `schedule` (for the Unix-socket

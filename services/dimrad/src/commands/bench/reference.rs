@@ -35,6 +35,7 @@ use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::{Ipc, IpcSettings};
 
 use super::peer::{Peer, PeerLauncher};
+use super::receiving_end::set_up_receiver;
 use super::stats::LatencyHistogram;
 
 /// How a reference stream is sent.
@@ -424,25 +425,41 @@ impl PacedReferences {
                 .spawn(run)
                 .with_context(|| format!("cannot start the {name} thread"))
         };
+        // Each receiver makes the set-up of the pipeline's receiver of its
+        // stream: the worker the cubes and IMU samples, the consumer the
+        // events.
         let cube = {
             let (peers, schedule) = (peers.clone(), schedule(0));
             spawn(
                 "paced-cube",
-                Box::new(move || iceoryx2_hop::<RadarCubeFrame>(&peers, schedule, worker_wait)),
+                Box::new(move || {
+                    set_up_receiver(RealtimeService::DspWorker, "paced-cube", peers.config())?;
+                    iceoryx2_hop::<RadarCubeFrame>(&peers, schedule, worker_wait)
+                }),
             )?
         };
         let imu = {
             let (peers, schedule) = (peers.clone(), schedule(1));
             spawn(
                 "paced-imu",
-                Box::new(move || iceoryx2_hop::<ImuSample>(&peers, schedule, worker_wait)),
+                Box::new(move || {
+                    set_up_receiver(RealtimeService::DspWorker, "paced-imu", peers.config())?;
+                    iceoryx2_hop::<ImuSample>(&peers, schedule, worker_wait)
+                }),
             )?
         };
         let event = {
             let (peers, schedule) = (peers.clone(), schedule(2));
             spawn(
                 "paced-event",
-                Box::new(move || iceoryx2_hop::<StairEvent>(&peers, schedule, ReceiverWait::Event)),
+                Box::new(move || {
+                    set_up_receiver(
+                        RealtimeService::ProsthesisController,
+                        "paced-event",
+                        peers.config(),
+                    )?;
+                    iceoryx2_hop::<StairEvent>(&peers, schedule, ReceiverWait::Event)
+                }),
             )?
         };
         Ok(Self {
