@@ -167,6 +167,55 @@ fn real_rate_steps(
     steps
 }
 
+/// The stress load for `what` when `--stress` asks for it (dropping it
+/// stops it).
+fn stress_load(stress: bool, what: &str) -> anyhow::Result<Option<CpuLoad>> {
+    if !stress {
+        return Ok(None);
+    }
+    let load = CpuLoad::start().context("cannot start the stress load")?;
+    tracing::info!(threads = load.threads(), "stress load on for {what}");
+    Ok(Some(load))
+}
+
+/// The five 1 kHz reference streams of `frames` frames each, one after the
+/// other, each sent by a peer of `peers` and received on a thread with the
+/// set-up of the pipeline's receiver of that stream (the worker the cube
+/// and IMU frames, the consumer the events); the cube receivers wait as
+/// `worker_wait` says.
+fn measure_references(
+    peers: &PeerLauncher,
+    frames: u64,
+    worker_wait: ReceiverWait,
+    cube_bytes: usize,
+) -> anyhow::Result<ReferenceReport> {
+    let schedule = || HopSchedule::when_ready(frames, REFERENCE_INTERVAL);
+    let config = peers.config();
+    let (worker, consumer) = (
+        RealtimeService::DspWorker,
+        RealtimeService::ProsthesisController,
+    );
+    Ok(ReferenceReport::new(
+        schedule(),
+        on_receiving_thread(worker, "reference-cube", config, || {
+            iceoryx2_hop::<RadarCubeFrame>(peers, schedule(), worker_wait)
+        })?,
+        on_receiving_thread(worker, "reference-socket-cube", config, || {
+            unix_socket_hop(peers, cube_bytes, schedule())
+        })?,
+        on_receiving_thread(worker, "reference-imu", config, || {
+            iceoryx2_hop::<ImuSample>(peers, schedule(), worker_wait)
+        })?,
+        on_receiving_thread(consumer, "reference-event", config, || {
+            iceoryx2_hop::<StairEvent>(peers, schedule(), ReceiverWait::Event)
+        })?,
+        on_receiving_thread(consumer, "reference-socket-event", config, || {
+            unix_socket_hop(peers, size_of::<StairEvent>(), schedule())
+        })?,
+        cube_bytes,
+    ))
+}
+
 /// Runs `dimrad bench`.
 pub fn run(args: &BenchArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     match &args.command {
@@ -219,14 +268,7 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         period: frame_period,
         worker_wait: ReceiverWait::of_worker(&worker_with(strategy)),
     };
-    let load = |what: &str| -> anyhow::Result<Option<CpuLoad>> {
-        if !args.stress {
-            return Ok(None);
-        }
-        let load = CpuLoad::start().context("cannot start the stress load")?;
-        tracing::info!(threads = load.threads(), "stress load on for {what}");
-        Ok(Some(load))
-    };
+    let load = |what: &str| stress_load(args.stress, what);
     let transports = if args.transport.is_empty() {
         vec![Transport::SharedMemory, Transport::UnixSocket]
     } else {
@@ -325,47 +367,20 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     }
     let mut reference_settings = args.ipc.settings()?;
     reference_settings.service_prefix = format!("{base_prefix}-reference");
-    let schedule = |frames| HopSchedule::when_ready(frames, REFERENCE_INTERVAL);
     writeln!(
         err,
         "bench: reference hops, {} frames each at 1 kHz",
         args.frames
     )?;
-    let worker_wait = ReceiverWait::of_worker(&worker_with(strategies[0]));
-    let peers = PeerLauncher::new(
-        reference_settings.clone(),
-        cube_samples,
-        args.ipc.config_file(),
-    );
     let reference = {
         let _load = load("the reference hops")?;
-        let frames = args.frames;
-        // Each receiver with the set-up of the pipeline's receiver of its
-        // stream: the worker the cube and IMU frames, the consumer the events.
-        let config = args.ipc.config_file();
-        let (worker, consumer) = (
-            RealtimeService::DspWorker,
-            RealtimeService::ProsthesisController,
+        let peers = PeerLauncher::new(
+            reference_settings.clone(),
+            cube_samples,
+            args.ipc.config_file(),
         );
-        ReferenceReport::new(
-            schedule(frames),
-            on_receiving_thread(worker, "reference-cube", config, || {
-                iceoryx2_hop::<RadarCubeFrame>(&peers, schedule(frames), worker_wait)
-            })?,
-            on_receiving_thread(worker, "reference-socket-cube", config, || {
-                unix_socket_hop(&peers, cube_bytes, schedule(frames))
-            })?,
-            on_receiving_thread(worker, "reference-imu", config, || {
-                iceoryx2_hop::<ImuSample>(&peers, schedule(frames), worker_wait)
-            })?,
-            on_receiving_thread(consumer, "reference-event", config, || {
-                iceoryx2_hop::<StairEvent>(&peers, schedule(frames), ReceiverWait::Event)
-            })?,
-            on_receiving_thread(consumer, "reference-socket-event", config, || {
-                unix_socket_hop(&peers, size_of::<StairEvent>(), schedule(frames))
-            })?,
-            cube_bytes,
-        )
+        let worker_wait = ReceiverWait::of_worker(&worker_with(strategies[0]));
+        measure_references(&peers, args.frames, worker_wait, cube_bytes)?
     };
     dimrad_ipc::housekeeping::remove_dead_nodes(&reference_settings)?;
     dimrad_ipc::housekeeping::remove_dead_nodes(&paced_settings)?;
