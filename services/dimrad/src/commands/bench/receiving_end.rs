@@ -4,9 +4,10 @@
 //! prosthesis controller's; the cube and IMU streams: the DSP worker's;
 //! the event streams: the controller's), as the peers make the senders'.
 //! Each runs on a thread of its own, and its priority is not passed on
-//! ([`Inheritance::NotInherited`]): the services, peers, probe and stress
-//! threads it starts make their own set-up or run normally, and the
-//! bench's main thread keeps the scheduling it was started with.
+//! ([`Inheritance::NotInherited`]): the services, peers and probe threads
+//! it starts begin with normal scheduling and make their own set-up, and
+//! the bench's main thread (which starts the stress load) keeps the
+//! scheduling it was started with.
 
 use std::path::Path;
 
