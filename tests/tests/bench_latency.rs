@@ -314,3 +314,34 @@ fn the_fifo_bench_settings_give_each_service_its_systemd_units_priority() {
         );
     }
 }
+
+#[test]
+fn every_bench_settings_file_resolves_for_every_service_and_downstream_first_rises_along_the_chain()
+{
+    use dimrad_ipc::realtime::{RealtimeSection, RealtimeService, RealtimeSettings};
+    use dimrad_ipc::settings::load_section;
+    let priority = |file: &str, service: RealtimeService| {
+        let path = std::path::PathBuf::from(repo_path(file));
+        let own: RealtimeSection =
+            load_section(&path, &format!("{}.realtime", service.section())).unwrap();
+        RealtimeSettings::load(service, Some(&path), &own)
+            .unwrap_or_else(|error| panic!("{file}, {service}: {error}"))
+            .fifo_priority
+    };
+    for file in [
+        "config/bench/fifo-priorities.toml",
+        "config/bench/fifo-downstream-first.toml",
+        "config/bench/max-cube.toml",
+    ] {
+        for service in RealtimeService::ALL {
+            priority(file, service);
+        }
+    }
+    // Each receiver above its sender: readers → worker → consumer.
+    let file = "config/bench/fifo-downstream-first.toml";
+    let reader = priority(file, RealtimeService::RadarReader);
+    assert_eq!(priority(file, RealtimeService::ImuReader), reader);
+    let worker = priority(file, RealtimeService::DspWorker);
+    let consumer = priority(file, RealtimeService::ProsthesisController);
+    assert!(0 < reader && reader < worker && worker < consumer);
+}
