@@ -402,8 +402,14 @@ impl RealtimeSettings {
                 warnings.push(RealtimeWarning::Scheduling(error));
             }
         }
-        if !self.cpus.is_empty() && inheritance == Inheritance::Inherited {
-            if let Err(error) = set_affinity(self.cpus) {
+        if !self.cpus.is_empty() {
+            let applied = match inheritance {
+                Inheritance::Inherited => set_affinity(self.cpus),
+                Inheritance::NotInherited => Err(AffinityError::WouldBeInherited {
+                    requested: self.cpus,
+                }),
+            };
+            if let Err(error) = applied {
                 warnings.push(RealtimeWarning::Affinity(error));
             }
         }
@@ -621,6 +627,15 @@ pub enum AffinityError {
         requested: CpuSet,
         /// The error number.
         errno: i32,
+    },
+    /// Not applied on purpose: the set-up must not be passed on
+    /// ([`Inheritance::NotInherited`]), and an affinity always is.
+    #[error(
+        "CPU affinity {requested} not applied: this thread must not pass its set-up on, and an affinity is always inherited"
+    )]
+    WouldBeInherited {
+        /// The CPUs asked for.
+        requested: CpuSet,
     },
 }
 
@@ -929,10 +944,20 @@ mod tests {
         })
         .join()
         .unwrap();
-        // The affinity is left alone (it would be passed on).
+        // The affinity is left alone (it would be passed on), with a warning.
         assert_eq!(report.cpus, before);
         assert_eq!(child_cpus, Some(before));
-        match report.warnings.as_slice() {
+        let (affinity, others) = report.warnings.split_last().unwrap();
+        assert_eq!(
+            *affinity,
+            RealtimeWarning::Affinity(AffinityError::WouldBeInherited {
+                requested: settings.cpus
+            })
+        );
+        assert!(affinity
+            .to_string()
+            .starts_with("CPU affinity 0 not applied: "));
+        match others {
             // Permitted (root, CAP_SYS_NICE or an rtprio limit): the thread
             // runs SCHED_FIFO 10, the thread it started normally.
             [] => {
