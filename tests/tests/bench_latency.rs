@@ -328,11 +328,25 @@ fn every_bench_settings_file_resolves_for_every_service_and_downstream_first_ris
             .unwrap_or_else(|error| panic!("{file}, {service}: {error}"))
             .fifo_priority
     };
-    for file in [
-        "config/bench/fifo-priorities.toml",
-        "config/bench/fifo-downstream-first.toml",
-        "config/bench/max-cube.toml",
-    ] {
+    // Every settings file a documented bench command passes: those in
+    // config/bench and those kept beside the runs in docs/latency-runs.
+    fn toml_files_under(dir: &std::path::Path, found: &mut Vec<String>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                toml_files_under(&path, found);
+            } else if path.extension().is_some_and(|ext| ext == "toml") {
+                let relative = path.strip_prefix(repo_root()).unwrap();
+                found.push(relative.to_str().unwrap().to_owned());
+            }
+        }
+    }
+    let mut files = Vec::new();
+    for dir in ["config/bench", "docs/latency-runs"] {
+        toml_files_under(&repo_root().join(dir), &mut files);
+    }
+    assert!(files.len() >= 6, "{files:?}");
+    for file in &files {
         for service in RealtimeService::ALL {
             priority(file, service);
         }

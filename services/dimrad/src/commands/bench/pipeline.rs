@@ -103,7 +103,9 @@ impl PipelineMeasurement {
             misses: MissCounts::default(),
             worker_cpu_percent: None,
             paced: None,
-            miss_spans: Vec::new(),
+            // Room for one miss per frame, so that the consumer loop
+            // does not allocate while it measures (more are still kept).
+            miss_spans: Vec::with_capacity(frames as usize),
             machine: None,
             last_received_ns: None,
             frame_period_ns: 0,
