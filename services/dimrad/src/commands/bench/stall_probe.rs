@@ -168,17 +168,23 @@ fn sleep_until_monotonic(due_ns: u64) {
         tv_sec: (due_ns / 1_000_000_000) as libc::time_t,
         tv_nsec: (due_ns % 1_000_000_000) as libc::c_long,
     };
-    // SAFETY: a valid timespec read by the kernel; no remainder is asked
-    // for. An interrupted sleep (EINTR) returns early, which the caller
-    // sees as an early wake-up, not as lateness.
-    unsafe {
-        libc::clock_nanosleep(
-            libc::CLOCK_MONOTONIC,
-            libc::TIMER_ABSTIME,
-            &due,
-            std::ptr::null_mut(),
-        )
-    };
+    // An absolute sleep interrupted by a signal (the bench's Ctrl-C
+    // handler) is simply taken again: the due time does not move.
+    loop {
+        // SAFETY: a valid timespec read by the kernel; no remainder is
+        // asked for (it is not needed with TIMER_ABSTIME).
+        let result = unsafe {
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &due,
+                std::ptr::null_mut(),
+            )
+        };
+        if result != libc::EINTR {
+            return;
+        }
+    }
 }
 
 /// Each CPU's steal time so far, clock ticks (`/proc/stat`, the 8th value
