@@ -1,13 +1,13 @@
 """A ctypes mirror of DimRad's StairEvent (shared/dimrad-ipc/src/events.rs).
 
-Layout version 1. `scripts/python/check_layout.py` compares its size and
+Layout version 2. `scripts/python/check_layout.py` compares its size and
 every field offset with what the Rust build reports (`dimrad layout`), so
 that a change of the Rust type without this file fails CI.
 """
 
 import ctypes
 
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 LAYOUT_VERSION_KEY = "dimrad.layout-version"
 STAGE_COUNT = 6
 
@@ -84,6 +84,8 @@ class StairEvent(ctypes.Structure):
         ("lower", CornerMsg),
         ("upper", CornerMsg),
         ("radar_missing_bytes", ctypes.c_uint32),
+        ("radar_fault", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
     ]
 
     @staticmethod

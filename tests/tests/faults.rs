@@ -494,6 +494,25 @@ fn a_stalled_imu_flags_events_as_sensor_faults_and_estimates_resume() {
         assert!(event["gamma_deg"].is_null(), "a stale γ: {event}");
         assert!(event["radar_height_cm"].is_null(), "{event}");
     }
+    // The silence costs one frame the IMU timeout (50 ms); every later frame
+    // of it runs on arrival, on time, none is dropped.
+    let frames: Vec<u64> = stalled
+        .iter()
+        .map(|e| e["frame"].as_u64().unwrap())
+        .collect();
+    assert!(
+        frames.windows(2).all(|pair| pair[1] == pair[0] + 1),
+        "frames lost during the stall: {frames:?}"
+    );
+    let held: Vec<f64> = stalled
+        .iter()
+        .map(|e| e["latency"]["dsp_us"].as_f64().unwrap())
+        .collect();
+    let waited = held.iter().filter(|&&dsp_us| dsp_us >= 25_000.0).count();
+    assert!(
+        waited <= 1,
+        "frames of a silent IMU were held (dsp µs): {held:?}"
+    );
     // Never a γ on a faulted frame, never a fault with a γ.
     for event in &events {
         assert_eq!(

@@ -350,7 +350,7 @@ pub fn run(
     options: &MonitorOptions,
 ) -> Result<MonitorSummary, MonitorError> {
     settings.validate()?;
-    let ipc = Ipc::open(&options.ipc, NODE_NAME)?;
+    let ipc = Ipc::open_exclusive(&options.ipc, NODE_NAME)?;
     let events = ipc.subscriber::<StairEvent>()?;
     let mut monitor = Monitor {
         settings: *settings,

@@ -5,11 +5,13 @@ use dimrad_dimensioning::corners::Corner;
 use dimrad_dimensioning::inclination::{GaitPhase, InclinationLookupError};
 use dimrad_dimensioning::StairDimensions;
 use dimrad_ipc::events::{
-    CornerMsg, ImuFault, StairDimensionsMsg, StairEvent, StairStatus, StairTargets, TargetMsg,
-    MAX_EVENT_TARGETS,
+    CornerMsg, ImuFault, RadarFault, StairDimensionsMsg, StairEvent, StairStatus, StairTargets,
+    TargetMsg, MAX_EVENT_TARGETS,
 };
 use dimrad_ipc::payload::{FrameHeader, GAIT_STANCE, GAIT_SWING};
 use dimrad_pipeline::FrameResult;
+
+use crate::input::FrameFault;
 
 /// What the worker knows of a frame besides the chain's result.
 #[derive(Debug, Clone, Copy)]
@@ -20,8 +22,8 @@ pub(crate) struct FrameFacts {
     pub t_s: f64,
     /// The radar's frame period, ns.
     pub frame_period_ns: u64,
-    /// Bytes of the frame that never arrived.
-    pub missing_bytes: u32,
+    /// Why the frame could not enter the chain, if it could not.
+    pub fault: Option<FrameFault>,
 }
 
 fn dimensions(dimensions: Option<StairDimensions>) -> StairDimensionsMsg {
@@ -57,8 +59,8 @@ fn inherit(out: &mut FrameHeader, facts: &FrameFacts) {
     out.trace = facts.header.trace;
 }
 
-/// Writes the event of a frame the chain processed (`result`), or of an
-/// incomplete frame it skipped (`None`).
+/// Writes the event of a frame the chain processed (`result`), or of a
+/// faulty frame it skipped (`None`).
 pub(crate) fn fill_event(out: &mut StairEvent, facts: &FrameFacts, result: Option<&FrameResult>) {
     inherit(&mut out.header, facts);
     let header = out.header;
@@ -67,7 +69,8 @@ pub(crate) fn fill_event(out: &mut StairEvent, facts: &FrameFacts, result: Optio
         radar_sequence: facts.header.sequence,
         frame_period_ns: facts.frame_period_ns,
         t_s: facts.t_s,
-        radar_missing_bytes: facts.missing_bytes,
+        radar_missing_bytes: facts.fault.map_or(0, FrameFault::missing_bytes),
+        radar_fault: facts.fault.map_or(RadarFault::None, FrameFault::code) as u32,
         ..StairEvent::EMPTY
     };
     let Some(result) = result else {

@@ -1,26 +1,31 @@
 //! The two kinds of radar frame the worker reads, turned into the chain's
 //! inputs: a raw cube is read in place in shared memory, a point cloud is
-//! converted into a buffer reserved at start-up.
+//! converted into a buffer reserved at start-up. A frame that cannot be
+//! read (incomplete, or of another profile than the worker's) is a
+//! [`FrameFault`]: its event is a sensor fault, never an estimate.
 
-use dimrad_core::dca1000::{RawCube, RawCubeView};
+use dimrad_core::dca1000::{RawCubeView, RawFrameLayout};
 use dimrad_core::radar_config::{RadarConfig, RawLayoutError};
 use dimrad_core::tlv::{DetectedPoint, UartFrame};
+use dimrad_ipc::events::RadarFault;
 use dimrad_ipc::payload::{as_complex, Payload, PointCloudFrame, RadarCubeFrame, MAX_POINTS};
 use dimrad_pipeline::{FramePipeline, FrameResult};
 
 /// A radar payload the worker can run through the chain.
 pub(crate) trait RadarFrame: Payload {
     /// Memory reserved at start-up for the chain's input: the converted
-    /// point cloud, or the silence that replaces a cube of another profile.
+    /// point cloud, or the worker's own cube layout.
     type Scratch;
 
     /// The scratch for frames of the radar configuration `radar`.
     fn scratch(radar: &RadarConfig) -> Result<Self::Scratch, RawLayoutError>;
 
-    /// Bytes of the frame that never arrived.
-    fn missing_bytes(&self) -> u32;
+    /// Why the frame cannot enter the chain, if it cannot: bytes that never
+    /// arrived, or dimensions other than the worker's profile.
+    fn fault(&self, scratch: &Self::Scratch) -> Option<FrameFault>;
 
-    /// Runs the frame (acquired at `t_s`) through `pipeline`.
+    /// Runs the frame (acquired at `t_s`, free of [`RadarFrame::fault`]s)
+    /// through `pipeline`.
     fn process<'a>(
         &self,
         scratch: &mut Self::Scratch,
@@ -29,39 +34,100 @@ pub(crate) trait RadarFrame: Payload {
     ) -> FrameResult<'a>;
 }
 
-impl RadarFrame for RadarCubeFrame {
-    /// A zeroed cube of the worker's layout: the silence the chain sees in
-    /// place of a frame of another profile.
-    type Scratch = RawCube;
+/// Why a radar frame gives no estimate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum FrameFault {
+    /// This many bytes of the frame never arrived.
+    Incomplete {
+        /// At least 1.
+        missing_bytes: u32,
+    },
+    /// The frame's dimensions are not the worker's radar configuration's.
+    LayoutMismatch {
+        /// The frame's samples per chirp, receivers, transmitters and
+        /// loops, as its header gives them.
+        frame: [u16; 4],
+        /// The same of the worker's radar configuration.
+        own: [u16; 4],
+    },
+}
 
-    fn scratch(radar: &RadarConfig) -> Result<RawCube, RawLayoutError> {
-        Ok(RawCube::new(radar.raw_frame_layout()?))
+impl core::fmt::Display for FrameFault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Incomplete { missing_bytes } => write!(f, "{missing_bytes} bytes missing"),
+            Self::LayoutMismatch { frame, own } => write!(
+                f,
+                "samples per chirp, RX, TX, loops {frame:?} against the radar configuration's \
+                 {own:?}"
+            ),
+        }
+    }
+}
+
+impl FrameFault {
+    /// The event's code for it.
+    pub(crate) fn code(self) -> RadarFault {
+        match self {
+            Self::Incomplete { .. } => RadarFault::Incomplete,
+            Self::LayoutMismatch { .. } => RadarFault::LayoutMismatch,
+        }
     }
 
-    fn missing_bytes(&self) -> u32 {
-        if self.is_complete() {
-            0
-        } else {
-            self.missing_bytes.max(1)
+    /// Bytes that never arrived (0 for a whole frame of another layout).
+    pub(crate) fn missing_bytes(self) -> u32 {
+        match self {
+            Self::Incomplete { missing_bytes } => missing_bytes,
+            Self::LayoutMismatch { .. } => 0,
         }
+    }
+}
+
+impl RadarFrame for RadarCubeFrame {
+    /// The layout of the worker's radar configuration.
+    type Scratch = RawFrameLayout;
+
+    fn scratch(radar: &RadarConfig) -> Result<RawFrameLayout, RawLayoutError> {
+        radar.raw_frame_layout()
+    }
+
+    fn fault(&self, own: &RawFrameLayout) -> Option<FrameFault> {
+        if !self.is_complete() {
+            return Some(FrameFault::Incomplete {
+                missing_bytes: self.missing_bytes.max(1),
+            });
+        }
+        // A frame of another profile (other dimensions, even with as many
+        // samples) would be misread by the chain.
+        let matches = self.layout() == Some(*own)
+            && RawCubeView::new(*own, as_complex(self.samples())).is_ok();
+        (!matches).then_some(FrameFault::LayoutMismatch {
+            frame: [
+                self.samples_per_chirp,
+                self.rx_channels,
+                self.tx_channels,
+                self.loops,
+            ],
+            own: [
+                own.samples_per_chirp(),
+                own.rx_channels(),
+                own.tx_channels(),
+                own.loops(),
+            ]
+            .map(|n| u16::try_from(n).unwrap_or(u16::MAX)),
+        })
     }
 
     fn process<'a>(
         &self,
-        silence: &mut RawCube,
+        own: &mut RawFrameLayout,
         pipeline: &'a mut FramePipeline,
         t_s: f64,
     ) -> FrameResult<'a> {
-        // The chain reads the samples where they lie, in shared memory. A
-        // frame of another profile than the worker's (other dimensions, even
-        // with as many samples) would be misread, so the chain sees silence.
-        let cube = match self.layout() {
-            Some(layout) if layout == silence.layout() => {
-                RawCubeView::new(layout, as_complex(self.samples()))
-                    .unwrap_or_else(|_| silence.view())
-            }
-            _ => silence.view(),
-        };
+        // The chain reads the samples where they lie, in shared memory;
+        // `fault` has checked that they have the worker's layout.
+        let cube = RawCubeView::new(*own, as_complex(self.samples()))
+            .expect("a frame without fault has the worker's layout");
         pipeline.process_cube(cube, t_s)
     }
 }
@@ -73,8 +139,8 @@ impl RadarFrame for PointCloudFrame {
         Ok(UartFrame::with_capacity(MAX_POINTS, 0, 0))
     }
 
-    fn missing_bytes(&self) -> u32 {
-        0
+    fn fault(&self, _frame: &UartFrame) -> Option<FrameFault> {
+        None
     }
 
     fn process<'a>(
@@ -140,7 +206,7 @@ mod tests {
     }
 
     #[test]
-    fn a_cube_of_the_profile_is_read_in_place_and_one_of_another_is_silence() {
+    fn a_cube_of_the_profile_is_read_in_place_and_one_of_another_is_a_layout_fault() {
         let radar = RadarConfig::parse(PROFILE, "iwr1642_dimrad.cfg").unwrap();
         let mount = Mount {
             height_cm: 30.0,
@@ -148,27 +214,36 @@ mod tests {
         };
         let mut pipeline =
             FramePipeline::new(&radar, &PipelineConfig::default(), mount, None).unwrap();
-        let mut silence = RadarCubeFrame::scratch(&radar).unwrap();
-        let loops = radar.raw_frame_layout().unwrap().loops() as u16;
+        let mut own_layout = RadarCubeFrame::scratch(&radar).unwrap();
+        let loops = own_layout.loops() as u16;
 
         let own = point_frame(&radar, loops);
-        let targets = own.process(&mut silence, &mut pipeline, 0.0).targets;
+        assert_eq!(own.fault(&own_layout), None);
+        let targets = own.process(&mut own_layout, &mut pipeline, 0.0).targets;
         assert!(
             targets.iter().any(|t| (t.range_m - 2.0).abs() < 0.05),
             "{targets:?}"
         );
-        // Half the loops: the samples would be misread, the chain sees silence.
+        // Half the loops: the samples would be misread.
         let other = point_frame(&radar, loops / 2);
-        let targets = other.process(&mut silence, &mut pipeline, 0.1).targets;
-        assert!(targets.is_empty(), "{targets:?}");
+        let fault = other.fault(&own_layout).unwrap();
+        assert_eq!(fault.code(), RadarFault::LayoutMismatch);
+        assert_eq!(fault.missing_bytes(), 0);
         // As many samples in other dimensions (twice the samples per chirp,
-        // half the loops): silence too, not a misread frame.
+        // half the loops): a layout fault too, not a misread frame.
         let mut reshaped = point_frame(&radar, loops);
         reshaped.samples_per_chirp *= 2;
         reshaped.loops /= 2;
         assert_eq!(reshaped.sample_count(), own.sample_count());
-        let targets = reshaped.process(&mut silence, &mut pipeline, 0.2).targets;
-        assert!(targets.is_empty(), "{targets:?}");
-        assert!(silence.as_slice().iter().all(|x| x.re == 0 && x.im == 0));
+        let fault = reshaped.fault(&own_layout).unwrap();
+        assert_eq!(fault.code(), RadarFault::LayoutMismatch);
+        assert!(fault.to_string().contains("against"), "{fault}");
+        // An incomplete frame names its missing bytes, at least one.
+        let mut partial = point_frame(&radar, loops);
+        partial.complete = 0;
+        partial.missing_bytes = 0;
+        let fault = partial.fault(&own_layout).unwrap();
+        assert_eq!(fault.code(), RadarFault::Incomplete);
+        assert_eq!(fault.missing_bytes(), 1);
     }
 }

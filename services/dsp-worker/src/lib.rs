@@ -16,6 +16,7 @@
 
 mod event;
 mod imu_queue;
+mod imu_watch;
 mod input;
 pub mod settings;
 mod worker;
@@ -129,6 +130,9 @@ pub struct WorkerSummary {
     pub frames_not_waited_for_imu: u64,
     /// Events flagged as sensor fault.
     pub sensor_faults: u64,
+    /// Radar frames whose dimensions were not the worker's radar
+    /// configuration's (sensor faults; the first is logged).
+    pub radar_layout_mismatches: u64,
     /// Silences of the radar longer than the deadline (1.5 frame periods).
     pub radar_deadline_misses: u64,
     /// Heap allocations of the per-frame path after [`WARMUP_FRAMES`],
@@ -202,7 +206,7 @@ pub fn run(
         tilt_rad: settings.mount_tilt_deg.to_radians(),
     };
     let pipeline = FramePipeline::new(&radar, chain, mount, network)?;
-    let ipc = Ipc::open(&options.ipc, NODE_NAME)?;
+    let ipc = Ipc::open_exclusive(&options.ipc, NODE_NAME)?;
     match settings.radar_input {
         RadarInput::Cube => {
             worker::run::<RadarCubeFrame>(&ipc, &radar, pipeline, settings, options)

@@ -18,7 +18,8 @@ use iceoryx2::prelude::*;
 
 use crate::event::{fill_event, fill_targets, FrameFacts};
 use crate::imu_queue::ImuQueue;
-use crate::input::RadarFrame;
+use crate::imu_watch::{ImuDecision, ImuWatch};
+use crate::input::{FrameFault, RadarFrame};
 use crate::{
     DspWorkerSettings, WaitStrategy, WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES,
 };
@@ -37,19 +38,17 @@ struct FramePath<R: RadarFrame> {
     queue: ImuQueue,
     pending: Option<Received<R>>,
     pending_since: Instant,
-    last_imu_at: Option<Instant>,
+    imu_watch: ImuWatch,
+    /// The IMU's silence limit, ms (for the log line).
+    imu_timeout_ms: u64,
     origin_ns: u64,
     frame_period_ns: u64,
-    imu_timeout: Duration,
-    max_hold: Duration,
     summary: WorkerSummary,
     /// When the last frame processed was published by its reader
     /// (CLOCK_MONOTONIC ns): the next is expected one period later.
     last_published_ns: Option<u64>,
-    /// A frame ran without waiting because the IMU had gone silent, and no
-    /// sample has arrived since.
-    imu_silent: bool,
-    /// `imu_silent` changed in this turn of the loop (logged after it).
+    /// The IMU's silence began or ended in this turn of the loop (logged
+    /// after it).
     imu_silence_changed: bool,
 }
 
@@ -78,42 +77,11 @@ impl<R: RadarFrame> FramePath<R> {
             };
             self.queue.push(core, &mut self.pipeline);
             self.summary.imu_samples += 1;
-            self.last_imu_at = Some(Instant::now());
-            if self.imu_silent {
-                self.imu_silent = false;
+            if self.imu_watch.on_sample(Instant::now()) {
                 self.imu_silence_changed = true;
             }
         }
         Ok(())
-    }
-
-    /// Since when the pending frame has been without a new IMU sample: the
-    /// later of the last sample's arrival and the frame's. Counting from
-    /// the frame's arrival too gives every frame `imu_timeout` to get its
-    /// sample: a reader that paces its samples by the worker's own events
-    /// (an unpaced replay) sends them only after the previous frame's
-    /// event, however long ago its last sample came.
-    fn silence_start(&self) -> Option<Instant> {
-        self.last_imu_at.map(|at| at.max(self.pending_since))
-    }
-
-    /// Whether the IMU counts as silent for the pending frame at `now`.
-    fn imu_silent_at(&self, now: Instant) -> bool {
-        self.silence_start()
-            .is_some_and(|since| now.duration_since(since) >= self.imu_timeout)
-    }
-
-    /// Whether the pending frame may run now, and whether it waited for
-    /// an IMU sample of its time or later.
-    fn ready(&self, frame: &Received<R>, now: Instant) -> Option<bool> {
-        if self.queue.has_reached(self.t_s(frame.header().t_ns)) {
-            return Some(true);
-        }
-        // Before the first IMU sample only the hold limit applies: the IMU
-        // reader may start a little after the radar reader.
-        let imu_silent = self.imu_silent_at(now);
-        let held_too_long = now.duration_since(self.pending_since) >= self.max_hold;
-        (imu_silent || held_too_long).then_some(false)
     }
 
     /// How long the loop may sleep before the pending frame must run.
@@ -121,14 +89,8 @@ impl<R: RadarFrame> FramePath<R> {
         if self.pending.is_none() {
             return POLL_INTERVAL;
         }
-        let hold_left = self
-            .max_hold
-            .saturating_sub(now.duration_since(self.pending_since));
-        let imu_left = self.silence_start().map_or(hold_left, |at| {
-            self.imu_timeout.saturating_sub(now.duration_since(at))
-        });
-        hold_left
-            .min(imu_left)
+        self.imu_watch
+            .wait_left(self.pending_since, now)
             .clamp(Duration::from_millis(1), POLL_INTERVAL)
     }
 
@@ -143,15 +105,18 @@ impl<R: RadarFrame> FramePath<R> {
             let Some(frame) = &self.pending else {
                 return Ok(());
             };
-            let Some(waited) = self.ready(frame, now) else {
+            let imu_reached = self.queue.has_reached(self.t_s(frame.header().t_ns));
+            let was_silent = self.imu_watch.is_silent();
+            let ImuDecision::Run { waited_for_imu } =
+                self.imu_watch.decide(imu_reached, self.pending_since, now)
+            else {
                 return Ok(());
             };
-            if !waited {
+            if !waited_for_imu {
                 self.summary.frames_not_waited_for_imu += 1;
-                if self.imu_silent_at(now) && !self.imu_silent {
-                    self.imu_silent = true;
-                    self.imu_silence_changed = true;
-                }
+            }
+            if self.imu_watch.is_silent() != was_silent {
+                self.imu_silence_changed = true;
             }
             if let Some(frame) = self.pending.take() {
                 self.process(&frame);
@@ -167,9 +132,21 @@ impl<R: RadarFrame> FramePath<R> {
             .stamp(Stage::WorkerReceive, frame.received_ns());
         let t_s = self.t_s(header.t_ns);
         self.queue.feed_until(t_s, &mut self.pipeline);
-        let missing_bytes = frame.missing_bytes();
-        let result =
-            (missing_bytes == 0).then(|| frame.process(&mut self.scratch, &mut self.pipeline, t_s));
+        let fault = frame.fault(&self.scratch);
+        if let Some(mismatch @ FrameFault::LayoutMismatch { .. }) = fault {
+            self.summary.radar_layout_mismatches += 1;
+            if self.summary.radar_layout_mismatches == 1 {
+                tracing::error!(
+                    frame = header.frame_index,
+                    "a radar frame of another layout than the worker's ({mismatch}): the sensor \
+                     and the worker are configured differently; such frames give sensor-fault \
+                     events (counted in radar_layout_mismatches)"
+                );
+            }
+        }
+        let result = fault
+            .is_none()
+            .then(|| frame.process(&mut self.scratch, &mut self.pipeline, t_s));
         header.trace.stamp_now(Stage::DspDone);
         if let Some(published_ns) = header.trace.get_ns(Stage::ReaderPublish) {
             self.last_published_ns = Some(published_ns);
@@ -178,7 +155,7 @@ impl<R: RadarFrame> FramePath<R> {
             header,
             t_s,
             frame_period_ns: self.frame_period_ns,
-            missing_bytes,
+            fault,
         };
         let summary = &mut self.summary;
         summary.frames_processed += 1;
@@ -218,9 +195,9 @@ impl<R: RadarFrame> FramePath<R> {
 /// Logs an IMU that went silent (frames are then flagged as sensor faults,
 /// never given a stale γ) or came back.
 fn report_imu_silence<R: RadarFrame>(path: &FramePath<R>) {
-    if path.imu_silent {
+    if path.imu_watch.is_silent() {
         tracing::warn!(
-            timeout_ms = path.imu_timeout.as_millis() as u64,
+            timeout_ms = path.imu_timeout_ms,
             "the IMU is silent: frames run without γ and their events are flagged as \
              sensor faults until it resumes"
         );
@@ -290,14 +267,16 @@ pub(crate) fn run<R: RadarFrame>(
         queue: ImuQueue::new(settings.imu_queue_capacity),
         pending: None,
         pending_since: Instant::now(),
-        last_imu_at: None,
+        imu_watch: ImuWatch::new(
+            Duration::from_millis(settings.imu_timeout_ms),
+            Duration::from_millis(settings.max_frame_hold_ms),
+            Instant::now(),
+        ),
+        imu_timeout_ms: settings.imu_timeout_ms,
         origin_ns: options.clock_origin_ns,
         frame_period_ns: to_ns(frame_period_s),
-        imu_timeout: Duration::from_millis(settings.imu_timeout_ms),
-        max_hold: Duration::from_millis(settings.max_frame_hold_ms),
         summary: WorkerSummary::default(),
         last_published_ns: None,
-        imu_silent: false,
         imu_silence_changed: false,
     };
     let spin_ns = settings.spin_us * 1_000;

@@ -265,7 +265,7 @@ pub fn run(
     settings: &ImuReaderSettings,
     options: &ImuRunOptions,
 ) -> Result<ImuRunSummary, ImuReaderError> {
-    let ipc = Ipc::open(&options.ipc, NODE_NAME)?;
+    let ipc = Ipc::open_exclusive(&options.ipc, NODE_NAME)?;
     let mut path = SamplePath {
         publisher: ipc.publisher::<ImuSample>(Stage::ReaderPublish)?,
         filter: InclinationFilter::new(settings.filter),

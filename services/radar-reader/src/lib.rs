@@ -229,7 +229,7 @@ pub fn run(
     settings: &RadarReaderSettings,
     options: &RunOptions,
 ) -> Result<RunSummary, ReaderError> {
-    let ipc = Ipc::open(&options.ipc, NODE_NAME)?;
+    let ipc = Ipc::open_exclusive(&options.ipc, NODE_NAME)?;
     let mut summary = RunSummary::default();
     match settings.source {
         SourceChoice::Uart => {

@@ -97,6 +97,8 @@ pub fn stair_event_layout() -> TypeLayout {
         upper.y_m: "f32", 4;
         upper.power_db: "f32", 4;
         radar_missing_bytes: "u32", 4;
+        radar_fault: "u32", 4;
+        reserved: "u32", 4;
     ];
     fields.sort_by_key(|field| field.offset);
     TypeLayout {

@@ -6,7 +6,7 @@
 //! and height, the corner pair, the distance to the first riser, γ, the
 //! radar height, the gait phase and the latency trace (docs/running.md).
 //!
-//! Events are copied out of shared memory (224 bytes) with
+//! Events are copied out of shared memory (232 bytes) with
 //! [`Stage::ConsumerReceive`] stamped, so a consumer keeps them as long as it
 //! likes without holding the system's memory. A slow consumer loses its
 //! oldest events ([`StairEvents::events_lost`]) and never delays the worker
@@ -42,14 +42,14 @@ use dimrad_ipc::{Ipc, IpcOpenError};
 use thiserror::Error;
 
 pub use dimrad_ipc::events::{
-    CornerMsg, ImuFault, StairDimensionsMsg, StairEvent, StairStatus, GAIT_UNKNOWN,
+    CornerMsg, ImuFault, RadarFault, StairDimensionsMsg, StairEvent, StairStatus, GAIT_UNKNOWN,
 };
 pub use dimrad_ipc::payload::{Payload, GAIT_STANCE, GAIT_SWING};
 pub use dimrad_ipc::trace::{LatencyTrace, Stage};
 pub use dimrad_ipc::IpcSettings;
 
 /// Why [`StairEvents`] could not connect.
-#[derive(Debug, Clone, Error)]
+#[derive(Debug, Error)]
 pub enum ConnectError {
     /// The iceoryx2 node could not be created.
     #[error(transparent)]

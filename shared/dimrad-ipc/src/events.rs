@@ -14,7 +14,7 @@
 //! let event = StairEvent::EMPTY;
 //! assert_eq!(StairStatus::from_code(event.status), Some(StairStatus::NoStairs));
 //! assert!(event.initial.get().is_none());
-//! assert_eq!(core::mem::size_of::<StairEvent>(), 224);
+//! assert_eq!(core::mem::size_of::<StairEvent>(), 232);
 //! ```
 
 use crate::payload::unsafe_impl_payload;
@@ -93,6 +93,38 @@ impl ImuFault {
         [Self::None, Self::NoData, Self::Stale, Self::BeforeHistory]
             .into_iter()
             .find(|fault| *fault as u32 == code)
+    }
+}
+
+/// Why a radar frame could not enter the DSP chain ([`StairEvent::radar_fault`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum RadarFault {
+    /// The frame was whole and of the worker's profile.
+    None = 0,
+    /// Bytes of the frame never arrived (`radar_missing_bytes`).
+    Incomplete = 1,
+    /// The frame's dimensions (samples, channels, loops) are not those of
+    /// the worker's radar configuration: the sensor and the worker are
+    /// configured differently, so its samples would be misread.
+    LayoutMismatch = 2,
+}
+
+impl RadarFault {
+    /// The fault whose code is `code`, if any.
+    pub fn from_code(code: u32) -> Option<Self> {
+        [Self::None, Self::Incomplete, Self::LayoutMismatch]
+            .into_iter()
+            .find(|fault| *fault as u32 == code)
+    }
+
+    /// A short, stable name for tables and JSON.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Incomplete => "incomplete",
+            Self::LayoutMismatch => "layout_mismatch",
+        }
     }
 }
 
@@ -209,6 +241,12 @@ pub struct StairEvent {
     pub upper: CornerMsg,
     /// Bytes of the radar frame that never arrived (0: complete).
     pub radar_missing_bytes: u32,
+    /// A [`RadarFault`] code: why the frame gave no estimate on the radar's
+    /// side (with status `sensor_fault`).
+    pub radar_fault: u32,
+    /// Always 0: makes the size a multiple of 8 without implicit padding,
+    /// so that mirrors in other languages see every byte as a field.
+    pub reserved: u32,
 }
 
 impl StairEvent {
@@ -241,6 +279,8 @@ impl StairEvent {
         lower: CornerMsg::NONE,
         upper: CornerMsg::NONE,
         radar_missing_bytes: 0,
+        radar_fault: RadarFault::None as u32,
+        reserved: 0,
     };
 
     /// The status, if the code is known.
@@ -251,7 +291,7 @@ impl StairEvent {
 
 // SAFETY: repr(C), integers, floats and arrays of them only.
 // Subscriber buffer: 1.6 s at 10 Hz: a consumer that stalls that long loses the oldest.
-unsafe_impl_payload!(StairEvent, version 1, topic "stairs/events", buffer 16);
+unsafe_impl_payload!(StairEvent, version 2, topic "stairs/events", buffer 16);
 
 /// One target of [`StairTargets`], in the chip frame (θ before the IMU
 /// correction).
@@ -407,7 +447,7 @@ mod tests {
         assert_eq!(size_of::<CornerMsg>(), 20);
         assert_eq!(
             size_of::<StairEvent>(),
-            size_of::<FrameHeader>() + 3 * 8 + 10 * 4 + 3 * 12 + 2 * 20 + 4
+            size_of::<FrameHeader>() + 3 * 8 + 10 * 4 + 3 * 12 + 2 * 20 + 3 * 4
         );
         assert_eq!(
             size_of::<StairTargets>(),
@@ -447,6 +487,13 @@ mod tests {
             ImuFault::BeforeHistory,
         ] {
             assert_eq!(ImuFault::from_code(fault as u32), Some(fault));
+        }
+        for fault in [
+            RadarFault::None,
+            RadarFault::Incomplete,
+            RadarFault::LayoutMismatch,
+        ] {
+            assert_eq!(RadarFault::from_code(fault as u32), Some(fault));
         }
         assert_eq!(StairStatus::from_code(9), None);
     }

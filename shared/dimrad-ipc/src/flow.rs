@@ -6,6 +6,12 @@
 //! sensor-clock time of its latest stair event (`stairs/events`); readers
 //! and worker share one clock origin.
 //!
+//! A display that shows every event (`dimrad run`) publishes how far it has
+//! shown them ([`DisplayProgress`]); once it has, the readers follow the
+//! display instead, the slower of the two, so that an unpaced replay
+//! loses no event in the display's subscriber buffer either, however
+//! slowly the display writes (a pipe into a file, a loaded machine).
+//!
 //! Paced replays and live sources never wait on the worker: they keep real
 //! time, and a frame the worker could not take is counted as lost.
 //!
@@ -22,7 +28,10 @@
 
 use std::time::{Duration, Instant};
 
+use iceoryx2::prelude::*;
+
 use crate::events::StairEvent;
+use crate::payload::{unsafe_impl_payload, FrameHeader};
 use crate::port::{FrameSubscriber, PortError, ReceiveFrameError};
 use crate::runtime::Shutdown;
 use crate::Ipc;
@@ -31,12 +40,33 @@ use crate::Ipc;
 /// seen promptly.
 const POLL: Duration = Duration::from_millis(50);
 
-/// Where the DSP worker is, as seen through its stair events.
+/// How far a display has shown the stair events: its `header.t_ns` is the
+/// sensor-clock time of the latest event it has written out.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[type_name("dimrad.DisplayProgress")]
+pub struct DisplayProgress {
+    /// `t_ns`: the latest event shown; `frame_index`: its frame.
+    pub header: FrameHeader,
+}
+
+// SAFETY: repr(C), integers and arrays of them only.
+unsafe_impl_payload!(DisplayProgress, version 1, topic "flow/display", buffer 16);
+
+/// Where the DSP worker is, as seen through its stair events, and the
+/// run's display, once it says how far it has shown them.
 #[derive(Debug)]
 pub struct WorkerProgress {
     events: FrameSubscriber<StairEvent>,
+    display: FrameSubscriber<DisplayProgress>,
     /// Sensor-clock ns up to which the worker has published events (the
     /// clock origin before its first event).
+    worker_ns: u64,
+    /// Sensor-clock ns up to which the display has shown events, once it
+    /// has said so.
+    display_ns: Option<u64>,
+    /// What the readers follow: the worker's progress, or the display's
+    /// where that is behind.
     processed_ns: u64,
     /// The radar's frame period, from the latest event.
     frame_period_ns: Option<u64>,
@@ -57,6 +87,9 @@ impl WorkerProgress {
     pub fn open(ipc: &Ipc, origin_ns: u64, stall_timeout: Duration) -> Result<Self, PortError> {
         Ok(Self {
             events: ipc.subscriber::<StairEvent>()?,
+            display: ipc.subscriber::<DisplayProgress>()?,
+            worker_ns: origin_ns,
+            display_ns: None,
             processed_ns: origin_ns,
             frame_period_ns: None,
             stall_timeout,
@@ -65,13 +98,23 @@ impl WorkerProgress {
         })
     }
 
-    /// Takes the events that arrived; true if the worker moved on.
+    /// Takes the events and display progress that arrived; true if what
+    /// the readers follow moved on.
     fn update(&mut self) -> Result<bool, ReceiveFrameError> {
         let before = self.processed_ns;
         while let Some(event) = self.events.receive()? {
-            self.processed_ns = self.processed_ns.max(event.header.t_ns);
+            self.worker_ns = self.worker_ns.max(event.header.t_ns);
             self.frame_period_ns = Some(event.frame_period_ns);
         }
+        while let Some(shown) = self.display.receive()? {
+            let t_ns = shown.header.t_ns;
+            self.display_ns = Some(self.display_ns.map_or(t_ns, |ns| ns.max(t_ns)));
+        }
+        let followed = self
+            .display_ns
+            .map_or(self.worker_ns, |display_ns| display_ns.min(self.worker_ns));
+        // Down once, when a display first reports: from then on it counts.
+        self.processed_ns = followed;
         let moved = self.processed_ns > before;
         if moved {
             self.stalled = false;
@@ -106,7 +149,7 @@ impl WorkerProgress {
                 );
                 return Ok(true);
             }
-            self.events.wait(POLL)?;
+            self.wait_for_news()?;
             if self.update()? {
                 last_progress = Instant::now();
             }
@@ -124,12 +167,22 @@ impl WorkerProgress {
     ) -> Result<(), ReceiveFrameError> {
         let mut last_progress = Instant::now();
         while last_progress.elapsed() < quiet && !shutdown.is_requested() {
-            self.events.wait(POLL)?;
+            self.wait_for_news()?;
             if self.update()? {
                 last_progress = Instant::now();
             }
         }
         Ok(())
+    }
+
+    /// Waits for an event, or a display's progress once it has shown one
+    /// (it lags the events), at most [`POLL`].
+    fn wait_for_news(&self) -> Result<bool, ReceiveFrameError> {
+        if self.display_ns.is_some() {
+            self.display.wait(POLL)
+        } else {
+            self.events.wait(POLL)
+        }
     }
 
     /// The radar's frame period (ns) the worker's events carry, once one
@@ -186,6 +239,42 @@ mod tests {
         assert_eq!(progress.frame_period_ns(), Some(100));
         let start = Instant::now();
         assert!(progress.wait_until_due(20_000, 500, &shutdown).unwrap());
+        assert!(start.elapsed() >= Duration::from_millis(100));
+        assert_eq!(progress.stalls(), 2);
+    }
+
+    #[test]
+    fn once_a_display_reports_its_progress_items_wait_for_it_too() {
+        let ipc = ipc("display");
+        let shutdown = Shutdown::new();
+        let mut progress = WorkerProgress::open(&ipc, 0, Duration::from_millis(100)).unwrap();
+        let mut events = ipc.publisher::<StairEvent>(Stage::EventPublish).unwrap();
+        let mut display = ipc
+            .publisher::<DisplayProgress>(Stage::EventPublish)
+            .unwrap();
+        let event_at = |events: &mut crate::port::FramePublisher<StairEvent>, t_ns| {
+            events.publish(|event| event.header.t_ns = t_ns).unwrap();
+        };
+        event_at(&mut events, 1_000);
+        // No display yet: the worker's progress counts.
+        assert!(progress.wait_until_due(1_400, 500, &shutdown).unwrap());
+        display.publish(|shown| shown.header.t_ns = 200).unwrap();
+        // The display is behind the worker: an item beyond its lead waits
+        // (and gives up after the stall timeout).
+        let start = Instant::now();
+        assert!(progress.wait_until_due(1_400, 500, &shutdown).unwrap());
+        assert!(start.elapsed() >= Duration::from_millis(100));
+        assert_eq!(progress.stalls(), 1);
+        // The display catches up: items within its lead go at once.
+        display.publish(|shown| shown.header.t_ns = 1_000).unwrap();
+        let start = Instant::now();
+        assert!(progress.wait_until_due(1_400, 500, &shutdown).unwrap());
+        assert!(start.elapsed() < Duration::from_millis(100));
+        // A display ahead of the worker (it cannot be, but never wait less
+        // than for the worker): the worker's progress still counts.
+        display.publish(|shown| shown.header.t_ns = 9_000).unwrap();
+        let start = Instant::now();
+        assert!(progress.wait_until_due(3_000, 500, &shutdown).unwrap());
         assert!(start.elapsed() >= Duration::from_millis(100));
         assert_eq!(progress.stalls(), 2);
     }

@@ -21,7 +21,7 @@ use crate::node::{load_config, IpcOpenError};
 use crate::IpcSettings;
 
 /// Why housekeeping failed.
-#[derive(Debug, Clone, Error)]
+#[derive(Debug, Error)]
 pub enum HousekeepingError {
     /// The iceoryx2 configuration could not be loaded.
     #[error(transparent)]

@@ -40,6 +40,7 @@
 pub mod events;
 pub mod flow;
 pub mod housekeeping;
+pub mod instance;
 mod node;
 pub mod payload;
 pub mod port;

@@ -8,6 +8,7 @@ use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
 use thiserror::Error;
 
+use crate::instance::{InstanceLock, InstanceLockError};
 use crate::payload::Payload;
 use crate::port::{Connections, FramePublisher, FrameSubscriber, PortError};
 use crate::trace::Stage;
@@ -104,8 +105,12 @@ pub fn unique_service_prefix(label: &str) -> String {
 }
 
 /// Why [`Ipc::open`] failed.
-#[derive(Debug, Clone, Error)]
+#[derive(Debug, Error)]
 pub enum IpcOpenError {
+    /// Another instance of this process runs in the same deployment
+    /// ([`Ipc::open_exclusive`]).
+    #[error(transparent)]
+    AlreadyRunning(#[from] InstanceLockError),
     /// The configuration path is not a valid iceoryx2 file path (too long,
     /// not UTF-8, or with characters iceoryx2 refuses).
     #[error("iceoryx2 configuration path {path:?} is not usable by iceoryx2")]
@@ -152,6 +157,8 @@ pub struct Ipc {
     node: Node<ipc::Service>,
     service_prefix: String,
     transport: Transport,
+    /// Held by the one instance of a service ([`Ipc::open_exclusive`]).
+    _instance: Option<InstanceLock>,
 }
 
 impl Ipc {
@@ -181,6 +188,19 @@ impl Ipc {
             node,
             service_prefix: prefix.clone(),
             transport: settings.transport,
+            _instance: None,
+        })
+    }
+
+    /// As [`Ipc::open`], for a process of which a deployment runs one
+    /// instance (every service): first takes the [`InstanceLock`] named
+    /// after `node_name`, so that a second copy stops before it opens a
+    /// service, naming the first one's process id.
+    pub fn open_exclusive(settings: &IpcSettings, node_name: &str) -> Result<Self, IpcOpenError> {
+        let instance = InstanceLock::acquire(settings, node_name)?;
+        Ok(Self {
+            _instance: Some(instance),
+            ..Self::open(settings, node_name)?
         })
     }
 

@@ -12,9 +12,12 @@
 //! subscriber name, from a sending socket per name: one copy into the
 //! kernel per subscriber, one copy out in each subscriber. A subscriber
 //! that cannot take a frame (its kernel queue full) misses it; it shows as
-//! a sequence gap, as an overflow does in shared memory. Datagrams that are
-//! not a frame of this build are skipped and counted, never an error: any
-//! local process can send to an abstract name.
+//! a sequence gap, as an overflow does in shared memory. Abstract names
+//! carry no file permissions, so any local process can send to one: every
+//! subscriber asks for its senders' credentials (`SO_PASSCRED`) and takes
+//! datagrams only from processes of its own user (or root). Datagrams of
+//! other users, and datagrams that are not a frame of this build, are
+//! skipped and counted, never an error.
 //!
 //! Buffers are allocated at start-up: the publisher's frame, and per
 //! subscriber [`Payload::SUBSCRIBER_BUFFER`] queued frames plus
@@ -362,6 +365,10 @@ impl<T: Payload> SocketSubscriber<T> {
     /// Binds a subscriber name on `service` and allocates its buffers.
     pub(crate) fn create(service: &str) -> Result<Self, PortError> {
         let socket = bind_first_free(service, Role::Subscriber)?;
+        pass_credentials(&socket).map_err(|error| PortError::Socket {
+            service: service.to_owned(),
+            reason: format!("cannot ask for senders' credentials: {error}"),
+        })?;
         let buffers = T::SUBSCRIBER_BUFFER + MAX_BORROWED_FRAMES;
         let free = Arc::new(ArrayQueue::new(buffers));
         for _ in 0..buffers {
@@ -382,17 +389,19 @@ impl<T: Payload> SocketSubscriber<T> {
     }
 
     /// Reads one datagram into `frame`: true when it holds a whole frame.
-    /// Datagrams of the wrong length or layout version (any local process
-    /// can send to an abstract name) are counted and skipped, so that they
-    /// never stop the caller.
+    /// Datagrams of the wrong length or layout version, and datagrams of
+    /// another user (any local process can send to an abstract name), are
+    /// counted and skipped, so that they never stop the caller.
     fn read_into(&self, frame: &mut T) -> Result<bool, ReceiveFrameError> {
         loop {
             match self.recv_datagram(frame_bytes_mut(frame)) {
                 // A datagram shorter than the frame's counts leaves them at
                 // an older frame's values, which then claim more bytes.
-                Ok(length)
-                    if length == frame.wire_len().min(size_of::<T>())
-                        && frame.header().layout_version == T::LAYOUT_VERSION =>
+                Ok(Datagram {
+                    length,
+                    sender_trusted: true,
+                }) if length == frame.wire_len().min(size_of::<T>())
+                    && frame.header().layout_version == T::LAYOUT_VERSION =>
                 {
                     return Ok(true)
                 }
@@ -404,19 +413,34 @@ impl<T: Payload> SocketSubscriber<T> {
         }
     }
 
-    /// Reads one datagram into `buffer`; its whole length, also when it
-    /// was longer than the buffer (and so cut short).
-    fn recv_datagram(&self, buffer: &mut [u8]) -> io::Result<usize> {
-        // SAFETY: a valid socket and a writable buffer of the given length.
+    /// Reads one datagram into `buffer`, with its sender's credentials
+    /// (which the kernel attaches, `SO_PASSCRED`). Allocation-free.
+    fn recv_datagram(&self, buffer: &mut [u8]) -> io::Result<Datagram> {
+        let mut control = CredentialsBuffer([0; CREDENTIALS_BUFFER_BYTES]);
+        let mut iov = libc::iovec {
+            iov_base: buffer.as_mut_ptr().cast(),
+            iov_len: buffer.len(),
+        };
+        // SAFETY: all-zero is a valid msghdr (null pointers, zero lengths).
+        let mut message: libc::msghdr = unsafe { core::mem::zeroed() };
+        message.msg_iov = &mut iov;
+        message.msg_iovlen = 1;
+        message.msg_control = control.0.as_mut_ptr().cast();
+        message.msg_controllen = CREDENTIALS_BUFFER_BYTES as _;
+        // SAFETY: a valid socket; the message points at a writable buffer
+        // and a control buffer of the lengths given, alive for the call.
         let length = unsafe {
-            libc::recv(
+            libc::recvmsg(
                 self.socket.as_raw_fd(),
-                buffer.as_mut_ptr().cast(),
-                buffer.len(),
+                &mut message,
                 libc::MSG_TRUNC | libc::MSG_DONTWAIT,
             )
         };
-        usize::try_from(length).map_err(|_| io::Error::last_os_error())
+        let length = usize::try_from(length).map_err(|_| io::Error::last_os_error())?;
+        Ok(Datagram {
+            length,
+            sender_trusted: sender_uid(&message).is_some_and(trusted_sender),
+        })
     }
 
     /// The oldest frame, after moving the socket's frames into the queue
@@ -519,9 +543,78 @@ impl<T: Payload> SocketSubscriber<T> {
         }
     }
 
-    /// Datagrams skipped because their length was not a frame's.
+    /// Datagrams skipped: not a whole frame of this build, or sent by
+    /// another user.
     pub(crate) fn datagrams_rejected(&self) -> u64 {
         self.rejected.get()
+    }
+}
+
+/// One datagram as [`SocketSubscriber::recv_datagram`] read it.
+#[derive(Debug, Clone, Copy)]
+struct Datagram {
+    /// Its whole length, also when it was longer than the buffer (and so
+    /// cut short).
+    length: usize,
+    /// It came from a process of this user, or of root.
+    sender_trusted: bool,
+}
+
+/// Room for one `SCM_CREDENTIALS` control message (`CMSG_SPACE` of a
+/// `ucred`, 32 bytes on 64-bit Linux), with margin.
+const CREDENTIALS_BUFFER_BYTES: usize = 64;
+
+/// A control-message buffer aligned as `cmsghdr` requires.
+#[repr(C, align(8))]
+struct CredentialsBuffer([u8; CREDENTIALS_BUFFER_BYTES]);
+
+/// The sender's user id from the message's `SCM_CREDENTIALS`, if it has one.
+fn sender_uid(message: &libc::msghdr) -> Option<libc::uid_t> {
+    // SAFETY: `message` was filled by recvmsg; the CMSG macros walk its
+    // control buffer within `msg_controllen`.
+    unsafe {
+        let mut header = libc::CMSG_FIRSTHDR(message);
+        while !header.is_null() {
+            if (*header).cmsg_level == libc::SOL_SOCKET
+                && (*header).cmsg_type == libc::SCM_CREDENTIALS
+                && (*header).cmsg_len as usize
+                    >= libc::CMSG_LEN(size_of::<libc::ucred>() as u32) as usize
+            {
+                let credentials: libc::ucred =
+                    core::ptr::read_unaligned(libc::CMSG_DATA(header).cast());
+                return Some(credentials.uid);
+            }
+            header = libc::CMSG_NXTHDR(message, header);
+        }
+    }
+    None
+}
+
+/// Whether a datagram of user `uid` is taken: this process's own user, or
+/// root (who can write the shared memory of the other transport as well).
+fn trusted_sender(uid: libc::uid_t) -> bool {
+    // SAFETY: getuid cannot fail.
+    uid == 0 || uid == unsafe { libc::getuid() }
+}
+
+/// Asks the kernel to attach every sender's credentials to the datagrams
+/// `socket` receives.
+fn pass_credentials(socket: &UnixDatagram) -> io::Result<()> {
+    let on: libc::c_int = 1;
+    // SAFETY: a valid socket and an int option of its size.
+    let result = unsafe {
+        libc::setsockopt(
+            socket.as_raw_fd(),
+            libc::SOL_SOCKET,
+            libc::SO_PASSCRED,
+            (&on as *const libc::c_int).cast(),
+            size_of::<libc::c_int>() as libc::socklen_t,
+        )
+    };
+    if result == 0 {
+        Ok(())
+    } else {
+        Err(io::Error::last_os_error())
     }
 }
 

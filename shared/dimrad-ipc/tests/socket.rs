@@ -200,3 +200,54 @@ fn a_name_that_refuses_frames_does_not_cut_off_the_other_subscribers() {
     assert_eq!((second.header.t_ns, second.header.sequence), (6, 1));
     assert_eq!(subscriber.frames_lost(), 0);
 }
+
+#[test]
+fn a_frame_sent_by_another_user_is_skipped_and_counted() {
+    use std::os::unix::process::CommandExt;
+
+    use dimrad_ipc::payload::Payload;
+
+    let ipc = open("sock-user");
+    let subscriber = ipc.subscriber::<ImuSample>().unwrap();
+    let name = format!("dimrad/{}/s0", ipc.service_name::<ImuSample>());
+    // A whole frame of this build, as a forger would write it.
+    let mut frame = vec![0u8; size_of::<ImuSample>()];
+    frame[..4].copy_from_slice(&<ImuSample as Payload>::LAYOUT_VERSION.to_ne_bytes());
+    // SAFETY: getuid cannot fail.
+    if unsafe { libc::getuid() } != 0 {
+        eprintln!("not root: cannot send as another user; only this user's frame is checked");
+    } else {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("frame.bin");
+        std::fs::write(&path, &frame).unwrap();
+        std::fs::set_permissions(&path, std::os::unix::fs::PermissionsExt::from_mode(0o644))
+            .unwrap();
+        std::fs::set_permissions(
+            dir.path(),
+            std::os::unix::fs::PermissionsExt::from_mode(0o755),
+        )
+        .unwrap();
+        let script = "import socket, sys\n\
+                      s = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)\n\
+                      s.sendto(open(sys.argv[1], 'rb').read(), b'\\0' + sys.argv[2].encode())\n";
+        let status = std::process::Command::new("python3")
+            .args(["-c", script])
+            .arg(&path)
+            .arg(&name)
+            .uid(65534)
+            .gid(65534)
+            .status()
+            .expect("python3 runs");
+        assert!(status.success(), "the forger could not send: {status}");
+        std::thread::sleep(Duration::from_millis(50));
+        assert!(subscriber.receive().unwrap().is_none());
+        assert_eq!(subscriber.datagrams_rejected(), 1);
+    }
+    // The same bytes from this user are a frame.
+    let address = SocketAddr::from_abstract_name(name.as_bytes()).unwrap();
+    UnixDatagram::unbound()
+        .unwrap()
+        .send_to_addr(&frame, &address)
+        .unwrap();
+    assert!(subscriber.receive().unwrap().is_some());
+}

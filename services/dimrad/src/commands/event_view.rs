@@ -2,8 +2,8 @@
 //! one JSON line per event (docs/running.md, "Event JSON").
 
 use dimrad_client::{
-    CornerMsg, ImuFault, Stage, StairDimensionsMsg, StairEvent, StairStatus, GAIT_STANCE,
-    GAIT_SWING,
+    CornerMsg, ImuFault, RadarFault, Stage, StairDimensionsMsg, StairEvent, StairStatus,
+    GAIT_STANCE, GAIT_SWING,
 };
 use serde::Serialize;
 
@@ -56,6 +56,7 @@ struct EventJson {
     targets: u32,
     imu_fault: Option<&'static str>,
     radar_missing_bytes: u32,
+    radar_fault: Option<&'static str>,
     latency: LatencyJson,
 }
 
@@ -128,6 +129,11 @@ pub fn event_json(event: &StairEvent) -> String {
             None => Some("unknown"),
         },
         radar_missing_bytes: event.radar_missing_bytes,
+        radar_fault: match RadarFault::from_code(event.radar_fault) {
+            Some(RadarFault::None) => None,
+            Some(fault) => Some(fault.name()),
+            None => Some("unknown"),
+        },
         latency: LatencyJson {
             reader_us: hop_us(event, Stage::AcquisitionComplete, Stage::ReaderPublish),
             transport_us: hop_us(event, Stage::ReaderPublish, Stage::WorkerReceive),

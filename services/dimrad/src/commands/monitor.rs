@@ -6,6 +6,8 @@ use std::io::Write;
 use std::time::Instant;
 
 use dimrad_client::StairEvents;
+use dimrad_ipc::flow::DisplayProgress;
+use dimrad_ipc::port::FramePublisher;
 use dimrad_ipc::runtime::Shutdown;
 
 use super::event_view::{event_json, table_header, table_row};
@@ -38,10 +40,13 @@ pub enum EventFormat {
 }
 
 /// Prints events from `events` until `stop` says so; returns how many.
+/// With `progress`, says after each event how far the display has got, so
+/// that unpaced readers wait for it ([`dimrad_ipc::flow`]).
 pub fn show_events(
     events: &StairEvents,
     format: EventFormat,
     out: &mut dyn Write,
+    mut progress: Option<&mut FramePublisher<DisplayProgress>>,
     mut stop: impl FnMut(u64) -> bool,
 ) -> anyhow::Result<u64> {
     if format == EventFormat::Table {
@@ -59,6 +64,12 @@ pub fn show_events(
         writeln!(out, "{line}")?;
         out.flush()?;
         shown += 1;
+        if let Some(progress) = progress.as_deref_mut() {
+            progress.publish(|shown| {
+                shown.header.frame_index = event.header.frame_index;
+                shown.header.t_ns = event.header.t_ns;
+            })?;
+        }
     }
     Ok(shown)
 }
@@ -75,7 +86,7 @@ pub fn run(args: &MonitorArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         EventFormat::Table
     };
     let start = Instant::now();
-    let shown = show_events(&events, format, out, |shown| {
+    let shown = show_events(&events, format, out, None, |shown| {
         shutdown.is_requested()
             || args.count.is_some_and(|count| shown >= count)
             || args

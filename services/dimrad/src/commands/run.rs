@@ -9,12 +9,14 @@ use std::time::{Duration, Instant};
 
 use anyhow::bail;
 use dimrad_client::StairEvents;
+use dimrad_ipc::flow::DisplayProgress;
 use dimrad_ipc::housekeeping::remove_dead_nodes;
+use dimrad_ipc::instance::InstanceLock;
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame};
 use dimrad_ipc::realtime::{RealtimeDefaults, RealtimeService, RealtimeSettings};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::load_section;
-use dimrad_ipc::trace::monotonic_ns;
+use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::{Ipc, IpcSettings};
 use dimrad_recording::Recording;
 use dimrad_sim::live::LiveSimSettings;
@@ -426,10 +428,31 @@ pub(super) fn open_after_cleanup<T, E: std::error::Error + Send + Sync + 'static
     }
 }
 
+/// The services `dimrad run` starts, by their iceoryx2 node names (each
+/// holds its [`InstanceLock`] of that name while it runs).
+const SERVICE_NODES: [&str; 4] = [
+    deadline_monitor::NODE_NAME,
+    dsp_worker::NODE_NAME,
+    imu_reader::NODE_NAME,
+    radar_reader::NODE_NAME,
+];
+
+/// Makes this the one system of its deployment: takes the `dimrad run`
+/// lock, and checks that no service of the deployment runs on its own
+/// (under systemd, say), before anything is opened or cleaned.
+fn claim_deployment(ipc: &IpcSettings) -> anyhow::Result<InstanceLock> {
+    let system = InstanceLock::acquire(ipc, "dimrad run")?;
+    for node in SERVICE_NODES {
+        drop(InstanceLock::acquire(ipc, node)?);
+    }
+    Ok(system)
+}
+
 /// Runs `dimrad run`.
 pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let checked = check_settings(args)?;
     let ipc_settings = args.ipc.settings()?;
+    let _deployment = claim_deployment(&ipc_settings)?;
     let shutdown = Shutdown::install()?;
     clean_up_after_crashes(&ipc_settings)?;
     let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;
@@ -446,7 +469,9 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     let start = Instant::now();
     let mut readers_done_at: Option<Instant> = None;
     let mut poll_error = None;
-    let shown = show_events(&events, format, out, |_| {
+    // Unpaced readers follow this display, so that it misses no event.
+    let mut progress = ipc.publisher::<DisplayProgress>(Stage::EventPublish)?;
+    let shown = show_events(&events, format, out, Some(&mut progress), |_| {
         if shutdown.is_requested() {
             return true;
         }
