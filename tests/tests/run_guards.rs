@@ -288,3 +288,78 @@ fn an_unpaced_replay_waits_for_a_slow_display_and_it_misses_no_event() {
         "{log}"
     );
 }
+
+#[test]
+fn record_refuses_a_directory_that_is_not_empty_unless_forced() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rec");
+    std::fs::create_dir(&out).unwrap();
+    std::fs::write(out.join("truth.jsonl"), "{}\n").unwrap();
+    let prefix = unique_prefix("record-full");
+    let config = repo_path("config/dimrad.toml");
+    let out_arg = out.display().to_string();
+    let radar_cfg = repo_path("config/iwr1642_dimrad.cfg");
+    let ipc_args = [
+        "--config",
+        &config,
+        "--iceoryx2-config",
+        &repo_path("config/iceoryx2.toml"),
+        "--ipc-prefix",
+        &prefix,
+    ];
+    let record = |extra: &[&str]| {
+        let mut args = vec![
+            "record",
+            "--out",
+            &out_arg,
+            "--wait-s",
+            "0.2",
+            "--radar-cfg",
+            &radar_cfg,
+        ];
+        args.extend(ipc_args);
+        args.extend(extra);
+        dimrad(&args)
+    };
+    let refused = record(&[]);
+    assert_eq!(refused.code, 1, "{}", refused.stderr);
+    assert!(
+        refused.stderr.contains("the directory is not empty") && refused.stderr.contains("--force"),
+        "{}",
+        refused.stderr
+    );
+    assert!(out.join("truth.jsonl").exists(), "nothing was touched");
+    // With --force but no system running: refused before anything is
+    // removed, naming the prefix.
+    let no_system = record(&["--force"]);
+    assert_eq!(no_system.code, 1, "{}", no_system.stderr);
+    assert!(
+        no_system.stderr.contains("no running system publishes")
+            && no_system.stderr.contains(&prefix),
+        "{}",
+        no_system.stderr
+    );
+    assert!(out.join("truth.jsonl").exists(), "nothing was touched");
+    // The monitor too waits, then says there is no system.
+    let mut args = vec!["monitor", "--wait-s", "0.2"];
+    args.extend(ipc_args);
+    let monitor = dimrad(&args);
+    assert_eq!(monitor.code, 1, "{}", monitor.stderr);
+    assert!(
+        monitor.stderr.contains("no running system publishes"),
+        "{}",
+        monitor.stderr
+    );
+    // A running system: --force empties the directory and records into it.
+    let run = SystemRun::start(&prefix, &["--json"]);
+    assert!(
+        run.wait_for(Duration::from_secs(30), |run| !run.events().is_empty()),
+        "{}",
+        run.log()
+    );
+    let forced = record(&["--force", "--duration-s", "1"]);
+    assert_eq!(forced.code, 0, "{}", forced.stderr);
+    assert!(!out.join("truth.jsonl").exists(), "the old files are gone");
+    assert!(out.join("meta.toml").exists() && out.join("adc_data.bin").exists());
+    drop(run);
+}

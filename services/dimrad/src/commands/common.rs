@@ -1,10 +1,12 @@
 //! Input helpers shared by the subcommands.
 
 use std::path::Path;
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_dimensioning::network::EnhancementNetwork;
+use dimrad_ipc::runtime::Shutdown;
 use dimrad_pipeline::{PipelineConfig, DEFAULT_SETTINGS};
 
 /// Reads and parses a TI mmWave `.cfg`; the error names the file (and the
@@ -89,4 +91,35 @@ pub fn report_progress(
         writeln!(err, "{what}: {done}/{total}")?;
     }
     Ok(())
+}
+
+/// Waits up to `timeout` until `published` says a running system publishes
+/// what a consumer command reads (polling every 50 ms); false if it never
+/// did, or shutdown was requested.
+pub(super) fn wait_for_publisher(
+    shutdown: &Shutdown,
+    timeout: Duration,
+    mut published: impl FnMut() -> anyhow::Result<bool>,
+) -> anyhow::Result<bool> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if published()? {
+            return Ok(true);
+        }
+        if Instant::now() >= deadline || !shutdown.sleep(Duration::from_millis(50)) {
+            return Ok(false);
+        }
+    }
+}
+
+/// A `--wait-s` value: finite seconds from 0 to one day.
+pub(super) fn wait_seconds(text: &str) -> Result<f64, String> {
+    let seconds: f64 = text
+        .parse()
+        .map_err(|_| format!("{text:?} is not a number of seconds"))?;
+    if (0.0..=86_400.0).contains(&seconds) {
+        Ok(seconds)
+    } else {
+        Err(format!("{text}: expected seconds from 0 to 86400"))
+    }
 }

@@ -5,10 +5,13 @@ use core::time::Duration;
 use std::io::Write;
 use std::time::Instant;
 
+use anyhow::bail;
+use dimrad_client::StairEvent;
 use dimrad_client::StairEvents;
 use dimrad_ipc::flow::DisplayProgress;
 use dimrad_ipc::port::FramePublisher;
 use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::Ipc;
 
 use super::event_view::{event_json, table_header, table_row};
 use super::ipc_args::IpcArgs;
@@ -28,6 +31,9 @@ pub struct MonitorArgs {
     /// Stop after this many seconds.
     #[arg(long)]
     pub duration_s: Option<f64>,
+    /// How long to wait for a running system to publish stair events, s.
+    #[arg(long, default_value_t = 10.0, value_parser = super::common::wait_seconds)]
+    pub wait_s: f64,
 }
 
 /// How the events are shown.
@@ -78,8 +84,21 @@ pub fn show_events(
 pub fn run(args: &MonitorArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let settings = args.ipc.settings()?;
     let shutdown = Shutdown::install()?;
-    let node = format!("dimrad-monitor-{}", std::process::id());
-    let events = StairEvents::open(&settings, &node)?;
+    let ipc = Ipc::open(&settings, &format!("dimrad-monitor-{}", std::process::id()))?;
+    let events = StairEvents::with_node(&ipc)?;
+    let found =
+        super::common::wait_for_publisher(&shutdown, Duration::from_secs_f64(args.wait_s), || {
+            Ok(ipc.connections::<StairEvent>()?.publishers > 0)
+        })?;
+    if !found {
+        bail!(
+            "no running system publishes on {} (waited {} s): start `dimrad run` first, or \
+             check --ipc-prefix (here {:?})",
+            ipc.service_name::<StairEvent>(),
+            args.wait_s,
+            settings.service_prefix
+        );
+    }
     let format = if args.json {
         EventFormat::Json
     } else {

@@ -13,7 +13,7 @@
 //! system never waits for the recorder (iceoryx2's safe overflow).
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender, TrySendError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -48,9 +48,16 @@ pub struct RecordArgs {
     /// the default radar configuration and mount).
     #[command(flatten)]
     pub ipc: IpcArgs,
-    /// The recording directory to write (created; its files are replaced).
+    /// The recording directory to write (created; a directory that is not
+    /// empty is refused unless --force is given).
     #[arg(long, required_unless_present = "label", conflicts_with = "label")]
     pub out: Option<PathBuf>,
+    /// Empty a --out directory that is not empty, then record into it.
+    #[arg(long, requires = "out")]
+    pub force: bool,
+    /// How long to wait for a running system to publish raw cubes, s.
+    #[arg(long, default_value_t = 10.0, value_parser = super::common::wait_seconds)]
+    pub wait_s: f64,
     /// Set the truth of an existing recording instead of recording.
     #[arg(long, requires_all = ["depth_cm", "height_cm"])]
     pub label: Option<PathBuf>,
@@ -193,18 +200,38 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
         bail!("--queue-frames must be at least 1");
     }
 
+    let replace = check_out_dir(dir, args.force)?;
+
     let settings = args.ipc.settings()?;
     let shutdown = Shutdown::install()?;
     let ipc = Ipc::open(&settings, &format!("dimrad-record-{}", std::process::id()))?;
+    let cubes = ipc.subscriber::<RadarCubeFrame>()?;
+    let imu = ipc.subscriber::<ImuSample>()?;
+    let events = StairEvents::with_node(&ipc)?;
+    let found =
+        super::common::wait_for_publisher(&shutdown, Duration::from_secs_f64(args.wait_s), || {
+            let points = ipc.connections::<PointCloudFrame>()?.publishers > 0;
+            let cubes = ipc.connections::<RadarCubeFrame>()?.publishers > 0;
+            Ok(points || cubes)
+        })?;
+    if !found {
+        bail!(
+            "no running system publishes on {} (waited {} s): start `dimrad run` first, or \
+             check --ipc-prefix (here {:?})",
+            ipc.service_name::<RadarCubeFrame>(),
+            args.wait_s,
+            settings.service_prefix
+        );
+    }
     if ipc.connections::<PointCloudFrame>()?.publishers > 0 {
         bail!(
             "the running system publishes point clouds ({}): dimrad record writes raw cubes only (docs/recording.md)",
             ipc.service_name::<PointCloudFrame>()
         );
     }
-    let cubes = ipc.subscriber::<RadarCubeFrame>()?;
-    let imu = ipc.subscriber::<ImuSample>()?;
-    let events = StairEvents::with_node(&ipc)?;
+    if replace {
+        empty_dir(dir)?;
+    }
     let writer = RecordingWriter::create(dir, &radar_cfg_text, &meta, layout)?;
 
     // Every buffer the per-frame path uses is reserved here.
@@ -322,6 +349,14 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     std::fs::write(&summary_path, format!("{json}\n"))
         .with_context(|| format!("writing {}", summary_path.display()))?;
     writeln!(out, "{json}")?;
+    if summary.frames_recorded == 0 {
+        tracing::warn!(
+            "no radar frame was recorded: the system stopped, or its frames were of another \
+             layout than {} ({} of them)",
+            radar_cfg.display(),
+            summary.frames_of_another_layout
+        );
+    }
     writeln!(
         err,
         "{}: {} frames ({} zero-filled), {} IMU samples, {} events",
@@ -331,6 +366,41 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
         summary.imu_samples_recorded,
         summary.events_recorded
     )?;
+    Ok(())
+}
+
+/// Checks that `dir` may be recorded into: it does not exist, is empty, or
+/// `force` is given; true when its contents are to be replaced.
+fn check_out_dir(dir: &Path, force: bool) -> anyhow::Result<bool> {
+    let mut entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => return Ok(false),
+        Err(error) => bail!("--out {}: {error}", dir.display()),
+    };
+    if entries.next().is_none() {
+        return Ok(false);
+    }
+    if !force {
+        bail!(
+            "--out {}: the directory is not empty (a recording, or other files): choose \
+             another directory, or give --force to replace its contents",
+            dir.display()
+        );
+    }
+    Ok(true)
+}
+
+/// Removes everything in `dir` (--force), keeping the directory.
+fn empty_dir(dir: &Path) -> anyhow::Result<()> {
+    for entry in std::fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let path = entry?.path();
+        let removed = if path.is_dir() && !path.is_symlink() {
+            std::fs::remove_dir_all(&path)
+        } else {
+            std::fs::remove_file(&path)
+        };
+        removed.with_context(|| format!("--force: removing {}", path.display()))?;
+    }
     Ok(())
 }
 
