@@ -219,7 +219,7 @@ fn with_an_empty_imu_log_every_frame_runs_on_time_as_an_imu_fault() {
         .iter()
         .map(|e| e["frame"].as_u64().unwrap())
         .collect();
-    assert_eq!(frames, (0..20).collect::<Vec<_>>(), "{}", run.log());
+    assert_eq!(frames, (0..20).collect::<Vec<_>>(), "frames {frames:?}\n{}", run.log());
     let held: Vec<f64> = events
         .iter()
         .map(|e| e["latency"]["dsp_us"].as_f64().unwrap())
@@ -228,7 +228,8 @@ fn with_an_empty_imu_log_every_frame_runs_on_time_as_an_imu_fault() {
         assert_eq!(event["status"], "sensor_fault", "{event}");
         assert_eq!(event["imu_fault"], "no_data", "{event}");
     }
-    // The first frame waits the IMU timeout (50 ms); the others run at once.
+    // The first frame waits the hold limit (300 ms) for an IMU reader that
+    // may still be starting; every later one runs at once.
     assert!(
         held.iter().skip(2).all(|&dsp_us| dsp_us < 25_000.0),
         "frames held without an IMU (dsp µs): {held:?}"

@@ -5,10 +5,12 @@
 //! A frame runs as soon as an IMU sample of its time or later has arrived.
 //! Otherwise it waits, and runs without one:
 //! - once the IMU has been silent for `imu_timeout` (counted from the later
-//!   of the last sample's arrival and the frame's, or from the worker's
-//!   start before any sample): the IMU is then *silent*, and every later
-//!   frame runs at once, on time, with its IMU fault, until a sample
-//!   arrives again;
+//!   of the last sample's arrival and the frame's): the IMU is then
+//!   *silent*, and every later frame runs at once, on time, with its IMU
+//!   fault, until a sample arrives again. Before the first sample the
+//!   IMU reader may still be starting (it may come up a little after the
+//!   radar reader): the first frames wait up to `max_hold` for it, and
+//!   only then is a never-heard IMU silent;
 //! - or once the frame has been held for `max_hold` (an IMU that sends, but
 //!   lags behind the radar).
 
@@ -35,6 +37,8 @@ pub(crate) struct ImuWatch {
     max_hold: Duration,
     /// When the last IMU sample arrived (the worker's start before any).
     last_sample_at: Instant,
+    /// Some sample has arrived since the start.
+    heard: bool,
     /// No sample arrived for `imu_timeout`: frames run without waiting.
     silent: bool,
 }
@@ -46,6 +50,7 @@ impl ImuWatch {
             imu_timeout,
             max_hold,
             last_sample_at: now,
+            heard: false,
             silent: false,
         }
     }
@@ -58,6 +63,7 @@ impl ImuWatch {
     /// An IMU sample arrived at `now`; true if it ended a silence.
     pub(crate) fn on_sample(&mut self, now: Instant) -> bool {
         self.last_sample_at = now;
+        self.heard = true;
         core::mem::replace(&mut self.silent, false)
     }
 
@@ -69,6 +75,16 @@ impl ImuWatch {
         // worker's own events (an unpaced replay) sends them only after the
         // previous frame's event, however long ago its last sample came.
         self.last_sample_at.max(pending_since)
+    }
+
+    /// How long a silence lasts before the IMU counts as silent: the
+    /// timeout, or the hold limit before the first sample (start-up).
+    fn silence_limit(&self) -> Duration {
+        if self.heard {
+            self.imu_timeout
+        } else {
+            self.max_hold
+        }
     }
 
     /// The decision for a frame pending since `pending_since`;
@@ -87,7 +103,8 @@ impl ImuWatch {
             };
         }
         if !self.silent
-            && now.saturating_duration_since(self.silence_start(pending_since)) >= self.imu_timeout
+            && now.saturating_duration_since(self.silence_start(pending_since))
+                >= self.silence_limit()
         {
             self.silent = true;
         }
@@ -111,7 +128,7 @@ impl ImuWatch {
             .max_hold
             .saturating_sub(now.saturating_duration_since(pending_since));
         let silence_left = self
-            .imu_timeout
+            .silence_limit()
             .saturating_sub(now.saturating_duration_since(self.silence_start(pending_since)));
         hold_left.min(silence_left)
     }
@@ -147,17 +164,18 @@ mod tests {
     }
 
     #[test]
-    fn an_imu_that_never_sent_holds_only_the_first_frame_for_the_timeout() {
+    fn an_imu_that_never_sent_holds_only_the_first_frame_for_the_hold_limit() {
         let start = Instant::now();
         let mut watch = ImuWatch::new(TIMEOUT, HOLD, start);
-        // The first frame arrives 1 s after start-up, and waits the timeout.
+        // The first frame arrives 1 s after start-up, and waits the hold
+        // limit for an IMU reader that may still be starting.
         let first = start + ms(1000);
         assert_eq!(
-            watch.decide(false, first, first + ms(49)),
+            watch.decide(false, first, first + ms(299)),
             ImuDecision::Wait
         );
-        assert_eq!(watch.wait_left(first, first + ms(49)), ms(1));
-        assert_eq!(watch.decide(false, first, first + ms(50)), RUN_WITHOUT_IMU);
+        assert_eq!(watch.wait_left(first, first + ms(299)), ms(1));
+        assert_eq!(watch.decide(false, first, first + ms(300)), RUN_WITHOUT_IMU);
         assert!(watch.is_silent());
         // Every later frame runs at once, not after the hold limit.
         for k in 1..20 {
@@ -223,22 +241,25 @@ mod tests {
             let start = Instant::now();
             let mut watch = ImuWatch::new(TIMEOUT, HOLD, start);
             let mut t = start;
+            let mut heard = false;
             for gap in sample_gaps_ms {
                 t += ms(gap);
                 if t <= start + ms(frame_at_ms) {
                     watch.on_sample(t);
+                    heard = true;
                 }
             }
             let frame = start + ms(frame_at_ms);
             let now = frame + ms(look_at_ms);
             let silent_before = watch.is_silent();
             let last = watch.last_sample_at.max(frame);
+            let limit = if heard { TIMEOUT } else { HOLD };
             let decision = watch.decide(reached, frame, now);
             if reached {
                 prop_assert_eq!(decision, ImuDecision::Run { waited_for_imu: true });
             } else if silent_before
                 || look_at_ms >= 300
-                || now.saturating_duration_since(last) >= TIMEOUT
+                || now.saturating_duration_since(last) >= limit
             {
                 prop_assert_eq!(decision, RUN_WITHOUT_IMU);
             } else {
