@@ -318,14 +318,13 @@ fn the_fifo_bench_settings_give_each_service_its_systemd_units_priority() {
 #[test]
 fn every_bench_settings_file_resolves_for_every_service_and_downstream_first_rises_along_the_chain()
 {
-    use dimrad_ipc::realtime::{RealtimeSection, RealtimeService, RealtimeSettings};
-    use dimrad_ipc::settings::load_section;
+    use dimrad_ipc::realtime::RealtimeService;
     let priority = |file: &str, service: RealtimeService| {
         let path = std::path::PathBuf::from(repo_path(file));
-        let own: RealtimeSection =
-            load_section(&path, &format!("{}.realtime", service.section())).unwrap();
-        RealtimeSettings::load(service, Some(&path), &own)
-            .unwrap_or_else(|error| panic!("{file}, {service}: {error}"))
+        dimrad_settings::Settings::read(&path)
+            .unwrap_or_else(|error| panic!("{file}: {error}"))
+            .realtime_settings(service)
+            .unwrap()
             .fifo_priority
     };
     // Every settings file a documented bench command passes: those in

@@ -8,10 +8,8 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use dimrad_ipc::realtime::{
-    CpuSet, RealtimeDefaults, RealtimeSection, RealtimeService, RealtimeSettings,
-};
-use dimrad_ipc::settings::load_section;
+use dimrad_ipc::realtime::{CpuSet, RealtimeService, RealtimeSettings};
+use dimrad_settings::Settings;
 use dimrad_system_tests::{repo_root, workspace_binary};
 
 /// A unit file: its sections in order, each with its `key=value` lines in
@@ -128,10 +126,10 @@ fn unit_of(service: RealtimeService) -> String {
 /// The real-time settings the shipped `config/dimrad.toml` gives `service`.
 fn shipped_realtime(service: RealtimeService) -> RealtimeSettings {
     let config = repo_root().join("config/dimrad.toml");
-    let global: RealtimeDefaults = load_section(&config, "realtime").unwrap();
-    let own: RealtimeSection =
-        load_section(&config, &format!("{}.realtime", service.section())).unwrap();
-    RealtimeSettings::resolve(service, &global, &own).unwrap()
+    Settings::read(&config)
+        .unwrap()
+        .realtime_settings(service)
+        .unwrap()
 }
 
 #[test]

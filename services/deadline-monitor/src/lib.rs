@@ -15,7 +15,7 @@
 //! the frames dropped are published on `{prefix}/deadline/report` and logged.
 
 mod latency;
-pub mod settings;
+pub use dimrad_settings::deadline_monitor as settings;
 
 use core::time::Duration;
 use std::time::Instant;
@@ -32,8 +32,9 @@ use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
 use serde::Serialize;
 use thiserror::Error;
 
+use dimrad_core::settings::InvalidSetting;
 use latency::LatencyWindow;
-pub use settings::{DeadlineMonitorSettings, InvalidSetting, PhaseBudget};
+pub use settings::{DeadlineMonitorSettings, PhaseBudget};
 
 /// The iceoryx2 node name of the monitor.
 pub const NODE_NAME: &str = "dimrad-deadline-monitor";
@@ -46,7 +47,7 @@ pub const WARMUP_FRAMES: u64 = 2;
 #[derive(Debug, Error)]
 pub enum MonitorError {
     /// A setting is out of range.
-    #[error(transparent)]
+    #[error("deadline_monitor.{0}")]
     Setting(#[from] InvalidSetting),
     /// The iceoryx2 node could not be created.
     #[error(transparent)]

@@ -2,16 +2,16 @@
 //! the gait-phase budgets of `[deadline_monitor]` in `config/dimrad.toml`;
 //! on exit it prints its counters as one JSON line.
 
-use std::path::PathBuf;
 use std::process::ExitCode;
 
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
-use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions};
+use deadline_monitor::{run, MonitorOptions};
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides};
+use dimrad_ipc::settings::IpcOverrides;
+use dimrad_settings::cli::ConfigArg;
 
 // Counts allocations so that the monitor can prove its steady state
 // allocates nothing (MonitorSummary::steady_state_allocations).
@@ -22,11 +22,12 @@ static ALLOCATOR: CountingAllocator = CountingAllocator;
 #[derive(Debug, Parser)]
 #[command(name = "dimrad-deadline-monitor", version)]
 struct Args {
-    /// The DimRad settings file ([deadline_monitor] and [ipc] sections).
-    #[arg(long, default_value = "config/dimrad.toml")]
-    config: PathBuf,
+    /// The settings file (this process uses [deadline_monitor], [ipc] and
+    /// [realtime]).
+    #[command(flatten)]
+    config: ConfigArg,
     /// Report interval in ms (overrides report_interval_ms).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=3_600_000))]
     report_interval_ms: Option<u64>,
     /// Overrides of [ipc].
     #[command(flatten)]
@@ -39,17 +40,17 @@ fn main() -> ExitCode {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let config = args.config.exists().then_some(args.config.as_path());
-    let mut settings = match config {
-        Some(path) => load_section::<DeadlineMonitorSettings>(path, "deadline_monitor")?,
-        None => DeadlineMonitorSettings::default(),
-    };
+    let loaded = args.config.load()?;
+    let mut settings = loaded.settings.deadline_monitor;
     if let Some(ms) = args.report_interval_ms {
         settings.report_interval_ms = ms;
     }
-    set_up(RealtimeService::DeadlineMonitor, config, &settings.realtime)?;
+    let realtime = loaded
+        .settings
+        .realtime_settings(RealtimeService::DeadlineMonitor)?;
+    set_up(RealtimeService::DeadlineMonitor, &realtime);
     let options = MonitorOptions {
-        ipc: args.ipc.settings(config)?,
+        ipc: loaded.settings.ipc.resolve(&args.ipc),
         shutdown: Shutdown::install()?,
     };
     let summary = run(&settings, &options).context("deadline monitor stopped")?;

@@ -17,7 +17,7 @@
 mod event;
 mod imu_queue;
 mod input;
-pub mod settings;
+pub use dimrad_settings::dsp_worker as settings;
 mod worker;
 
 use std::path::PathBuf;
@@ -34,7 +34,8 @@ use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunEr
 use serde::Serialize;
 use thiserror::Error;
 
-pub use settings::{DspWorkerSettings, InvalidSetting, RadarInput, WaitStrategy};
+use dimrad_core::settings::InvalidSetting;
+pub use settings::{DspWorkerSettings, RadarInput, WaitStrategy};
 
 /// The iceoryx2 node name of the worker.
 pub const NODE_NAME: &str = "dimrad-dsp-worker";
@@ -45,7 +46,7 @@ pub const WARMUP_FRAMES: u64 = 2;
 #[derive(Debug, Error)]
 pub enum WorkerError {
     /// A setting is out of range.
-    #[error(transparent)]
+    #[error("dsp_worker.{0}")]
     Setting(#[from] InvalidSetting),
     /// The radar configuration could not be read.
     #[error("[dsp_worker] radar_cfg = {}: {error}", path.display())]

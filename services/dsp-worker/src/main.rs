@@ -12,9 +12,9 @@ use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides};
-use dimrad_pipeline::{PipelineConfig, DEFAULT_SETTINGS};
-use dsp_worker::{run, DspWorkerSettings, RadarInput, WaitStrategy, WorkerOptions};
+use dimrad_ipc::settings::IpcOverrides;
+use dimrad_settings::cli::{f32_in, ConfigArg};
+use dsp_worker::{run, RadarInput, WaitStrategy, WorkerOptions};
 
 // Counts allocations so that the worker can prove its steady state
 // allocates nothing (WorkerSummary::steady_state_allocations).
@@ -25,9 +25,9 @@ static ALLOCATOR: CountingAllocator = CountingAllocator;
 #[derive(Debug, Parser)]
 #[command(name = "dimrad-dsp-worker", version)]
 struct Args {
-    /// The DimRad settings file.
-    #[arg(long, default_value = "config/dimrad.toml")]
-    config: PathBuf,
+    /// The settings file.
+    #[command(flatten)]
+    config: ConfigArg,
     /// Which radar frames to read (overrides radar_input).
     #[arg(long, value_enum)]
     radar_input: Option<RadarInput>,
@@ -38,10 +38,10 @@ struct Args {
     #[arg(long)]
     model: Option<String>,
     /// Mount height h_i, cm (overrides mount_height_cm).
-    #[arg(long)]
+    #[arg(long, value_parser = f32_in(0.1..=500.0))]
     mount_height_cm: Option<f32>,
     /// Mount tilt τ, degrees (overrides mount_tilt_deg).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = f32_in(-89.9..=89.9))]
     mount_tilt_deg: Option<f32>,
     /// How to wait for the next frame (overrides wait_strategy).
     #[arg(long, value_enum)]
@@ -63,19 +63,9 @@ fn main() -> ExitCode {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let (mut settings, chain) = if args.config.exists() {
-        let text = std::fs::read_to_string(&args.config)
-            .with_context(|| format!("cannot read {}", args.config.display()))?;
-        (
-            load_section::<DspWorkerSettings>(&args.config, "dsp_worker")?,
-            PipelineConfig::from_toml(&text, &args.config.display().to_string())?,
-        )
-    } else {
-        (
-            DspWorkerSettings::default(),
-            PipelineConfig::from_toml(DEFAULT_SETTINGS, "config/dimrad.toml (built in)")?,
-        )
-    };
+    let loaded = args.config.load()?;
+    let mut settings = loaded.settings.dsp_worker.clone();
+    let chain = loaded.settings.pipeline();
     if let Some(input) = args.radar_input {
         settings.radar_input = input;
     }
@@ -94,10 +84,12 @@ fn real_main() -> anyhow::Result<()> {
     if let Some(tilt) = args.mount_tilt_deg {
         settings.mount_tilt_deg = tilt;
     }
-    let config = args.config.exists().then_some(args.config.as_path());
-    set_up(RealtimeService::DspWorker, config, &settings.realtime)?;
+    let realtime = loaded
+        .settings
+        .realtime_settings(RealtimeService::DspWorker)?;
+    set_up(RealtimeService::DspWorker, &realtime);
     let options = WorkerOptions {
-        ipc: args.ipc.settings(config)?,
+        ipc: loaded.settings.ipc.resolve(&args.ipc),
         shutdown: Shutdown::install()?,
         clock_origin_ns: args.clock_origin_ns,
         max_frames: args.frames,

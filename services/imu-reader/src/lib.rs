@@ -16,16 +16,15 @@ use std::time::{Duration, Instant};
 use alloc_counter::allocations_on_this_thread;
 use dimrad_core::imu::ImuSample as CoreSample;
 use dimrad_core::wt901::{Wt901Decoder, Wt901Mount};
-use dimrad_dimensioning::inclination::{GaitPhase, ImuFilterConfig, InclinationFilter};
+use dimrad_dimensioning::inclination::{GaitPhase, InclinationFilter};
 use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GAIT_SWING};
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError};
-use dimrad_ipc::realtime::RealtimeSection;
 use dimrad_ipc::runtime::{Backoff, Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
 use dimrad_sim::live::{LiveSimError, LiveSimSettings};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use thiserror::Error;
 
 /// The iceoryx2 node name of the reader.
@@ -35,81 +34,7 @@ pub const WARMUP_SAMPLES: u64 = 2;
 /// How long one wait for the device may block (bounds shutdown latency).
 const POLL_INTERVAL: Duration = Duration::from_millis(20);
 
-/// Which source the reader publishes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "lowercase")]
-pub enum ImuSourceChoice {
-    /// A WitMotion WT901 on a serial port.
-    Serial,
-    /// A recording's `imu.csv`.
-    Csv,
-    /// The simulator of `[sim]`, live.
-    Sim,
-}
-
-/// How the WT901 sits on the plate ([`Wt901Mount`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum MountChoice {
-    /// Module X forward, Z up.
-    XForwardZUp,
-    /// Module X forward, Z down (upside down).
-    XForwardZDown,
-}
-
-/// `[imu_reader]` of `config/dimrad.toml`.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct ImuReaderSettings {
-    /// The source.
-    pub source: ImuSourceChoice,
-    /// The WT901's serial port.
-    pub port: PathBuf,
-    /// Its baud rate.
-    pub baud: u32,
-    /// How the module is mounted.
-    pub mount: MountChoice,
-    /// Serial silence after which the device counts as lost, ms.
-    pub data_timeout_ms: u64,
-    /// The `imu.csv` to replay.
-    pub csv: PathBuf,
-    /// Pace the csv at its sample times (false: as fast as possible).
-    pub pace: bool,
-    /// First delay after a device loss, ms.
-    pub initial_backoff_ms: u64,
-    /// Longest delay between attempts, ms.
-    pub max_backoff_ms: u64,
-    /// `[imu_reader.realtime]`: this process's overrides of `[realtime]`
-    /// (`dimrad_ipc::realtime`).
-    pub realtime: RealtimeSection,
-    /// The inclination filter and gait-phase detector: the top-level
-    /// `[imu_filter]` section, shared with the DSP worker and every replay.
-    #[serde(skip)]
-    pub filter: ImuFilterConfig,
-    /// The live simulation: the top-level `[sim]` section, shared with the
-    /// radar reader so that both simulate the same approach.
-    #[serde(skip)]
-    pub sim: LiveSimSettings,
-}
-
-impl Default for ImuReaderSettings {
-    fn default() -> Self {
-        Self {
-            source: ImuSourceChoice::Sim,
-            port: PathBuf::from("/dev/ttyUSB0"),
-            baud: 115_200,
-            mount: MountChoice::XForwardZUp,
-            data_timeout_ms: 1000,
-            csv: PathBuf::new(),
-            pace: true,
-            initial_backoff_ms: 100,
-            max_backoff_ms: 2000,
-            realtime: RealtimeSection::default(),
-            filter: ImuFilterConfig::default(),
-            sim: LiveSimSettings::default(),
-        }
-    }
-}
+pub use dimrad_settings::imu_reader::{ImuReaderSettings, ImuSourceChoice, MountChoice};
 
 /// Why the reader stopped with an error.
 #[derive(Debug, Error)]
@@ -492,26 +417,4 @@ fn run_sim(
         path.end();
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_shipped_file_states_the_defaults() {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/dimrad.toml");
-        let shipped: ImuReaderSettings =
-            dimrad_ipc::settings::load_section(&path, "imu_reader").unwrap();
-        assert_eq!(shipped, ImuReaderSettings::default());
-        let sim: LiveSimSettings = dimrad_ipc::settings::load_section(&path, "sim").unwrap();
-        assert_eq!(sim, LiveSimSettings::default());
-        let ipc: dimrad_ipc::settings::IpcSection =
-            dimrad_ipc::settings::load_section(&path, "ipc").unwrap();
-        assert_eq!(
-            ipc.resolve(&dimrad_ipc::settings::IpcOverrides::default()),
-            IpcSettings::default()
-        );
-    }
 }

@@ -11,8 +11,9 @@ use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides};
-use imu_reader::{run, ImuReaderSettings, ImuRunOptions, ImuSourceChoice, MountChoice};
+use dimrad_ipc::settings::IpcOverrides;
+use dimrad_settings::cli::{f64_in, ConfigArg};
+use imu_reader::{run, ImuRunOptions, ImuSourceChoice, MountChoice};
 
 // Counts allocations so that the reader can prove its steady state
 // allocates nothing (ImuRunSummary::steady_state_allocations).
@@ -23,9 +24,10 @@ static ALLOCATOR: CountingAllocator = CountingAllocator;
 #[derive(Debug, Parser)]
 #[command(name = "dimrad-imu-reader", version)]
 struct Args {
-    /// The DimRad settings file ([imu_reader] and [ipc] sections).
-    #[arg(long, default_value = "config/dimrad.toml")]
-    config: PathBuf,
+    /// The settings file (this process uses [imu_reader], [imu_filter],
+    /// [sim], [ipc] and [realtime]).
+    #[command(flatten)]
+    config: ConfigArg,
     /// The source (overrides [imu_reader] source).
     #[arg(long, value_enum)]
     source: Option<ImuSourceChoice>,
@@ -33,13 +35,13 @@ struct Args {
     #[arg(long)]
     port: Option<PathBuf>,
     /// Its baud rate (overrides baud).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1200..=12_000_000))]
     baud: Option<u32>,
     /// How the module is mounted (overrides mount).
     #[arg(long, value_enum)]
     mount: Option<MountChoice>,
     /// Serial silence in ms that counts as device loss (overrides data_timeout_ms).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=600_000))]
     data_timeout_ms: Option<u64>,
     /// The imu.csv to replay (overrides csv).
     #[arg(long)]
@@ -51,7 +53,7 @@ struct Args {
     #[arg(long)]
     sim_seed: Option<u64>,
     /// Pacing speed of the simulation (overrides [sim] speed).
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.001..=1000.0))]
     sim_speed: Option<f64>,
     /// Stop after this many samples.
     #[arg(long, default_value_t = 0)]
@@ -70,14 +72,8 @@ fn main() -> ExitCode {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let mut settings = if args.config.exists() {
-        let mut settings = load_section::<ImuReaderSettings>(&args.config, "imu_reader")?;
-        settings.filter = load_section(&args.config, "imu_filter")?;
-        settings.sim = load_section(&args.config, "sim")?;
-        settings
-    } else {
-        ImuReaderSettings::default()
-    };
+    let loaded = args.config.load()?;
+    let mut settings = loaded.settings.imu_reader.clone();
     if let Some(source) = args.source {
         settings.source = source;
     }
@@ -106,10 +102,12 @@ fn real_main() -> anyhow::Result<()> {
     if let Some(seed) = args.sim_seed {
         settings.sim.seed = seed;
     }
-    let config = args.config.exists().then_some(args.config.as_path());
-    set_up(RealtimeService::ImuReader, config, &settings.realtime)?;
+    let realtime = loaded
+        .settings
+        .realtime_settings(RealtimeService::ImuReader)?;
+    set_up(RealtimeService::ImuReader, &realtime);
     let options = ImuRunOptions {
-        ipc: args.ipc.settings(config)?,
+        ipc: loaded.settings.ipc.resolve(&args.ipc),
         shutdown: Shutdown::install()?,
         max_samples: args.samples,
         clock_origin_ns: args.clock_origin_ns,

@@ -5,7 +5,6 @@
 //! on stderr.
 
 use core::time::Duration;
-use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -15,9 +14,10 @@ use alloc_counter::{allocations_on_this_thread, CountingAllocator};
 use anyhow::Context;
 use clap::Parser;
 use dimrad_client::StairEvents;
-use dimrad_ipc::realtime::{set_up, RealtimeSection, RealtimeService};
+use dimrad_ipc::realtime::{set_up, RealtimeService};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides};
+use dimrad_ipc::settings::IpcOverrides;
+use dimrad_settings::cli::{f32_in, f64_in, ConfigArg, MAX_DURATION_S};
 use iceoryx2::prelude::*;
 use prosthesis_controller::{Decision, Mode, ModeSwitch, SwitchSettings};
 use serde::Serialize;
@@ -52,27 +52,30 @@ struct Summary {
 #[derive(Debug, Parser)]
 #[command(name = "dimrad-prosthesis-controller", version)]
 struct Args {
-    /// The DimRad settings file: the controller reads `[ipc]`, `[realtime]`
-    /// and `[prosthesis_controller.realtime]` (a missing file: the defaults).
-    #[arg(long, default_value = "config/dimrad.toml")]
-    config: PathBuf,
+    /// The settings file (the controller uses `[ipc]`, `[realtime]` and
+    /// `[prosthesis_controller.realtime]`).
+    #[command(flatten)]
+    config: ConfigArg,
     /// Overrides of the running system's `[ipc]` settings.
     #[command(flatten)]
     ipc: IpcOverrides,
     /// Consecutive stair frames to enter stair ascent.
-    #[arg(long, default_value_t = SwitchSettings::default().enter_frames)]
+    #[arg(long, default_value_t = SwitchSettings::default().enter_frames,
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
     enter_frames: u32,
     /// Largest distance to the first riser that counts, m.
-    #[arg(long, default_value_t = SwitchSettings::default().enter_distance_m)]
+    #[arg(long, default_value_t = SwitchSettings::default().enter_distance_m,
+          value_parser = f32_in(0.0..=100.0))]
     enter_distance_m: f32,
     /// Consecutive frames without stairs to return to walking.
-    #[arg(long, default_value_t = SwitchSettings::default().exit_frames)]
+    #[arg(long, default_value_t = SwitchSettings::default().exit_frames,
+          value_parser = clap::value_parser!(u32).range(1..=10_000))]
     exit_frames: u32,
     /// Decisions as JSON lines.
     #[arg(long)]
     json: bool,
     /// Stop after this many seconds (default: until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.0..=MAX_DURATION_S))]
     duration_s: Option<f64>,
 }
 
@@ -109,20 +112,12 @@ fn print_decision(decision: &Decision, json: bool) -> anyhow::Result<()> {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let (config, own) = if args.config.exists() {
-        let section = format!(
-            "{}.realtime",
-            RealtimeService::ProsthesisController.section()
-        );
-        (
-            Some(args.config.as_path()),
-            load_section::<RealtimeSection>(&args.config, &section)?,
-        )
-    } else {
-        (None, RealtimeSection::default())
-    };
-    let settings = args.ipc.settings(config)?;
-    set_up(RealtimeService::ProsthesisController, config, &own)?;
+    let loaded = args.config.load()?;
+    let settings = loaded.settings.ipc.resolve(&args.ipc);
+    let realtime = loaded
+        .settings
+        .realtime_settings(RealtimeService::ProsthesisController)?;
+    set_up(RealtimeService::ProsthesisController, &realtime);
     let shutdown = Shutdown::install()?;
     let node = format!("dimrad-prosthesis-controller-{}", std::process::id());
     let events = StairEvents::open(&settings, &node)?;

@@ -18,7 +18,7 @@
 mod dca1000;
 mod frames;
 mod replay;
-pub mod settings;
+pub use dimrad_settings::radar_reader as settings;
 mod sim;
 mod uart;
 

@@ -9,10 +9,11 @@ use std::process::ExitCode;
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
-use dimrad_ipc::realtime::{set_up, RealtimeService};
+use dimrad_ipc::realtime::{set_up, RealtimeService, RealtimeSettings};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::{load_section, IpcOverrides};
+use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::IpcSettings;
+use dimrad_settings::cli::{f64_in, ConfigArg};
 use radar_reader::settings::ReplayFile;
 use radar_reader::{run, RadarReaderSettings, RunOptions, SourceChoice};
 
@@ -25,9 +26,10 @@ static ALLOCATOR: CountingAllocator = CountingAllocator;
 #[derive(Debug, Parser)]
 #[command(name = "dimrad-radar-reader", version)]
 struct Args {
-    /// The DimRad settings file ([radar_reader] and [ipc] sections).
-    #[arg(long, default_value = "config/dimrad.toml")]
-    config: PathBuf,
+    /// The settings file (this process uses [radar_reader], [sim], [ipc]
+    /// and [realtime]).
+    #[command(flatten)]
+    config: ConfigArg,
     /// The source (overrides [radar_reader] source).
     #[arg(long, value_enum)]
     source: Option<SourceChoice>,
@@ -41,10 +43,10 @@ struct Args {
     #[arg(long)]
     data_port: Option<PathBuf>,
     /// CLI reply timeout in ms (overrides reply_timeout_ms).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=600_000))]
     reply_timeout_ms: Option<u64>,
     /// Data-port silence in ms that counts as device loss (overrides data_timeout_ms).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=600_000))]
     data_timeout_ms: Option<u64>,
     /// Address the DCA1000 stream arrives on (overrides [radar_reader.dca1000] bind).
     #[arg(long)]
@@ -62,7 +64,7 @@ struct Args {
     #[arg(long)]
     sim_seed: Option<u64>,
     /// Pacing speed of the simulation (overrides [sim] speed).
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.001..=1000.0))]
     sim_speed: Option<f64>,
     /// Stop after this many frames (default: run until SIGINT/SIGTERM).
     #[arg(long, default_value_t = 0)]
@@ -75,17 +77,15 @@ struct Args {
     ipc: IpcOverrides,
 }
 
-fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
-    let config = args.config.exists().then_some(args.config.as_path());
-    let mut reader = match config {
-        Some(path) => {
-            let mut reader = load_section::<RadarReaderSettings>(path, "radar_reader")?;
-            reader.sim = load_section(path, "sim")?;
-            reader
-        }
-        None => RadarReaderSettings::default(),
-    };
-    let ipc = args.ipc.settings(config)?;
+/// The reader's settings (the settings file, then the options), its IPC
+/// and real-time settings.
+fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings, RealtimeSettings)> {
+    let loaded = args.config.load()?;
+    let mut reader = loaded.settings.radar_reader.clone();
+    let ipc = loaded.settings.ipc.resolve(&args.ipc);
+    let realtime = loaded
+        .settings
+        .realtime_settings(RealtimeService::RadarReader)?;
     if let Some(source) = args.source {
         reader.source = source;
     }
@@ -123,7 +123,7 @@ fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
     if let Some(seed) = args.sim_seed {
         reader.sim.seed = seed;
     }
-    Ok((reader, ipc))
+    Ok((reader, ipc, realtime))
 }
 
 fn main() -> ExitCode {
@@ -132,9 +132,8 @@ fn main() -> ExitCode {
 
 fn real_main() -> anyhow::Result<()> {
     let args = Args::parse();
-    let (reader, ipc) = settings(&args)?;
-    let config = args.config.exists().then_some(args.config.as_path());
-    set_up(RealtimeService::RadarReader, config, &reader.realtime)?;
+    let (reader, ipc, realtime) = settings(&args)?;
+    set_up(RealtimeService::RadarReader, &realtime);
     let options = RunOptions {
         ipc,
         shutdown: Shutdown::install()?,

@@ -12,11 +12,13 @@
 //! - [`wt901`]: the WitMotion WT901 serial IMU protocol.
 //! - [`geometry`]: the sensor-frame conventions (chip points to range/angle).
 //! - [`imu`]: the IMU sample type.
+//! - [`settings`]: range checks of settings with errors naming the key.
 
 pub mod clock;
 pub mod dca1000;
 pub mod geometry;
 pub mod imu;
 pub mod radar_config;
+pub mod settings;
 pub mod tlv;
 pub mod wt901;

@@ -10,6 +10,7 @@
 //! - [`fusion`]: one estimate from all frames of an approach.
 //! - [`pipeline`]: the per-frame chain the live worker and `dimrad replay`
 //!   share.
+//! - [`settings`]: range checks of these settings.
 //!
 //! Everything per frame works on preallocated, fixed-size data.
 
@@ -18,6 +19,7 @@ pub mod fusion;
 pub mod inclination;
 pub mod network;
 pub mod pipeline;
+pub mod settings;
 pub mod training;
 
 /// A stair's depth and height, cm.

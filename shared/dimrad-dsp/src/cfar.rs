@@ -37,6 +37,7 @@
 //! # Ok::<(), dimrad_dsp::cfar::CfarConfigError>(())
 //! ```
 
+use dimrad_core::settings::{check_range, InvalidSetting};
 use serde::Deserialize;
 use thiserror::Error;
 
@@ -91,6 +92,21 @@ impl Default for CfarConfig {
             threshold_db: 8.0,
             os_rank: 0.75,
         }
+    }
+}
+
+/// Most guard cells on each side.
+pub const MAX_GUARD_CELLS: usize = 64;
+/// Most training cells on each side.
+pub const MAX_TRAINING_CELLS: usize = 256;
+
+impl CfarConfig {
+    /// Checks every key's range; the error names the key.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        check_range("guard_cells", self.guard_cells, 0, MAX_GUARD_CELLS)?;
+        check_range("training_cells", self.training_cells, 1, MAX_TRAINING_CELLS)?;
+        check_range("threshold_db", self.threshold_db, -100.0, 100.0)?;
+        check_range("os_rank", self.os_rank, 0.0, 1.0)
     }
 }
 

@@ -1,6 +1,7 @@
 //! Every threshold and size of the chain, with documented defaults; the
 //! `[dsp]` section of `config/dimrad.toml` deserialises into [`DspConfig`].
 
+use dimrad_core::settings::{check_positive, check_power_of_two, check_range, InvalidSetting};
 use serde::Deserialize;
 
 use crate::cfar::CfarConfig;
@@ -70,5 +71,97 @@ impl Default for DspConfig {
             angle_dynamic_range_db: 10.0,
             max_targets: 32,
         }
+    }
+}
+
+/// Largest range FFT: 16384 bins (the IWR1642 takes at most 4096 samples per chirp).
+pub const MAX_RANGE_FFT_SIZE: usize = 16_384;
+/// Largest angle FFT: 4096 bins over at most 8 virtual channels.
+pub const MAX_ANGLE_FFT_SIZE: usize = 4096;
+/// Largest target list.
+pub const MAX_TARGETS: usize = 4096;
+
+impl DspConfig {
+    /// Checks every key's range (before anything is sized from it); the
+    /// error names the key below `[dsp]`.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        if self.range_fft_size != 0 {
+            check_range("range_fft_size", self.range_fft_size, 1, MAX_RANGE_FFT_SIZE)?;
+        }
+        check_power_of_two("angle_fft_size", self.angle_fft_size, 2, MAX_ANGLE_FFT_SIZE)?;
+        check_range("min_range_m", self.min_range_m, 0.0, 1000.0)?;
+        if !(self.max_range_m > self.min_range_m) {
+            return Err(InvalidSetting::new(
+                "max_range_m",
+                self.max_range_m,
+                format!("more than min_range_m ({}), or inf", self.min_range_m),
+            ));
+        }
+        check_range(
+            "range_sidelobe_db",
+            self.range_sidelobe_db,
+            0.0,
+            f32::INFINITY,
+        )?;
+        check_range("angle_threshold_db", self.angle_threshold_db, -100.0, 100.0)?;
+        check_range(
+            "angle_dynamic_range_db",
+            self.angle_dynamic_range_db,
+            0.0,
+            200.0,
+        )?;
+        check_positive("max_targets", self.max_targets, MAX_TARGETS)?;
+        self.range_cfar
+            .validate()
+            .map_err(|error| error.within("range_cfar"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_are_in_range() {
+        DspConfig::default().validate().unwrap();
+    }
+
+    #[test]
+    fn an_angle_fft_size_that_is_no_power_of_two_is_refused() {
+        let config = DspConfig {
+            angle_fft_size: 3,
+            ..DspConfig::default()
+        };
+        assert_eq!(
+            config.validate().unwrap_err().to_string(),
+            "angle_fft_size = 3: expected a power of two from 2 to 4096"
+        );
+    }
+
+    #[test]
+    fn cfar_keys_out_of_range_are_named_below_range_cfar() {
+        let mut config = DspConfig::default();
+        config.range_cfar.os_rank = 1.5;
+        assert_eq!(
+            config.validate().unwrap_err().to_string(),
+            "range_cfar.os_rank = 1.5: expected 0 to 1"
+        );
+        config.range_cfar.os_rank = 0.5;
+        config.range_cfar.threshold_db = f32::NAN;
+        assert!(config
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .starts_with("range_cfar.threshold_db = NaN"));
+    }
+
+    #[test]
+    fn max_range_must_exceed_min_range() {
+        let config = DspConfig {
+            min_range_m: 2.0,
+            max_range_m: 1.0,
+            ..DspConfig::default()
+        };
+        assert!(config.validate().unwrap_err().key == "max_range_m");
     }
 }

@@ -29,7 +29,7 @@
 //! let error = RealtimeSettings::resolve(RealtimeService::DspWorker, &global, &bad).unwrap_err();
 //! assert_eq!(
 //!     error.to_string(),
-//!     "[dsp_worker.realtime] fifo_priority = 120: must be 1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)"
+//!     "dsp_worker.realtime.fifo_priority = 120: expected 1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)"
 //! );
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
@@ -44,12 +44,9 @@
 //! that service's set-up with [`set_up_standing_in`].
 
 use core::fmt;
-use std::path::Path;
 
 use serde::Deserialize;
 use thiserror::Error;
-
-use crate::settings::{load_section, SettingsError};
 
 /// The processes that make a real-time set-up: their binary (the name in
 /// their log lines) and their section of `config/dimrad.toml`.
@@ -305,7 +302,7 @@ pub struct RealtimeSettings {
 
 /// A real-time setting out of its range.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
-#[error("[{section}] {key} = {value}: {reason}")]
+#[error("{section}.{key} = {value}: expected {reason}")]
 pub struct InvalidRealtimeSetting {
     /// The section it came from: `realtime` or `<service>.realtime`.
     pub section: String,
@@ -315,17 +312,6 @@ pub struct InvalidRealtimeSetting {
     pub value: String,
     /// The allowed range.
     pub reason: &'static str,
-}
-
-/// Why the real-time settings of a process could not be read.
-#[derive(Debug, Error)]
-pub enum RealtimeConfigError {
-    /// `[realtime]` could not be read or parsed (names the key).
-    #[error(transparent)]
-    Settings(#[from] SettingsError),
-    /// A value is out of range (names the section and the key).
-    #[error(transparent)]
-    Invalid(#[from] InvalidRealtimeSetting),
 }
 
 impl RealtimeSettings {
@@ -349,28 +335,14 @@ impl RealtimeSettings {
                 section,
                 key: "fifo_priority",
                 value: priority.to_string(),
-                reason: "must be 1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)",
+                reason:
+                    "1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)",
             })?;
         Ok(Self {
             lock_memory: own.lock_memory.or(global.lock_memory).unwrap_or(true),
             fifo_priority,
             cpus: own.cpus.or(global.cpus).unwrap_or_default(),
         })
-    }
-
-    /// Reads `[realtime]` of the settings file `config` (none: no file, the
-    /// defaults) and resolves `service`'s settings with its own section
-    /// `own` (already parsed with the rest of the service's section).
-    pub fn load(
-        service: RealtimeService,
-        config: Option<&Path>,
-        own: &RealtimeSection,
-    ) -> Result<Self, RealtimeConfigError> {
-        let global = match config {
-            Some(path) => load_section::<RealtimeDefaults>(path, "realtime")?,
-            None => RealtimeDefaults::default(),
-        };
-        Ok(Self::resolve(service, &global, own)?)
     }
 
     /// Applies the settings to the calling thread (the memory lock to the
@@ -422,19 +394,13 @@ impl RealtimeSettings {
     }
 }
 
-/// Resolves and applies the real-time settings of `service` (its own
-/// section `own`, `[realtime]` of `config`), logs one warning line per
-/// refusal and one info line with what is in force, and returns the report.
-/// Only bad settings are an error.
-pub fn set_up(
-    service: RealtimeService,
-    config: Option<&Path>,
-    own: &RealtimeSection,
-) -> Result<RealtimeReport, RealtimeConfigError> {
-    let settings = RealtimeSettings::load(service, config, own)?;
+/// Applies the real-time settings of `service` (resolved and checked with
+/// the rest of the settings), logs one warning line per refusal and one
+/// info line with what is in force, and returns the report.
+pub fn set_up(service: RealtimeService, settings: &RealtimeSettings) -> RealtimeReport {
     let report = settings.apply();
     report.log(&service);
-    Ok(report)
+    report
 }
 
 /// Whether the threads and processes a thread starts after its real-time
@@ -455,25 +421,17 @@ pub enum Inheritance {
 /// The real-time set-up of a process or thread that stands in for
 /// `service` without being it (the latency bench's reference peers, which
 /// send a stream in the service's place, and its receiving ends):
-/// `service`'s own `[<service>.realtime]` and `[realtime]` of `config`,
-/// resolved, applied with `inheritance` and logged as [`set_up`] does, the
-/// lines naming `process` and the service. Only bad settings are an error.
+/// `service`'s settings, applied with `inheritance` and logged as
+/// [`set_up`] does, the lines naming `process` and the service.
 pub fn set_up_standing_in(
     service: RealtimeService,
     process: &str,
-    config: Option<&Path>,
+    settings: &RealtimeSettings,
     inheritance: Inheritance,
-) -> Result<RealtimeReport, RealtimeConfigError> {
-    let own = match config {
-        Some(path) => {
-            load_section::<RealtimeSection>(path, &format!("{}.realtime", service.section()))?
-        }
-        None => RealtimeSection::default(),
-    };
-    let settings = RealtimeSettings::load(service, config, &own)?;
+) -> RealtimeReport {
     let report = settings.apply_with(inheritance);
     report.log(&format_args!("{process} (standing in for {service})"));
-    Ok(report)
+    report
 }
 
 /// The scheduling policy of a thread.
@@ -871,7 +829,7 @@ mod tests {
         .unwrap_err();
         assert_eq!(
             error.to_string(),
-            "[realtime] fifo_priority = -1: must be 1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)"
+            "realtime.fifo_priority = -1: expected 1 to 99 (SCHED_FIFO) or 0 (keep the scheduling the process was started with)"
         );
         // The process's own priority is the one checked.
         let own = parse("fifo_priority = 5\n").unwrap();

@@ -1,13 +1,11 @@
 //! The settings of the per-frame chain: the `[dsp]`, `[dimensioning]`,
 //! `[imu_filter]` and `[imu_history]` sections of `config/dimrad.toml`.
 
+use dimrad_core::settings::{check_positive, InvalidSetting};
 use dimrad_dimensioning::inclination::ImuFilterConfig;
 use dimrad_dimensioning::pipeline::DimensioningConfig;
 use dimrad_dsp::DspConfig;
 use serde::Deserialize;
-
-/// The shipped `config/dimrad.toml`, the default of every tool.
-pub const DEFAULT_SETTINGS: &str = include_str!("../../../config/dimrad.toml");
 
 /// How much IMU history the chain keeps and how old it may be.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
@@ -30,10 +28,20 @@ impl Default for ImuHistoryConfig {
     }
 }
 
-/// The sections of `dimrad.toml` the per-frame chain reads; sections of
-/// other processes are left to them.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Deserialize)]
-#[serde(default)]
+/// Most IMU estimates kept (at 200 Hz, over 8 minutes).
+pub const MAX_IMU_HISTORY: usize = 100_000;
+
+impl ImuHistoryConfig {
+    /// A capacity of 1 to 100000 estimates; staleness above 0, at most 10 s.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        check_positive("capacity", self.capacity, MAX_IMU_HISTORY)?;
+        check_positive("stale_after_s", self.stale_after_s, 10.0)
+    }
+}
+
+/// The sections of `dimrad.toml` the per-frame chain reads (taken from the
+/// settings document of `dimrad-settings`).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct PipelineConfig {
     /// The DSP chain.
     pub dsp: DspConfig,
@@ -45,24 +53,20 @@ pub struct PipelineConfig {
     pub imu_history: ImuHistoryConfig,
 }
 
-/// A settings file that does not parse.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{file}: {message}")]
-pub struct PipelineConfigError {
-    /// The file's name.
-    pub file: String,
-    /// TOML's message: the key, the line, what was expected.
-    pub message: String,
-}
-
 impl PipelineConfig {
-    /// Parses the chain's sections of a `dimrad.toml`; `source` names the
-    /// file in errors.
-    pub fn from_toml(text: &str, source: &str) -> Result<Self, PipelineConfigError> {
-        toml::from_str(text).map_err(|error| PipelineConfigError {
-            file: source.to_string(),
-            message: error.to_string(),
-        })
+    /// Checks every key's range; the error names the key from the top of
+    /// the file (`dimensioning.fusion.window`, ...).
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        self.dsp.validate().map_err(|e| e.within("dsp"))?;
+        self.dimensioning
+            .validate()
+            .map_err(|e| e.within("dimensioning"))?;
+        self.imu_filter
+            .validate()
+            .map_err(|e| e.within("imu_filter"))?;
+        self.imu_history
+            .validate()
+            .map_err(|e| e.within("imu_history"))
     }
 }
 
@@ -71,17 +75,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_shipped_settings_are_the_defaults() {
-        let config = PipelineConfig::from_toml(DEFAULT_SETTINGS, "config/dimrad.toml").unwrap();
-        assert_eq!(config, PipelineConfig::default());
+    fn the_defaults_are_in_range() {
+        PipelineConfig::default().validate().unwrap();
     }
 
     #[test]
-    fn a_misspelt_key_is_named() {
-        let error = PipelineConfig::from_toml("[imu_filter]\ntime_constant = 1.0\n", "x.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(error.starts_with("x.toml: "), "{error}");
-        assert!(error.contains("time_constant"), "{error}");
+    fn an_imu_history_too_large_for_memory_is_refused_with_its_key() {
+        let mut config = PipelineConfig::default();
+        config.imu_history.capacity = 10_000_000_000;
+        assert_eq!(
+            config.validate().unwrap_err().to_string(),
+            "imu_history.capacity = 10000000000: expected more than 0, at most 100000"
+        );
     }
 }

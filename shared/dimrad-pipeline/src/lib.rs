@@ -13,5 +13,5 @@ pub mod evaluation;
 mod frame;
 pub mod replay;
 
-pub use config::{ImuHistoryConfig, PipelineConfig, PipelineConfigError, DEFAULT_SETTINGS};
+pub use config::{ImuHistoryConfig, PipelineConfig, MAX_IMU_HISTORY};
 pub use frame::{point_targets, FramePipeline, FrameResult, PipelineBuildError};

@@ -31,6 +31,7 @@
 use std::path::{Path, PathBuf};
 
 use dimrad_core::imu::ImuSample;
+use dimrad_core::settings::{check_positive, check_range, InvalidSetting};
 use num_complex::Complex;
 use serde::Deserialize;
 use thiserror::Error;
@@ -85,6 +86,16 @@ impl Default for LiveSimSettings {
 }
 
 impl LiveSimSettings {
+    /// Checks every key's range (a staircase of 1 to 200 cm, at most
+    /// 100000 frames per approach, a speed above 0 and at most 1000); the
+    /// error names the key below `[sim]`.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        check_range("depth_cm", self.depth_cm, 1.0, 200.0)?;
+        check_range("height_cm", self.height_cm, 1.0, 200.0)?;
+        check_range("frames", self.frames, 0, 100_000)?;
+        check_positive("speed", self.speed, 1000.0)
+    }
+
     /// `params` with this section's staircase and frame count.
     pub fn apply(&self, mut params: SimParams) -> SimParams {
         params.stairs.depth_m = self.depth_cm / 100.0;

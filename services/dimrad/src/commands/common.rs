@@ -5,7 +5,8 @@ use std::path::Path;
 use anyhow::Context;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_dimensioning::network::EnhancementNetwork;
-use dimrad_pipeline::{PipelineConfig, DEFAULT_SETTINGS};
+use dimrad_pipeline::PipelineConfig;
+use dimrad_settings::LoadedSettings;
 
 /// Reads and parses a TI mmWave `.cfg`; the error names the file (and the
 /// line, from the parser). Warnings are returned with the configuration for
@@ -47,23 +48,11 @@ pub fn warn_about_config(
     Ok(())
 }
 
-/// The per-frame chain's settings from `path` (a dimrad.toml), or the
-/// shipped config/dimrad.toml.
+/// The per-frame chain's settings from `path` (a dimrad.toml; none:
+/// config/dimrad.toml if it exists, else the built-in defaults), the
+/// whole document checked.
 pub fn load_settings(path: Option<&Path>) -> anyhow::Result<PipelineConfig> {
-    match path {
-        None => Ok(PipelineConfig::from_toml(
-            DEFAULT_SETTINGS,
-            "config/dimrad.toml (built in)",
-        )?),
-        Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read settings {}", path.display()))?;
-            Ok(PipelineConfig::from_toml(
-                &text,
-                &path.display().to_string(),
-            )?)
-        }
-    }
+    Ok(LoadedSettings::load(path)?.settings.pipeline())
 }
 
 /// The enhancement network of a model file.

@@ -1,31 +1,33 @@
 //! The options every command that talks to the running system shares:
 //! which settings file, iceoryx2 configuration and service prefix.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::IpcSettings;
+use dimrad_settings::LoadedSettings;
 
 /// Where the running system is.
 #[derive(Debug, Clone, clap::Args)]
 pub struct IpcArgs {
-    /// The DimRad settings file ([ipc] and the processes' sections).
-    #[arg(long, default_value = "config/dimrad.toml")]
-    pub config: PathBuf,
+    /// The DimRad settings file ([ipc] and the processes' sections); a
+    /// file given that does not exist is an error. Default:
+    /// config/dimrad.toml if it exists, else the built-in defaults.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
     /// Overrides of [ipc].
     #[command(flatten)]
     pub overrides: IpcOverrides,
 }
 
 impl IpcArgs {
-    /// The settings file, if it exists (every process falls back to its
-    /// defaults without one).
-    pub fn config_file(&self) -> Option<&Path> {
-        self.config.exists().then_some(self.config.as_path())
+    /// The settings document (read, parsed and range-checked whole).
+    pub fn load(&self) -> anyhow::Result<LoadedSettings> {
+        Ok(LoadedSettings::load(self.config.as_deref())?)
     }
 
     /// The IPC settings in force.
     pub fn settings(&self) -> anyhow::Result<IpcSettings> {
-        Ok(self.overrides.settings(self.config_file())?)
+        Ok(self.load()?.settings.ipc.resolve(&self.overrides))
     }
 }

@@ -27,10 +27,10 @@ use dimrad_core::imu::ImuSample as CoreImuSample;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{as_complex, ImuSample, PointCloudFrame, RadarCubeFrame};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::load_section;
 use dimrad_ipc::Ipc;
 use dimrad_recording::writer::{label_recording, RecordingWriter, WrittenCounts};
 use dimrad_recording::{RecordingMeta, TruthDimensions};
+use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSetBuilder};
 use serde::Serialize;
 
@@ -55,27 +55,28 @@ pub struct RecordArgs {
     #[arg(long, requires_all = ["depth_cm", "height_cm"])]
     pub label: Option<PathBuf>,
     /// The staircase's measured tread depth, cm (`[truth]` of meta.toml).
-    #[arg(long, requires = "height_cm")]
+    #[arg(long, requires = "height_cm", value_parser = f64_in(1.0..=200.0))]
     pub depth_cm: Option<f64>,
     /// The staircase's measured riser height, cm.
-    #[arg(long, requires = "depth_cm")]
+    #[arg(long, requires = "depth_cm", value_parser = f64_in(1.0..=200.0))]
     pub height_cm: Option<f64>,
     /// The radar configuration in use (default: [dsp_worker] radar_cfg).
     #[arg(long)]
     pub radar_cfg: Option<PathBuf>,
     /// h_i, the radar's height with the tibia vertical, cm (default:
     /// [dsp_worker] mount_height_cm).
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.1..=500.0))]
     pub mount_height_cm: Option<f64>,
     /// τ, the boresight inclination, degrees (default: [dsp_worker]
     /// mount_tilt_deg).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = f64_in(-89.9..=89.9))]
     pub mount_tilt_deg: Option<f64>,
     /// Radar frames the writer may be behind before frames are dropped.
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 64,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
     pub queue_frames: usize,
     /// Stop after this many seconds (default: at SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.0..=MAX_DURATION_S))]
     pub duration_s: Option<f64>,
 }
 
@@ -160,10 +161,8 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     let Some(dir) = &args.out else {
         bail!("dimrad record needs --out DIR (or --label DIR)");
     };
-    let worker: dsp_worker::DspWorkerSettings = match args.ipc.config_file() {
-        Some(path) => load_section(path, "dsp_worker")?,
-        None => dsp_worker::DspWorkerSettings::default(),
-    };
+    let loaded = args.ipc.load()?;
+    let worker = loaded.settings.dsp_worker.clone();
     let radar_cfg = args.radar_cfg.clone().unwrap_or(worker.radar_cfg);
     let radar = read_radar_config(&radar_cfg)?;
     let layout = radar
@@ -189,11 +188,8 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     .to_toml();
     // Checked like a meta.toml read from disk.
     let meta = RecordingMeta::parse(&meta_text, "the recording's meta.toml")?;
-    if args.queue_frames == 0 {
-        bail!("--queue-frames must be at least 1");
-    }
 
-    let settings = args.ipc.settings()?;
+    let settings = loaded.settings.ipc.resolve(&args.ipc.overrides);
     let shutdown = Shutdown::install()?;
     let ipc = Ipc::open(&settings, &format!("dimrad-record-{}", std::process::id()))?;
     if ipc.connections::<PointCloudFrame>()?.publishers > 0 {

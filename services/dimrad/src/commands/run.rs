@@ -11,15 +11,14 @@ use anyhow::bail;
 use dimrad_client::StairEvents;
 use dimrad_ipc::housekeeping::remove_dead_nodes;
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame};
-use dimrad_ipc::realtime::{RealtimeDefaults, RealtimeService, RealtimeSettings};
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::load_section;
 use dimrad_ipc::trace::monotonic_ns;
 use dimrad_ipc::{Ipc, IpcSettings};
 use dimrad_recording::Recording;
+use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
+use dimrad_settings::LoadedSettings;
 use dimrad_sim::live::LiveSimSettings;
 
-use super::common::load_settings;
 use super::ipc_args::IpcArgs;
 use super::monitor::{show_events, EventFormat};
 use crate::supervisor::binaries::{ensure_binaries, own_dir};
@@ -60,42 +59,39 @@ pub struct RunArgs {
     #[arg(long)]
     pub model: Option<String>,
     /// Stop after this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.0..=MAX_DURATION_S))]
     pub duration_s: Option<f64>,
     /// Seed of the simulation (--source sim; overrides [sim] seed).
     #[arg(long)]
     pub seed: Option<u64>,
 }
 
-/// Every section of the settings file, parsed and range-checked before
-/// anything starts, so that a bad key stops `dimrad run` with its name.
+/// The whole settings document, parsed and range-checked before anything
+/// starts (a bad key anywhere stops `dimrad run` with its name and line),
+/// and the worker's section with the command line applied.
 pub(super) struct CheckedSettings {
+    /// The settings document and its file.
+    pub loaded: LoadedSettings,
     worker: dsp_worker::DspWorkerSettings,
 }
 
-/// Parses and range-checks every section a process of the run reads.
-pub(super) fn check_settings(args: &RunArgs) -> anyhow::Result<CheckedSettings> {
-    let mut worker = dsp_worker::DspWorkerSettings::default();
-    if let Some(path) = args.ipc.config_file() {
-        let global: RealtimeDefaults = load_section(path, "realtime")?;
-        let radar: radar_reader::RadarReaderSettings = load_section(path, "radar_reader")?;
-        RealtimeSettings::resolve(RealtimeService::RadarReader, &global, &radar.realtime)?;
-        let imu: imu_reader::ImuReaderSettings = load_section(path, "imu_reader")?;
-        RealtimeSettings::resolve(RealtimeService::ImuReader, &global, &imu.realtime)?;
-        load_settings(Some(path))?;
-        let monitor: deadline_monitor::DeadlineMonitorSettings =
-            load_section(path, "deadline_monitor")?;
-        monitor.validate()?;
-        RealtimeSettings::resolve(RealtimeService::DeadlineMonitor, &global, &monitor.realtime)?;
-        worker = load_section(path, "dsp_worker")?;
-        RealtimeSettings::resolve(RealtimeService::DspWorker, &global, &worker.realtime)?;
+impl CheckedSettings {
+    /// The IPC settings of the run: the command line over `[ipc]`.
+    pub fn ipc(&self, args: &IpcArgs) -> IpcSettings {
+        self.loaded.settings.ipc.resolve(&args.overrides)
     }
+}
+
+/// Reads the settings document, applies the command line to the worker's
+/// section and loads its model.
+pub(super) fn check_settings(args: &RunArgs) -> anyhow::Result<CheckedSettings> {
+    let loaded = args.ipc.load()?;
+    let mut worker = loaded.settings.dsp_worker.clone();
     if let Some(model) = &args.model {
         worker.model = PathBuf::from(model);
     }
-    worker.validate()?;
     dsp_worker::load_network(&worker)?;
-    Ok(CheckedSettings { worker })
+    Ok(CheckedSettings { loaded, worker })
 }
 
 /// How the processes of one run are started.
@@ -164,11 +160,8 @@ fn replay_plan(dir: &Path, pace: bool) -> anyhow::Result<Plan> {
 }
 
 /// The simulated sensors of `[sim]`: both readers' `sim` sources.
-fn sim_plan(config: Option<&Path>, seed: Option<u64>, pace: bool) -> anyhow::Result<Plan> {
-    let mut sim: LiveSimSettings = match config {
-        Some(path) => load_section(path, "sim")?,
-        None => LiveSimSettings::default(),
-    };
+fn sim_plan(sim: &LiveSimSettings, seed: Option<u64>, pace: bool) -> anyhow::Result<Plan> {
+    let mut sim = sim.clone();
     if let Some(seed) = seed {
         sim.seed = seed;
     }
@@ -210,17 +203,25 @@ fn live_plan(radar_source: &str, radar_input: dsp_worker::RadarInput) -> Plan {
     }
 }
 
-fn common_args(ipc_args: &IpcArgs, ipc: &IpcSettings) -> Vec<String> {
-    vec![
-        "--config".into(),
-        arg(&ipc_args.config),
-        "--iceoryx2-config".into(),
-        arg(&ipc.iceoryx2_config),
-        "--ipc-prefix".into(),
-        ipc.service_prefix.clone(),
-        "--ipc-transport".into(),
-        ipc.transport.name().into(),
-    ]
+/// The options every process of the run gets: the settings file (none
+/// when the settings are the built-in ones, which every process then
+/// takes too) and the IPC settings.
+fn common_args(settings: &LoadedSettings, ipc: &IpcSettings) -> Vec<String> {
+    let config = settings
+        .path()
+        .map(|path| ["--config".into(), arg(path)])
+        .into_iter()
+        .flatten();
+    config
+        .chain([
+            "--iceoryx2-config".into(),
+            arg(&ipc.iceoryx2_config),
+            "--ipc-prefix".into(),
+            ipc.service_prefix.clone(),
+            "--ipc-transport".into(),
+            ipc.transport.name().into(),
+        ])
+        .collect()
 }
 
 fn spec(dir: &Path, name: &'static str, args: Vec<String>, on_success: OnSuccess) -> ChildSpec {
@@ -280,7 +281,7 @@ pub(super) fn start_system(
     ipc: &Ipc,
     tuning: &RunTuning,
 ) -> anyhow::Result<StartedSystem> {
-    let ipc_settings = args.ipc.settings()?;
+    let ipc_settings = checked.ipc(&args.ipc);
     let dir = own_dir()?;
     ensure_binaries(&dir)?;
     let mut plan = match args.source {
@@ -290,11 +291,11 @@ pub(super) fn start_system(
             };
             replay_plan(recording, !args.no_pace)?
         }
-        SourceArg::Sim => sim_plan(args.ipc.config_file(), args.seed, !args.no_pace)?,
+        SourceArg::Sim => sim_plan(&checked.loaded.settings.sim, args.seed, !args.no_pace)?,
         SourceArg::Uart => live_plan("uart", dsp_worker::RadarInput::Points),
         SourceArg::Dca1000 => live_plan("dca1000", dsp_worker::RadarInput::Cube),
     };
-    let common = common_args(&args.ipc, &ipc_settings);
+    let common = common_args(&checked.loaded, &ipc_settings);
     let with_common = |mut extra: Vec<String>| {
         let mut all = common.clone();
         all.append(&mut extra);
@@ -429,7 +430,7 @@ pub(super) fn open_after_cleanup<T, E: std::error::Error + Send + Sync + 'static
 /// Runs `dimrad run`.
 pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let checked = check_settings(args)?;
-    let ipc_settings = args.ipc.settings()?;
+    let ipc_settings = checked.ipc(&args.ipc);
     let shutdown = Shutdown::install()?;
     clean_up_after_crashes(&ipc_settings)?;
     let ipc = Ipc::open(&ipc_settings, &format!("dimrad-run-{}", std::process::id()))?;

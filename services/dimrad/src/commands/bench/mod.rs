@@ -25,7 +25,6 @@ use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
 use dimrad_ipc::realtime::RealtimeService;
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::load_section;
 use dimrad_sim::live::LiveSimSettings;
 
 use super::ipc_args::IpcArgs;
@@ -81,7 +80,8 @@ pub struct LatencyArgs {
     pub ipc: IpcArgs,
     /// Radar frames at the real rate and per reference stream (each
     /// flat-out step sends a fifth of them, at least 50).
-    #[arg(long, default_value_t = 10_000)]
+    #[arg(long, default_value_t = 10_000,
+          value_parser = clap::value_parser!(u64).range(2..=MAX_BENCH_FRAMES))]
     pub frames: u64,
     /// Which modes to run.
     #[arg(long, value_enum, default_value = "both")]
@@ -116,6 +116,8 @@ pub struct LatencyArgs {
 /// Interval of the reference streams: the 1 kHz of the probe in issue 8
 /// (a 10 Hz stream of 10,000 frames would take 17 minutes per stream).
 const REFERENCE_INTERVAL: Duration = Duration::from_millis(1);
+/// Most frames of one bench run (at 1 kHz, over 16 minutes).
+pub const MAX_BENCH_FRAMES: u64 = 1_000_000;
 /// Speeds of the flat-out ramp.
 const FLAT_OUT_SPEEDS: [f64; 6] = [4.0, 8.0, 16.0, 32.0, 64.0, 128.0];
 
@@ -190,7 +192,7 @@ fn measure_references(
     cube_bytes: usize,
 ) -> anyhow::Result<ReferenceReport> {
     let schedule = || HopSchedule::when_ready(frames, REFERENCE_INTERVAL);
-    let config = peers.config();
+    let config = peers.document();
     let (worker, consumer) = (
         RealtimeService::DspWorker,
         RealtimeService::ProsthesisController,
@@ -227,11 +229,7 @@ pub fn run(args: &BenchArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow
 /// The simulated radar's frame period and the bytes of one of its cube
 /// frames as a copying transport would carry them (header, dimensions,
 /// counters and the used samples).
-fn sim_frame(ipc: &IpcArgs) -> anyhow::Result<(Duration, usize, usize)> {
-    let sim: LiveSimSettings = match ipc.config_file() {
-        Some(path) => load_section(path, "sim")?,
-        None => LiveSimSettings::default(),
-    };
+fn sim_frame(sim: &LiveSimSettings) -> anyhow::Result<(Duration, usize, usize)> {
     let text = std::fs::read_to_string(&sim.radar_cfg)
         .with_context(|| format!("cannot read {}", sim.radar_cfg.display()))?;
     let config = RadarConfig::parse(&text, &sim.radar_cfg.display().to_string())?;
@@ -242,16 +240,13 @@ fn sim_frame(ipc: &IpcArgs) -> anyhow::Result<(Duration, usize, usize)> {
 }
 
 fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
-    anyhow::ensure!(args.frames >= 2, "--frames must be at least 2");
     let shutdown = Shutdown::install()?;
-    let (frame_period, cube_samples, cube_bytes) = sim_frame(&args.ipc)?;
+    let loaded = args.ipc.load()?;
+    let (frame_period, cube_samples, cube_bytes) = sim_frame(&loaded.settings.sim)?;
     let base_prefix = format!("bench-{}", std::process::id());
     let real_rate = args.mode != ModeArg::FlatOut;
     let flat_out = args.mode != ModeArg::RealRate;
-    let configured: dsp_worker::DspWorkerSettings = match args.ipc.config_file() {
-        Some(path) => load_section(path, "dsp_worker")?,
-        None => dsp_worker::DspWorkerSettings::default(),
-    };
+    let configured = loaded.settings.dsp_worker.clone();
     let strategies = if args.wait_strategy.is_empty() {
         vec![configured.wait_strategy]
     } else {
@@ -261,10 +256,10 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         wait_strategy: strategy,
         ..configured.clone()
     };
-    let mut paced_settings = args.ipc.settings()?;
+    let mut paced_settings = loaded.settings.ipc.resolve(&args.ipc.overrides);
     paced_settings.service_prefix = format!("{base_prefix}-paced");
     let paced_spec = |strategy| PacedSpec {
-        peers: PeerLauncher::new(paced_settings.clone(), cube_samples, args.ipc.config_file()),
+        peers: PeerLauncher::new(paced_settings.clone(), cube_samples, &loaded),
         period: frame_period,
         worker_wait: ReceiverWait::of_worker(&worker_with(strategy)),
     };
@@ -325,7 +320,7 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         let measured = on_receiving_thread(
             RealtimeService::ProsthesisController,
             "consumer",
-            args.ipc.config_file(),
+            &loaded.settings,
             || {
                 measure_pipeline(
                     &run_args,
@@ -365,7 +360,7 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
             }
         }
     }
-    let mut reference_settings = args.ipc.settings()?;
+    let mut reference_settings = loaded.settings.ipc.resolve(&args.ipc.overrides);
     reference_settings.service_prefix = format!("{base_prefix}-reference");
     writeln!(
         err,
@@ -374,11 +369,7 @@ fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     )?;
     let reference = {
         let _load = load("the reference hops")?;
-        let peers = PeerLauncher::new(
-            reference_settings.clone(),
-            cube_samples,
-            args.ipc.config_file(),
-        );
+        let peers = PeerLauncher::new(reference_settings.clone(), cube_samples, &loaded);
         let worker_wait = ReceiverWait::of_worker(&worker_with(strategies[0]));
         measure_references(&peers, args.frames, worker_wait, cube_bytes)?
     };

@@ -28,9 +28,11 @@ use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
 use dimrad_ipc::realtime::{set_up_standing_in, Inheritance};
 use dimrad_ipc::IpcSettings;
+use dimrad_settings::{LoadedSettings, Settings};
 use serde::{Deserialize, Serialize};
 
 use super::reference::{send_iceoryx2, send_unix_socket, HopSchedule, ReferenceHop};
+use super::MAX_BENCH_FRAMES;
 
 /// Arguments of the hidden `dimrad bench reference-peer`: one reference
 /// stream to send (the bench fills them in; not meant to be typed).
@@ -40,10 +42,10 @@ pub struct ReferencePeerArgs {
     #[arg(long, value_enum)]
     pub hop: ReferenceHop,
     /// Frames to send.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=MAX_BENCH_FRAMES))]
     pub frames: u64,
     /// Time between two frames, ns.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000_000))]
     pub interval_ns: u64,
     /// When frame 0 is due, CLOCK_MONOTONIC ns (default: shortly after
     /// this peer is ready).
@@ -57,13 +59,15 @@ pub struct ReferencePeerArgs {
     #[arg(long)]
     pub ipc_prefix: Option<String>,
     /// Used samples of a radar cube frame (the cube stream).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=1 << 24))]
     pub cube_samples: usize,
     /// The bench's listening socket (the Unix-socket stream).
     #[arg(long, required_if_eq("hop", "unix-socket"))]
     pub socket: Option<PathBuf>,
     /// Bytes per frame (the Unix-socket stream).
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1 << 26))]
     pub frame_bytes: usize,
     /// The DimRad settings file whose `[realtime]` and
     /// `[<service>.realtime]` apply (none: the defaults).
@@ -97,12 +101,14 @@ fn tell(out: &mut dyn Write, message: PeerMessage) -> anyhow::Result<()> {
 /// Runs `dimrad bench reference-peer`: makes the real-time set-up of the
 /// service it stands in for, then sends the stream of `args`.
 pub fn run_peer(args: &ReferencePeerArgs, out: &mut dyn Write) -> anyhow::Result<()> {
+    let service = args.hop.stands_in_for();
+    let document = LoadedSettings::load(args.config.as_deref())?.settings;
     set_up_standing_in(
-        args.hop.stands_in_for(),
+        service,
         &format!("dimrad bench reference-peer {}", args.hop.name()),
-        args.config.as_deref(),
+        &document.realtime_settings(service)?,
         Inheritance::Inherited,
-    )?;
+    );
     let schedule = HopSchedule {
         frames: args.frames,
         interval: Duration::from_nanos(args.interval_ns),
@@ -147,18 +153,18 @@ pub fn run_peer(args: &ReferencePeerArgs, out: &mut dyn Write) -> anyhow::Result
 pub struct PeerLauncher {
     settings: IpcSettings,
     cube_samples: usize,
-    config: Option<PathBuf>,
+    loaded: LoadedSettings,
 }
 
 impl PeerLauncher {
     /// Peers for the streams under `settings` (the bench's own prefix),
     /// cube frames with `cube_samples` used samples, with the real-time
-    /// settings of the settings file `config` (none: the defaults).
-    pub fn new(settings: IpcSettings, cube_samples: usize, config: Option<&Path>) -> Self {
+    /// settings of `loaded` (passed on to the peers as its file).
+    pub fn new(settings: IpcSettings, cube_samples: usize, loaded: &LoadedSettings) -> Self {
         Self {
             settings,
             cube_samples,
-            config: config.map(Path::to_owned),
+            loaded: loaded.clone(),
         }
     }
 
@@ -167,9 +173,9 @@ impl PeerLauncher {
         &self.settings
     }
 
-    /// The settings file the real-time set-ups come from.
-    pub fn config(&self) -> Option<&Path> {
-        self.config.as_deref()
+    /// The settings the real-time set-ups come from.
+    pub fn document(&self) -> &Settings {
+        &self.loaded.settings
     }
 
     /// Starts the peer that sends `hop` on `schedule` (for the Unix-socket
@@ -198,7 +204,7 @@ impl PeerLauncher {
             "--cube-samples".into(),
             self.cube_samples.to_string().into(),
         ];
-        if let Some(config) = &self.config {
+        if let Some(config) = self.loaded.path() {
             args.extend(["--config".into(), config.into()]);
         }
         if let Some(start_ns) = schedule.start_ns {

@@ -9,25 +9,24 @@
 //! the bench's main thread (which starts the stress load) keeps the
 //! scheduling it was started with.
 
-use std::path::Path;
-
 use anyhow::Context;
 use dimrad_ipc::realtime::{set_up_standing_in, Inheritance, RealtimeService};
+use dimrad_settings::Settings;
 
 /// Makes `service`'s real-time set-up on the calling thread, the receiving
 /// end `name` of the bench (logged as `dimrad bench <name> (standing in
-/// for <service>)`), from the settings file `config`.
+/// for <service>)`), from the bench's `settings`.
 pub fn set_up_receiver(
     service: RealtimeService,
     name: &str,
-    config: Option<&Path>,
+    settings: &Settings,
 ) -> anyhow::Result<()> {
     set_up_standing_in(
         service,
         &format!("dimrad bench {name}"),
-        config,
+        &settings.realtime_settings(service)?,
         Inheritance::NotInherited,
-    )?;
+    );
     Ok(())
 }
 
@@ -36,14 +35,14 @@ pub fn set_up_receiver(
 pub fn on_receiving_thread<T: Send>(
     service: RealtimeService,
     name: &str,
-    config: Option<&Path>,
+    settings: &Settings,
     receive: impl FnOnce() -> anyhow::Result<T> + Send,
 ) -> anyhow::Result<T> {
     std::thread::scope(|scope| {
         let thread = std::thread::Builder::new()
             .name(name.to_owned())
             .spawn_scoped(scope, || {
-                set_up_receiver(service, name, config)?;
+                set_up_receiver(service, name, settings)?;
                 receive()
             })
             .with_context(|| format!("cannot start the bench's {name} thread"))?;

@@ -433,7 +433,7 @@ impl PacedReferences {
             spawn(
                 "paced-cube",
                 Box::new(move || {
-                    set_up_receiver(RealtimeService::DspWorker, "paced-cube", peers.config())?;
+                    set_up_receiver(RealtimeService::DspWorker, "paced-cube", peers.document())?;
                     iceoryx2_hop::<RadarCubeFrame>(&peers, schedule, worker_wait)
                 }),
             )?
@@ -443,7 +443,7 @@ impl PacedReferences {
             spawn(
                 "paced-imu",
                 Box::new(move || {
-                    set_up_receiver(RealtimeService::DspWorker, "paced-imu", peers.config())?;
+                    set_up_receiver(RealtimeService::DspWorker, "paced-imu", peers.document())?;
                     iceoryx2_hop::<ImuSample>(&peers, schedule, worker_wait)
                 }),
             )?
@@ -456,7 +456,7 @@ impl PacedReferences {
                     set_up_receiver(
                         RealtimeService::ProsthesisController,
                         "paced-event",
-                        peers.config(),
+                        peers.document(),
                     )?;
                     iceoryx2_hop::<StairEvent>(&peers, schedule, ReceiverWait::Event)
                 }),

@@ -1,11 +1,13 @@
 //! The reader's settings: the `[radar_reader]` section of
 //! `config/dimrad.toml` (docs/sensors.md lists every key and default), with
-//! command-line overrides applied by the binary.
+//! command-line overrides applied by the binary; range-checked with the rest
+//! of the settings document (`crate::Settings`).
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use dimrad_core::settings::{check_range, InvalidSetting};
 use dimrad_ipc::realtime::RealtimeSection;
 use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
@@ -196,40 +198,69 @@ impl ReconnectSettings {
     }
 }
 
+/// Baud rates a serial port may be set to.
+pub const BAUD_RANGE: (u32, u32) = (1200, 12_000_000);
+/// Longest timeout or backoff of a reader, ms (10 minutes).
+pub const MAX_TIMEOUT_MS: u64 = 600_000;
+
+impl RadarReaderSettings {
+    /// Checks every key's range; the error names the key below
+    /// `[radar_reader]`.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        self.uart.validate().map_err(|e| e.within("uart"))?;
+        check_range("dca1000.frame_slots", self.dca1000.frame_slots, 1, 64)?;
+        check_range("replay.linger_ms", self.replay.linger_ms, 0, MAX_TIMEOUT_MS)?;
+        self.reconnect.validate().map_err(|e| e.within("reconnect"))
+    }
+}
+
+impl UartSettings {
+    /// Baud rates of 1200 to 12 Mbaud, timeouts of 1 ms to 10 minutes.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        check_range("cli_baud", self.cli_baud, BAUD_RANGE.0, BAUD_RANGE.1)?;
+        check_range("data_baud", self.data_baud, BAUD_RANGE.0, BAUD_RANGE.1)?;
+        check_range("reply_timeout_ms", self.reply_timeout_ms, 1, MAX_TIMEOUT_MS)?;
+        check_range("data_timeout_ms", self.data_timeout_ms, 1, MAX_TIMEOUT_MS)
+    }
+}
+
+impl ReconnectSettings {
+    /// A first delay of 1 ms to 10 minutes, a longest delay of at least
+    /// the first.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        check_range(
+            "initial_backoff_ms",
+            self.initial_backoff_ms,
+            1,
+            MAX_TIMEOUT_MS,
+        )?;
+        check_range(
+            "max_backoff_ms",
+            self.max_backoff_ms,
+            self.initial_backoff_ms,
+            MAX_TIMEOUT_MS,
+        )
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dimrad_ipc::settings::load_section;
 
     #[test]
-    fn keys_are_read_and_unknown_keys_named() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("dimrad.toml");
-        std::fs::write(
-            &path,
-            "[dsp]\nwhatever = 1\n[radar_reader]\nsource = \"dca1000\"\n[radar_reader.uart]\nreply_timeout_ms = 250\n",
-        )
-        .unwrap();
-        let settings: RadarReaderSettings = load_section(&path, "radar_reader").unwrap();
-        assert_eq!(settings.source, SourceChoice::Dca1000);
-        assert_eq!(settings.uart.reply_timeout_ms, 250);
-        assert_eq!(settings.uart.data_baud, 921_600);
-        std::fs::write(&path, "[radar_reader.uart]\nreply_timeout = 250\n").unwrap();
-        let error = load_section::<RadarReaderSettings>(&path, "radar_reader").unwrap_err();
-        assert!(
-            error.to_string().contains("unknown field `reply_timeout`"),
-            "{error}"
+    fn out_of_range_keys_are_named_below_their_subsection() {
+        assert!(RadarReaderSettings::default().validate().is_ok());
+        let mut settings = RadarReaderSettings::default();
+        settings.uart.reply_timeout_ms = 0;
+        assert_eq!(
+            settings.validate().unwrap_err().to_string(),
+            "uart.reply_timeout_ms = 0: expected 1 to 600000"
         );
-        assert!(error.to_string().contains("[radar_reader]"), "{error}");
-    }
-
-    #[test]
-    fn the_shipped_file_states_the_defaults() {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/dimrad.toml");
-        let shipped: RadarReaderSettings = load_section(&path, "radar_reader").unwrap();
-        assert_eq!(shipped, RadarReaderSettings::default());
-        let sim: LiveSimSettings = load_section(&path, "sim").unwrap();
-        assert_eq!(sim, LiveSimSettings::default());
+        let mut settings = RadarReaderSettings::default();
+        settings.reconnect.max_backoff_ms = 1;
+        assert_eq!(
+            settings.validate().unwrap_err().key,
+            "reconnect.max_backoff_ms"
+        );
     }
 }

@@ -4,10 +4,10 @@
 
 use core::time::Duration;
 
+use dimrad_core::settings::{check_positive, check_range, InvalidSetting};
 use dimrad_ipc::events::HOP_COUNT;
 use dimrad_ipc::realtime::RealtimeSection;
 use serde::Deserialize;
-use thiserror::Error;
 
 /// The budgets of one gait phase, ms: one per hop of the trace, and end to
 /// end (acquisition complete → consumer receive).
@@ -70,7 +70,8 @@ impl PhaseBudget {
         ms_to_ns(self.end_to_end_ms)
     }
 
-    fn validate(&self, phase: &'static str) -> Result<(), InvalidSetting> {
+    /// Each budget above 0 ms, at most 10 s.
+    fn validate(&self) -> Result<(), InvalidSetting> {
         let keys = [
             ("reader_ms", self.reader_ms),
             ("transport_ms", self.transport_ms),
@@ -80,17 +81,14 @@ impl PhaseBudget {
             ("end_to_end_ms", self.end_to_end_ms),
         ];
         for (key, value) in keys {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(InvalidSetting {
-                    key: format!("{phase}.{key}"),
-                    value: value.to_string(),
-                    reason: "must be a positive number of milliseconds",
-                });
-            }
+            check_positive(key, value, MAX_BUDGET_MS)?;
         }
         Ok(())
     }
 }
+
+/// Largest budget of one hop or of the whole chain, ms.
+pub const MAX_BUDGET_MS: f64 = 10_000.0;
 
 impl Default for PhaseBudget {
     fn default() -> Self {
@@ -131,37 +129,19 @@ impl Default for DeadlineMonitorSettings {
     }
 }
 
-/// A setting out of its range.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("[deadline_monitor] {key} = {value}: {reason}")]
-pub struct InvalidSetting {
-    /// The key (dotted below the section).
-    pub key: String,
-    /// Its value as given.
-    pub value: String,
-    /// The allowed range.
-    pub reason: &'static str,
-}
-
 impl DeadlineMonitorSettings {
-    /// Checks every setting's range.
+    /// Checks every key's range; the error names the key below
+    /// `[deadline_monitor]`.
     pub fn validate(&self) -> Result<(), InvalidSetting> {
-        if self.report_interval_ms == 0 {
-            return Err(InvalidSetting {
-                key: "report_interval_ms".into(),
-                value: "0".into(),
-                reason: "must be at least 1",
-            });
-        }
-        if !(self.silence_frame_periods.is_finite() && self.silence_frame_periods >= 1.0) {
-            return Err(InvalidSetting {
-                key: "silence_frame_periods".into(),
-                value: self.silence_frame_periods.to_string(),
-                reason: "must be at least 1 frame period",
-            });
-        }
-        self.stance.validate("stance")?;
-        self.swing.validate("swing")
+        check_range("report_interval_ms", self.report_interval_ms, 1, 3_600_000)?;
+        check_range(
+            "silence_frame_periods",
+            self.silence_frame_periods,
+            1.0,
+            1000.0,
+        )?;
+        self.stance.validate().map_err(|e| e.within("stance"))?;
+        self.swing.validate().map_err(|e| e.within("swing"))
     }
 
     /// The report interval.
@@ -173,24 +153,15 @@ impl DeadlineMonitorSettings {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dimrad_ipc::settings::load_section;
 
     #[test]
-    fn the_shipped_file_states_the_defaults() {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/dimrad.toml");
-        let shipped: DeadlineMonitorSettings = load_section(&path, "deadline_monitor").unwrap();
-        assert_eq!(shipped, DeadlineMonitorSettings::default());
-        assert!(shipped.validate().is_ok());
-    }
-
-    #[test]
-    fn errors_name_the_key() {
+    fn budget_errors_name_the_phase_and_key() {
         let mut settings = DeadlineMonitorSettings::default();
+        assert!(settings.validate().is_ok());
         settings.swing.dsp_ms = -1.0;
         assert_eq!(
             settings.validate().unwrap_err().to_string(),
-            "[deadline_monitor] swing.dsp_ms = -1: must be a positive number of milliseconds"
+            "swing.dsp_ms = -1: expected more than 0, at most 10000"
         );
     }
 }

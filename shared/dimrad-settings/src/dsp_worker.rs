@@ -1,12 +1,12 @@
 //! The worker's settings: `[dsp_worker]` of `config/dimrad.toml` (every key
-//! and default in docs/running.md), validated at start-up with errors that
-//! name the key.
+//! and default in docs/running.md), range-checked with the
+//! rest of the settings document (`crate::Settings`).
 
 use std::path::PathBuf;
 
+use dimrad_core::settings::{check_positive, check_range, InvalidSetting};
 use dimrad_ipc::realtime::RealtimeSection;
 use serde::Deserialize;
-use thiserror::Error;
 
 /// Which radar frames the worker processes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
@@ -107,95 +107,66 @@ impl Default for DspWorkerSettings {
     }
 }
 
-/// A setting out of its range.
-#[derive(Debug, Clone, PartialEq, Error)]
-#[error("[dsp_worker] {key} = {value}: {reason}")]
-pub struct InvalidSetting {
-    /// The key.
-    pub key: &'static str,
-    /// Its value as given.
-    pub value: String,
-    /// The allowed range.
-    pub reason: &'static str,
-}
+/// Upper bound of `spin_us` and `wake_before_us`, µs: a poll is bounded
+/// (a longer one would starve the other processes).
+pub const MAX_SPIN_US: u64 = 10_000;
+/// Most IMU samples queued (at 200 Hz, over 8 minutes).
+pub const MAX_IMU_QUEUE: usize = 100_000;
+/// Longest IMU timeout and frame hold, ms.
+pub const MAX_HOLD_MS: u64 = 10_000;
 
 impl DspWorkerSettings {
-    /// Checks every numeric setting's range.
+    /// Checks every key's range; the error names the key below
+    /// `[dsp_worker]`.
     pub fn validate(&self) -> Result<(), InvalidSetting> {
-        let invalid = |key, value: String, reason| Err(InvalidSetting { key, value, reason });
-        if !(self.mount_height_cm.is_finite() && self.mount_height_cm > 0.0) {
-            return invalid(
-                "mount_height_cm",
-                self.mount_height_cm.to_string(),
-                "must be a positive height",
-            );
-        }
-        if !(self.mount_tilt_deg.is_finite() && self.mount_tilt_deg.abs() < 90.0) {
-            return invalid(
+        check_positive("mount_height_cm", self.mount_height_cm, 500.0)?;
+        if !(self.mount_tilt_deg > -90.0 && self.mount_tilt_deg < 90.0) {
+            return Err(InvalidSetting::new(
                 "mount_tilt_deg",
-                self.mount_tilt_deg.to_string(),
-                "must lie between -90 and 90",
-            );
+                self.mount_tilt_deg,
+                "more than -90 and less than 90",
+            ));
         }
-        if self.imu_queue_capacity == 0 {
-            return invalid("imu_queue_capacity", "0".into(), "must be at least 1");
-        }
-        if self.max_frame_hold_ms < self.imu_timeout_ms {
-            return invalid(
-                "max_frame_hold_ms",
-                self.max_frame_hold_ms.to_string(),
-                "must be at least imu_timeout_ms",
-            );
-        }
-        if self.spin_us > MAX_SPIN_US {
-            return invalid(
-                "spin_us",
-                self.spin_us.to_string(),
-                "must be at most 10000 (a longer poll would starve the other processes)",
-            );
-        }
-        if self.wake_before_us > MAX_SPIN_US {
-            return invalid(
-                "wake_before_us",
-                self.wake_before_us.to_string(),
-                "must be at most 10000 (a longer poll would starve the other processes)",
-            );
-        }
-        Ok(())
+        check_range(
+            "imu_queue_capacity",
+            self.imu_queue_capacity,
+            1,
+            MAX_IMU_QUEUE,
+        )?;
+        check_range("imu_timeout_ms", self.imu_timeout_ms, 1, MAX_HOLD_MS)?;
+        check_range(
+            "max_frame_hold_ms",
+            self.max_frame_hold_ms,
+            self.imu_timeout_ms,
+            MAX_HOLD_MS,
+        )?;
+        check_range("spin_us", self.spin_us, 0, MAX_SPIN_US)?;
+        check_range("wake_before_us", self.wake_before_us, 0, MAX_SPIN_US)
     }
 }
-
-/// Upper bound of `spin_us` and `wake_before_us`, µs: a poll is bounded.
-const MAX_SPIN_US: u64 = 10_000;
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dimrad_ipc::settings::load_section;
 
     #[test]
-    fn the_shipped_file_states_the_defaults() {
-        let path =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../config/dimrad.toml");
-        let shipped: DspWorkerSettings = load_section(&path, "dsp_worker").unwrap();
-        assert_eq!(shipped, DspWorkerSettings::default());
-        assert!(shipped.validate().is_ok());
-    }
-
-    #[test]
-    fn errors_name_the_key() {
+    fn out_of_range_keys_are_named() {
+        assert!(DspWorkerSettings::default().validate().is_ok());
         let settings = DspWorkerSettings {
             mount_height_cm: -1.0,
             ..DspWorkerSettings::default()
         };
         assert_eq!(
             settings.validate().unwrap_err().to_string(),
-            "[dsp_worker] mount_height_cm = -1: must be a positive height"
+            "mount_height_cm = -1: expected more than 0, at most 500"
         );
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("dimrad.toml");
-        std::fs::write(&path, "[dsp_worker]\nmodel_file = \"x\"\n").unwrap();
-        let error = load_section::<DspWorkerSettings>(&path, "dsp_worker").unwrap_err();
-        assert!(error.to_string().contains("model_file"), "{error}");
+        let settings = DspWorkerSettings {
+            imu_timeout_ms: 0,
+            ..DspWorkerSettings::default()
+        };
+        assert_eq!(
+            settings.validate().unwrap_err().to_string(),
+            "imu_timeout_ms = 0: expected 1 to 10000"
+        );
     }
 }

@@ -1,0 +1,81 @@
+//! What the command lines of every process share: the `--config` option,
+//! and value parsers that range-check numbers as clap reads them (a value
+//! out of range is a usage error, exit code 2, naming the option).
+
+use std::ops::RangeInclusive;
+use std::path::PathBuf;
+
+use crate::{LoadedSettings, SettingsError};
+
+/// Longest `--duration-s` of any command: a year, s.
+pub const MAX_DURATION_S: f64 = 365.0 * 86_400.0;
+
+/// `--config`: the settings file of a process.
+#[derive(Debug, Clone, Default, PartialEq, Eq, clap::Args)]
+pub struct ConfigArg {
+    /// The DimRad settings file; a file given that does not exist is an
+    /// error. Default: config/dimrad.toml if it exists, else the built-in
+    /// defaults (said in one log line).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+}
+
+impl ConfigArg {
+    /// The process's settings ([`LoadedSettings::load`]).
+    pub fn load(&self) -> Result<LoadedSettings, SettingsError> {
+        LoadedSettings::load(self.config.as_deref())
+    }
+}
+
+/// A value parser for a finite `f64` in `range`, for `#[arg(value_parser
+/// = f64_in(0.0..=1.0))]`.
+pub fn f64_in(
+    range: RangeInclusive<f64>,
+) -> impl Fn(&str) -> Result<f64, String> + Clone + Send + Sync + 'static {
+    move |text: &str| {
+        let value: f64 = text.trim().parse().map_err(|_| {
+            format!(
+                "expected a number from {} to {}",
+                range.start(),
+                range.end()
+            )
+        })?;
+        if range.contains(&value) {
+            Ok(value)
+        } else {
+            Err(format!(
+                "expected a number from {} to {}",
+                range.start(),
+                range.end()
+            ))
+        }
+    }
+}
+
+/// [`f64_in`] for an `f32` option.
+pub fn f32_in(
+    range: RangeInclusive<f32>,
+) -> impl Fn(&str) -> Result<f32, String> + Clone + Send + Sync + 'static {
+    let wide = f64_in(f64::from(*range.start())..=f64::from(*range.end()));
+    move |text: &str| wide(text).map(|value| value as f32)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_or_an_out_of_range_number_is_refused() {
+        let parse = f64_in(0.0..=10.0);
+        assert_eq!(parse("2.5"), Ok(2.5));
+        assert_eq!(parse("10"), Ok(10.0));
+        for bad in ["nan", "inf", "-1", "1e300", "x"] {
+            assert_eq!(
+                parse(bad),
+                Err("expected a number from 0 to 10".to_owned()),
+                "{bad}"
+            );
+        }
+        assert!(f32_in(0.0..=1.0)("1e39").is_err());
+    }
+}
