@@ -13,7 +13,7 @@ fn a_bad_setting_stops_the_start_up_naming_the_key() {
     assert_eq!(run.code, 1, "{}", run.stderr);
     assert!(
         run.stderr
-            .contains("[dsp_worker] mount_height_cm = -3: must be a positive height"),
+            .contains(":2: dsp_worker.mount_height_cm = -3: expected more than 0, at most 500"),
         "{}",
         run.stderr
     );
@@ -31,16 +31,19 @@ fn a_bad_realtime_setting_stops_the_start_up_naming_the_section_and_key() {
     for (text, expected) in [
         (
             "[imu_reader.realtime]\nfifo_priority = 120\n",
-            "[imu_reader.realtime] fifo_priority = 120: must be 1 to 99 (SCHED_FIFO) or 0",
+            ":2: imu_reader.realtime.fifo_priority = 120: expected 1 to 99 (SCHED_FIFO) or 0",
         ),
         (
             "[realtime]\ncpus = [1, 5000]\n",
-            "[realtime]: cpus: CPU 5000 is out of range (CPU numbers go up to 1023)",
+            ":2: realtime.cpus = [1, 5000]: cpus: CPU 5000 is out of range (CPU numbers go up to 1023)",
         ),
-        ("[realtime]\nlock_mem = true\n", "[realtime]: unknown field `lock_mem`"),
+        (
+            "[realtime]\nlock_mem = true\n",
+            ":2: realtime.lock_mem = true: unknown field `lock_mem`",
+        ),
         (
             "[dsp_worker.realtime]\npriority = 70\n",
-            "[dsp_worker]: unknown field `priority`, expected one of `lock_memory`, `fifo_priority`, `cpus`",
+            ":2: dsp_worker.realtime.priority = 70: unknown field `priority`, expected one of `lock_memory`, `fifo_priority`, `cpus`",
         ),
     ] {
         std::fs::write(&path, text).unwrap();
@@ -52,13 +55,7 @@ fn a_bad_realtime_setting_stops_the_start_up_naming_the_section_and_key() {
 
 #[test]
 fn a_configured_model_that_is_missing_stops_the_start_up() {
-    let run = dimrad(&[
-        "run",
-        "--config",
-        "/nonexistent.toml",
-        "--model",
-        "/no/model.json",
-    ]);
+    let run = dimrad(&["run", "--model", "/no/model.json"]);
     assert_eq!(run.code, 1);
     assert!(
         run.stderr.contains("[dsp_worker] model = /no/model.json")

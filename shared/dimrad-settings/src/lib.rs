@@ -98,7 +98,7 @@ pub struct Settings {
 #[derive(Debug, Error)]
 pub enum SettingsError {
     /// The file could not be read (a `--config` that does not exist).
-    #[error("{}: cannot read the settings file: {error}", path.display())]
+    #[error("{}: cannot read the settings file", path.display())]
     Read {
         /// The file.
         path: PathBuf,

@@ -196,7 +196,7 @@ fn a_missing_settings_file_is_an_error_naming_it() {
     assert!(
         error
             .to_string()
-            .starts_with("/nonexistent/typo.toml: cannot read the settings file: "),
+            .starts_with("/nonexistent/typo.toml: cannot read the settings file"),
         "{error}"
     );
 }
