@@ -74,7 +74,7 @@ impl Default for DspConfig {
     }
 }
 
-/// Largest range FFT: 16384 bins (the IWR1642 takes at most 4096 samples per chirp).
+/// Largest range FFT: 16384 bins (the IWR1642 takes at most 1024 samples per chirp).
 pub const MAX_RANGE_FFT_SIZE: usize = 16_384;
 /// Largest angle FFT: 4096 bins over at most 8 virtual channels.
 pub const MAX_ANGLE_FFT_SIZE: usize = 4096;

@@ -3,6 +3,7 @@
 //! errors are reported the same way everywhere.
 
 use super::error::{CfgError, CfgErrorKind, NumberKind};
+use super::limits::Limit;
 
 /// The shape of a command: its name and its arguments' names (with units) in
 /// TI's order. The last `optional` arguments may be left out.
@@ -138,6 +139,15 @@ impl<'t, 'f> Args<'t, 'f> {
         } else {
             Err(self.invalid(i, expected))
         }
+    }
+
+    /// Argument `i` as `T`, within the device's `limit`.
+    pub fn get_in<T: ArgValue + PartialOrd>(
+        &self,
+        i: usize,
+        limit: &Limit<T>,
+    ) -> Result<T, CfgError> {
+        self.get_where(i, |value: T| limit.range.contains(&value), limit.expected)
     }
 
     /// Every argument present must be a number; for commands that are

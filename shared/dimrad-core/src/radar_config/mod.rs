@@ -30,6 +30,7 @@
 mod args;
 mod derived;
 mod error;
+mod limits;
 
 use num_complex::Complex;
 
@@ -809,24 +810,26 @@ fn set_once<T>(
     Ok(())
 }
 
-const NON_NEGATIVE: &str = "a number of at least 0";
-
 fn parse_profile(a: &Args) -> Result<ProfileCfg, CfgError> {
     let profile = ProfileCfg {
-        profile_id: a.get(0)?,
+        profile_id: a.get_in(0, &limits::PROFILE_ID)?,
         start_frequency_ghz: a.get(1)?,
-        idle_time_us: a.get_where(2, |t: f64| t >= 0.0, NON_NEGATIVE)?,
-        adc_start_time_us: a.get_where(3, |t: f64| t >= 0.0, NON_NEGATIVE)?,
-        ramp_end_time_us: a.get_where(4, |t: f64| t > 0.0, "a number above 0")?,
-        tx_out_power_backoff_code: a.get(5)?,
-        tx_phase_shifter: a.get(6)?,
-        freq_slope_mhz_per_us: a.get_where(7, |s: f64| s > 0.0, "a number above 0 (up-chirp)")?,
-        tx_start_time_us: a.get(8)?,
-        num_adc_samples: a.get_where(9, |n: u32| n >= 1, "at least 1")?,
-        dig_out_sample_rate_ksps: a.get_where(10, |f: u32| f >= 1, "at least 1")?,
-        hpf_corner_freq1_code: a.get(11)?,
-        hpf_corner_freq2_code: a.get(12)?,
-        rx_gain_db: a.get(13)?,
+        idle_time_us: a.get_in(2, &limits::IDLE_TIME_US)?,
+        adc_start_time_us: a.get_in(3, &limits::ADC_START_TIME_US)?,
+        ramp_end_time_us: a.get_in(4, &limits::RAMP_END_TIME_US)?,
+        tx_out_power_backoff_code: a.get_in(5, &limits::TX_OUT_POWER)?,
+        tx_phase_shifter: a.get_in(6, &limits::TX_PHASE_SHIFTER)?,
+        freq_slope_mhz_per_us: a.get_in(7, &limits::FREQ_SLOPE_MHZ_PER_US)?,
+        tx_start_time_us: a.get_in(8, &limits::TX_START_TIME_US)?,
+        num_adc_samples: a.get_in(9, &limits::NUM_ADC_SAMPLES)?,
+        dig_out_sample_rate_ksps: a.get_in(10, &limits::DIG_OUT_SAMPLE_RATE_KSPS)?,
+        hpf_corner_freq1_code: a.get_in(11, &limits::HPF_CORNER_CODE)?,
+        hpf_corner_freq2_code: a.get_in(12, &limits::HPF_CORNER_CODE)?,
+        rx_gain_db: a.get_where(
+            13,
+            |gain: u32| gain <= 0xFF && limits::RX_GAIN_DB.range.contains(&(gain & 0x3F)),
+            limits::RX_GAIN_DB.expected,
+        )?,
     };
     let sampling_us =
         f64::from(profile.num_adc_samples) * 1000.0 / f64::from(profile.dig_out_sample_rate_ksps);
@@ -875,11 +878,11 @@ fn parse_chirp(a: &Args) -> Result<ChirpCfg, CfgError> {
     Ok(ChirpCfg {
         start_idx,
         end_idx,
-        profile_id: a.get(2)?,
-        start_freq_var_mhz: a.get(3)?,
-        freq_slope_var_khz_per_us: a.get(4)?,
-        idle_time_var_us: a.get(5)?,
-        adc_start_time_var_us: a.get(6)?,
+        profile_id: a.get_in(2, &limits::PROFILE_ID)?,
+        start_freq_var_mhz: a.get_in(3, &limits::START_FREQ_VAR_MHZ)?,
+        freq_slope_var_khz_per_us: a.get_in(4, &limits::FREQ_SLOPE_VAR_KHZ_PER_US)?,
+        idle_time_var_us: a.get_in(5, &limits::TIME_VAR_US)?,
+        adc_start_time_var_us: a.get_in(6, &limits::TIME_VAR_US)?,
         tx_enable_mask,
     })
 }
@@ -896,15 +899,15 @@ fn parse_frame(a: &Args) -> Result<FrameCfg, CfgError> {
     Ok(FrameCfg {
         chirp_start_idx,
         chirp_end_idx,
-        num_loops: a.get_where(2, |n: u32| (1..=255).contains(&n), "1 to 255")?,
-        num_frames: a.get(3)?,
-        frame_periodicity_ms: a.get_where(4, |t: f64| t > 0.0, "a number above 0")?,
+        num_loops: a.get_in(2, &limits::NUM_LOOPS)?,
+        num_frames: a.get_in(3, &limits::NUM_FRAMES)?,
+        frame_periodicity_ms: a.get_in(4, &limits::FRAME_PERIODICITY_MS)?,
         trigger_select: a.get_where(
             5,
             |t: u32| t == 1 || t == 2,
             "1 (software) or 2 (hardware)",
         )?,
-        frame_trigger_delay_ms: a.get_where(6, |t: f64| t >= 0.0, NON_NEGATIVE)?,
+        frame_trigger_delay_ms: a.get_in(6, &limits::FRAME_TRIGGER_DELAY_MS)?,
     })
 }
 
@@ -945,21 +948,24 @@ fn parse_adc(a: &Args) -> Result<AdcCfg, CfgError> {
 fn parse_adcbuf(a: &Args) -> Result<AdcBufCfg, CfgError> {
     let flag = |i, expected| a.get_where(i, |v: u32| v <= 1, expected).map(|v| v == 1);
     Ok(AdcBufCfg {
-        sub_frame_idx: a.get_where(0, |i: i32| i >= -1, "-1 (all) or a sub-frame index")?,
+        sub_frame_idx: a.get_in(0, &limits::SUB_FRAME_IDX)?,
         output_complex: !flag(1, "0 (complex) or 1 (real)")?,
         sample_swap: flag(2, "0 (I low, Q high) or 1 (Q low, I high)")?,
         interleaved: !flag(3, "0 (interleaved) or 1 (non-interleaved)")?,
-        chirp_threshold: a.get(4)?,
+        chirp_threshold: a.get_in(4, &limits::CHIRP_THRESHOLD)?,
     })
 }
 
 fn parse_compensation(a: &Args) -> Result<RangeBiasRxPhaseComp, CfgError> {
     let mut comp = RangeBiasRxPhaseComp {
-        range_bias_m: a.get(0)?,
+        range_bias_m: a.get_in(0, &limits::RANGE_BIAS_M)?,
         ..RangeBiasRxPhaseComp::default()
     };
     for (k, gain) in comp.rx_channel_phase.iter_mut().enumerate() {
-        *gain = Complex::new(a.get(1 + 2 * k)?, a.get(2 + 2 * k)?);
+        *gain = Complex::new(
+            a.get_in(1 + 2 * k, &limits::RX_PHASE_Q15)?,
+            a.get_in(2 + 2 * k, &limits::RX_PHASE_Q15)?,
+        );
     }
     Ok(comp)
 }

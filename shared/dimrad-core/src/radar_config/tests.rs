@@ -409,7 +409,7 @@ proptest! {
     #[test]
     fn max_range_is_samples_times_resolution(
         samples in 16u32..=512,
-        rate_ksps in 1000u32..=12_500,
+        rate_ksps in 2000u32..=12_500,
         slope in 5.0f64..=100.0,
     ) {
         let window_us = f64::from(samples) * 1000.0 / f64::from(rate_ksps);
@@ -424,4 +424,146 @@ proptest! {
         prop_assert!((d.max_range_m - expected).abs() < 1e-9 * expected);
         prop_assert!(d.sampled_bandwidth_hz <= d.sweep_end_frequency_hz - d.start_frequency_hz + 1.0);
     }
+}
+
+#[test]
+fn an_absurd_frame_period_is_refused_naming_the_line_and_the_field() {
+    let e = error(&with("frameCfg", "frameCfg 0 1 8 0 1e300 1 0"));
+    assert_eq!(
+        e.to_string(),
+        "config/x.cfg:7: frameCfg: argument 5 (framePeriodicity ms) is 1e300, expected 0.1 to 1342.17728 ms"
+    );
+}
+
+#[test]
+fn every_value_is_held_to_the_devices_limits() {
+    // (line prefix, the line with one value just past the device's limit,
+    // the argument named)
+    let cases = [
+        (
+            "profileCfg",
+            "profileCfg 4 77 11 5 53 0 0 75 1 144 3000 0 0 30",
+            1,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 5243 5 53 0 0 75 1 144 3000 0 0 30",
+            3,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 41 53 0 0 75 1 144 3000 0 0 30",
+            4,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 5243 0 0 75 1 144 3000 0 0 30",
+            5,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 31 0 75 1 144 3000 0 0 30",
+            6,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 16777216 75 1 144 3000 0 0 30",
+            7,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 101 1 144 3000 0 0 30",
+            8,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 75 31 144 3000 0 0 30",
+            9,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 75 1 1025 3000 0 0 30",
+            10,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 75 1 144 12501 0 0 30",
+            11,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 75 1 144 1999 0 0 30",
+            11,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 75 1 144 3000 4 0 30",
+            12,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 75 1 144 3000 0 4 30",
+            13,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 75 1 144 3000 0 0 54",
+            14,
+        ),
+        (
+            "profileCfg",
+            "profileCfg 0 77 11 5 53 0 0 75 1 144 3000 0 0 256",
+            14,
+        ),
+        ("chirpCfg 0", "chirpCfg 0 0 4 0 0 0 0 1", 3),
+        ("chirpCfg 0", "chirpCfg 0 0 0 451 0 0 0 1", 4),
+        ("chirpCfg 0", "chirpCfg 0 0 0 0 3042 0 0 1", 5),
+        ("chirpCfg 0", "chirpCfg 0 0 0 0 0 41 0 1", 6),
+        ("chirpCfg 0", "chirpCfg 0 0 0 0 0 0 -1 1", 7),
+        ("frameCfg", "frameCfg 0 1 8 65536 100 1 0", 4),
+        ("frameCfg", "frameCfg 0 1 8 0 1342.2 1 0", 5),
+        ("frameCfg", "frameCfg 0 1 8 0 0.05 1 0", 5),
+        ("frameCfg", "frameCfg 0 1 8 0 100 1 21475", 7),
+    ];
+    for (prefix, line, arg) in cases {
+        let e = error(&with(prefix, line));
+        assert!(
+            matches!(e.kind, CfgErrorKind::InvalidValue { index, .. } if index == arg),
+            "{line}: {e}"
+        );
+    }
+    let e = error(&format!("{BASE}adcbufCfg -1 0 0 1 9\n"));
+    assert!(
+        matches!(e.kind, CfgErrorKind::InvalidValue { index: 5, .. }),
+        "{e}"
+    );
+    let e = error(&format!("{BASE}adcbufCfg 4 0 0 1 0\n"));
+    assert!(
+        matches!(e.kind, CfgErrorKind::InvalidValue { index: 1, .. }),
+        "{e}"
+    );
+    let comp = "compRangeBiasAndRxChanPhase 0.0 1 0 1 0 1 0 1 0 1 0 1 0 1 0 1 0";
+    assert!(parse(&format!("{BASE}{comp}\n")).is_ok());
+    let e = error(&format!("{BASE}{}\n", comp.replacen("0.0 1", "0.0 2", 1)));
+    assert!(
+        matches!(e.kind, CfgErrorKind::InvalidValue { index: 2, .. }),
+        "{e}"
+    );
+    let e = error(&format!("{BASE}{}\n", comp.replacen("0.0", "11", 1)));
+    assert!(
+        matches!(e.kind, CfgErrorKind::InvalidValue { index: 1, .. }),
+        "{e}"
+    );
+    // The limits themselves are accepted.
+    let edge = "profileCfg 0 76 5242.87 0 53 30 16777215 75 -30 144 3000 3 3 52";
+    assert!(
+        parse(&with("profileCfg", edge)).is_ok(),
+        "{:?}",
+        parse(&with("profileCfg", edge))
+    );
+    assert!(parse(&with(
+        "frameCfg",
+        "frameCfg 0 1 8 65535 1342.17728 2 21474.83648"
+    ))
+    .is_ok());
 }
