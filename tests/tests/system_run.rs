@@ -211,3 +211,21 @@ fn the_default_run_simulates_the_sensors_and_stops_cleanly_on_sigterm() {
     }
     assert_nothing_left(&prefix);
 }
+
+#[test]
+fn a_run_whose_worker_processed_no_frame_exits_non_zero() {
+    // The simulated sensors' first frame is due 1.5 s after the start: a
+    // run of 0.5 s ends before the worker has processed one.
+    let prefix = unique_prefix("noframe");
+    let mut run = SystemRun::start(&prefix, &["--json", "--model", "", "--duration-s", "0.5"]);
+    let code = run.wait_exit(Duration::from_secs(30));
+    let log = run.log();
+    assert_eq!(code, Some(1), "{log}");
+    assert!(
+        log.contains("0 stair events")
+            && log
+                .contains("no stair event reached this display: the DSP worker processed no frame"),
+        "{log}"
+    );
+    assert_nothing_left(&prefix);
+}

@@ -483,5 +483,11 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
             restarts.join(", ")
         }
     )?;
+    if shown == 0 {
+        bail!(
+            "no stair event reached this display: the DSP worker processed no frame \
+             (see the log above)"
+        );
+    }
     Ok(())
 }
