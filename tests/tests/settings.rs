@@ -177,3 +177,92 @@ fn a_run_refuses_an_absurd_setting_before_anything_starts() {
         assert!(started.elapsed() < Duration::from_secs(5), "{text}");
     }
 }
+
+#[test]
+fn command_line_numbers_out_of_range_are_usage_errors_naming_the_option() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r").display().to_string();
+    for (args, option) in [
+        (
+            vec!["tlv", "x.dat", "--max-packet-bytes", "18446744073709551615"],
+            "--max-packet-bytes",
+        ),
+        (
+            vec!["sim", "recording", "--out", &out, "--depth-cm", "1e300"],
+            "--depth-cm",
+        ),
+        (
+            vec!["sim", "recording", "--out", &out, "--steps", "1000000"],
+            "--steps",
+        ),
+        (
+            vec!["sim", "recording", "--out", &out, "--speed-mps", "0"],
+            "--speed-mps",
+        ),
+        (
+            vec![
+                "sim", "dataset", "--out", &out, "--split", "test", "--frames", "0",
+            ],
+            "--frames",
+        ),
+        (vec!["run", "--duration-s", "nan"], "--duration-s"),
+        (vec!["run", "--duration-s=-1"], "--duration-s"),
+        (
+            vec![
+                "train",
+                "--dataset",
+                "d",
+                "--out",
+                "m.json",
+                "--learning-rate",
+                "nan",
+            ],
+            "--learning-rate",
+        ),
+        (
+            vec![
+                "train",
+                "--dataset",
+                "d",
+                "--out",
+                "m.json",
+                "--batch-size",
+                "0",
+            ],
+            "--batch-size",
+        ),
+        (vec!["monitor", "--duration-s", "inf"], "--duration-s"),
+        (
+            vec!["record", "--out", &out, "--queue-frames", "0"],
+            "--queue-frames",
+        ),
+        (
+            vec!["record", "--out", &out, "--mount-height-cm", "1e39"],
+            "--mount-height-cm",
+        ),
+        (vec!["bench", "latency", "--frames", "1"], "--frames"),
+    ] {
+        let run = dimrad(&args);
+        assert_eq!(run.code, dimrad::EXIT_USAGE, "{args:?}: {}", run.stderr);
+        assert!(
+            run.stderr.contains("invalid value") && run.stderr.contains(option),
+            "{args:?}: {}",
+            run.stderr
+        );
+    }
+    for (name, args) in [
+        ("dimrad-dsp-worker", ["--mount-height-cm", "nan"]),
+        ("dimrad-radar-reader", ["--reply-timeout-ms", "0"]),
+        ("dimrad-imu-reader", ["--baud", "0"]),
+        ("dimrad-deadline-monitor", ["--report-interval-ms", "0"]),
+        ("dimrad-prosthesis-controller", ["--duration-s", "nan"]),
+    ] {
+        let output = run_binary(name, &args, dir.path());
+        assert_eq!(output.status.code(), Some(2), "{name}: {}", stderr(&output));
+        assert!(
+            stderr(&output).contains(args[0]),
+            "{name}: {}",
+            stderr(&output)
+        );
+    }
+}

@@ -7,6 +7,7 @@ use std::time::Instant;
 
 use dimrad_client::StairEvents;
 use dimrad_ipc::runtime::Shutdown;
+use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 
 use super::event_view::{event_json, table_header, table_row};
 use super::ipc_args::IpcArgs;
@@ -21,10 +22,10 @@ pub struct MonitorArgs {
     #[arg(long)]
     pub json: bool,
     /// Stop after this many events (default: until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub count: Option<u64>,
     /// Stop after this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.0..=MAX_DURATION_S))]
     pub duration_s: Option<f64>,
 }
 

@@ -6,6 +6,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
+use dimrad_settings::cli::f64_in;
 use dimrad_sim::dataset::{write_dataset, DatasetOptions, Split};
 use dimrad_sim::params::{Material, SimParams};
 use dimrad_sim::recording::write_recording;
@@ -30,6 +31,12 @@ pub enum SimCommand {
     /// and dataset.jsonl.
     Dataset(SimDatasetArgs),
 }
+
+/// Most steps of a simulated staircase (30 of 30 cm reach beyond any
+/// profile's range).
+const MAX_STEPS: i64 = 30;
+/// Most frames of one simulated recording (at 10 frames/s, almost 3 hours).
+const MAX_FRAMES: i64 = 100_000;
 
 /// Options shared by both subcommands.
 #[derive(Debug, clap::Args)]
@@ -59,35 +66,35 @@ pub struct SimRecordingArgs {
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Step depth (going), cm.
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(1.0..=200.0))]
     pub depth_cm: Option<f64>,
     /// Step height (rise), cm.
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(1.0..=300.0))]
     pub height_cm: Option<f64>,
     /// Number of steps (risers); 0: a flat floor, 1: a single riser (with a
     /// large --height-cm, a wall). Below 2 the recording has no [truth].
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=MAX_STEPS))]
     pub steps: Option<u32>,
     /// Stair material: concrete, wood, ceramic or carpet.
     #[arg(long)]
     pub material: Option<Material>,
     /// Per-sample SNR of a 1 m² target at 1 m, dB.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = f64_in(-50.0..=100.0))]
     pub snr_db: Option<f64>,
     /// Mount height h_i, cm.
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(1.0..=200.0))]
     pub mount_height_cm: Option<f64>,
     /// Walking speed, m/s.
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.1..=5.0))]
     pub speed_mps: Option<f64>,
     /// Cadence, steps per minute.
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(10.0..=240.0))]
     pub cadence: Option<f64>,
     /// Another person walks toward the walker (a moving target).
     #[arg(long)]
     pub person: bool,
     /// Record only this many frames instead of the whole approach.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES))]
     pub frames: Option<u32>,
 }
 
@@ -103,10 +110,10 @@ pub struct SimDatasetArgs {
     #[arg(long)]
     pub split: Split,
     /// Recordings per staircase, each with the next walker of the split.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub recordings: u32,
     /// Frames per recording instead of the whole approach.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES))]
     pub frames: Option<u32>,
 }
 

@@ -11,6 +11,9 @@ use dimrad_core::tlv::{DecoderLimits, DecoderStats, TlvStreamDecoder, UartFrame}
 use serde::Serialize;
 use serde_json::json;
 
+/// Largest `--max-packet-bytes`: 16 MiB (a packet is buffered whole).
+const MAX_PACKET_BYTES: u64 = 16 << 20;
+
 /// Arguments of `dimrad tlv`.
 #[derive(Debug, clap::Args)]
 pub struct TlvArgs {
@@ -20,7 +23,8 @@ pub struct TlvArgs {
     #[arg(long)]
     pub json: bool,
     /// The longest packet accepted, in bytes; longer ones count as errors.
-    #[arg(long, default_value_t = DecoderLimits::default().max_packet_bytes)]
+    #[arg(long, default_value_t = DecoderLimits::default().max_packet_bytes,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(40..=MAX_PACKET_BYTES))]
     pub max_packet_bytes: usize,
     /// The board is mounted with the chip's +x pointing down (flips the
     /// sign of the angle in the human-readable output).

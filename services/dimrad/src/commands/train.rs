@@ -10,6 +10,7 @@ use dimrad_dimensioning::training::{train, TrainingOptions, TrainingSample};
 use dimrad_pipeline::evaluation::training_samples;
 use dimrad_pipeline::PipelineConfig;
 use dimrad_recording::{find_recordings, Recording};
+use dimrad_settings::cli::f32_in;
 
 use super::common::{load_settings, report_progress};
 
@@ -23,16 +24,19 @@ pub struct TrainArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Passes over the training samples.
-    #[arg(long, default_value_t = TrainingOptions::default().epochs)]
+    #[arg(long, default_value_t = TrainingOptions::default().epochs,
+          value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub epochs: u32,
     /// Seed of the initial weights and the shuffling.
     #[arg(long, default_value_t = TrainingOptions::default().seed)]
     pub seed: u64,
     /// Samples per Adam step.
-    #[arg(long, default_value_t = TrainingOptions::default().batch_size)]
+    #[arg(long, default_value_t = TrainingOptions::default().batch_size,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
     pub batch_size: usize,
     /// Adam's learning rate.
-    #[arg(long, default_value_t = TrainingOptions::default().learning_rate)]
+    #[arg(long, default_value_t = TrainingOptions::default().learning_rate,
+          value_parser = f32_in(1e-9..=1.0))]
     pub learning_rate: f32,
     /// A separate validation dataset (e.g. real-world staircases, as the test
     /// will be): early stopping and the output gate judge the network on it,
@@ -42,11 +46,11 @@ pub struct TrainArgs {
     /// Without --validation: every N-th staircase (distinct true depth and
     /// height, in order) is held out for validation with all its recordings;
     /// 0: none.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=10_000))]
     pub validate_every: usize,
     /// Without --validation: every N-th walker (distinct mount height, in
     /// order) is held out for validation with all their recordings; 0: none.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=10_000))]
     pub validate_walkers_every: usize,
     /// Settings file (dimrad.toml); default: the shipped config/dimrad.toml.
     #[arg(long)]
