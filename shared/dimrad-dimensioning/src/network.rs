@@ -286,17 +286,7 @@ impl EnhancementNetwork {
                 file.inputs, file.outputs, file.activation
             )));
         }
-        let norm = &file.normalisation;
-        if norm
-            .input_std
-            .iter()
-            .chain(&norm.output_std)
-            .any(|std| !std.is_finite() || *std <= 0.0)
-        {
-            return Err(invalid(
-                "normalisation: every std must be positive and finite".to_string(),
-            ));
-        }
+        file.normalisation.check(&invalid)?;
         let [first, second, third] = <[LayerFile; 3]>::try_from(file.layers)
             .map_err(|layers| invalid(format!("{} layers, expected 3", layers.len())))?;
         let mut layers = Layers::zeros();
@@ -308,6 +298,69 @@ impl EnhancementNetwork {
             normalisation: file.normalisation,
             metadata: file.training,
         })
+    }
+}
+
+/// Largest magnitude of a weight, a bias or a mean in a model file: with
+/// it (and [`MIN_STD`]..=[`MAX_STD`]) every output of the network stays
+/// finite for every finite input.
+pub const MAX_PARAMETER: f32 = 1e6;
+/// Smallest normalisation standard deviation of a model file.
+pub const MIN_STD: f32 = 1e-6;
+/// Largest normalisation standard deviation of a model file.
+pub const MAX_STD: f32 = 1e6;
+
+/// `value` (named `field`) must be finite as an `f32` and at most
+/// [`MAX_PARAMETER`] in magnitude.
+fn check_parameter(
+    field: &str,
+    value: f32,
+    invalid: &dyn Fn(String) -> ModelLoadError,
+) -> Result<(), ModelLoadError> {
+    if value.abs() <= MAX_PARAMETER {
+        Ok(())
+    } else {
+        Err(invalid(format!(
+            "{field} = {value}: expected a finite number from -{MAX_PARAMETER} to {MAX_PARAMETER}"
+        )))
+    }
+}
+
+impl Normalisation {
+    /// Every mean within [`MAX_PARAMETER`], every std within
+    /// [`MIN_STD`]..=[`MAX_STD`]; the error names the field.
+    fn check(&self, invalid: &dyn Fn(String) -> ModelLoadError) -> Result<(), ModelLoadError> {
+        let means = self
+            .input_mean
+            .iter()
+            .enumerate()
+            .map(|(i, v)| ("input_mean", i, *v));
+        let output_means = self
+            .output_mean
+            .iter()
+            .enumerate()
+            .map(|(i, v)| ("output_mean", i, *v));
+        for (name, i, value) in means.chain(output_means) {
+            check_parameter(&format!("normalisation: {name}[{i}]"), value, invalid)?;
+        }
+        let stds = self
+            .input_std
+            .iter()
+            .enumerate()
+            .map(|(i, v)| ("input_std", i, *v));
+        let output_stds = self
+            .output_std
+            .iter()
+            .enumerate()
+            .map(|(i, v)| ("output_std", i, *v));
+        for (name, i, value) in stds.chain(output_stds) {
+            if !(MIN_STD..=MAX_STD).contains(&value) {
+                return Err(invalid(format!(
+                    "normalisation: {name}[{i}] = {value}: expected {MIN_STD} to {MAX_STD}"
+                )));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -388,10 +441,102 @@ impl LayerFile {
         }
         for (row, values) in self.weights.iter().enumerate() {
             for (col, value) in values.iter().enumerate() {
+                check_parameter(
+                    &format!("layer {number}: weights[{row}][{col}]"),
+                    *value,
+                    invalid,
+                )?;
+            }
+        }
+        for (row, value) in self.biases.iter().enumerate() {
+            check_parameter(&format!("layer {number}: biases[{row}]"), *value, invalid)?;
+        }
+        for (row, values) in self.weights.iter().enumerate() {
+            for (col, value) in values.iter().enumerate() {
                 weights[(row, col)] = *value;
             }
         }
         biases.copy_from_slice(&self.biases);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shipped_model() -> serde_json::Value {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../config/dimrad_model.json"
+        );
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+    }
+
+    fn load(model: &serde_json::Value) -> Result<EnhancementNetwork, ModelLoadError> {
+        EnhancementNetwork::from_json(&model.to_string(), "m.json")
+    }
+
+    #[test]
+    fn a_weight_not_finite_as_f32_is_refused_naming_the_field() {
+        assert!(load(&shipped_model()).is_ok());
+        let mut model = shipped_model();
+        model["layers"][0]["weights"][3][2] = serde_json::json!(1e39);
+        assert_eq!(
+            load(&model).unwrap_err().to_string(),
+            "m.json: layer 1: weights[3][2] = inf: expected a finite number from -1000000 to 1000000"
+        );
+        let mut model = shipped_model();
+        model["layers"][2]["biases"][1] = serde_json::json!(-3e6);
+        assert!(load(&model)
+            .unwrap_err()
+            .to_string()
+            .starts_with("m.json: layer 3: biases[1] = -3000000: expected"));
+        // A NaN weight is written as null, which is no number.
+        let mut model = shipped_model();
+        model["layers"][1]["weights"][0][0] = serde_json::Value::Null;
+        assert!(load(&model)
+            .unwrap_err()
+            .to_string()
+            .starts_with("m.json: not a model file: invalid type: null, expected f32"));
+    }
+
+    #[test]
+    fn a_normalisation_that_would_overflow_is_refused_naming_the_field() {
+        let mut model = shipped_model();
+        model["normalisation"]["input_std"][4] = serde_json::json!(1e-39);
+        assert!(load(&model)
+            .unwrap_err()
+            .to_string()
+            .starts_with("m.json: normalisation: input_std[4] = "),);
+        let mut model = shipped_model();
+        model["normalisation"]["output_mean"][0] = serde_json::json!(1e39);
+        assert_eq!(
+            load(&model).unwrap_err().to_string(),
+            "m.json: normalisation: output_mean[0] = inf: expected a finite number from -1000000 to 1000000"
+        );
+    }
+
+    #[test]
+    fn parameters_at_the_limits_give_finite_outputs() {
+        let mut model = shipped_model();
+        for layer in 0..3 {
+            let weights = model["layers"][layer]["weights"].as_array_mut().unwrap();
+            for row in weights {
+                for value in row.as_array_mut().unwrap() {
+                    *value = serde_json::json!(MAX_PARAMETER);
+                }
+            }
+            for value in model["layers"][layer]["biases"].as_array_mut().unwrap() {
+                *value = serde_json::json!(-MAX_PARAMETER);
+            }
+        }
+        model["normalisation"]["input_std"] = serde_json::json!([MIN_STD; INPUTS].to_vec());
+        model["normalisation"]["output_std"] = serde_json::json!([MAX_STD; OUTPUTS].to_vec());
+        model["normalisation"]["output_mean"] =
+            serde_json::json!([MAX_PARAMETER; OUTPUTS].to_vec());
+        let network = load(&model).unwrap();
+        let correction = network.correction(&[1e3, -1e3, 1e3, 3.0, 500.0, -3.0]);
+        assert!(correction.depth_cm.is_finite() && correction.height_cm.is_finite());
     }
 }

@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use dimrad_dimensioning::network::OUTPUT_NAMES;
+use dimrad_dimensioning::network::{EnhancementNetwork, OUTPUT_NAMES};
 use dimrad_dimensioning::training::{train, TrainingOptions, TrainingSample};
 use dimrad_pipeline::evaluation::training_samples;
 use dimrad_pipeline::PipelineConfig;
@@ -110,7 +110,12 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow
             args.validate_every, args.validate_walkers_every
         ),
     });
-    std::fs::write(&args.out, network.to_json() + "\n")
+    // A model that could not be loaded back (training diverged to
+    // non-finite or absurd weights) is not written.
+    let text = network.to_json();
+    EnhancementNetwork::from_json(&text, &args.out.display().to_string())
+        .context("the trained network is not a usable model; nothing was written")?;
+    std::fs::write(&args.out, text + "\n")
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let metadata = &network.metadata;
     writeln!(
