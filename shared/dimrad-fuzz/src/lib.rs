@@ -36,16 +36,23 @@ pub enum Target {
     Wt901,
     /// The `imu.csv` reader (`dimrad_recording::imu_csv`).
     ImuCsv,
+    /// The settings document (`dimrad_settings::Settings`).
+    Settings,
+    /// The enhancement network's model file
+    /// (`dimrad_dimensioning::network`).
+    Model,
 }
 
 impl Target {
     /// Every target, in the order `--target all` runs them.
-    pub const ALL: [Target; 5] = [
+    pub const ALL: [Target; 7] = [
         Target::Cfg,
         Target::Tlv,
         Target::Dca1000,
         Target::Wt901,
         Target::ImuCsv,
+        Target::Settings,
+        Target::Model,
     ];
 
     /// The name on the command line.
@@ -56,6 +63,8 @@ impl Target {
             Target::Dca1000 => "dca1000",
             Target::Wt901 => "wt901",
             Target::ImuCsv => "imu-csv",
+            Target::Settings => "settings",
+            Target::Model => "model",
         }
     }
 }
@@ -131,6 +140,8 @@ pub fn run(target: Target, inputs: u64, seed: u64) -> Report {
         Target::Dca1000 => Box::new(targets::dca1000::Dca1000Target::new()),
         Target::Wt901 => Box::new(targets::wt901::Wt901Target::new()),
         Target::ImuCsv => Box::new(targets::imu_csv::ImuCsvTarget::new()),
+        Target::Settings => Box::new(targets::settings::SettingsTarget::new()),
+        Target::Model => Box::new(targets::model::ModelTarget::new()),
     };
     let mut counters = Counters::default();
     let mut bytes = 0;

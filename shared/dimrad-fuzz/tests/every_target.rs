@@ -58,6 +58,21 @@ fn imu_csv_files_yield_samples_and_at_most_one_error() {
 }
 
 #[test]
+fn settings_are_accepted_in_range_or_rejected_naming_a_line() {
+    let counters = fuzz(Target::Settings).counters;
+    assert!(counters.get("accepted") > 500, "{counters:?}");
+    assert!(counters.get("rejected_malformed") > 1_000, "{counters:?}");
+    assert!(counters.get("rejected_out_of_range") > 500, "{counters:?}");
+}
+
+#[test]
+fn model_files_are_rejected_naming_the_file_or_give_finite_outputs() {
+    let counters = fuzz(Target::Model).counters;
+    assert!(counters.get("accepted") > 500, "{counters:?}");
+    assert!(counters.get("rejected") > 1_000, "{counters:?}");
+}
+
+#[test]
 fn the_same_seed_gives_the_same_counts() {
     assert_eq!(
         run(Target::Dca1000, 500, 3).counters,
