@@ -53,7 +53,11 @@ fn nth_number<'v>(value: &'v mut Value, index: usize, seen: &mut usize) -> Optio
 }
 
 /// A random array or object of `value` (depth first), for structural damage.
-fn nth_container<'v>(value: &'v mut Value, index: usize, seen: &mut usize) -> Option<&'v mut Value> {
+fn nth_container<'v>(
+    value: &'v mut Value,
+    index: usize,
+    seen: &mut usize,
+) -> Option<&'v mut Value> {
     if !(value.is_array() || value.is_object()) {
         return None;
     }
@@ -163,7 +167,10 @@ impl FuzzTarget for ModelTarget {
             }
             Err(error) => {
                 let message = error.to_string();
-                assert!(message.starts_with("fuzz.json: "), "input {input}: {message}");
+                assert!(
+                    message.starts_with("fuzz.json: "),
+                    "input {input}: {message}"
+                );
                 counters.add("rejected", 1);
             }
         }

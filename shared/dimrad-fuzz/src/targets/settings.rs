@@ -81,7 +81,8 @@ impl SettingsTarget {
 
     fn mutated_lines(&mut self, rng: &mut ChaCha8Rng) {
         self.lines.clear();
-        self.lines.extend(DEFAULT_SETTINGS.lines().map(str::to_owned));
+        self.lines
+            .extend(DEFAULT_SETTINGS.lines().map(str::to_owned));
         for _ in 0..rng.random_range(1..4) {
             match rng.random_range(0..10) {
                 0..=4 => {
@@ -157,7 +158,10 @@ fn assert_in_range(settings: &Settings, input: u64) {
         && RealtimeService::ALL
             .iter()
             .all(|&service| settings.realtime_settings(service).is_ok());
-    assert!(ok, "input {input}: accepted settings out of range: {settings:?}");
+    assert!(
+        ok,
+        "input {input}: accepted settings out of range: {settings:?}"
+    );
 }
 
 impl FuzzTarget for SettingsTarget {
