@@ -22,8 +22,9 @@ pub struct DspArgs {
     /// One JSON object per frame (JSON Lines).
     #[arg(long)]
     pub json: bool,
-    /// Settings file (dimrad.toml) whose [dsp] section configures the chain;
-    /// default: the shipped config/dimrad.toml.
+    /// Settings file (dimrad.toml) whose [dsp] section configures the chain
+    /// (read whole and checked); default: config/dimrad.toml if it exists,
+    /// else the built-in defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
 }

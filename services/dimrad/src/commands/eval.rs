@@ -29,7 +29,8 @@ pub struct EvalArgs {
     /// Also draw the error histograms of initial vs enhanced estimates (PNG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Settings file (dimrad.toml); default: the shipped config/dimrad.toml.
+    /// Settings file (dimrad.toml, read whole and checked); default:
+    /// config/dimrad.toml if it exists, else the built-in defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
 }

@@ -32,7 +32,8 @@ pub struct ReplayArgs {
     /// One JSON object per frame and a summary line (JSON Lines).
     #[arg(long)]
     pub json: bool,
-    /// Settings file (dimrad.toml); default: the shipped config/dimrad.toml.
+    /// Settings file (dimrad.toml, read whole and checked); default:
+    /// config/dimrad.toml if it exists, else the built-in defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// The capture to replay; default: adc_data.bin if present, else uart.dat.

@@ -52,7 +52,8 @@ pub struct TrainArgs {
     /// order) is held out for validation with all their recordings; 0: none.
     #[arg(long, default_value_t = 4, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=10_000))]
     pub validate_walkers_every: usize,
-    /// Settings file (dimrad.toml); default: the shipped config/dimrad.toml.
+    /// Settings file (dimrad.toml, read whole and checked); default:
+    /// config/dimrad.toml if it exists, else the built-in defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
 }
