@@ -219,7 +219,12 @@ fn with_an_empty_imu_log_every_frame_runs_on_time_as_an_imu_fault() {
         .iter()
         .map(|e| e["frame"].as_u64().unwrap())
         .collect();
-    assert_eq!(frames, (0..20).collect::<Vec<_>>(), "frames {frames:?}\n{}", run.log());
+    assert_eq!(
+        frames,
+        (0..20).collect::<Vec<_>>(),
+        "frames {frames:?}\n{}",
+        run.log()
+    );
     let held: Vec<f64> = events
         .iter()
         .map(|e| e["latency"]["dsp_us"].as_f64().unwrap())

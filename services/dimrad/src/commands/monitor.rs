@@ -12,6 +12,7 @@ use dimrad_ipc::flow::DisplayProgress;
 use dimrad_ipc::port::FramePublisher;
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::Ipc;
+use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 
 use super::event_view::{event_json, table_header, table_row};
 use super::ipc_args::IpcArgs;
@@ -26,10 +27,10 @@ pub struct MonitorArgs {
     #[arg(long)]
     pub json: bool,
     /// Stop after this many events (default: until SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub count: Option<u64>,
     /// Stop after this many seconds.
-    #[arg(long)]
+    #[arg(long, value_parser = f64_in(0.0..=MAX_DURATION_S))]
     pub duration_s: Option<f64>,
     /// How long to wait for a running system to publish stair events, s.
     #[arg(long, default_value_t = 10.0, value_parser = super::common::wait_seconds)]

@@ -5,11 +5,12 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
-use dimrad_dimensioning::network::OUTPUT_NAMES;
+use dimrad_dimensioning::network::{EnhancementNetwork, OUTPUT_NAMES};
 use dimrad_dimensioning::training::{train, TrainingOptions, TrainingSample};
 use dimrad_pipeline::evaluation::training_samples;
 use dimrad_pipeline::PipelineConfig;
 use dimrad_recording::{find_recordings, Recording};
+use dimrad_settings::cli::f32_in;
 
 use super::common::{load_settings, report_progress};
 
@@ -23,16 +24,19 @@ pub struct TrainArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Passes over the training samples.
-    #[arg(long, default_value_t = TrainingOptions::default().epochs)]
+    #[arg(long, default_value_t = TrainingOptions::default().epochs,
+          value_parser = clap::value_parser!(u32).range(1..=100_000))]
     pub epochs: u32,
     /// Seed of the initial weights and the shuffling.
     #[arg(long, default_value_t = TrainingOptions::default().seed)]
     pub seed: u64,
     /// Samples per Adam step.
-    #[arg(long, default_value_t = TrainingOptions::default().batch_size)]
+    #[arg(long, default_value_t = TrainingOptions::default().batch_size,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1_000_000))]
     pub batch_size: usize,
     /// Adam's learning rate.
-    #[arg(long, default_value_t = TrainingOptions::default().learning_rate)]
+    #[arg(long, default_value_t = TrainingOptions::default().learning_rate,
+          value_parser = f32_in(1e-9..=1.0))]
     pub learning_rate: f32,
     /// A separate validation dataset (e.g. real-world staircases, as the test
     /// will be): early stopping and the output gate judge the network on it,
@@ -42,13 +46,14 @@ pub struct TrainArgs {
     /// Without --validation: every N-th staircase (distinct true depth and
     /// height, in order) is held out for validation with all its recordings;
     /// 0: none.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=10_000))]
     pub validate_every: usize,
     /// Without --validation: every N-th walker (distinct mount height, in
     /// order) is held out for validation with all their recordings; 0: none.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=10_000))]
     pub validate_walkers_every: usize,
-    /// Settings file (dimrad.toml); default: the shipped config/dimrad.toml.
+    /// Settings file (dimrad.toml, read whole and checked); default:
+    /// config/dimrad.toml if it exists, else the built-in defaults.
     #[arg(long)]
     pub config: Option<PathBuf>,
 }
@@ -106,7 +111,12 @@ pub fn run(args: &TrainArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow
             args.validate_every, args.validate_walkers_every
         ),
     });
-    std::fs::write(&args.out, network.to_json() + "\n")
+    // A model that could not be loaded back (training diverged to
+    // non-finite or absurd weights) is not written.
+    let text = network.to_json();
+    EnhancementNetwork::from_json(&text, &args.out.display().to_string())
+        .context("the trained network is not a usable model; nothing was written")?;
+    std::fs::write(&args.out, text + "\n")
         .with_context(|| format!("cannot write {}", args.out.display()))?;
     let metadata = &network.metadata;
     writeln!(
