@@ -16,7 +16,7 @@ use dimrad_core::radar_config::RadarConfig;
 use dimrad_core::tlv::{encode_frame, DetectedPoint, EncodeFrame, SdkVersion};
 use dimrad_core::wt901::{encode_wt901_packet, Wt901PacketKind};
 use dimrad_devices::dca1000::{Dca1000Emulator, Dca1000Options, DEFAULT_PAYLOAD_BYTES};
-use dimrad_devices::iwr1642::{Iwr1642Emulator, Iwr1642Options};
+use dimrad_devices::iwr1642::{CliReplies, Iwr1642Emulator, Iwr1642Options};
 use dimrad_devices::wt901::Wt901Emulator;
 use dimrad_ipc::events::{DeadlineMiss, DeadlineReport, MissKind};
 use dimrad_ipc::port::FrameSubscriber;
@@ -345,7 +345,7 @@ fn an_unplugged_uart_radar_is_a_gap_after_which_frames_resume() {
         &dir.path().join("data"),
         Iwr1642Options {
             reject_command: None,
-            silent: false,
+            replies: CliReplies::Prompt,
             frame_period: FRAME_PERIOD,
             data_baud: 921_600,
             frames,

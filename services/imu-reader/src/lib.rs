@@ -69,7 +69,8 @@ pub struct ImuReaderSettings {
     pub baud: u32,
     /// How the module is mounted.
     pub mount: MountChoice,
-    /// Serial silence after which the device counts as lost, ms.
+    /// Time without a valid reading (silence, or bytes that never decode)
+    /// after which the device counts as lost, ms.
     pub data_timeout_ms: u64,
     /// The `imu.csv` to replay.
     pub csv: PathBuf,
@@ -131,9 +132,6 @@ pub enum ImuReaderError {
         /// The I/O error.
         error: std::io::Error,
     },
-    /// The csv is malformed (the message names file and line).
-    #[error(transparent)]
-    Csv(#[from] dimrad_recording::RecordingError),
     /// An unpaced csv replay could not follow the worker's events.
     #[error("following the DSP worker's stair events: {0}")]
     Progress(#[from] dimrad_ipc::port::ReceiveFrameError),
@@ -166,6 +164,10 @@ pub struct ImuRunSummary {
     /// timeout (samples published then may be lost, and are counted by the
     /// worker).
     pub backpressure_stalls: u64,
+    /// The csv's bad data that ended its stream (file, line, field), if
+    /// any: the reader then exits with
+    /// [`dimrad_ipc::runtime::STREAM_ENDED_EXIT_CODE`].
+    pub csv_error: Option<String>,
 }
 
 /// Everything [`run`] needs besides the settings.
@@ -319,19 +321,29 @@ fn run_serial(settings: &ImuReaderSettings, options: &ImuRunOptions, path: &mut 
         backoff.reset();
         decoder.reset();
         tracing::info!("reading the WT901 on {}", settings.port.display());
-        let mut last_data = Instant::now();
+        let timeout = Duration::from_millis(settings.data_timeout_ms);
+        // The device is lost when no *valid* reading came for the timeout:
+        // bytes that never decode (a wrong baud rate, a broken module) are
+        // no better than silence.
+        let mut last_reading = Instant::now();
+        let mut stats_at_last_reading = decoder.stats();
         let lost = loop {
             if should_stop(options, path) {
                 break None;
             }
             path.begin();
+            if last_reading.elapsed() > timeout {
+                path.end();
+                break Some(no_valid_packets(
+                    settings.data_timeout_ms,
+                    stats_at_last_reading,
+                    decoder.stats(),
+                ));
+            }
             match dimrad_ipc::runtime::wait_readable(&port, POLL_INTERVAL) {
                 Ok(true) => {}
                 Ok(false) => {
                     path.end();
-                    if last_data.elapsed() > Duration::from_millis(settings.data_timeout_ms) {
-                        break Some(std::io::Error::from(ErrorKind::TimedOut));
-                    }
                     continue;
                 }
                 Err(error) => break Some(error),
@@ -347,7 +359,6 @@ fn run_serial(settings: &ImuReaderSettings, options: &ImuRunOptions, path: &mut 
                 }
                 Err(error) => break Some(error),
             };
-            last_data = Instant::now();
             let stats = decoder.stats();
             let reconnects = path.summary.reconnects;
             decoder.push(&buf[..read], |reading| {
@@ -366,6 +377,10 @@ fn run_serial(settings: &ImuReaderSettings, options: &ImuRunOptions, path: &mut 
                 path.publish(&sample, reading.angle_rad, t_ns, SourceKind::Device, stats);
             });
             let stats = decoder.stats();
+            if stats.readings > stats_at_last_reading.readings {
+                last_reading = Instant::now();
+                stats_at_last_reading = stats;
+            }
             path.summary.bytes_in = stats.bytes_in;
             path.summary.skipped_bytes = stats.skipped_bytes;
             path.summary.checksum_errors = stats.checksum_errors;
@@ -382,6 +397,31 @@ fn run_serial(settings: &ImuReaderSettings, options: &ImuRunOptions, path: &mut 
             return;
         }
     }
+}
+
+/// Why the IMU counts as lost when no valid reading came for `timeout_ms`:
+/// silence, or bytes that never decoded (with their checksum-error share).
+fn no_valid_packets(
+    timeout_ms: u64,
+    before: dimrad_core::wt901::Wt901Stats,
+    now: dimrad_core::wt901::Wt901Stats,
+) -> std::io::Error {
+    let bytes = now.bytes_in - before.bytes_in;
+    if bytes == 0 {
+        return std::io::Error::new(ErrorKind::TimedOut, format!("no data for {timeout_ms} ms"));
+    }
+    let bad = now.checksum_errors - before.checksum_errors;
+    let good = now.packets - before.packets;
+    let share = 100.0 * bad as f64 / (bad + good).max(1) as f64;
+    std::io::Error::new(
+        ErrorKind::InvalidData,
+        format!(
+            "no valid reading for {timeout_ms} ms although {bytes} bytes arrived \
+             (checksum errors: {share:.0} % of {} packets, {} bytes skipped; wrong baud rate or a broken module?)",
+            bad + good,
+            now.skipped_bytes - before.skipped_bytes
+        ),
+    )
 }
 
 /// How far (ns) an unpaced csv replay may run ahead of the DSP worker's
@@ -428,7 +468,16 @@ fn run_csv(
         if should_stop(options, path) {
             break;
         }
-        let sample = sample?;
+        let sample = match sample {
+            Ok(sample) => sample,
+            Err(error) => {
+                // Bad data ends the stream: reported once, the samples
+                // before it stand, and a restart would only meet it again.
+                tracing::error!("{error}; the IMU stream ends here");
+                path.summary.csv_error = Some(error.to_string());
+                break;
+            }
+        };
         let t_ns = sensor_time_ns(origin_ns, sample.t_s);
         let due = match &mut backpressure {
             Some(progress) => {

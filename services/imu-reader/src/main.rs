@@ -10,7 +10,7 @@ use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
-use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::runtime::{ServiceEnd, Shutdown};
 use dimrad_ipc::settings::{load_section, IpcOverrides};
 use imu_reader::{run, ImuReaderSettings, ImuRunOptions, ImuSourceChoice, MountChoice};
 
@@ -65,10 +65,10 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    dimrad_ipc::runtime::run_service(real_main)
+    dimrad_ipc::runtime::run_service_until(real_main)
 }
 
-fn real_main() -> anyhow::Result<()> {
+fn real_main() -> anyhow::Result<ServiceEnd> {
     let args = Args::parse();
     let mut settings = if args.config.exists() {
         let mut settings = load_section::<ImuReaderSettings>(&args.config, "imu_reader")?;
@@ -116,5 +116,9 @@ fn real_main() -> anyhow::Result<()> {
     };
     let summary = run(&settings, &options).context("IMU reader stopped")?;
     println!("{}", serde_json::to_string(&summary)?);
-    Ok(())
+    Ok(if summary.csv_error.is_some() {
+        ServiceEnd::StreamEnded
+    } else {
+        ServiceEnd::Finished
+    })
 }

@@ -40,6 +40,7 @@ pub(crate) fn fill_points(
     fill_header(&mut out.header, meta);
     out.sdk_version = frame.header.version.to_word();
     out.platform = frame.header.platform;
+    out.device_frame_number = u64::from(frame.header.frame_number);
     let kept = frame.points.len().min(MAX_POINTS);
     out.point_count = kept as u32;
     out.points_dropped = frame.points_dropped + (frame.points.len() - kept) as u32;

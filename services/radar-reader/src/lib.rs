@@ -120,6 +120,11 @@ pub struct RunSummary {
     pub uart_malformed_frames: u64,
     /// UART: frames missing from the device's frame numbers.
     pub uart_frames_lost: u64,
+    /// UART: frames whose device frame number no plausible jump explains
+    /// (published with the next index, not counted as lost).
+    pub uart_frame_number_glitches: u64,
+    /// UART: frames dropped for repeating the previous frame's number.
+    pub uart_duplicate_frames: u64,
     /// DCA1000: packets received.
     pub udp_packets_received: u64,
     /// DCA1000: packets lost.
@@ -213,6 +218,32 @@ pub struct RunOptions {
     /// Sensor-clock time (ns) of a replay's or simulation's t = 0; `None`:
     /// now. A simulation publishes frame t when CLOCK_MONOTONIC reaches it.
     pub clock_origin_ns: Option<u64>,
+    /// A restarted reader: where the system was when the previous reader
+    /// died (`dimrad run` passes it on a restart); `None` on a first start.
+    pub resume: Option<ResumePoint>,
+}
+
+/// Where a restarted reader continues (docs/sensors.md, "Frame indices"):
+/// the latest stair event the supervisor saw before the restart. Frame
+/// indices go on after it, skipping every frame period since, so that
+/// they never go back, no frame is published twice, and the frames the
+/// restart missed are a gap the deadline monitor reports.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ResumePoint {
+    /// The frame index of that event.
+    pub after_frame: u64,
+    /// CLOCK_MONOTONIC ns when the supervisor received it.
+    pub seen_ns: u64,
+}
+
+impl ResumePoint {
+    /// The lowest index a frame taken (or due) at CLOCK_MONOTONIC `now_ns`
+    /// may get, at `period_ns` per frame: after the event's frame and one
+    /// more per whole period since it was seen (the frames the old reader
+    /// may have published after it were due in that time).
+    pub fn first_index(&self, now_ns: u64, period_ns: u64) -> u64 {
+        self.after_frame + 1 + now_ns.saturating_sub(self.seen_ns) / period_ns.max(1)
+    }
 }
 
 fn read_cfg(path: &Path) -> Result<RadarConfig, ReaderError> {

@@ -14,7 +14,7 @@ use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::{load_section, IpcOverrides};
 use dimrad_ipc::IpcSettings;
 use radar_reader::settings::ReplayFile;
-use radar_reader::{run, RadarReaderSettings, RunOptions, SourceChoice};
+use radar_reader::{run, RadarReaderSettings, ResumePoint, RunOptions, SourceChoice};
 
 // Counts allocations so that the reader can prove its steady state
 // allocates nothing (RunSummary::steady_state_allocations).
@@ -70,6 +70,13 @@ struct Args {
     /// Sensor-clock time in ns of the replay's or simulation's t = 0 (default: now).
     #[arg(long)]
     clock_origin_ns: Option<u64>,
+    /// A restart: continue after this frame index (the latest stair event
+    /// before the restart; passed by `dimrad run`).
+    #[arg(long, requires = "resume_seen_ns")]
+    resume_after_frame: Option<u64>,
+    /// CLOCK_MONOTONIC ns when that event was seen.
+    #[arg(long, requires = "resume_after_frame")]
+    resume_seen_ns: Option<u64>,
     /// Overrides of [ipc].
     #[command(flatten)]
     ipc: IpcOverrides,
@@ -140,6 +147,13 @@ fn real_main() -> anyhow::Result<()> {
         shutdown: Shutdown::install()?,
         max_frames: args.frames,
         clock_origin_ns: args.clock_origin_ns,
+        resume: args
+            .resume_after_frame
+            .zip(args.resume_seen_ns)
+            .map(|(after_frame, seen_ns)| ResumePoint {
+                after_frame,
+                seen_ns,
+            }),
     };
     let summary = run(&reader, &options).context("radar reader stopped")?;
     println!("{}", serde_json::to_string(&summary)?);

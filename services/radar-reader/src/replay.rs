@@ -11,11 +11,11 @@ use std::time::Duration;
 
 use dimrad_core::clock::to_ns;
 use dimrad_core::radar_config::RadarConfig;
-use dimrad_core::tlv::{DecoderLimits, TlvStreamDecoder};
+use dimrad_core::tlv::{recording_max_jump, DecoderLimits, FrameNumbering, TlvStreamDecoder};
 use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::payload::{
     check_cube_capacity, check_point_capacity, CubeStreamStats, PointCloudFrame, RadarCubeFrame,
-    SourceKind, UartStreamStats,
+    SourceKind,
 };
 use dimrad_ipc::runtime::{Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
@@ -24,6 +24,7 @@ use dimrad_recording::{ADC_DATA_FILE, RADAR_CFG_FILE, UART_DATA_FILE};
 
 use crate::frames::{fill_cube, fill_points, FrameMeta};
 use crate::settings::{RadarReaderSettings, ReplayFile};
+use crate::uart::{count_numbering, uart_stream_stats};
 use crate::{
     count_publish, read_cfg, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
 };
@@ -32,6 +33,9 @@ use crate::{
 /// last one.
 struct Schedule {
     pacer: Pacer,
+    /// Frames before this index are not published (a restarted reader
+    /// continues where the system was).
+    first_index: u64,
     linger: Duration,
     /// Unpaced: the DSP worker's progress, which the replay never runs
     /// ahead of by more than [`UNPACED_LEAD_FRAMES`] (its buffer holds 4).
@@ -67,6 +71,16 @@ impl Schedule {
     }
 }
 
+/// The first frame a replay publishes: 0, or for a restarted reader the
+/// frame after the system's latest event, and when paced the frame due now.
+fn first_index(options: &RunOptions, pace: bool, period_ns: u64) -> u64 {
+    match options.resume {
+        None => 0,
+        Some(resume) if pace => resume.first_index(monotonic_ns(), period_ns),
+        Some(resume) => resume.after_frame + 1,
+    }
+}
+
 fn open(path: &Path) -> Result<File, ReaderError> {
     File::open(path).map_err(|error| ReaderError::Recording {
         path: path.to_owned(),
@@ -94,6 +108,11 @@ pub(crate) fn run(
         ReplayFile::Auto => adc.exists(),
     };
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
+    let period_s = radar.derived().frame_period_s;
+    let first_index = first_index(options, settings.replay.pace, to_ns(period_s));
+    if first_index > 0 {
+        tracing::info!("restarted: the replay continues at frame {first_index}");
+    }
     let backpressure = if settings.replay.pace {
         None
     } else {
@@ -104,8 +123,13 @@ pub(crate) fn run(
         )?))
     };
     let schedule = Schedule {
-        // A replay is paced from its start, whatever its clock origin.
-        pacer: Pacer::new(monotonic_ns(), settings.replay.pace),
+        // A replay is paced from its start, whatever its clock origin; a
+        // restarted one so that its first frame is due now.
+        pacer: Pacer::new(
+            monotonic_ns().saturating_sub(to_ns(first_index as f64 * period_s)),
+            settings.replay.pace,
+        ),
+        first_index,
         linger: Duration::from_millis(settings.replay.linger_ms),
         backpressure,
     };
@@ -166,6 +190,11 @@ fn replay_adc(
             }
             break;
         }
+        if index < schedule.first_index {
+            index += 1;
+            meter.end(summary);
+            continue;
+        }
         let t_s = index as f64 * period_s;
         let t_ns = sensor_time_ns(origin_ns, t_s);
         if !schedule.wait_until(t_s, t_ns, period_ns, &options.shutdown, summary)? {
@@ -222,7 +251,8 @@ fn replay_uart(
     let mut file = open(&path)?;
     let mut publisher = ipc.publisher::<PointCloudFrame>(Stage::ReaderPublish)?;
     let mut buf = [0u8; 4096];
-    let mut first_frame_number: Option<u32> = None;
+    let mut numbering = FrameNumbering::starting_at(0);
+    let max_jump = recording_max_jump(period_s);
     let mut stopped = false;
     let mut failed = None;
     let mut meter = AllocationMeter::new(&publisher);
@@ -245,11 +275,17 @@ fn replay_uart(
                 stopped = true;
                 return;
             }
-            let number = frame.header.frame_number;
-            let first = *first_frame_number.get_or_insert(number);
-            // Conventions §3.3: a frame's time follows its frame number, so
-            // a lost frame leaves a gap instead of shifting the clock.
-            let t_s = f64::from(number.wrapping_sub(first)) * period_s;
+            // One numbering for live and recorded UART frames: a plausible
+            // jump of the device's number is a gap (conventions §3.3: a
+            // frame's time follows its index, so a lost frame leaves a gap
+            // instead of shifting the clock), any other is a counted glitch.
+            let Some(numbered) = numbering.number(frame.header.frame_number, max_jump) else {
+                return;
+            };
+            if numbered.index < schedule.first_index {
+                return;
+            }
+            let t_s = numbered.index as f64 * period_s;
             let t_ns = sensor_time_ns(origin_ns, t_s);
             match schedule.wait_until(t_s, t_ns, period_ns, &options.shutdown, summary) {
                 Ok(true) => {}
@@ -265,16 +301,11 @@ fn replay_uart(
             }
             let meta = FrameMeta {
                 source: SourceKind::Replay,
-                frame_index: u64::from(number),
+                frame_index: numbered.index,
                 t_ns,
                 acquisition_complete_ns: monotonic_ns(),
             };
-            let stats = UartStreamStats {
-                bytes_in: before.bytes_in,
-                skipped_bytes: before.skipped_bytes,
-                malformed_frames: before.malformed_frames,
-                ..UartStreamStats::default()
-            };
+            let stats = uart_stream_stats(before, numbering.stats(), 0);
             let result = publisher.publish(|out| fill_points(out, frame, &meta, stats));
             count_publish(summary, result);
         });
@@ -282,6 +313,7 @@ fn replay_uart(
         summary.uart_bytes_in = after.bytes_in;
         summary.uart_skipped_bytes = after.skipped_bytes;
         summary.uart_malformed_frames = after.malformed_frames;
+        count_numbering(summary, numbering.stats());
         meter.end(summary);
         if let Some(error) = failed.take() {
             return Err(error);

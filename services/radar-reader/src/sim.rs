@@ -46,6 +46,7 @@ pub(crate) fn run(
     let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
     let mut meter = AllocationMeter::new(&publisher);
     let mut previous_due_s: Option<f64> = None;
+    let mut resume = options.resume;
     tracing::info!(
         "simulating {} frames per approach ({layout}), seed {}, {} x {} cm stairs",
         live.simulation().frame_count(),
@@ -58,6 +59,18 @@ pub(crate) fn run(
         let Some(due) = live.next_frame_due() else {
             break;
         };
+        if let Some(point) = resume {
+            // A restarted reader continues at the frame due now, after the
+            // system's latest event: the frames before are synthesized
+            // (the simulation's state follows every frame) but not sent.
+            let past = settings.pace
+                && sensor_time_ns(origin_ns, due.t_s / settings.speed) < monotonic_ns();
+            if due.index <= point.after_frame || past {
+                live.next_frame_into(unpublished.as_mut_slice());
+                continue;
+            }
+            resume = None;
+        }
         // Build the frame shortly before it is due, not right after the
         // previous one: the synthesis (a core for ~1.6 ms) would compete
         // with the pipeline's processing of the frame just published.

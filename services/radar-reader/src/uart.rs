@@ -6,7 +6,9 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use dimrad_core::radar_config::RadarConfig;
-use dimrad_core::tlv::{DecoderLimits, TlvStreamDecoder};
+use dimrad_core::tlv::{
+    DecoderLimits, DecoderStats, FrameNumbering, Numbered, NumberingStats, TlvStreamDecoder,
+};
 use dimrad_ipc::payload::{check_point_capacity, PointCloudFrame, SourceKind, UartStreamStats};
 use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::Ipc;
@@ -15,7 +17,9 @@ use thiserror::Error;
 
 use crate::frames::{fill_points, FrameMeta};
 use crate::settings::{RadarReaderSettings, UartSettings};
-use crate::{count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary};
+use crate::{
+    count_publish, should_stop, AllocationMeter, ReaderError, ResumePoint, RunOptions, RunSummary,
+};
 
 /// The demo's prompt, which precedes the echo of each line.
 const PROMPT: &str = "mmwDemo:/>";
@@ -50,6 +54,23 @@ pub enum HandshakeError {
         timeout_ms: u64,
         /// The CLI port.
         port: String,
+    },
+    /// The device answered with text that is neither the echo of the line
+    /// nor an answer.
+    #[error("{file}:{line}: the answer to `{command}` on {port} is not the demo's CLI (no echo of the line within {timeout_ms} ms; received {received:?}): check the baud rate and that no other program uses the port")]
+    Garbled {
+        /// The configuration file.
+        file: String,
+        /// Its line number.
+        line: usize,
+        /// The line sent.
+        command: String,
+        /// The timeout.
+        timeout_ms: u64,
+        /// The CLI port.
+        port: String,
+        /// The first of what arrived (lossy UTF-8).
+        received: String,
     },
 }
 
@@ -91,8 +112,11 @@ fn io_lost(path: &Path, error: std::io::Error) -> DeviceLost {
     }
 }
 
-/// Sends every command line of the configuration, one at a time, waiting
-/// for the device's `Done`.
+/// Sends every command line of the configuration, one at a time, and
+/// waits for the device's answer to that line: the port is drained before
+/// each line, and only a `Done` or error after the line's own echo counts
+/// (a late answer to an earlier line, or a previous reader's, is not taken
+/// for this one's).
 fn configure(
     cli: &mut TTYPort,
     settings: &UartSettings,
@@ -100,74 +124,122 @@ fn configure(
     cfg_file: &str,
 ) -> Result<(), Failure> {
     let port = &settings.cli_port;
-    // Whatever the device printed before (banner, prompt) is not an answer.
-    let _ = cli.clear(serialport::ClearBuffer::Input);
-    let mut pending = String::new();
     for line in radar.commands() {
-        let command = line.text.as_str();
+        let command = line.text.trim();
         if command.is_empty() || command.starts_with('%') {
             continue;
         }
+        // Whatever the device printed before (banner, prompt, a late
+        // answer) is not an answer to this line.
+        let _ = cli.clear(serialport::ClearBuffer::Input);
         cli.write_all(command.as_bytes())
             .and_then(|()| cli.write_all(b"\n"))
             .map_err(|error| Failure::Lost(io_lost(port, error)))?;
-        match wait_reply(cli, &mut pending, settings.reply_timeout())
-            .map_err(|error| Failure::Lost(io_lost(port, error)))?
-        {
-            Reply::Done => {}
-            Reply::Error(reply) => {
-                return Err(Failure::Fatal(HandshakeError::Rejected {
-                    file: cfg_file.to_owned(),
-                    line: line.line,
-                    command: command.to_owned(),
-                    reply,
-                }))
-            }
-            Reply::Timeout => {
-                return Err(Failure::Fatal(HandshakeError::Silent {
-                    file: cfg_file.to_owned(),
-                    line: line.line,
-                    command: command.to_owned(),
-                    timeout_ms: settings.reply_timeout_ms,
-                    port: port.display().to_string(),
-                }))
-            }
-        }
+        let reply = wait_reply(cli, command, settings.reply_timeout())
+            .map_err(|error| Failure::Lost(io_lost(port, error)))?;
+        let (file, command) = (cfg_file.to_owned(), command.to_owned());
+        let (timeout_ms, port) = (settings.reply_timeout_ms, port.display().to_string());
+        let error = match reply {
+            Reply::Done => continue,
+            Reply::Rejected(reply) => HandshakeError::Rejected {
+                file,
+                line: line.line,
+                command,
+                reply,
+            },
+            Reply::Silent => HandshakeError::Silent {
+                file,
+                line: line.line,
+                command,
+                timeout_ms,
+                port,
+            },
+            Reply::Garbled(received) => HandshakeError::Garbled {
+                file,
+                line: line.line,
+                command,
+                timeout_ms,
+                port,
+                received,
+            },
+        };
+        return Err(Failure::Fatal(error));
     }
     Ok(())
 }
 
+/// How the device answered one CLI line.
 enum Reply {
+    /// `Done` after the echo.
     Done,
-    Error(String),
-    Timeout,
+    /// An error line after the echo.
+    Rejected(String),
+    /// No text at all within the timeout (prompts and blank lines aside),
+    /// or the echo without an answer.
+    Silent,
+    /// Text, but neither the echo nor an answer: the first of it.
+    Garbled(String),
 }
 
-/// Reads CLI lines until `Done`, an error line, or the timeout; echoes,
-/// prompts and banners are skipped.
-fn wait_reply(
-    cli: &mut TTYPort,
-    pending: &mut String,
-    timeout: Duration,
-) -> std::io::Result<Reply> {
+/// Most characters of unrecognised output a [`Reply::Garbled`] keeps.
+const GARBLED_SAMPLE_CHARS: usize = 48;
+
+/// The text of one CLI output line: prompts, spaces and control characters
+/// around it removed.
+fn cli_text(line: &str) -> &str {
+    let mut text = line.trim_matches(|c: char| c.is_whitespace() || c.is_control());
+    while let Some(rest) = text.strip_prefix(PROMPT) {
+        text = rest.trim();
+    }
+    text
+}
+
+/// Whether `text` is the device's echo of `command` (whitespace aside).
+fn is_echo(text: &str, command: &str) -> bool {
+    text.split_whitespace().eq(command.split_whitespace())
+}
+
+/// Reads CLI output until the answer to `command` — `Done` or an error
+/// line after its echo — or the timeout.
+fn wait_reply(cli: &mut TTYPort, command: &str, timeout: Duration) -> std::io::Result<Reply> {
     let deadline = Instant::now() + timeout;
     let mut buf = [0u8; 256];
+    let mut pending = String::new();
+    let mut echoed = false;
+    let mut unrecognised = String::new();
     loop {
         while let Some(end) = pending.find('\n') {
             let line: String = pending.drain(..=end).collect();
-            let mut text = line.trim();
-            while let Some(rest) = text.strip_prefix(PROMPT) {
-                text = rest.trim();
+            let text = cli_text(&line);
+            if text.is_empty() {
+                continue;
+            }
+            if !echoed {
+                if is_echo(text, command) {
+                    echoed = true;
+                } else if text != "Done" && !is_error(text) {
+                    // An answer before the echo belongs to an earlier line.
+                    note(text, &mut unrecognised);
+                }
+                continue;
             }
             if text == "Done" {
                 return Ok(Reply::Done);
             }
-            if text.starts_with("Error") || text.contains("is not recognized as a CLI command") {
-                return Ok(Reply::Error(text.to_owned()));
+            if is_error(text) {
+                return Ok(Reply::Rejected(text.to_owned()));
             }
         }
         if Instant::now() >= deadline {
-            return Ok(Reply::Timeout);
+            let rest = cli_text(&pending).to_owned();
+            if !echoed && !rest.is_empty() {
+                note(&rest, &mut unrecognised);
+            }
+            return Ok(if echoed || unrecognised.is_empty() {
+                Reply::Silent
+            } else {
+                Reply::Garbled(unrecognised)
+            });
         }
         match cli.read(&mut buf) {
             Ok(0) => return Err(ErrorKind::UnexpectedEof.into()),
@@ -177,6 +249,21 @@ fn wait_reply(
             Err(error) => return Err(error),
         }
     }
+}
+
+/// Keeps the start of unrecognised CLI output for the error message.
+fn note(text: &str, unrecognised: &mut String) {
+    if unrecognised.chars().count() < GARBLED_SAMPLE_CHARS {
+        if !unrecognised.is_empty() {
+            unrecognised.push(' ');
+        }
+        unrecognised.extend(text.chars().take(GARBLED_SAMPLE_CHARS));
+    }
+}
+
+/// Whether a CLI line is the demo's answer to a line it refused.
+fn is_error(text: &str) -> bool {
+    text.starts_with("Error") || text.contains("is not recognized as a CLI command")
 }
 
 /// Runs the UART source until shutdown; reconnects on device loss.
@@ -194,10 +281,10 @@ pub(crate) fn run(
     let mut publisher = ipc.publisher::<PointCloudFrame>(Stage::ReaderPublish)?;
     let cfg_file = settings.radar_cfg.display().to_string();
     let mut backoff = settings.reconnect.backoff();
-    let mut state = StreamState {
-        frame_period_ns: dimrad_core::clock::to_ns(radar.derived().frame_period_s),
-        ..StreamState::default()
-    };
+    let mut state = StreamState::new(
+        dimrad_core::clock::to_ns(radar.derived().frame_period_s),
+        options.resume,
+    );
     let mut connected_before = false;
     while !should_stop(options, summary) {
         let result = open(&uart.cli_port, uart.cli_baud)
@@ -222,6 +309,9 @@ pub(crate) fn run(
                 continue;
             }
         }
+        // Frames of the stream before this configuration (still in the
+        // port's buffers) are not this stream's.
+        let _ = data.clear(serialport::ClearBuffer::Input);
         summary.configurations += 1;
         if connected_before {
             summary.reconnects += 1;
@@ -234,7 +324,7 @@ pub(crate) fn run(
             uart.data_port.display()
         );
         // The device numbers its frames from 1 again after sensorStart.
-        state.new_configuration();
+        state.new_configuration(monotonic_ns());
         let lost = stream(
             &mut data,
             uart,
@@ -248,9 +338,9 @@ pub(crate) fn run(
         match lost {
             None => {
                 // Shutdown or frame limit: stop the sensor, best effort.
+                let _ = cli.clear(serialport::ClearBuffer::Input);
                 let _ = cli.write_all(b"sensorStop\n");
-                let mut pending = String::new();
-                let _ = wait_reply(&mut cli, &mut pending, uart.reply_timeout());
+                let _ = wait_reply(&mut cli, "sensorStop", uart.reply_timeout());
                 break;
             }
             Some(lost) => {
@@ -266,53 +356,67 @@ pub(crate) fn run(
     Ok(())
 }
 
-#[derive(Debug, Default)]
+/// The frame index of the UART stream: the device's numbers checked
+/// against the time between frames ([`FrameNumbering`]), continued across
+/// reconnects (skipping the frame periods the outage took, so that the
+/// deadline monitor sees the gap) and after a restart of the reader (from
+/// its [`ResumePoint`]).
+#[derive(Debug)]
 struct StreamState {
-    last_frame_number: Option<u32>,
-    frames_lost: u64,
-    /// The index the next frame gets if it follows the last one.
-    next_index: u64,
-    /// The first frame of the current configuration: its index and its
-    /// device frame number.
-    first_of_configuration: Option<(u64, u32)>,
-    /// When the last frame was published (CLOCK_MONOTONIC ns).
+    numbering: FrameNumbering,
+    /// When the last frame was accepted (CLOCK_MONOTONIC ns).
     last_frame_ns: Option<u64>,
     /// The configured frame period.
     frame_period_ns: u64,
+    /// Where a restarted reader continues; applied to its first frame.
+    resume: Option<ResumePoint>,
 }
 
+/// Frame periods of slack on top of the time since the last frame within
+/// which a jump of the device's frame number counts as frames lost.
+const JUMP_SLACK_FRAMES: u64 = 2;
+
 impl StreamState {
-    /// A new configuration (after a reconnect) numbers its frames from 1
-    /// again: frames are no longer counted against the old numbers.
-    fn new_configuration(&mut self) {
-        self.last_frame_number = None;
-        self.first_of_configuration = None;
+    fn new(frame_period_ns: u64, resume: Option<ResumePoint>) -> Self {
+        Self {
+            numbering: FrameNumbering::starting_at(0),
+            last_frame_ns: None,
+            frame_period_ns: frame_period_ns.max(1),
+            resume,
+        }
     }
 
-    /// The frame index of device frame `number`, published at `now_ns`:
-    /// the device's number in the first configuration; after a reconnect
-    /// the indices continue after the last frame, skipping the frame
-    /// periods the outage took, so they never go back and the deadline
-    /// monitor sees the gap.
-    fn index_of(&mut self, number: u32, now_ns: u64) -> u64 {
-        let (next_index, last_frame_ns, period_ns) =
-            (self.next_index, self.last_frame_ns, self.frame_period_ns);
-        let (first_index, first_number) = *self.first_of_configuration.get_or_insert_with(|| {
-            let first_index = match last_frame_ns {
-                None => u64::from(number),
-                Some(last_ns) if period_ns > 0 => {
-                    let periods =
-                        (now_ns.saturating_sub(last_ns) as f64 / period_ns as f64).round();
-                    next_index + (periods as u64).saturating_sub(1)
-                }
-                Some(_) => next_index,
-            };
-            (first_index, number)
+    /// Frame periods between `since_ns` and `now_ns`, rounded.
+    fn periods_between(&self, since_ns: u64, now_ns: u64) -> u64 {
+        (now_ns.saturating_sub(since_ns) + self.frame_period_ns / 2) / self.frame_period_ns
+    }
+
+    /// A new configuration (after a reconnect) numbers its frames from 1
+    /// again: the next frame is not counted against the old numbers, and
+    /// its index skips the frame periods since the last frame.
+    fn new_configuration(&mut self, now_ns: u64) {
+        let skipped = self.last_frame_ns.map_or(0, |last| {
+            self.periods_between(last, now_ns).saturating_sub(1)
         });
-        let index = first_index + u64::from(number.wrapping_sub(first_number));
-        self.next_index = index + 1;
+        self.numbering.new_stream(skipped);
+    }
+
+    /// Numbers device frame `number`, taken at `now_ns`; `None`: a
+    /// duplicate, dropped.
+    fn number(&mut self, number: u32, now_ns: u64) -> Option<Numbered> {
+        if let Some(resume) = self.resume.take() {
+            self.numbering
+                .skip_to(resume.first_index(now_ns, self.frame_period_ns));
+        }
+        let max_jump = match self.last_frame_ns {
+            Some(last) => {
+                now_ns.saturating_sub(last).div_ceil(self.frame_period_ns) + JUMP_SLACK_FRAMES
+            }
+            None => JUMP_SLACK_FRAMES,
+        };
+        let numbered = self.numbering.number(number, max_jump)?;
         self.last_frame_ns = Some(now_ns);
-        index
+        Some(numbered)
     }
 }
 
@@ -368,17 +472,13 @@ fn stream(
         let before = decoder.stats();
         decoder.push(&buf[..read], |frame| {
             let now_ns = monotonic_ns();
-            let number = frame.header.frame_number;
-            if let Some(last) = state.last_frame_number {
-                state.frames_lost +=
-                    u64::from(number.wrapping_sub(last).saturating_sub(1).min(1 << 16));
-            }
-            state.last_frame_number = Some(number);
-            let frame_index = state.index_of(number, now_ns);
-            let stats = decoder_stats_now(before, summary.reconnects, state.frames_lost);
+            let Some(numbered) = state.number(frame.header.frame_number, now_ns) else {
+                return;
+            };
+            let stats = uart_stream_stats(before, state.numbering.stats(), summary.reconnects);
             let meta = FrameMeta {
                 source: SourceKind::Device,
-                frame_index,
+                frame_index: numbered.index,
                 t_ns: now_ns,
                 acquisition_complete_ns: now_ns,
             };
@@ -389,23 +489,32 @@ fn stream(
         summary.uart_bytes_in = after.bytes_in;
         summary.uart_skipped_bytes = after.skipped_bytes;
         summary.uart_malformed_frames = after.malformed_frames;
-        summary.uart_frames_lost = state.frames_lost;
+        count_numbering(summary, state.numbering.stats());
         meter.end(summary);
     }
 }
 
 /// The stream counters a frame carries: the decoder's counts before the
-/// chunk that completed it.
-fn decoder_stats_now(
-    stats: dimrad_core::tlv::DecoderStats,
+/// chunk that completed it, the numbering's up to the frame.
+pub(crate) fn uart_stream_stats(
+    decoder: DecoderStats,
+    numbering: NumberingStats,
     reconnects: u64,
-    frames_lost: u64,
 ) -> UartStreamStats {
     UartStreamStats {
-        bytes_in: stats.bytes_in,
-        skipped_bytes: stats.skipped_bytes,
-        malformed_frames: stats.malformed_frames,
-        frames_lost,
+        bytes_in: decoder.bytes_in,
+        skipped_bytes: decoder.skipped_bytes,
+        malformed_frames: decoder.malformed_frames,
+        frames_lost: numbering.frames_lost,
+        frame_number_glitches: numbering.glitches,
+        duplicate_frames: numbering.duplicates,
         reconnects,
     }
+}
+
+/// Copies the numbering's counters into the run's summary.
+pub(crate) fn count_numbering(summary: &mut RunSummary, numbering: NumberingStats) {
+    summary.uart_frames_lost = numbering.frames_lost;
+    summary.uart_frame_number_glitches = numbering.glitches;
+    summary.uart_duplicate_frames = numbering.duplicates;
 }

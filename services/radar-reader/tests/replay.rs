@@ -72,13 +72,16 @@ fn adc_data_is_replayed_at_the_frame_period_and_a_partial_frame_ignored() {
 }
 
 #[test]
-fn uart_dat_is_replayed_unpaced_with_frame_number_times() {
+fn uart_dat_frames_get_the_system_index_and_glitched_numbers_neither_wait_nor_repeat() {
     let dir = recording();
     let mut uart = vec![0xee; 13]; // a capture starts mid-frame
-    let frame_numbers = [40u32, 41, 43, 44]; // frame 42 was lost on the wire
-    for &number in &frame_numbers {
+                                   // Frame 42 was lost on the wire; one header's number is corrupted to
+                                   // 0xFFFFFFFF (it once made a paced replay wait for 13.6 years), and
+                                   // frame 44 arrives twice.
+    let frame_numbers = [40u32, 41, 43, u32::MAX, 44, 44, 45];
+    for (position, &number) in frame_numbers.iter().enumerate() {
         let points = [DetectedPoint {
-            x_m: number as f32 / 100.0,
+            x_m: position as f32 / 100.0,
             y_m: 2.0,
             ..DetectedPoint::default()
         }];
@@ -93,6 +96,8 @@ fn uart_dat_is_replayed_unpaced_with_frame_number_times() {
     std::fs::write(dir.path().join("uart.dat"), uart).unwrap();
     let ipc = unique_ipc("replay-uart");
     let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
+    // Paced: the glitched number must not be a time to wait for.
+    let start = std::time::Instant::now();
     let mut reader = start_reader(
         &ipc,
         &[
@@ -100,21 +105,44 @@ fn uart_dat_is_replayed_unpaced_with_frame_number_times() {
             "replay",
             "--recording",
             dir.path().to_str().unwrap(),
-            "--no-pace",
             "--clock-origin-ns",
             &ORIGIN_NS.to_string(),
         ],
     );
     let mut seen = Vec::new();
-    let received = receive(&mut subscriber, 4, Duration::from_secs(10), |frame| {
-        let number = frame.header.frame_index;
-        assert_eq!(frame.header.t_ns, ORIGIN_NS + (number - 40) * 100_000_000);
-        assert_eq!(frame.points()[0].x_m, number as f32 / 100.0);
-        seen.push(number);
+    let received = receive(&mut subscriber, 6, Duration::from_secs(10), |frame| {
+        let index = frame.header.frame_index;
+        assert_eq!(frame.header.t_ns, ORIGIN_NS + index * 100_000_000);
+        seen.push((
+            index,
+            frame.device_frame_number,
+            (frame.points()[0].x_m * 100.0).round() as u32,
+        ));
     });
-    assert_eq!(received, 4);
-    assert_eq!(seen, [40, 41, 43, 44]);
+    assert_eq!(received, 6);
+    // The system's index from 0 with the lost frame as a gap; the device's
+    // number kept beside it; the repeat of 44 dropped.
+    assert_eq!(
+        seen,
+        [
+            (0, 40, 0),
+            (1, 41, 1),
+            (3, 43, 2),
+            (4, u64::from(u32::MAX), 3),
+            (5, 44, 4),
+            (6, 45, 6)
+        ]
+    );
     let finished = reader.wait_exit(Duration::from_secs(5));
+    assert!(
+        start.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        start.elapsed()
+    );
     assert_eq!(finished.code, Some(0), "{}", finished.stderr);
-    assert_eq!(finished.summary()["uart_skipped_bytes"], 13 + 3);
+    let summary = finished.summary();
+    assert_eq!(summary["uart_skipped_bytes"], 13 + 3);
+    assert_eq!(summary["uart_frames_lost"], 1);
+    assert_eq!(summary["uart_frame_number_glitches"], 1);
+    assert_eq!(summary["uart_duplicate_frames"], 1);
 }

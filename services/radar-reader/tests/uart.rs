@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use common::{receive, shipped_cfg, start_reader, subscribe, unique_ipc};
 use dimrad_core::tlv::{encode_frame, DetectedPoint, EncodeFrame, SdkVersion};
-use dimrad_devices::iwr1642::{FrameBytes, Iwr1642Emulator, Iwr1642Options};
+use dimrad_devices::iwr1642::{CliReplies, FrameBytes, Iwr1642Emulator, Iwr1642Options};
 use dimrad_ipc::payload::{PointCloudFrame, SourceKind};
 use dimrad_ipc::trace::Stage;
 
@@ -47,7 +47,7 @@ fn frames(garbage: usize) -> FrameBytes {
 fn options(garbage: usize) -> Iwr1642Options {
     Iwr1642Options {
         reject_command: None,
-        silent: false,
+        replies: CliReplies::Prompt,
         frame_period: Duration::from_millis(20),
         data_baud: 921_600,
         frames: frames(garbage),
@@ -92,9 +92,10 @@ fn frames_are_configured_decoded_published_and_garbage_counted() {
     let ipc = unique_ipc("uart");
     let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
     let reader = start(&ipc, &uart_args(dir.path(), &[]));
-    let mut last_number = None;
+    let mut last: Option<(u32, u64)> = None;
     let received = receive(&mut subscriber, 20, Duration::from_secs(10), |frame| {
-        let number = frame.header.frame_index as u32;
+        let number = frame.device_frame_number as u32;
+        let index = frame.header.frame_index;
         assert_eq!(frame.header.source, SourceKind::Device as u32);
         assert_eq!(frame.platform, 0xa1642);
         let expected = points_of(number);
@@ -108,10 +109,15 @@ fn frames_are_configured_decoded_published_and_garbage_counted() {
         assert!(trace
             .between_ns(Stage::AcquisitionComplete, Stage::ReaderPublish)
             .is_some());
-        if let Some(last) = last_number {
-            assert_eq!(number, last + 1, "consecutive device frames");
+        match last {
+            // The system's own index: from 0 at the reader's first frame.
+            None => assert_eq!(index, 0),
+            Some((last_number, last_index)) => {
+                assert_eq!(number, last_number + 1, "consecutive device frames");
+                assert_eq!(index, last_index + 1, "consecutive indices");
+            }
         }
-        last_number = Some(number);
+        last = Some((number, index));
     });
     assert_eq!(received, 20);
     let finished = reader.terminate();
@@ -167,7 +173,7 @@ fn a_silent_device_is_a_timeout_error() {
         &dir.path().join("cli"),
         &dir.path().join("data"),
         Iwr1642Options {
-            silent: true,
+            replies: CliReplies::Silent,
             ..options(0)
         },
     )
@@ -253,6 +259,176 @@ fn an_unplugged_device_is_reconnected_and_configured_again() {
     );
     assert!(
         finished.stderr.contains("radar lost"),
+        "{}",
+        finished.stderr
+    );
+}
+
+/// The encoded SDK 3.x frame with header number `number` and the points of
+/// device frame `n`.
+fn frame_numbered(number: u32, n: u32) -> Vec<u8> {
+    let points = points_of(n);
+    let frame = EncodeFrame {
+        frame_number: number,
+        points: &points,
+        ..EncodeFrame::new(SdkVersion::from_word(0x0306_0000))
+    };
+    let mut bytes = Vec::new();
+    encode_frame(&frame, &mut bytes).expect("encodable frame");
+    bytes
+}
+
+#[test]
+fn glitched_and_repeated_frame_numbers_never_move_the_index_back_nor_count_as_loss() {
+    let dir = tempfile::tempdir().unwrap();
+    // Headers carry no checksum: one number corrupted far ahead (29 →
+    // 2147483678 → 31 once gave `frames_lost 2147483658`), one backwards,
+    // and one frame sent twice.
+    let frames: FrameBytes = Box::new(|n| match n {
+        5 => frame_numbered(2_147_483_678, n),
+        9 => frame_numbered(3, n),
+        12 => [frame_numbered(11, 11), frame_numbered(12, 12)].concat(),
+        _ => frame_numbered(n, n),
+    });
+    let device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        Iwr1642Options {
+            frames,
+            ..options(0)
+        },
+    )
+    .unwrap();
+    let ipc = unique_ipc("uart-glitch");
+    let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
+    let reader = start(&ipc, &uart_args(dir.path(), &[]));
+    let mut seen = Vec::new();
+    let received = receive(&mut subscriber, 16, Duration::from_secs(10), |frame| {
+        seen.push((frame.header.frame_index, frame.device_frame_number));
+    });
+    assert_eq!(received, 16);
+    let indices: Vec<u64> = seen.iter().map(|&(index, _)| index).collect();
+    assert_eq!(indices, (0..16).collect::<Vec<_>>(), "{seen:?}");
+    assert_eq!(seen[4], (4, 2_147_483_678), "the device's number is kept");
+    assert_eq!(seen[8], (8, 3));
+    let finished = reader.terminate();
+    assert_eq!(finished.code, Some(0), "{}", finished.stderr);
+    let summary = finished.summary();
+    assert_eq!(summary["uart_frames_lost"], 0, "{summary}");
+    assert_eq!(summary["uart_frame_number_glitches"], 2, "{summary}");
+    assert_eq!(summary["uart_duplicate_frames"], 1, "{summary}");
+    drop(device);
+}
+
+#[test]
+fn a_stale_frame_of_an_earlier_stream_is_flushed_not_published() {
+    let dir = tempfile::tempdir().unwrap();
+    let device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        options(0),
+    )
+    .unwrap();
+    // Frame 59 of the stream before: still in the data port's buffer.
+    device.inject_data(&frame_numbered(59, 59)).unwrap();
+    let ipc = unique_ipc("uart-stale");
+    let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
+    let reader = start(&ipc, &uart_args(dir.path(), &[]));
+    let mut seen = Vec::new();
+    let received = receive(&mut subscriber, 5, Duration::from_secs(10), |frame| {
+        seen.push((frame.header.frame_index, frame.device_frame_number));
+    });
+    assert_eq!(received, 5);
+    assert_eq!(seen, [(0, 1), (1, 2), (2, 3), (3, 4), (4, 5)]);
+    let finished = reader.terminate();
+    assert_eq!(finished.code, Some(0), "{}", finished.stderr);
+    assert_eq!(finished.summary()["uart_frame_number_glitches"], 0);
+}
+
+/// The line number of the first line of the shipped configuration that
+/// starts with `word`.
+fn cfg_line_of(word: &str) -> usize {
+    let cfg = std::fs::read_to_string(shipped_cfg()).unwrap();
+    cfg.lines()
+        .position(|line| line.split_whitespace().next() == Some(word))
+        .expect("the word is in the shipped configuration")
+        + 1
+}
+
+#[test]
+fn a_late_answer_to_an_earlier_line_is_not_taken_for_the_next_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let _device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        Iwr1642Options {
+            reject_command: Some("guiMonitor".into()),
+            replies: CliReplies::StrayDoneAfter("channelCfg".into()),
+            ..options(0)
+        },
+    )
+    .unwrap();
+    let ipc = unique_ipc("uart-late");
+    let mut reader = start(&ipc, &uart_args(dir.path(), &[]));
+    let finished = reader.wait_exit(Duration::from_secs(10));
+    assert_eq!(finished.code, Some(2));
+    let expected = format!(
+        "iwr1642_dimrad.cfg:{}: the device rejected `guiMonitor",
+        cfg_line_of("guiMonitor")
+    );
+    assert!(finished.stderr.contains(&expected), "{}", finished.stderr);
+}
+
+#[test]
+fn a_rejected_sensor_start_stops_with_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        Iwr1642Options {
+            reject_command: Some("sensorStart".into()),
+            ..options(0)
+        },
+    )
+    .unwrap();
+    let ipc = unique_ipc("uart-start");
+    let mut reader = start(&ipc, &uart_args(dir.path(), &[]));
+    let finished = reader.wait_exit(Duration::from_secs(10));
+    assert_eq!(finished.code, Some(2));
+    let expected = format!(
+        "iwr1642_dimrad.cfg:{}: the device rejected `sensorStart",
+        cfg_line_of("sensorStart")
+    );
+    assert!(finished.stderr.contains(&expected), "{}", finished.stderr);
+    assert_eq!(device.frames_sent(), 0);
+}
+
+#[test]
+fn garbage_on_the_cli_port_is_reported_as_garbage_not_as_silence() {
+    let dir = tempfile::tempdir().unwrap();
+    let _device = Iwr1642Emulator::start(
+        &dir.path().join("cli"),
+        &dir.path().join("data"),
+        Iwr1642Options {
+            replies: CliReplies::Garbled,
+            ..options(0)
+        },
+    )
+    .unwrap();
+    let ipc = unique_ipc("uart-garbled");
+    let mut reader = start(&ipc, &uart_args(dir.path(), &["--reply-timeout-ms", "200"]));
+    let finished = reader.wait_exit(Duration::from_secs(10));
+    assert_eq!(finished.code, Some(2));
+    assert!(
+        finished.stderr.contains(&format!(
+            "iwr1642_dimrad.cfg:{}: the answer to `sensorStop`",
+            cfg_line_of("sensorStop")
+        )) && finished.stderr.contains("is not the demo's CLI"),
+        "{}",
+        finished.stderr
+    );
+    assert!(
+        !finished.stderr.contains("no answer"),
         "{}",
         finished.stderr
     );

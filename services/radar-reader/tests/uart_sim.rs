@@ -10,7 +10,7 @@ use std::time::Duration;
 use common::{receive, shipped_cfg, start_reader, subscribe, unique_ipc};
 use dimrad_core::geometry::{chip_point_to_polar, BoardOrientation};
 use dimrad_core::tlv::SdkVersion;
-use dimrad_devices::iwr1642::{Iwr1642Emulator, Iwr1642Options};
+use dimrad_devices::iwr1642::{CliReplies, Iwr1642Emulator, Iwr1642Options};
 use dimrad_devices::iwr1642_sim::SimulatedPointClouds;
 use dimrad_dsp::DspConfig;
 use dimrad_ipc::payload::PointCloudFrame;
@@ -53,7 +53,7 @@ fn run(version_word: u32) {
         &dir.path().join("data"),
         Iwr1642Options {
             reject_command: None,
-            silent: false,
+            replies: CliReplies::Prompt,
             frame_period: Duration::from_millis(100),
             data_baud: 921_600,
             frames: device_frames.into_frame_bytes(),

@@ -18,13 +18,29 @@ pub const PROMPT: &str = "mmwDemo:/>";
 /// possibly with garbage around it.
 pub type FrameBytes = Box<dyn FnMut(u32) -> Vec<u8> + Send>;
 
+/// How the CLI port answers.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CliReplies {
+    /// As the demo: echo, `Done` (or `Error -1`), prompt, at once.
+    Prompt,
+    /// Never answers (a device that hangs).
+    Silent,
+    /// Answers every line with bytes that are no CLI text (a wrong baud
+    /// rate, a broken link).
+    Garbled,
+    /// Answers as the demo, and after the line starting with this word
+    /// prints one more `Done` (an answer that came too late for an earlier
+    /// line, or for the reader before a restart).
+    StrayDoneAfter(String),
+}
+
 /// How the simulated device behaves.
 pub struct Iwr1642Options {
     /// Answer `Error -1` to the first command line starting with this word
     /// (a line the firmware rejects); `None` accepts every line.
     pub reject_command: Option<String>,
-    /// Never answer on the CLI port (a device that hangs).
-    pub silent: bool,
+    /// How the CLI port answers.
+    pub replies: CliReplies,
     /// Time between frames.
     pub frame_period: Duration,
     /// Baud rate of the data port, for pacing (the demo's is 921600).
@@ -38,7 +54,7 @@ impl std::fmt::Debug for Iwr1642Options {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Iwr1642Options")
             .field("reject_command", &self.reject_command)
-            .field("silent", &self.silent)
+            .field("replies", &self.replies)
             .field("frame_period", &self.frame_period)
             .field("data_baud", &self.data_baud)
             .finish_non_exhaustive()
@@ -126,6 +142,12 @@ impl Iwr1642Emulator {
         self.lock().log.frames_sent
     }
 
+    /// Writes `bytes` to the data port now (e.g. a frame of an earlier
+    /// stream still in the port's buffers when a reader opens it).
+    pub fn inject_data(&self, bytes: &[u8]) -> std::io::Result<()> {
+        self.lock().data.write_lossy(bytes).map(drop)
+    }
+
     /// Pulls the USB cable: both ports close and their paths disappear; the
     /// device forgets its configuration, as a power cycle does.
     pub fn unplug(&self) {
@@ -201,9 +223,18 @@ fn step(shared: &Mutex<Device>) -> std::io::Result<()> {
 
 fn answer(device: &mut Device, line: &str) -> std::io::Result<()> {
     device.log.commands.push(line.to_owned());
-    if device.options.silent {
-        return Ok(());
-    }
+    let stray_done = match &device.options.replies {
+        CliReplies::Silent => return Ok(()),
+        CliReplies::Garbled => {
+            // What a CLI at the wrong baud rate prints: no text, no echo.
+            device
+                .cli
+                .write_lossy(&[0xf8, 0x80, 0x1e, 0xfe, 0x00, 0x9c, b'\r', b'\n'])?;
+            return Ok(());
+        }
+        CliReplies::Prompt => false,
+        CliReplies::StrayDoneAfter(word) => line.split_whitespace().next() == Some(word.as_str()),
+    };
     let command = line.split_whitespace().next().unwrap_or("");
     let rejected = device
         .options
@@ -224,7 +255,10 @@ fn answer(device: &mut Device, line: &str) -> std::io::Result<()> {
         "Done"
     };
     // The demo echoes the line, answers, and prompts again.
-    let text = format!("{line}\r\n{reply}\r\n{PROMPT}");
+    let mut text = format!("{line}\r\n{reply}\r\n{PROMPT}");
+    if stray_done {
+        text.push_str(&format!("Done\r\n{PROMPT}"));
+    }
     device.cli.write_lossy(text.as_bytes())?;
     Ok(())
 }

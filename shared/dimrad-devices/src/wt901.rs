@@ -19,6 +19,7 @@ pub struct Wt901Emulator {
     port: Arc<Mutex<PtyDevice>>,
     cycles: Arc<AtomicU64>,
     silent: Arc<AtomicBool>,
+    garbling: Arc<AtomicBool>,
     _worker: Worker,
 }
 
@@ -42,6 +43,8 @@ impl Wt901Emulator {
         let silent = Arc::new(AtomicBool::new(false));
         let (shared_port, shared_sent) = (Arc::clone(&port), Arc::clone(&sent));
         let shared_silent = Arc::clone(&silent);
+        let garbling = Arc::new(AtomicBool::new(false));
+        let shared_garbling = Arc::clone(&garbling);
         let worker = Worker::spawn("wt901-emulator", move |stop| {
             let mut due = Instant::now() + period;
             let mut n = 0;
@@ -55,7 +58,10 @@ impl Wt901Emulator {
                 if shared_silent.load(Ordering::Relaxed) {
                     continue;
                 }
-                let bytes = cycle_bytes(n);
+                let mut bytes = cycle_bytes(n);
+                if shared_garbling.load(Ordering::Relaxed) {
+                    garble(&mut bytes);
+                }
                 let mut port = shared_port.lock().unwrap_or_else(|p| p.into_inner());
                 if port.is_plugged() {
                     let _ = port.write_lossy(&bytes);
@@ -68,8 +74,15 @@ impl Wt901Emulator {
             port,
             cycles: sent,
             silent,
+            garbling,
             _worker: worker,
         })
+    }
+
+    /// While `true`, every packet is sent with a wrong checksum (bytes keep
+    /// flowing, none decodes: a broken module or a wrong baud rate).
+    pub fn set_garbling(&self, garbling: bool) {
+        self.garbling.store(garbling, Ordering::Relaxed);
     }
 
     /// Output cycles sent so far (cycles while unplugged are not sent).
@@ -91,5 +104,14 @@ impl Wt901Emulator {
     /// Plugs it back in at the same path.
     pub fn replug(&self) -> std::io::Result<()> {
         self.port.lock().unwrap_or_else(|p| p.into_inner()).replug()
+    }
+}
+
+/// Breaks the checksum (last byte) of every 11-byte packet of `bytes`.
+fn garble(bytes: &mut [u8]) {
+    for packet in bytes.chunks_mut(dimrad_core::wt901::WT901_PACKET_BYTES) {
+        if let Some(checksum) = packet.last_mut() {
+            *checksum ^= 0x5a;
+        }
     }
 }

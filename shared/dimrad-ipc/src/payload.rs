@@ -125,8 +125,9 @@ pub struct FrameHeader {
     /// The publisher's message counter, from 0, consecutive: a subscriber
     /// that sees a gap has lost messages (its buffer overflowed).
     pub sequence: u64,
-    /// The frame's index at its source: the device frame number (UART), the
-    /// frame index in the stream (DCA1000, replay), the sample index (IMU).
+    /// The frame's index: the system's own, forward-only across reconnects
+    /// and reader restarts (radar frames, docs/sensors.md "Frame indices"),
+    /// the sample index (IMU).
     pub frame_index: u64,
     /// Acquisition time in ns on the sensor clock shared by all readers:
     /// CLOCK_MONOTONIC for live sources; for replays, the replay origin plus
@@ -294,6 +295,12 @@ pub struct UartStreamStats {
     pub malformed_frames: u64,
     /// Frames whose device frame number skipped ahead (lost on the wire).
     pub frames_lost: u64,
+    /// Frames whose device frame number no plausible jump explains
+    /// (backwards, or further ahead than the time since the last frame):
+    /// kept with the next frame index, not counted as lost.
+    pub frame_number_glitches: u64,
+    /// Frames dropped for repeating the previous frame's number.
+    pub duplicate_frames: u64,
     /// Reconnections of the device since start-up.
     pub reconnects: u64,
 }
@@ -313,6 +320,9 @@ pub struct PointCloudFrame {
     pub point_count: u32,
     /// Points the frame carried beyond [`MAX_POINTS`].
     pub points_dropped: u32,
+    /// The frameNumber of the device's TLV header (the system's own,
+    /// forward-only index is [`FrameHeader::frame_index`]).
+    pub device_frame_number: u64,
     /// Stream counters at the time of this frame.
     pub stats: UartStreamStats,
     /// Points; the first `point_count` are the frame.
@@ -327,7 +337,7 @@ impl PointCloudFrame {
 }
 
 // SAFETY: repr(C), integers, floats and arrays of them only.
-unsafe_impl_payload!(PointCloudFrame, version 1, topic "radar/points", buffer 4,
+unsafe_impl_payload!(PointCloudFrame, version 2, topic "radar/points", buffer 4,
     wire_len |frame| core::mem::offset_of!(PointCloudFrame, points)
         + size_of_val(frame.points()));
 

@@ -180,12 +180,36 @@ impl Pacer {
 /// Exit code of a service that stopped with an error.
 pub const SERVICE_FAILURE_EXIT_CODE: u8 = 2;
 
+/// Exit code of a replaying service whose input ended on bad data (a
+/// damaged `imu.csv`): it reported the error once and ended its stream.
+/// Not a crash: the supervisor leaves it stopped instead of restarting it
+/// (a restart would meet the same bad data again).
+pub const STREAM_ENDED_EXIT_CODE: u8 = 3;
+
+/// How a service's work ended, for [`run_service_until`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ServiceEnd {
+    /// Shut down, or its input is done: exit code 0.
+    Finished,
+    /// Its input ended on bad data, already reported:
+    /// [`STREAM_ENDED_EXIT_CODE`].
+    StreamEnded,
+}
+
 /// The `main` of a service process: logs to stderr with the level from
 /// `RUST_LOG` (default `info`), runs `service`, and turns an error into a
 /// logged message (with its causes) and exit code
 /// [`SERVICE_FAILURE_EXIT_CODE`].
 pub fn run_service<E: std::fmt::Display>(
     service: impl FnOnce() -> Result<(), E>,
+) -> std::process::ExitCode {
+    run_service_until(|| service().map(|()| ServiceEnd::Finished))
+}
+
+/// [`run_service`] for a service that may end its stream on bad input
+/// ([`ServiceEnd::StreamEnded`]: exit code [`STREAM_ENDED_EXIT_CODE`]).
+pub fn run_service_until<E: std::fmt::Display>(
+    service: impl FnOnce() -> Result<ServiceEnd, E>,
 ) -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -195,7 +219,8 @@ pub fn run_service<E: std::fmt::Display>(
         .with_writer(std::io::stderr)
         .init();
     match service() {
-        Ok(()) => std::process::ExitCode::SUCCESS,
+        Ok(ServiceEnd::Finished) => std::process::ExitCode::SUCCESS,
+        Ok(ServiceEnd::StreamEnded) => std::process::ExitCode::from(STREAM_ENDED_EXIT_CODE),
         Err(error) => {
             tracing::error!("{error:#}");
             std::process::ExitCode::from(SERVICE_FAILURE_EXIT_CODE)

@@ -17,7 +17,7 @@ use dimrad_core::clock::quantize_s;
 use dimrad_core::dca1000::{AdcFileReader, AdcReadError, RawCube};
 use dimrad_core::imu::ImuSample;
 use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
-use dimrad_core::tlv::{DecoderLimits, TlvStreamDecoder};
+use dimrad_core::tlv::{recording_max_jump, DecoderLimits, FrameNumbering, TlvStreamDecoder};
 use dimrad_dimensioning::network::EnhancementNetwork;
 use dimrad_dimensioning::pipeline::Mount;
 use dimrad_recording::imu_csv::{read_imu_csv, ImuCsvReader};
@@ -222,7 +222,8 @@ pub fn replay(
                 })?;
             let mut file = open(&path)?;
             let mut decoder = TlvStreamDecoder::new(DecoderLimits::default());
-            let mut first_frame_number = None;
+            let mut numbering = FrameNumbering::starting_at(0);
+            let max_jump = recording_max_jump(frame_period_s);
             let mut chunk = vec![0u8; 64 * 1024];
             loop {
                 let read = match file.read(&mut chunk) {
@@ -232,9 +233,14 @@ pub fn replay(
                     Err(source) => return Err(ReplayError::Io { path, source }),
                 };
                 decoder.push(&chunk[..read], |frame| {
-                    let number = frame.header.frame_number;
-                    let first = *first_frame_number.get_or_insert(number);
-                    let index = u64::from(number.wrapping_sub(first));
+                    // The radar reader's numbering of a UART stream: a
+                    // glitched number never moves the index, a repeat is
+                    // dropped.
+                    let Some(numbered) = numbering.number(frame.header.frame_number, max_jump)
+                    else {
+                        return;
+                    };
+                    let index = numbered.index;
                     let t_s = quantize_s(index as f64 * frame_period_s);
                     imu.feed_until(t_s, pipeline, &mut summary);
                     let result = pipeline.process_points(frame, t_s);

@@ -229,6 +229,7 @@ fn spec(dir: &Path, name: &'static str, args: Vec<String>, on_success: OnSuccess
         exe: dir.join(name),
         args,
         on_success,
+        resumes: false,
     }
 }
 
@@ -301,6 +302,7 @@ pub(super) fn start_system(
         all
     };
     let mut supervisor = Supervisor::new(ipc_settings.clone());
+    supervisor.follow_events(ipc)?;
     supervisor.start(spec(
         &dir,
         "dimrad-deadline-monitor",
@@ -373,12 +375,16 @@ pub(super) fn start_system(
         with_common(plan.imu_args.clone()),
         readers,
     ))?;
-    supervisor.start(spec(
-        &dir,
-        "dimrad-radar-reader",
-        with_common(plan.radar_args.clone()),
-        readers,
-    ))?;
+    supervisor.start(ChildSpec {
+        // A restarted radar reader continues after the latest event.
+        resumes: true,
+        ..spec(
+            &dir,
+            "dimrad-radar-reader",
+            with_common(plan.radar_args.clone()),
+            readers,
+        )
+    })?;
     Ok(StartedSystem {
         supervisor,
         readers_finish: plan.readers_finish,
@@ -461,6 +467,7 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
             .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
             || readers_done_at.is_some_and(|at| at.elapsed() >= Duration::from_millis(500))
     });
+    let ended_streams = supervisor.ended_streams();
     supervisor.stop()?;
     let shown = shown?;
     if let Some(error) = poll_error {
@@ -482,5 +489,11 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
             restarts.join(", ")
         }
     )?;
+    if !ended_streams.is_empty() {
+        bail!(
+            "{} ended its stream on bad input (the error is in the log above)",
+            ended_streams.join(", ")
+        );
+    }
     Ok(())
 }

@@ -5,8 +5,13 @@
 //! its iceoryx2 node looking alive), cleans the stale iceoryx2 resources a
 //! dead child left (dead-node cleanup), and restarts it with exponential
 //! backoff. A child that finishes its work (a reader at the end of a
-//! replay) is not restarted. [`Supervisor::stop`] sends SIGTERM to all,
-//! waits, and kills any that hang.
+//! replay) is not restarted, nor one that ended its stream on bad input
+//! (exit code [`STREAM_ENDED_EXIT_CODE`]: a restart would meet the same
+//! data). A restarted radar reader is told where the system was
+//! ([`Supervisor::follow_events`]: the latest stair event), so that its
+//! frame indices go on from there (docs/sensors.md, "Frame indices").
+//! [`Supervisor::stop`] sends SIGTERM to all, waits, and kills any that
+//! hang.
 
 pub mod binaries;
 
@@ -17,9 +22,12 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::housekeeping::remove_dead_nodes;
-use dimrad_ipc::runtime::Backoff;
-use dimrad_ipc::IpcSettings;
+use dimrad_ipc::port::FrameSubscriber;
+use dimrad_ipc::runtime::{Backoff, STREAM_ENDED_EXIT_CODE};
+use dimrad_ipc::trace::monotonic_ns;
+use dimrad_ipc::{Ipc, IpcSettings};
 
 /// How long a child must have run for its restart backoff to start over.
 const STABLE_RUN: Duration = Duration::from_secs(5);
@@ -46,13 +54,23 @@ pub struct ChildSpec {
     pub args: Vec<String>,
     /// What a successful exit means.
     pub on_success: OnSuccess,
+    /// A restart gets `--resume-after-frame N --resume-seen-ns T`: the
+    /// latest stair event seen (the radar reader).
+    pub resumes: bool,
 }
 
 #[derive(Debug)]
 enum State {
-    Running { child: Child, since: Instant },
-    Waiting { restart_at: Instant },
+    Running {
+        child: Child,
+        since: Instant,
+    },
+    Waiting {
+        restart_at: Instant,
+    },
     Done,
+    /// Exited with [`STREAM_ENDED_EXIT_CODE`]: its input ended on bad data.
+    StreamEnded,
 }
 
 #[derive(Debug)]
@@ -68,9 +86,14 @@ struct Supervised {
 pub struct Supervisor {
     children: Vec<Supervised>,
     ipc: IpcSettings,
+    /// The stair events followed for [`ChildSpec::resumes`].
+    events: Option<FrameSubscriber<StairEvent>>,
+    /// The latest event's frame index, and when it was seen
+    /// (CLOCK_MONOTONIC ns).
+    latest_event: Option<(u64, u64)>,
 }
 
-fn spawn(spec: &ChildSpec) -> anyhow::Result<Child> {
+fn spawn(spec: &ChildSpec, extra_args: &[String]) -> anyhow::Result<Child> {
     // Children's stdout (their exit summaries) goes to our stderr, so that
     // our stdout carries only the events.
     let stdout = std::io::stderr()
@@ -80,6 +103,7 @@ fn spawn(spec: &ChildSpec) -> anyhow::Result<Child> {
     let mut command = Command::new(&spec.exe);
     command
         .args(&spec.args)
+        .args(extra_args)
         .stdin(Stdio::null())
         .stdout(Stdio::from(stdout))
         // Its own process group: Ctrl-C in a terminal reaches only the
@@ -120,12 +144,48 @@ impl Supervisor {
         Self {
             children: Vec::new(),
             ipc,
+            events: None,
+            latest_event: None,
+        }
+    }
+
+    /// Follows the stair events through `ipc`'s node: a restarted child
+    /// with [`ChildSpec::resumes`] continues after the latest one.
+    pub fn follow_events(&mut self, ipc: &Ipc) -> anyhow::Result<()> {
+        self.events = Some(ipc.subscriber::<StairEvent>()?);
+        Ok(())
+    }
+
+    /// Takes the stair events that arrived (keeps the latest).
+    fn take_events(&mut self) -> anyhow::Result<()> {
+        let Some(events) = &mut self.events else {
+            return Ok(());
+        };
+        while let Some(event) = events.receive()? {
+            let frame = event.header.frame_index;
+            if self.latest_event.is_none_or(|(latest, _)| frame > latest) {
+                self.latest_event = Some((frame, monotonic_ns()));
+            }
+        }
+        Ok(())
+    }
+
+    /// The arguments a restart of `spec` gets.
+    fn restart_args(&self, spec: &ChildSpec) -> Vec<String> {
+        match self.latest_event {
+            Some((frame, seen_ns)) if spec.resumes => vec![
+                "--resume-after-frame".into(),
+                frame.to_string(),
+                "--resume-seen-ns".into(),
+                seen_ns.to_string(),
+            ],
+            _ => Vec::new(),
         }
     }
 
     /// Starts `spec` and watches it from now on.
     pub fn start(&mut self, spec: ChildSpec) -> anyhow::Result<()> {
-        let child = spawn(&spec)?;
+        let child = spawn(&spec, &[])?;
         self.children.push(Supervised {
             spec,
             state: State::Running {
@@ -140,6 +200,7 @@ impl Supervisor {
 
     /// Reaps exited children, cleans up after the dead, restarts those due.
     pub fn poll(&mut self) -> anyhow::Result<()> {
+        self.take_events()?;
         let mut someone_died = false;
         let now = Instant::now();
         for supervised in &mut self.children {
@@ -151,6 +212,14 @@ impl Supervisor {
                 if status.success() && supervised.spec.on_success == OnSuccess::Done {
                     tracing::info!(process = supervised.spec.name, "finished");
                     supervised.state = State::Done;
+                    continue;
+                }
+                if status.code() == Some(i32::from(STREAM_ENDED_EXIT_CODE)) {
+                    tracing::error!(
+                        process = supervised.spec.name,
+                        "its input ended on bad data (reported above); not restarted"
+                    );
+                    supervised.state = State::StreamEnded;
                     continue;
                 }
                 if ran >= STABLE_RUN {
@@ -174,10 +243,14 @@ impl Supervisor {
             let removed = remove_dead_nodes(&self.ipc)?;
             tracing::info!(removed, "cleaned the iceoryx2 resources of dead nodes");
         }
-        for supervised in &mut self.children {
-            if let State::Waiting { restart_at } = supervised.state {
+        // Events published up to the death are in by now.
+        self.take_events()?;
+        for index in 0..self.children.len() {
+            if let State::Waiting { restart_at } = self.children[index].state {
                 if now >= restart_at {
-                    let child = spawn(&supervised.spec)?;
+                    let extra = self.restart_args(&self.children[index].spec);
+                    let supervised = &mut self.children[index];
+                    let child = spawn(&supervised.spec, &extra)?;
                     supervised.restarts += 1;
                     supervised.state = State::Running {
                         child,
@@ -189,12 +262,22 @@ impl Supervisor {
         Ok(())
     }
 
-    /// Whether every child with [`OnSuccess::Done`] has finished.
+    /// Whether every child with [`OnSuccess::Done`] has finished (or ended
+    /// its stream on bad input).
     pub fn finite_children_done(&self) -> bool {
         self.children
             .iter()
             .filter(|s| s.spec.on_success == OnSuccess::Done)
-            .all(|s| matches!(s.state, State::Done))
+            .all(|s| matches!(s.state, State::Done | State::StreamEnded))
+    }
+
+    /// The children that ended their stream on bad input.
+    pub fn ended_streams(&self) -> Vec<&'static str> {
+        self.children
+            .iter()
+            .filter(|s| matches!(s.state, State::StreamEnded))
+            .map(|s| s.spec.name)
+            .collect()
     }
 
     /// Restarts so far, per child.

@@ -32,10 +32,14 @@
 mod decoder;
 mod encoder;
 mod le;
+mod numbering;
 mod types;
 
 pub use decoder::{DecoderLimits, DecoderStats, MalformedReason, TlvStreamDecoder};
 pub use encoder::{encode_frame, EncodeError, EncodeFrame, RawTlv};
+pub use numbering::{
+    recording_max_jump, FrameNumbering, Numbered, NumberingStats, RECORDING_MAX_GAP_S,
+};
 pub use types::{
     profile_value_to_db, DetectedPoint, FrameHeader, FrameStats, HeaderFormat, PointLayout,
     SdkVersion, TemperatureStats, UartFrame, TEMPERATURE_SENSORS,
