@@ -149,35 +149,6 @@ fn imu_csv_is_replayed_at_its_sample_times() {
 }
 
 #[test]
-fn a_malformed_csv_line_is_an_error_naming_it() {
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("imu.csv");
-    std::fs::write(
-        &csv,
-        "t_s,ax,ay,az,gx,gy,gz\n0,0,0,9.8,0,0,0\n0.005,0,0,nine,0,0,0\n",
-    )
-    .unwrap();
-    let ipc = unique_ipc("imu-bad-csv");
-    let mut reader = start(
-        &ipc,
-        &[
-            "--source",
-            "csv",
-            "--csv",
-            csv.to_str().unwrap(),
-            "--no-pace",
-        ],
-    );
-    let finished = reader.wait_exit(Duration::from_secs(5));
-    assert_eq!(finished.code, Some(2));
-    assert!(
-        finished.stderr.contains("imu.csv") && finished.stderr.contains('3'),
-        "{}",
-        finished.stderr
-    );
-}
-
-#[test]
 fn simulated_samples_are_the_simulations_imu_stream_at_the_imu_rate() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("dimrad.toml");
@@ -244,4 +215,83 @@ fn simulated_samples_are_the_simulations_imu_stream_at_the_imu_rate() {
     let summary = finished.summary();
     assert_eq!(summary["samples_published"], 60, "{summary}");
     assert_eq!(summary["steady_state_allocations"], 0, "{summary}");
+}
+
+#[test]
+fn a_wt901_that_sends_only_garbage_is_lost_and_the_log_says_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = dir.path().join("wt901");
+    let device =
+        Wt901Emulator::start(&port, Duration::from_millis(5), u64::MAX, Box::new(cycle)).unwrap();
+    let ipc = unique_ipc("wt901-garble");
+    let (_node, mut subscriber) = subscribe::<ImuSample>(&ipc);
+    let reader = start(
+        &ipc,
+        &[
+            "--source",
+            "serial",
+            "--port",
+            port.to_str().unwrap(),
+            "--data-timeout-ms",
+            "200",
+        ],
+    );
+    assert_eq!(
+        receive(&mut subscriber, 10, Duration::from_secs(10), |_| {}),
+        10
+    );
+    // Bytes keep coming, but no packet has a valid checksum.
+    device.set_garbling(true);
+    std::thread::sleep(Duration::from_millis(700));
+    device.set_garbling(false);
+    let mut reconnects = 0;
+    assert_eq!(
+        receive(&mut subscriber, 10, Duration::from_secs(10), |s| {
+            reconnects = s.stats.reconnects
+        }),
+        10
+    );
+    let finished = reader.terminate();
+    assert_eq!(finished.code, Some(0), "{}", finished.stderr);
+    assert!(reconnects >= 1, "{}", finished.stderr);
+    assert!(
+        finished
+            .stderr
+            .contains("no valid reading for 200 ms although")
+            && finished.stderr.contains("checksum errors: 100 %"),
+        "{}",
+        finished.stderr
+    );
+}
+
+#[test]
+fn a_damaged_imu_csv_ends_the_stream_once_with_its_own_exit_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("imu.csv");
+    let mut text = String::from("t_s,ax,ay,az,gx,gy,gz\n");
+    for i in 0..20 {
+        text.push_str(&format!("{},0,0,9.80665,0,0,0\n", f64::from(i) * 0.005));
+    }
+    text.push_str("0.1,0,0,9.8"); // cut off mid-line
+    std::fs::write(&csv, text).unwrap();
+    let ipc = unique_ipc("imu-csv-damaged");
+    let (_node, mut subscriber) = subscribe::<ImuSample>(&ipc);
+    let mut reader = start(
+        &ipc,
+        &["--source", "csv", "--csv", csv.to_str().unwrap(), "--no-pace"],
+    );
+    let received = receive(&mut subscriber, 20, Duration::from_secs(10), |_| {});
+    let finished = reader.wait_exit(Duration::from_secs(10));
+    assert_eq!(received, 20, "the samples before the bad line stand");
+    assert_eq!(
+        finished.code,
+        Some(i32::from(dimrad_ipc::runtime::STREAM_ENDED_EXIT_CODE)),
+        "{}",
+        finished.stderr
+    );
+    let summary = finished.summary();
+    assert_eq!(summary["samples_published"], 20);
+    let error = summary["csv_error"].as_str().unwrap();
+    assert!(error.contains("imu.csv") && error.contains("22"), "{error}");
+    assert_eq!(finished.stderr.matches("the IMU stream ends here").count(), 1);
 }
