@@ -319,10 +319,10 @@ fn a_pulled_cable_and_a_restarted_board_are_gaps_after_which_frames_resume() {
     assert_eq!(reader["reconnects"], 0, "{reader}");
 }
 
-#[test]
-fn an_unplugged_uart_radar_is_a_gap_after_which_frames_resume() {
+/// A simulated IWR1642 (SDK 3.x frames of three points, one per
+/// configured frame period) with its ports in a new directory.
+fn uart_radar() -> (tempfile::TempDir, Iwr1642Emulator) {
     let dir = tempfile::tempdir().unwrap();
-    // SDK 3.x frames of three points, one per configured frame period.
     let frames = Box::new(|n: u32| {
         let points: Vec<DetectedPoint> = (0..3)
             .map(|i| DetectedPoint {
@@ -352,6 +352,228 @@ fn an_unplugged_uart_radar_is_a_gap_after_which_frames_resume() {
         },
     )
     .unwrap();
+    (dir, device)
+}
+
+/// Kills the one child of `run` whose /proc comm is `comm` with SIGKILL
+/// and waits until the supervisor started a new one.
+fn kill_and_wait_for_restart(run: &SystemRun, comm: &str) {
+    let pids = child_pids(run.pid(), comm);
+    assert_eq!(pids.len(), 1, "{comm}: {pids:?}");
+    // SAFETY: kill(2) on a child of the run this test started.
+    assert_eq!(
+        unsafe { libc::kill(pids[0] as libc::pid_t, libc::SIGKILL) },
+        0
+    );
+    let restarted = run.wait_for(Duration::from_secs(20), |run| {
+        let again = child_pids(run.pid(), comm);
+        again.len() == 1 && again[0] != pids[0]
+    });
+    assert!(restarted, "{comm} was not restarted:\n{}", run.log());
+}
+
+/// The events' `t_s`.
+fn times(events: &[Value]) -> Vec<f64> {
+    events
+        .iter()
+        .map(|event| event["t_s"].as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn a_killed_uart_radar_reader_continues_with_forward_indices() {
+    let (dir, device) = uart_radar();
+    let mut system =
+        LiveSystem::start_with("uart-kill", Some((dir, device)), Transport::SharedMemory);
+    system.wait_events_after(0, 5, "start");
+    let killed_after = system.last_frame();
+    kill_and_wait_for_restart(&system.run, "dimrad-radar-re");
+    // The device numbers its frames from 1 again after the new reader's
+    // sensorStart; the system's indices go on after the last event.
+    system.wait_events_after(killed_after, 5, "after the restart");
+    let frames = system.frames();
+    assert!(
+        strictly_increasing(&frames),
+        "indices went back: {frames:?}"
+    );
+    assert!(
+        frames.windows(2).any(|pair| pair[1] >= pair[0] + 2),
+        "the restart left no gap: {frames:?}"
+    );
+    assert!(system.wait_gaps_above(0), "the monitor reported no gap");
+    let times = times(&system.events());
+    assert!(
+        times.windows(2).all(|pair| pair[1] > pair[0]),
+        "t_s went back: {times:?}"
+    );
+    assert_eq!(system.radar.as_ref().unwrap().sensor_starts(), 2);
+    system.stop();
+}
+
+#[test]
+fn a_killed_simulated_radar_reader_continues_at_the_frame_due_now() {
+    let prefix = unique_prefix("sim-kill");
+    let mut run = SystemRun::start(&prefix, &["--source", "sim", "--json", "--model", ""]);
+    let frames = |run: &SystemRun| -> Vec<u64> {
+        run.events()
+            .iter()
+            .map(|event| event["frame"].as_u64().unwrap())
+            .collect()
+    };
+    assert!(
+        run.wait_for(Duration::from_secs(30), |run| run.events().len() >= 10),
+        "{}",
+        run.log()
+    );
+    let killed_after = frames(&run).last().copied().unwrap();
+    let killed_at = std::time::Instant::now();
+    kill_and_wait_for_restart(&run, "dimrad-radar-re");
+    assert!(
+        run.wait_for(Duration::from_secs(30), |run| {
+            frames(run).iter().filter(|&&f| f > killed_after).count() >= 5
+        }),
+        "no events after the restart: {:?}\n{}",
+        frames(&run),
+        run.log()
+    );
+    let events = run.events();
+    let frames = frames(&run);
+    assert!(
+        strictly_increasing(&frames),
+        "indices went back or repeated: {frames:?}"
+    );
+    let times = times(&events);
+    assert!(
+        times.windows(2).all(|pair| pair[1] > pair[0]),
+        "t_s went back: {times:?}"
+    );
+    // The first frame after the restart is the one due then, not the one
+    // after the last event: the frames of the outage are a gap.
+    let first_after = frames.iter().copied().find(|&f| f > killed_after).unwrap();
+    let outage_frames = (killed_at.elapsed().as_secs_f64() / 0.1) as u64;
+    assert!(
+        first_after > killed_after + 1 && first_after <= killed_after + outage_frames + 2,
+        "{killed_after} then {first_after}: {frames:?}"
+    );
+    assert_eq!(run.terminate(), Some(0), "{}", run.log());
+    assert_nothing_left(&prefix);
+}
+
+/// `dimrad sim recording` of the approach into `dir`; returns the
+/// recording's frame count.
+fn sim_recording(dir: &std::path::Path) -> u64 {
+    let sim = dimrad_system_tests::dimrad(&[
+        "sim",
+        "recording",
+        "--out",
+        dir.to_str().unwrap(),
+        "--depth-cm",
+        "30",
+        "--height-cm",
+        "16",
+        "--seed",
+        "5",
+    ]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    let adc = std::fs::metadata(dir.join("adc_data.bin")).unwrap().len();
+    adc / frame_bytes() as u64
+}
+
+#[test]
+fn a_replay_reader_killed_after_its_last_frame_does_not_replay_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let frame_count = sim_recording(dir.path());
+    let prefix = unique_prefix("replay-kill");
+    let recording = dir.path().to_str().unwrap();
+    let mut run = SystemRun::start(
+        &prefix,
+        &[
+            "--source",
+            "replay",
+            "--recording",
+            recording,
+            "--json",
+            "--model",
+            "",
+        ],
+    );
+    let last = frame_count - 1;
+    assert!(
+        run.wait_for(Duration::from_secs(60), |run| run
+            .events()
+            .iter()
+            .any(|event| event["frame"] == last)),
+        "{}",
+        run.log()
+    );
+    // The reader lingers after its last frame: killed then, its restart
+    // must not start the recording over.
+    kill_and_wait_for_restart(&run, "dimrad-radar-re");
+    assert_eq!(
+        run.wait_exit(Duration::from_secs(60)),
+        Some(0),
+        "{}",
+        run.log()
+    );
+    let frames: Vec<u64> = run
+        .events()
+        .iter()
+        .map(|event| event["frame"].as_u64().unwrap())
+        .collect();
+    assert!(strictly_increasing(&frames), "{frames:?}");
+    assert_eq!(frames.len() as u64, frame_count, "{frames:?}");
+    assert_nothing_left(&prefix);
+}
+
+#[test]
+fn a_damaged_imu_csv_in_a_replay_ends_that_stream_once_instead_of_a_crash_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let frame_count = sim_recording(dir.path());
+    // The issue's `head -c 19990`: the file cut off mid-line.
+    let csv = dir.path().join("imu.csv");
+    let text = std::fs::read(&csv).unwrap();
+    std::fs::write(&csv, &text[..text.len() * 3 / 5]).unwrap();
+    let prefix = unique_prefix("bad-csv");
+    let mut run = SystemRun::start(
+        &prefix,
+        &[
+            "--source",
+            "replay",
+            "--recording",
+            dir.path().to_str().unwrap(),
+            "--json",
+            "--model",
+            "",
+        ],
+    );
+    let code = run.wait_exit(Duration::from_secs(90));
+    let log = run.log();
+    assert_eq!(code, Some(1), "{log}");
+    assert!(
+        log.contains("dimrad-imu-reader ended its stream on bad input"),
+        "{log}"
+    );
+    assert_eq!(log.matches("the IMU stream ends here").count(), 1, "{log}");
+    assert!(!log.contains("process died"), "a restart: {log}");
+    let frames: Vec<u64> = run
+        .events()
+        .iter()
+        .map(|event| event["frame"].as_u64().unwrap())
+        .collect();
+    assert!(
+        !frames.is_empty() && strictly_increasing(&frames),
+        "{frames:?}"
+    );
+    assert!(
+        frames.iter().all(|&frame| frame < frame_count),
+        "{frames:?}"
+    );
+    assert_nothing_left(&prefix);
+}
+
+#[test]
+fn an_unplugged_uart_radar_is_a_gap_after_which_frames_resume() {
+    let (dir, device) = uart_radar();
     let mut system =
         LiveSystem::start_with("uart-unplug", Some((dir, device)), Transport::SharedMemory);
     system.wait_events_after(0, 5, "start");

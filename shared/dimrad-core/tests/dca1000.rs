@@ -7,7 +7,7 @@ use std::io::{self, Read};
 use dimrad_core::dca1000::{
     decode_frame, encode_frame, packetize, parse_packet, AdcFileReader, AdcFileWriter,
     AdcReadError, AssembledFrame, AssemblerStats, FrameAssembler, PacketDisposition, RawCube,
-    RawFrameLayout, RawPacket,
+    RawFrameLayout, RawPacket, PACKET_HEADER_BYTES,
 };
 use num_complex::Complex;
 use proptest::prelude::*;
@@ -548,9 +548,118 @@ fn a_corrupt_byte_count_far_ahead_does_not_stop_the_stream() {
         after.iter().all(|index| index > newest_before),
         "{before:?} {after:?}"
     );
-    assert_eq!(assembler.stats().stream_restarts, 1);
+    // One implausible packet is dropped; the stream is not moved.
+    assert_eq!(assembler.stats().stream_restarts, 0);
+    assert_eq!(assembler.stats().implausible_packets, 1);
     assert!(
         complete_after_corruption >= 6,
         "{complete_after_corruption} complete frames after the corrupt packet"
     );
+}
+
+/// Pushes `packets`, then flushes; the emitted frames' indices and missing
+/// bytes, and the counters.
+fn indices_of(
+    assembler: &mut FrameAssembler,
+    datagrams: impl IntoIterator<Item = Vec<u8>>,
+) -> Vec<(u64, usize)> {
+    let mut emitted = Vec::new();
+    for datagram in datagrams {
+        let _ = assembler.push_datagram(&datagram, |frame| {
+            emitted.push((frame.index(), frame.missing_bytes()))
+        });
+    }
+    assembler.flush(|frame| emitted.push((frame.index(), frame.missing_bytes())));
+    emitted
+}
+
+fn datagram(packet: &RawPacket<'_>) -> Vec<u8> {
+    let mut buf = vec![0u8; PACKET_HEADER_BYTES + packet.payload.len()];
+    packet.write_datagram(&mut buf).to_vec()
+}
+
+#[test]
+fn garbage_and_foreign_datagrams_neither_move_the_index_nor_hide_later_losses() {
+    let layout = udp_layout();
+    let (_, stream) = recording(layout, 8, 21);
+    let packets: Vec<_> = packetize(&stream, DCA_PAYLOAD_BYTES, 1, 0).collect();
+    let payload = [7u8; 64];
+    let mut datagrams: Vec<Vec<u8>> = Vec::new();
+    for (i, packet) in packets.iter().enumerate() {
+        match i {
+            // 64 bytes of 0xFF (byte count 2⁴⁸ − 1).
+            10 => datagrams.push(vec![0xff; 64]),
+            // A plausible-looking datagram with sequence 0x7FFFFFFF.
+            20 => datagrams.push(datagram(&RawPacket {
+                sequence: 0x7fff_ffff,
+                byte_count: packet.byte_count,
+                payload: &payload,
+            })),
+            // A byte count of 2⁴⁷.
+            30 => datagrams.push(datagram(&RawPacket {
+                sequence: packet.sequence,
+                byte_count: 1 << 47,
+                payload: &payload,
+            })),
+            _ => {}
+        }
+        // One genuine packet lost after the garbage.
+        if i != 40 {
+            datagrams.push(datagram(packet));
+        }
+    }
+    let mut assembler = FrameAssembler::new(layout, 2).unwrap();
+    let emitted = indices_of(&mut assembler, datagrams);
+    let indices: Vec<u64> = emitted.iter().map(|&(index, _)| index).collect();
+    assert_eq!(indices, (0..8).collect::<Vec<_>>(), "{emitted:?}");
+    assert_eq!(
+        emitted.iter().filter(|(_, missing)| *missing > 0).count(),
+        1
+    );
+    let stats = assembler.stats();
+    assert_eq!(stats.implausible_packets, 3, "{stats:?}");
+    assert_eq!(stats.packets_lost, 1, "{stats:?}");
+    assert_eq!(stats.stream_restarts, 0, "{stats:?}");
+}
+
+#[test]
+fn a_reader_joining_a_running_stream_counts_nothing_before_it_as_lost() {
+    let layout = udp_layout();
+    let (_, stream) = recording(layout, 10, 22);
+    let packets: Vec<_> = packetize(&stream, DCA_PAYLOAD_BYTES, 1, 0).collect();
+    // The reader starts while the board sends frame 4, mid-frame.
+    let joined_at = packets
+        .iter()
+        .position(|p| p.byte_count > 4 * layout.frame_bytes() as u64 + 100)
+        .unwrap();
+    let mut assembler = FrameAssembler::new(layout, 2).unwrap();
+    let emitted = indices_of(&mut assembler, packets[joined_at..].iter().map(datagram));
+    assert_eq!(emitted, [(5, 0), (6, 0), (7, 0), (8, 0), (9, 0)]);
+    let stats = assembler.stats();
+    assert_eq!((stats.packets_lost, stats.frames_without_data), (0, 0));
+}
+
+#[test]
+fn the_sequence_number_wrap_loses_no_packet_and_no_frame() {
+    let layout = udp_layout();
+    let (_, stream) = recording(layout, 6, 23);
+    let packets: Vec<_> = packetize(&stream, DCA_PAYLOAD_BYTES, u32::MAX - 10, 0).collect();
+    assert!(packets.iter().any(|p| p.sequence == 0));
+    let (emitted, stats) = assemble(layout, 2, packets);
+    assert_eq!(emitted.len(), 6);
+    assert!(emitted.iter().all(|frame| frame.missing_bytes == 0));
+    assert_eq!((stats.packets_lost, stats.implausible_packets), (0, 0));
+}
+
+#[test]
+fn a_restarted_reader_numbers_the_frames_after_its_predecessors() {
+    let layout = udp_layout();
+    let (_, stream) = recording(layout, 4, 24);
+    let mut assembler = FrameAssembler::new(layout, 2).unwrap();
+    assembler.start_indices_at(100);
+    let emitted = indices_of(
+        &mut assembler,
+        packetize(&stream, DCA_PAYLOAD_BYTES, 1, 0).map(|p| datagram(&p)),
+    );
+    assert_eq!(emitted, [(100, 0), (101, 0), (102, 0), (103, 0)]);
 }

@@ -67,7 +67,7 @@ mod udp;
 
 pub use assembler::{
     AssembledFrame, AssemblerCreateError, AssemblerStats, FrameAssembler, PacketDisposition,
-    DEFAULT_FRAME_SLOTS, MAX_FRAME_SLOTS,
+    DEFAULT_FRAME_SLOTS, MAX_FRAMES_AHEAD, MAX_FRAME_SLOTS, RESYNC_PACKETS,
 };
 pub use codec::{
     decode_frame, decode_samples_into, encode_frame, DecodeFrameError, DecodeSamplesError,

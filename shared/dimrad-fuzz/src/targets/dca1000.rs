@@ -3,7 +3,7 @@
 //! corrupted (sequence numbers, byte counts, payload), the stream restarted
 //! from byte count 0, or pure noise; pushed into a fresh assembler with a
 //! random window. After each input: datagrams = packets + malformed,
-//! packets = accepted + duplicates + late, emitted frames = complete +
+//! packets = accepted + duplicates + late + implausible, emitted frames = complete +
 //! incomplete with unique, increasing-by-stream indices and honest missing
 //! byte counts; an undamaged stream gives every frame complete and bit-exact.
 
@@ -132,6 +132,7 @@ impl FuzzTarget for Dca1000Target {
         let slots = rng.random_range(1..=MAX_FRAME_SLOTS);
         let mut assembler = FrameAssembler::new(layout, slots).expect("slots in range");
         let (mut accepted, mut duplicates, mut late, mut malformed) = (0u64, 0u64, 0u64, 0u64);
+        let mut implausible = 0u64;
         let (mut emitted, mut received_bytes, mut bit_exact) = (0u64, 0u64, true);
         let mut payload_accepted = 0u64;
         self.seen.clear();
@@ -162,6 +163,11 @@ impl FuzzTarget for Dca1000Target {
                 }
                 Ok(PacketDisposition::Duplicate) => duplicates += 1,
                 Ok(PacketDisposition::Late) => late += 1,
+                Ok(PacketDisposition::Implausible) => {
+                    // Placed after all if the next ones confirm it.
+                    implausible += 1;
+                    payload_accepted += (datagram.len() - PACKET_HEADER_BYTES) as u64;
+                }
                 Err(_) => malformed += 1,
             }
         }
@@ -173,11 +179,18 @@ impl FuzzTarget for Dca1000Target {
             "input {input}: datagrams != packets + malformed ({stats:?})"
         );
         assert_eq!(
-            (accepted + duplicates + late, duplicates, late, malformed),
+            (
+                accepted + duplicates + late + implausible,
+                duplicates,
+                late,
+                implausible,
+                malformed
+            ),
             (
                 stats.packets_received,
                 stats.duplicates,
                 stats.late_dropped,
+                stats.implausible_packets,
                 stats.malformed_datagrams
             ),
             "input {input}: packet dispositions do not match the counters ({stats:?})"
@@ -207,6 +220,7 @@ impl FuzzTarget for Dca1000Target {
         counters.add("accepted", accepted);
         counters.add("duplicates", duplicates);
         counters.add("late", late);
+        counters.add("implausible", implausible);
         counters.add("malformed", malformed);
         counters.add("lost", stats.packets_lost);
         counters.add("frames_complete", stats.frames_complete);
