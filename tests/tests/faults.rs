@@ -126,7 +126,7 @@ impl LiveSystem {
         std::fs::write(
             &config,
             format!(
-                "[radar_reader.dca1000]\nbind = \"{target}\"\n\n\
+                "[radar_reader.dca1000]\nbind = \"{target}\"\nsource = \"127.0.0.1:0\"\n\n\
                  [radar_reader.uart]\ncli_port = \"{}\"\ndata_port = \"{}\"\n\
                  data_timeout_ms = 300\n\n[imu_reader]\nport = \"{}\"\n",
                 dir.path().join("cli").display(),
@@ -308,8 +308,8 @@ fn a_pulled_cable_and_a_restarted_board_are_gaps_after_which_frames_resume() {
     );
     let log = system.stop();
     assert!(log.contains("no radar frame within the deadline"), "{log}");
-    assert!(log.contains("DCA1000 stream gap"), "{log}");
-    assert!(log.contains("started over at byte count 0"), "{log}");
+    assert!(log.contains("DCA1000 stream faults"), "{log}");
+    assert!(log.contains("stream_restarts=1"), "{log}");
     let reader = summary(&log, "frames_published");
     assert_eq!(reader["udp_stream_restarts"], 1, "{reader}");
     assert!(

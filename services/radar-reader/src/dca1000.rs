@@ -2,7 +2,7 @@
 //! published as raw cubes.
 
 use std::io::ErrorKind;
-use std::net::UdpSocket;
+use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
 use dimrad_core::dca1000::{AssemblerStats, FrameAssembler, RawFrameLayout};
@@ -56,6 +56,11 @@ pub(crate) fn run(
     let idle_flush = Duration::from_secs_f64(radar.derived().frame_period_s * 2.0);
     // The newest frame published: frames go out in acquisition order.
     let mut newest: Option<u64> = None;
+    if let Some(resume) = options.resume {
+        let period_ns = dimrad_core::clock::to_ns(radar.derived().frame_period_s);
+        assembler.start_indices_at(resume.first_index(monotonic_ns(), period_ns));
+    }
+    let mut faults = FaultLog::new();
     let mut backoff = settings.reconnect.backoff();
     let mut opened_before = false;
     while !should_stop(options, summary) {
@@ -81,7 +86,11 @@ pub(crate) fn run(
         }
         opened_before = true;
         backoff.reset();
-        tracing::info!("receiving raw frames ({layout}) on {}", dca.bind);
+        tracing::info!(
+            "receiving raw frames ({layout}) on {} from {}",
+            dca.bind,
+            dca.source
+        );
         let mut last_packet = Instant::now();
         let mut meter = AllocationMeter::new(&publisher);
         let error = loop {
@@ -89,8 +98,14 @@ pub(crate) fn run(
                 break None;
             }
             meter.begin(summary.frames_published);
-            let received = match socket.recv(&mut datagram) {
-                Ok(received) => received,
+            let received = match socket.recv_from(&mut datagram) {
+                Ok((received, sender)) if is_source(sender, dca.source) => received,
+                Ok(_) => {
+                    summary.udp_foreign_datagrams += 1;
+                    faults.report_if_due(summary);
+                    meter.end(summary);
+                    continue;
+                }
                 Err(error)
                     if matches!(
                         error.kind(),
@@ -105,6 +120,7 @@ pub(crate) fn run(
                         last_packet = Instant::now();
                     }
                     meter.end(summary);
+                    faults.report_if_due(summary);
                     continue;
                 }
                 Err(error) => break Some(error),
@@ -116,7 +132,6 @@ pub(crate) fn run(
                 publish(&mut publisher, capacity, frame, stats, &mut newest, summary)
             });
             let totals = assembler.stats();
-            let before = (summary.udp_frames_without_data, summary.udp_stream_restarts);
             summary.udp_packets_received = totals.packets_received;
             summary.udp_packets_lost = totals.packets_lost;
             summary.frames_complete = totals.frames_complete;
@@ -124,10 +139,10 @@ pub(crate) fn run(
             summary.udp_malformed_datagrams = totals.malformed_datagrams;
             summary.udp_frames_without_data = totals.frames_without_data;
             summary.udp_stream_restarts = totals.stream_restarts;
+            summary.udp_implausible_packets = totals.implausible_packets;
             meter.end(summary);
-            // Only when the stream had a gap or started over, outside the
-            // measured per-frame path.
-            report_stream_faults(before, summary);
+            // At most one line per window, outside the measured path.
+            faults.report_if_due(summary);
         };
         match error {
             None => break,
@@ -147,25 +162,83 @@ pub(crate) fn run(
     let totals = assembler.stats();
     summary.frames_complete = totals.frames_complete;
     summary.frames_incomplete = totals.frames_incomplete;
+    faults.report(summary);
     Ok(())
 }
 
-/// Logs frames lost whole and stream restarts since `before`
-/// (frames without data, restarts).
-fn report_stream_faults(before: (u64, u64), summary: &RunSummary) {
-    let lost = summary.udp_frames_without_data - before.0;
-    if lost > 0 {
-        tracing::warn!(
-            frames = lost,
-            total = summary.udp_frames_without_data,
-            "DCA1000 stream gap: frames without a single packet (not published)"
-        );
+/// Whether a datagram from `sender` is the board's: `source`'s address, and
+/// its port unless that is 0.
+fn is_source(sender: SocketAddr, source: SocketAddr) -> bool {
+    sender.ip() == source.ip() && (source.port() == 0 || sender.port() == source.port())
+}
+
+/// How often at most the stream's faults are logged.
+const FAULT_LOG_WINDOW: Duration = Duration::from_secs(1);
+
+/// The counters of stream faults the log reports.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+struct FaultCounts {
+    frames_without_data: u64,
+    stream_restarts: u64,
+    malformed: u64,
+    implausible: u64,
+    foreign: u64,
+}
+
+impl FaultCounts {
+    fn of(summary: &RunSummary) -> Self {
+        Self {
+            frames_without_data: summary.udp_frames_without_data,
+            stream_restarts: summary.udp_stream_restarts,
+            malformed: summary.udp_malformed_datagrams,
+            implausible: summary.udp_implausible_packets,
+            foreign: summary.udp_foreign_datagrams,
+        }
     }
-    if summary.udp_stream_restarts > before.1 {
+}
+
+/// Logs the stream's faults at most once per [`FAULT_LOG_WINDOW`], as one
+/// line with the counts of the window (a flood of bad datagrams is one
+/// line a second, not one per datagram).
+#[derive(Debug)]
+struct FaultLog {
+    reported: FaultCounts,
+    reported_at: Instant,
+}
+
+impl FaultLog {
+    fn new() -> Self {
+        Self {
+            reported: FaultCounts::default(),
+            reported_at: Instant::now(),
+        }
+    }
+
+    /// Logs the faults since the last line if the window has passed.
+    fn report_if_due(&mut self, summary: &RunSummary) {
+        if self.reported_at.elapsed() >= FAULT_LOG_WINDOW {
+            self.report(summary);
+        }
+    }
+
+    /// Logs the faults since the last line, if any.
+    fn report(&mut self, summary: &RunSummary) {
+        let now = FaultCounts::of(summary);
+        if now == self.reported {
+            return;
+        }
+        let before = std::mem::replace(&mut self.reported, now);
+        let window_ms = self.reported_at.elapsed().as_millis() as u64;
+        self.reported_at = Instant::now();
         tracing::warn!(
-            restarts = summary.udp_stream_restarts,
-            "the DCA1000 stream started over at byte count 0 (board restarted); \
-             frame indices continue"
+            window_ms,
+            frames_without_data = now.frames_without_data - before.frames_without_data,
+            stream_restarts = now.stream_restarts - before.stream_restarts,
+            malformed_datagrams = now.malformed - before.malformed,
+            implausible_packets = now.implausible - before.implausible,
+            foreign_datagrams = now.foreign - before.foreign,
+            "DCA1000 stream faults (frames without a packet are not published; after a \
+             restart of the board frame indices continue)"
         );
     }
 }

@@ -135,6 +135,12 @@ pub struct RunSummary {
     pub frames_incomplete: u64,
     /// DCA1000: datagrams that were not raw-mode packets.
     pub udp_malformed_datagrams: u64,
+    /// DCA1000: datagrams from another sender than `[radar_reader.dca1000]
+    /// source` (dropped).
+    pub udp_foreign_datagrams: u64,
+    /// DCA1000: packets whose sequence number or byte count lay outside
+    /// the stream's window (dropped unless the next ones confirmed them).
+    pub udp_implausible_packets: u64,
     /// DCA1000: frames that received no packet at all (not published: the
     /// gap shows in the frame indices).
     pub udp_frames_without_data: u64,

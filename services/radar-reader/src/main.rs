@@ -49,6 +49,9 @@ struct Args {
     /// Address the DCA1000 stream arrives on (overrides [radar_reader.dca1000] bind).
     #[arg(long)]
     dca_bind: Option<SocketAddr>,
+    /// The only sender taken, port 0 for any port (overrides [radar_reader.dca1000] source).
+    #[arg(long)]
+    dca_source: Option<SocketAddr>,
     /// The recording to replay (overrides [radar_reader.replay] recording).
     #[arg(long)]
     recording: Option<PathBuf>,
@@ -113,6 +116,9 @@ fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings)> {
     }
     if let Some(bind) = args.dca_bind {
         reader.dca1000.bind = bind;
+    }
+    if let Some(source) = args.dca_source {
+        reader.dca1000.source = source;
     }
     if let Some(path) = &args.recording {
         reader.replay.recording = path.clone();

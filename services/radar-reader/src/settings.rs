@@ -123,9 +123,13 @@ impl UartSettings {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Dca1000Settings {
-    /// Address and port the data stream arrives on (the DCA1000 sends to
-    /// port 4098 of the host).
+    /// Address and port the data stream arrives on: the host address the
+    /// DCA1000 sends to (192.168.33.30, port 4098, its factory setting).
     pub bind: SocketAddr,
+    /// The only sender whose datagrams are taken: the board (factory
+    /// setting 192.168.33.180, data port 4098); port 0 takes any port of
+    /// that address. Datagrams of any other sender are counted and dropped.
+    pub source: SocketAddr,
     /// Frames the reassembler keeps open for reordered packets.
     pub frame_slots: usize,
 }
@@ -133,7 +137,8 @@ pub struct Dca1000Settings {
 impl Default for Dca1000Settings {
     fn default() -> Self {
         Self {
-            bind: SocketAddr::from(([0, 0, 0, 0], 4098)),
+            bind: SocketAddr::from(([192, 168, 33, 30], 4098)),
+            source: SocketAddr::from(([192, 168, 33, 180], 4098)),
             frame_slots: dimrad_core::dca1000::DEFAULT_FRAME_SLOTS,
         }
     }
