@@ -309,7 +309,6 @@ fn a_pulled_cable_and_a_restarted_board_are_gaps_after_which_frames_resume() {
     let log = system.stop();
     assert!(log.contains("no radar frame within the deadline"), "{log}");
     assert!(log.contains("DCA1000 stream faults"), "{log}");
-    assert!(log.contains("stream_restarts=1"), "{log}");
     let reader = summary(&log, "frames_published");
     assert_eq!(reader["udp_stream_restarts"], 1, "{reader}");
     assert!(
