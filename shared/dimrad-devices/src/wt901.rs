@@ -115,3 +115,34 @@ fn garble(bytes: &mut [u8]) {
         }
     }
 }
+
+/// The packets a WT901 mounted X forward, Z up sends for `sample` (in the
+/// sensor frame, conventions §1): an acceleration and an angular-rate
+/// packet at the module's full scales (values beyond them saturate).
+pub fn encode_sample(sample: &dimrad_core::imu::ImuSample) -> Vec<u8> {
+    use dimrad_core::wt901::{
+        encode_wt901_packet, Wt901PacketKind, WT901_ACCEL_FULL_SCALE_G, WT901_GYRO_FULL_SCALE_DPS,
+    };
+    const G_MPS2: f64 = 9.806_65;
+    let counts = |value: f64, full_scale: f64| {
+        (value / full_scale * 32768.0)
+            .round()
+            .clamp(-32768.0, 32767.0) as i16
+    };
+    let accel = sample
+        .accel_mps2
+        .map(|a| counts(f64::from(a) / G_MPS2, f64::from(WT901_ACCEL_FULL_SCALE_G)));
+    let gyro = sample.gyro_radps.map(|w| {
+        counts(
+            f64::from(w).to_degrees(),
+            f64::from(WT901_GYRO_FULL_SCALE_DPS),
+        )
+    });
+    let mut bytes =
+        encode_wt901_packet(Wt901PacketKind::Accel, [accel[0], accel[1], accel[2], 0]).to_vec();
+    bytes.extend(encode_wt901_packet(
+        Wt901PacketKind::Gyro,
+        [gyro[0], gyro[1], gyro[2], 0],
+    ));
+    bytes
+}

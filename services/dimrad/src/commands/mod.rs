@@ -20,6 +20,7 @@ mod record;
 mod replay;
 mod run;
 mod sim;
+mod sim_device;
 mod tlv;
 mod train;
 

@@ -29,6 +29,10 @@ pub enum SimCommand {
     /// validation split of other environments): a directory of recordings
     /// and dataset.jsonl.
     Dataset(SimDatasetArgs),
+    /// One emulated sensor (IWR1642, DCA1000 or WT901) streaming a
+    /// simulated approach on its real interface, for `dimrad run --source
+    /// uart|dca1000` without hardware; prints the settings to use.
+    Device(super::sim_device::SimDeviceArgs),
 }
 
 /// Options shared by both subcommands.
@@ -115,6 +119,7 @@ pub fn run(args: &SimArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
     match &args.command {
         SimCommand::Recording(args) => recording(args, out),
         SimCommand::Dataset(args) => dataset(args, out, err),
+        SimCommand::Device(args) => super::sim_device::run(args, out),
     }
 }
 
