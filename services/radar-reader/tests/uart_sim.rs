@@ -77,8 +77,13 @@ fn run(version_word: u32) {
     );
     let mut next = 1;
     let received = receive(&mut subscriber, FRAMES, Duration::from_secs(15), |frame| {
-        let number = frame.header.frame_index as usize;
+        let number = frame.device_frame_number as usize;
         assert_eq!(number, next, "frames in order, none lost");
+        assert_eq!(
+            frame.header.frame_index as usize,
+            number - 1,
+            "the system's index"
+        );
         next += 1;
         assert_eq!(frame.sdk_version, version_word);
         let points: Vec<_> = frame
