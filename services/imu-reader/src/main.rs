@@ -10,7 +10,7 @@ use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
 use dimrad_ipc::realtime::{set_up, RealtimeService};
-use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::runtime::{ServiceEnd, Shutdown};
 use dimrad_ipc::settings::IpcOverrides;
 use dimrad_settings::cli::{f64_in, ConfigArg};
 use imu_reader::{run, ImuRunOptions, ImuSourceChoice, MountChoice};
@@ -67,10 +67,10 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    dimrad_ipc::runtime::run_service(real_main)
+    dimrad_ipc::runtime::run_service_until(real_main)
 }
 
-fn real_main() -> anyhow::Result<()> {
+fn real_main() -> anyhow::Result<ServiceEnd> {
     let args = Args::parse();
     let loaded = args.config.load()?;
     let mut settings = loaded.settings.imu_reader.clone();
@@ -114,5 +114,9 @@ fn real_main() -> anyhow::Result<()> {
     };
     let summary = run(&settings, &options).context("IMU reader stopped")?;
     println!("{}", serde_json::to_string(&summary)?);
-    Ok(())
+    Ok(if summary.csv_error.is_some() {
+        ServiceEnd::StreamEnded
+    } else {
+        ServiceEnd::Finished
+    })
 }

@@ -15,7 +15,7 @@ use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::IpcSettings;
 use dimrad_settings::cli::{f64_in, ConfigArg};
 use radar_reader::settings::ReplayFile;
-use radar_reader::{run, RadarReaderSettings, RunOptions, SourceChoice};
+use radar_reader::{run, RadarReaderSettings, ResumePoint, RunOptions, SourceChoice};
 
 // Counts allocations so that the reader can prove its steady state
 // allocates nothing (RunSummary::steady_state_allocations).
@@ -51,6 +51,9 @@ struct Args {
     /// Address the DCA1000 stream arrives on (overrides [radar_reader.dca1000] bind).
     #[arg(long)]
     dca_bind: Option<SocketAddr>,
+    /// The only sender taken, port 0 for any port (overrides [radar_reader.dca1000] source).
+    #[arg(long)]
+    dca_source: Option<SocketAddr>,
     /// The recording to replay (overrides [radar_reader.replay] recording).
     #[arg(long)]
     recording: Option<PathBuf>,
@@ -72,6 +75,13 @@ struct Args {
     /// Sensor-clock time in ns of the replay's or simulation's t = 0 (default: now).
     #[arg(long)]
     clock_origin_ns: Option<u64>,
+    /// A restart: continue after this frame index (the latest stair event
+    /// before the restart; passed by `dimrad run`).
+    #[arg(long, requires = "resume_seen_ns")]
+    resume_after_frame: Option<u64>,
+    /// CLOCK_MONOTONIC ns when that event was seen.
+    #[arg(long, requires = "resume_after_frame")]
+    resume_seen_ns: Option<u64>,
     /// Overrides of [ipc].
     #[command(flatten)]
     ipc: IpcOverrides,
@@ -107,6 +117,9 @@ fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings, Re
     if let Some(bind) = args.dca_bind {
         reader.dca1000.bind = bind;
     }
+    if let Some(source) = args.dca_source {
+        reader.dca1000.source = source;
+    }
     if let Some(path) = &args.recording {
         reader.replay.recording = path.clone();
     }
@@ -139,6 +152,13 @@ fn real_main() -> anyhow::Result<()> {
         shutdown: Shutdown::install()?,
         max_frames: args.frames,
         clock_origin_ns: args.clock_origin_ns,
+        resume: args
+            .resume_after_frame
+            .zip(args.resume_seen_ns)
+            .map(|(after_frame, seen_ns)| ResumePoint {
+                after_frame,
+                seen_ns,
+            }),
     };
     let summary = run(&reader, &options).context("radar reader stopped")?;
     println!("{}", serde_json::to_string(&summary)?);

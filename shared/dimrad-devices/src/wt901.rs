@@ -19,6 +19,7 @@ pub struct Wt901Emulator {
     port: Arc<Mutex<PtyDevice>>,
     cycles: Arc<AtomicU64>,
     silent: Arc<AtomicBool>,
+    garbling: Arc<AtomicBool>,
     _worker: Worker,
 }
 
@@ -42,6 +43,8 @@ impl Wt901Emulator {
         let silent = Arc::new(AtomicBool::new(false));
         let (shared_port, shared_sent) = (Arc::clone(&port), Arc::clone(&sent));
         let shared_silent = Arc::clone(&silent);
+        let garbling = Arc::new(AtomicBool::new(false));
+        let shared_garbling = Arc::clone(&garbling);
         let worker = Worker::spawn("wt901-emulator", move |stop| {
             let mut due = Instant::now() + period;
             let mut n = 0;
@@ -55,7 +58,10 @@ impl Wt901Emulator {
                 if shared_silent.load(Ordering::Relaxed) {
                     continue;
                 }
-                let bytes = cycle_bytes(n);
+                let mut bytes = cycle_bytes(n);
+                if shared_garbling.load(Ordering::Relaxed) {
+                    garble(&mut bytes);
+                }
                 let mut port = shared_port.lock().unwrap_or_else(|p| p.into_inner());
                 if port.is_plugged() {
                     let _ = port.write_lossy(&bytes);
@@ -68,8 +74,15 @@ impl Wt901Emulator {
             port,
             cycles: sent,
             silent,
+            garbling,
             _worker: worker,
         })
+    }
+
+    /// While `true`, every packet is sent with a wrong checksum (bytes keep
+    /// flowing, none decodes: a broken module or a wrong baud rate).
+    pub fn set_garbling(&self, garbling: bool) {
+        self.garbling.store(garbling, Ordering::Relaxed);
     }
 
     /// Output cycles sent so far (cycles while unplugged are not sent).
@@ -92,4 +105,44 @@ impl Wt901Emulator {
     pub fn replug(&self) -> std::io::Result<()> {
         self.port.lock().unwrap_or_else(|p| p.into_inner()).replug()
     }
+}
+
+/// Breaks the checksum (last byte) of every 11-byte packet of `bytes`.
+fn garble(bytes: &mut [u8]) {
+    for packet in bytes.chunks_mut(dimrad_core::wt901::WT901_PACKET_BYTES) {
+        if let Some(checksum) = packet.last_mut() {
+            *checksum ^= 0x5a;
+        }
+    }
+}
+
+/// The packets a WT901 mounted X forward, Z up sends for `sample` (in the
+/// sensor frame, conventions §1): an acceleration and an angular-rate
+/// packet at the module's full scales (values beyond them saturate).
+pub fn encode_sample(sample: &dimrad_core::imu::ImuSample) -> Vec<u8> {
+    use dimrad_core::wt901::{
+        encode_wt901_packet, Wt901PacketKind, WT901_ACCEL_FULL_SCALE_G, WT901_GYRO_FULL_SCALE_DPS,
+    };
+    const G_MPS2: f64 = 9.806_65;
+    let counts = |value: f64, full_scale: f64| {
+        (value / full_scale * 32768.0)
+            .round()
+            .clamp(-32768.0, 32767.0) as i16
+    };
+    let accel = sample
+        .accel_mps2
+        .map(|a| counts(f64::from(a) / G_MPS2, f64::from(WT901_ACCEL_FULL_SCALE_G)));
+    let gyro = sample.gyro_radps.map(|w| {
+        counts(
+            f64::from(w).to_degrees(),
+            f64::from(WT901_GYRO_FULL_SCALE_DPS),
+        )
+    });
+    let mut bytes =
+        encode_wt901_packet(Wt901PacketKind::Accel, [accel[0], accel[1], accel[2], 0]).to_vec();
+    bytes.extend(encode_wt901_packet(
+        Wt901PacketKind::Gyro,
+        [gyro[0], gyro[1], gyro[2], 0],
+    ));
+    bytes
 }

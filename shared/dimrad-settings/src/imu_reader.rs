@@ -47,7 +47,8 @@ pub struct ImuReaderSettings {
     pub baud: u32,
     /// How the module is mounted.
     pub mount: MountChoice,
-    /// Serial silence after which the device counts as lost, ms.
+    /// Time without a valid reading (silence, or bytes that never decode)
+    /// after which the device counts as lost, ms.
     pub data_timeout_ms: u64,
     /// The `imu.csv` to replay.
     pub csv: PathBuf,
