@@ -76,7 +76,11 @@ fn a_simulated_test_split_is_a_dataset_of_readable_recordings() {
     ]);
     assert_eq!(sim.code, 0, "{}", sim.stderr);
     let recordings = dimrad_recording::find_recordings(&out).unwrap();
-    assert_eq!(recordings.len(), 8, "8 test staircases, one recording each");
+    assert_eq!(
+        recordings.len(),
+        40,
+        "40 test staircases, one recording each"
+    );
     for recording in &recordings {
         let opened = dimrad_recording::Recording::open(recording).unwrap();
         assert!(opened.adc_data.is_some() && opened.imu_csv.is_some());

@@ -1,28 +1,23 @@
-//! Datasets with the paper's protocol: which staircases and walkers make
-//! the train and test splits (and a validation split beyond the paper), and
-//! writing a split as a directory of recordings.
+//! Datasets: which staircases and walkers make the train, validation and
+//! test splits, and writing a split as a directory of recordings.
 //!
-//! - Lab stairs: depth 26–38 cm × height 10–18 cm in 2 cm steps (35
-//!   combinations), wooden, in the training split (as in the paper).
-//! - Environments: staircases drawn from the building-code box (rise
-//!   10–22 cm, going 22–38 cm, 55 cm ≤ 2R + G ≤ 70 cm) in all four
-//!   materials, some with an irregular first step: 10 for training, 8 for
-//!   testing, and 10 more for validation. Dimensions are rounded to the millimetre and a draw equal to
-//!   an earlier staircase (lab or environment, either split) is redrawn, so
+//! - Lab stairs (training only): the paper's wooden lab grid, depth
+//!   26–38 cm × height 10–18 cm in 2 cm steps (35 combinations).
+//! - Environments: residential staircases, rise 12–22 cm and going
+//!   22–37 cm with 55 cm ≤ 2R + G ≤ 70 cm, in all four materials, some with an
+//!   irregular first step: 120 for training, 40 for validation, 40 for
+//!   testing. The rise is stratified: environment i of a split draws its
+//!   rise uniformly from the 2 cm bin i mod 5 of 12–22 cm, so every rise bin
+//!   holds a fifth of each split; the going is uniform over what 2R + G
+//!   allows for that rise. Dimensions are whole millimetres, and a draw equal
+//!   to an earlier staircase (lab or environment, any split) is redrawn, so
 //!   the splits share no staircase.
 //! - Walkers (mount height 40–50 cm, speed 0.8–1.4 m/s, cadence 100–120
-//!   steps/min, gait amplitude 0.8–1.2, mount tilt −20 ± 2°): 8 for
-//!   training, 2 for testing, 2 for validation, drawn in turn from one
+//!   steps/min, gait amplitude 0.8–1.2, mount tilt −20 ± 2°): 16 for
+//!   training, 8 for validation, 8 for testing, drawn in turn from one
 //!   stream and redrawn on a duplicate, so the splits share no walker.
-//! - Validation (not in the paper): environments and walkers of neither
-//!   other split, for early stopping and the network's output gate. The lab
-//!   grid repeats the same few depths and heights, so held-out lab
-//!   staircases would reward a network that snaps to the grid; the test
-//!   split's staircases, like the world's, have any dimension. The
-//!   validation split is drawn after the other two, so adding it changed
-//!   neither.
 //!
-//! Everything is drawn from the dataset seed: the plan of both splits is
+//! Everything is drawn from the dataset seed: the plan of every split is
 //! built whichever split is written, so a split never depends on which one
 //! was asked for.
 //!
@@ -30,9 +25,9 @@
 //! use dimrad_sim::dataset::{DatasetPlan, Split};
 //!
 //! let plan = DatasetPlan::new(1);
-//! assert_eq!(plan.staircases(Split::Train).len(), 45);
-//! assert_eq!(plan.staircases(Split::Test).len(), 8);
-//! assert_eq!(plan.recordings(Split::Test, 2).len(), 16);
+//! assert_eq!(plan.staircases(Split::Train).len(), 155);
+//! assert_eq!(plan.staircases(Split::Test).len(), 40);
+//! assert_eq!(plan.recordings(Split::Test, 2).len(), 80);
 //! ```
 
 use std::fs;
@@ -43,7 +38,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::params::{Material, PersonParams, SimParams};
+use crate::params::{Material, PersonParams, ScatteringParams, SimParams};
 use crate::recording::{write_recording, RecordingError};
 
 /// Which half of a dataset.
@@ -106,6 +101,8 @@ pub struct StaircaseSpec {
     pub material: Material,
     /// Lateral distance of the side wall, m, if there is one.
     pub side_wall_offset_m: Option<f64>,
+    /// Its scatterers' strengths and fluctuation ([`draw_scattering`]).
+    pub scattering: ScatteringParams,
 }
 
 /// One simulated walker (a test subject).
@@ -154,33 +151,43 @@ pub struct RecordingSpec {
 /// Lab grid of the paper, cm.
 const LAB_DEPTHS_CM: [u32; 7] = [26, 28, 30, 32, 34, 36, 38];
 const LAB_HEIGHTS_CM: [u32; 5] = [10, 12, 14, 16, 18];
-/// Environment staircases and walkers per split (paper: 10 + 8, 8 + 2).
-const TRAIN_ENVIRONMENTS: usize = 10;
-const TEST_ENVIRONMENTS: usize = 8;
-const TRAIN_WALKERS: usize = 8;
-const TEST_WALKERS: usize = 2;
-/// Environment staircases and walkers of the validation split.
-const VALIDATION_ENVIRONMENTS: usize = 10;
-const VALIDATION_WALKERS: usize = 2;
+/// Environment staircases per split.
+const TRAIN_ENVIRONMENTS: usize = 120;
+const VALIDATION_ENVIRONMENTS: usize = 40;
+const TEST_ENVIRONMENTS: usize = 40;
+/// Walkers per split.
+const TRAIN_WALKERS: usize = 16;
+const VALIDATION_WALKERS: usize = 8;
+const TEST_WALKERS: usize = 8;
+/// The residential range of the environments, mm: rise, going, and the
+/// bounds of 2R + G.
+const RISE_MM: (u32, u32) = (120, 220);
+const GOING_MM: (u32, u32) = (220, 370);
+const STRIDE_RULE_MM: (u32, u32) = (550, 700);
+/// Width of the rise strata, mm: environment i draws its rise from stratum
+/// i mod (rise span / this).
+const RISE_BIN_MM: u32 = 20;
 /// Every this many recordings, another person walks through the scene.
 const PERSON_EVERY: usize = 4;
-/// What the plan draws, for which split, how many, in this order: the order
-/// fixes every split (the validation split comes last, so adding it changed
-/// neither other split).
+/// What the plan draws, for which split, how many, in this order (the order
+/// fixes every split).
 const DRAW_ORDER: [(Drawn, Split, usize); 6] = [
     (Drawn::Environment, Split::Train, TRAIN_ENVIRONMENTS),
-    (Drawn::Environment, Split::Test, TEST_ENVIRONMENTS),
-    (Drawn::Walker, Split::Train, TRAIN_WALKERS),
-    (Drawn::Walker, Split::Test, TEST_WALKERS),
     (
         Drawn::Environment,
         Split::Validation,
         VALIDATION_ENVIRONMENTS,
     ),
+    (Drawn::Environment, Split::Test, TEST_ENVIRONMENTS),
+    (Drawn::Walker, Split::Train, TRAIN_WALKERS),
     (Drawn::Walker, Split::Validation, VALIDATION_WALKERS),
+    (Drawn::Walker, Split::Test, TEST_WALKERS),
 ];
 /// Random stream of the plan (the recordings' own seeds are derived apart).
 const PLAN_STREAM: u64 = 100;
+/// Random stream of a staircase's physics, of the seed its index derives
+/// (apart from the geometry, so that the two can change independently).
+const PHYSICS_STREAM: u64 = 101;
 
 /// The staircases and walkers of every split of one dataset seed.
 #[derive(Debug, Clone, PartialEq)]
@@ -220,6 +227,7 @@ impl DatasetPlan {
                     steps: 4,
                     material: Material::Wood,
                     side_wall_offset_m: None,
+                    scattering: ScatteringParams::default(),
                 })
             })
             .collect();
@@ -240,6 +248,13 @@ impl DatasetPlan {
                         walkers[split_index(split)].push(walker);
                     }
                 }
+            }
+        }
+        for split in [Split::Train, Split::Validation, Split::Test] {
+            for (index, stair) in staircases[split_index(split)].iter_mut().enumerate() {
+                let mut rng = ChaCha8Rng::seed_from_u64(recording_seed(seed, split, index as u64));
+                rng.set_stream(PHYSICS_STREAM);
+                stair.scattering = draw_scattering(&mut rng);
             }
         }
         DatasetPlan {
@@ -280,6 +295,7 @@ impl DatasetPlan {
                 params.stairs.steps = stair.steps;
                 params.stairs.material = stair.material;
                 params.stairs.side_wall_offset_m = stair.side_wall_offset_m;
+                params.scattering = stair.scattering.clone();
                 params.walker.mount_height_m = walker.mount_height_m;
                 params.walker.mount_tilt_deg = walker.mount_tilt_deg;
                 params.walker.speed_mps = walker.speed_mps;
@@ -349,13 +365,7 @@ fn draw_unique<T: Unique>(
 }
 
 fn draw_environment(rng: &mut impl Rng, split: Split, index: usize) -> StaircaseSpec {
-    let (depth_m, height_m) = loop {
-        let rise = milli(rng.random_range(0.10..=0.22));
-        let going = milli(rng.random_range(0.22..=0.38));
-        if (0.55..=0.70).contains(&(2.0 * rise + going)) {
-            break (going, rise);
-        }
-    };
+    let (depth_m, height_m) = draw_residential_step(rng, index);
     // Every other environment is "outdoor": a first step off by up to ±1 cm.
     let outdoor = index % 2 == 1;
     let mut deviation = || {
@@ -376,6 +386,7 @@ fn draw_environment(rng: &mut impl Rng, split: Split, index: usize) -> Staircase
         steps: rng.random_range(3..=8),
         material: Material::ALL[index % Material::ALL.len()],
         side_wall_offset_m: (!outdoor).then(|| milli(rng.random_range(0.4..1.0))),
+        scattering: ScatteringParams::default(),
     }
 }
 
@@ -389,6 +400,65 @@ fn draw_walker(rng: &mut impl Rng, split: Split, index: usize) -> WalkerSpec {
         amplitude_scale: milli(rng.random_range(0.8..=1.2)),
     }
 }
+
+/// Rise and going, m, of environment `index`: the rise uniform in its
+/// stratum (whole millimetres), the going uniform over what the 2R + G rule
+/// and the going range allow for it.
+fn draw_residential_step(rng: &mut impl Rng, index: usize) -> (f64, f64) {
+    let strata = ((RISE_MM.1 - RISE_MM.0) / RISE_BIN_MM) as usize;
+    let low_mm = RISE_MM.0 + RISE_BIN_MM * (index % strata) as u32;
+    let rise_mm = rng.random_range(low_mm..low_mm + RISE_BIN_MM);
+    let going_low_mm = GOING_MM.0.max(STRIDE_RULE_MM.0.saturating_sub(2 * rise_mm));
+    let going_high_mm = GOING_MM.1.min(STRIDE_RULE_MM.1 - 2 * rise_mm);
+    let going_mm = rng.random_range(going_low_mm..=going_high_mm);
+    (f64::from(going_mm) / 1000.0, f64::from(rise_mm) / 1000.0)
+}
+
+/// One staircase's scatterer strengths and fluctuation, drawn over the
+/// ranges of real stairs (docs/simulator.md, "Physics per staircase").
+pub fn draw_scattering(rng: &mut impl Rng) -> ScatteringParams {
+    let mut log_uniform = |low: f64, high: f64| {
+        let exponent: f64 = rng.random_range(low.ln()..high.ln());
+        exponent.exp()
+    };
+    let nosing_rcs_m2 = log_uniform(0.01, 0.2);
+    let corner_rcs_m2 = log_uniform(0.01, 0.3);
+    let riser_rcs_per_m = log_uniform(0.005, 0.08);
+    let tread_rcs_per_m = log_uniform(0.002, 0.04);
+    let floor_rcs_per_m = log_uniform(0.002, 0.05);
+    let floor_object_rcs_m2 = log_uniform(0.005, 0.05);
+    let wall_rcs_m2 = log_uniform(0.001, 0.01);
+    let mut k_factor = || {
+        if rng.random_bool(RAYLEIGH_SHARE) {
+            0.0
+        } else {
+            10f64.powf(rng.random_range(-1.0..2.0))
+        }
+    };
+    let nosing_k_factor = k_factor();
+    let corner_k_factor = k_factor();
+    ScatteringParams {
+        nosing_rcs_m2,
+        corner_rcs_m2,
+        corner_rcs_spread_db: rng.random_range(0.0..3.0),
+        riser_rcs_per_m,
+        tread_rcs_per_m,
+        floor_rcs_per_m,
+        floor_objects: rng.random_range(0..=3),
+        floor_object_rcs_m2,
+        wall_rcs_m2,
+        nosing_k_factor,
+        corner_k_factor,
+        distributed_k_factor: rng.random_range(0.0..1.0),
+        fluctuation_decorrelation_m: rng.random_range(0.0..0.3),
+        floor_reflection: rng.random_range(0.3..0.85),
+        ..ScatteringParams::default()
+    }
+}
+
+/// Share of staircases whose nosings (or, drawn apart, concave corners)
+/// fluctuate fully Rayleigh (K = 0).
+const RAYLEIGH_SHARE: f64 = 1.0 / 6.0;
 
 /// A recording's seed: the dataset seed, the split and the index mixed by
 /// SplitMix64 steps, so neighbouring seeds do not give related streams.
@@ -523,32 +593,63 @@ mod tests {
         assert_eq!(lab, 35);
     }
 
+    const SPLITS: [Split; 3] = [Split::Train, Split::Test, Split::Validation];
+
     #[test]
-    fn environments_obey_the_building_code_box() {
-        let plan = DatasetPlan::new(5);
-        for stair in plan
-            .staircases(Split::Train)
-            .iter()
-            .chain(plan.staircases(Split::Test))
-        {
-            if stair.id.starts_with("env-") {
-                let (r, g) = (stair.height_m, stair.depth_m);
-                assert!(
-                    (0.10..=0.22).contains(&r) && (0.22..=0.38).contains(&g),
-                    "{stair:?}"
-                );
-                assert!(
-                    (0.55 - 1e-9..=0.70 + 1e-9).contains(&(2.0 * r + g)),
-                    "{stair:?}"
-                );
-                assert!(stair.first_step_height_delta_m.abs() <= 0.01);
+    fn environments_cover_the_residential_range_in_every_split() {
+        for seed in [1, 5] {
+            let plan = DatasetPlan::new(seed);
+            for split in SPLITS {
+                let environments: Vec<_> = plan
+                    .staircases(split)
+                    .iter()
+                    .filter(|s| s.id.starts_with("env-"))
+                    .collect();
+                for stair in &environments {
+                    let (r, g) = (stair.height_m, stair.depth_m);
+                    assert!(
+                        (0.12..0.22).contains(&r) && (0.22..=0.37).contains(&g),
+                        "{stair:?}"
+                    );
+                    assert!(
+                        (0.55 - 1e-9..=0.70 + 1e-9).contains(&(2.0 * r + g)),
+                        "{stair:?}"
+                    );
+                    assert!(stair.first_step_height_delta_m.abs() <= 0.01);
+                }
+                // Every 2 cm rise bin holds a fifth of the split; every 3 cm
+                // going bin of 22–37 cm holds some.
+                let count = |low: f64, high: f64, of: fn(&StaircaseSpec) -> f64| {
+                    environments
+                        .iter()
+                        .filter(|s| (low..high).contains(&of(s)))
+                        .count()
+                };
+                for bin in 0..5 {
+                    let low = 0.12 + 0.02 * f64::from(bin);
+                    let rises = count(low - 1e-9, low + 0.02 - 1e-9, |s| s.height_m);
+                    assert_eq!(rises, environments.len() / 5, "{split:?} rise bin {low}");
+                    let low = 0.22 + 0.03 * f64::from(bin);
+                    let goings = count(low - 1e-9, low + 0.03 + 1e-9, |s| s.depth_m);
+                    assert!(
+                        goings * 20 >= environments.len(),
+                        "{split:?} going bin {low}: {goings} of {}",
+                        environments.len()
+                    );
+                }
             }
+            assert_eq!(plan.staircases(Split::Train).len(), 155);
+            for split in [Split::Validation, Split::Test] {
+                assert_eq!(plan.staircases(split).len(), 40);
+                assert_eq!(plan.walkers(split).len(), 8);
+                assert!(plan.recordings(split, 1).len() >= 40);
+            }
+            assert_eq!(plan.walkers(Split::Train).len(), 16);
         }
     }
 
     #[test]
     fn splits_share_no_staircase_and_no_walker() {
-        const SPLITS: [Split; 3] = [Split::Train, Split::Test, Split::Validation];
         for seed in 0..20 {
             let plan = DatasetPlan::new(seed);
             for (index, &split) in SPLITS.iter().enumerate() {
@@ -566,8 +667,6 @@ mod tests {
                         .all(|t| theirs.iter().all(|r| r.seed != t.seed && r.name != t.name)));
                 }
             }
-            assert_eq!(plan.staircases(Split::Validation).len(), 10);
-            assert_eq!(plan.walkers(Split::Validation).len(), 2);
             assert_eq!(DatasetPlan::new(seed), plan, "the plan is deterministic");
         }
     }
@@ -581,16 +680,57 @@ mod tests {
     }
 
     #[test]
-    fn the_validation_split_left_the_published_test_split_as_it_was() {
-        // The README's figures come from the test split of seed 1; drawing
-        // the validation split last kept it (and the training split) intact.
+    fn the_test_split_of_seed_1_is_pinned() {
+        // The README's figures come from the splits of seed 1: a change of
+        // the plan must be deliberate (and the figures measured again).
         let plan = DatasetPlan::new(1);
         let stair = &plan.staircases(Split::Test)[0];
-        assert_eq!((stair.depth_m, stair.height_m), (0.246, 0.207));
+        assert_eq!((stair.depth_m, stair.height_m), (0.321, 0.121));
         let walker = &plan.walkers(Split::Test)[0];
         assert_eq!(
             (walker.mount_height_m, walker.mount_tilt_deg),
-            (0.424, -18.634)
+            (0.406, -20.374)
+        );
+    }
+
+    #[test]
+    fn every_staircase_draws_its_own_physics_within_the_documented_ranges() {
+        let plan = DatasetPlan::new(1);
+        let all: Vec<&ScatteringParams> = SPLITS
+            .iter()
+            .flat_map(|&split| plan.staircases(split))
+            .map(|stair| &stair.scattering)
+            .collect();
+        for s in &all {
+            s.validate().unwrap();
+            assert!((0.01..0.2).contains(&s.nosing_rcs_m2), "{s:?}");
+            assert!((0.01..0.3).contains(&s.corner_rcs_m2), "{s:?}");
+            assert!((0.0..3.0).contains(&s.corner_rcs_spread_db), "{s:?}");
+            assert!((0.005..0.08).contains(&s.riser_rcs_per_m), "{s:?}");
+            assert!((0.002..0.04).contains(&s.tread_rcs_per_m), "{s:?}");
+            assert!((0.002..0.05).contains(&s.floor_rcs_per_m), "{s:?}");
+            assert!(s.floor_objects <= 3, "{s:?}");
+            for k in [s.nosing_k_factor, s.corner_k_factor] {
+                assert!(k == 0.0 || (0.1..100.0).contains(&k), "{s:?}");
+            }
+            assert!((0.0..0.3).contains(&s.fluctuation_decorrelation_m), "{s:?}");
+            // The floor ghost 2.8 to 21 dB below its corner.
+            let ghost_db = -40.0 * s.floor_reflection.log10();
+            assert!((2.8..21.0).contains(&ghost_db), "{s:?}");
+        }
+        // From nearly steady to fully Rayleigh, in each split.
+        let share = |test: fn(&ScatteringParams) -> bool| {
+            all.iter().filter(|s| test(s)).count() as f64 / all.len() as f64
+        };
+        assert!((0.1..0.25).contains(&share(|s| s.nosing_k_factor == 0.0)));
+        assert!((0.1..0.4).contains(&share(|s| s.corner_k_factor > 10.0)));
+        assert!((0.15..0.35).contains(&share(|s| s.floor_objects == 0)));
+        assert!((0.4..0.6).contains(&share(|s| s.nosing_rcs_m2 > s.corner_rcs_m2)));
+        // Drawn apart from the geometry: the recordings carry them.
+        let recording = &plan.recordings(Split::Test, 1)[3];
+        assert_eq!(
+            recording.params.scattering,
+            plan.staircases(Split::Test)[3].scattering
         );
     }
 }

@@ -168,37 +168,56 @@ impl Default for StairParams {
     }
 }
 
-/// Scatterer strengths (RCS, before the material scale) and fluctuation.
+/// Scatterer strengths (RCS, before the material scale) and their
+/// fluctuation. The ranges the datasets draw from are in docs/simulator.md.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct ScatteringParams {
-    /// RCS of each convex nosing edge, m². Default 0.05.
+    /// Mean RCS of each convex nosing edge, m². Default 0.05.
     pub nosing_rcs_m2: f64,
-    /// RCS of each concave tread–riser corner, m². Default 0.08.
+    /// Mean RCS of each concave tread–riser corner, m². Default 0.08.
     pub corner_rcs_m2: f64,
-    /// RCS per metre of riser and tread surface (distributed), m²/m. Default 0.02.
-    pub surface_rcs_per_m: f64,
-    /// Spacing of the distributed surface scatterers, m. Default 0.03.
+    /// S.d. of each corner's and nosing's own RCS around its mean, dB, drawn
+    /// once per scene (steps differ: wear, paint, the nosing's profile). Default 1.
+    pub corner_rcs_spread_db: f64,
+    /// RCS per metre of riser face (distributed over its height), m²/m. Default 0.02.
+    pub riser_rcs_per_m: f64,
+    /// RCS per metre of tread between the corners (distributed), m²/m. Default 0.02.
+    pub tread_rcs_per_m: f64,
+    /// Spacing of the distributed riser and tread scatterers, m. Default 0.03.
     pub surface_spacing_m: f64,
     /// RCS per metre of floor (clutter, exponentially distributed per point), m²/m. Default 0.01.
     pub floor_rcs_per_m: f64,
     /// Spacing of the floor clutter points, m. Default 0.1.
     pub floor_spacing_m: f64,
+    /// Discrete strong scatterers on the floor before the stairs (a mat's
+    /// edge, a threshold strip, a tile joint), at random places 0.2–3.5 m
+    /// before the first riser. Default 0.
+    pub floor_objects: u32,
+    /// Mean RCS of each floor object (exponentially distributed), m². Default 0.02.
+    pub floor_object_rcs_m2: f64,
     /// RCS of each point along the side wall's junction with floor and stairs, m². Default 0.003.
     pub wall_rcs_m2: f64,
     /// Spacing of the side-wall points, m. Default 0.2.
     pub wall_spacing_m: f64,
-    /// Per-frame amplitude fluctuation (relative s.d.) of nosings and corners. Default 0.1.
-    pub dominant_amplitude_sd: f64,
-    /// Per-frame phase fluctuation (s.d.) of nosings and corners, rad. Default 0.1.
-    pub dominant_phase_sd_rad: f64,
-    /// Per-frame amplitude fluctuation (relative s.d.) of distributed scatterers. Default 0.5.
-    pub distributed_amplitude_sd: f64,
-    /// Per-frame phase fluctuation (s.d.) of distributed scatterers, rad. Default 1.0.
-    pub distributed_phase_sd_rad: f64,
-    /// Amplitude reflection coefficient of the floor for the mirror-image
-    /// multipath ghost of nosings and corners (two bounces: ghost amplitude
-    /// × coefficient²); 0 disables the ghost. Default 0.4.
+    /// Rician K factor of the nosings' frame-to-frame fluctuation: power of
+    /// the steady part over the fluctuating part (0: Rayleigh; large: nearly
+    /// steady; `inf`: steady). Default 20.
+    pub nosing_k_factor: f64,
+    /// Rician K factor of the concave corners' fluctuation. Default 20.
+    pub corner_k_factor: f64,
+    /// Rician K factor of every distributed scatterer (risers, treads,
+    /// floor, wall, floor objects, a person). Default 0.5.
+    pub distributed_k_factor: f64,
+    /// Radar travel between frames over which the fluctuating part
+    /// decorrelates, m: consecutive frames correlate by exp(−travel / this)
+    /// (a few cm of stance keep it, a swing renews it); 0 for independent
+    /// frames. Default 0.05.
+    pub fluctuation_decorrelation_m: f64,
+    /// Amplitude reflection coefficient ρ of the floor for the mirror-image
+    /// multipath ghost of nosings and corners (two bounces: ghost power
+    /// ρ⁴ below its corner, 16 dB at 0.4, 3 dB at 0.84); 0 disables the
+    /// ghost. Default 0.4.
     pub floor_reflection: f64,
 }
 
@@ -207,18 +226,96 @@ impl Default for ScatteringParams {
         Self {
             nosing_rcs_m2: 0.05,
             corner_rcs_m2: 0.08,
-            surface_rcs_per_m: 0.02,
+            corner_rcs_spread_db: 1.0,
+            riser_rcs_per_m: 0.02,
+            tread_rcs_per_m: 0.02,
             surface_spacing_m: 0.03,
             floor_rcs_per_m: 0.01,
             floor_spacing_m: 0.1,
+            floor_objects: 0,
+            floor_object_rcs_m2: 0.02,
             wall_rcs_m2: 0.003,
             wall_spacing_m: 0.2,
-            dominant_amplitude_sd: 0.1,
-            dominant_phase_sd_rad: 0.1,
-            distributed_amplitude_sd: 0.5,
-            distributed_phase_sd_rad: 1.0,
+            nosing_k_factor: 20.0,
+            corner_k_factor: 20.0,
+            distributed_k_factor: 0.5,
+            fluctuation_decorrelation_m: 0.05,
             floor_reflection: 0.4,
         }
+    }
+}
+
+/// A [`ScatteringParams`] field outside its domain.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("scattering.{field} = {value}: expected {expected}")]
+pub struct InvalidScattering {
+    /// The field's name.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must be.
+    pub expected: &'static str,
+}
+
+impl ScatteringParams {
+    /// Checks every field's domain: strengths, spreads, K factors and the
+    /// decorrelation travel ≥ 0 (K may be infinite: no fluctuation), spacings
+    /// > 0, the floor reflection in [0, 1].
+    pub fn validate(&self) -> Result<(), InvalidScattering> {
+        let non_negative = [
+            ("nosing_rcs_m2", self.nosing_rcs_m2),
+            ("corner_rcs_m2", self.corner_rcs_m2),
+            ("corner_rcs_spread_db", self.corner_rcs_spread_db),
+            ("riser_rcs_per_m", self.riser_rcs_per_m),
+            ("tread_rcs_per_m", self.tread_rcs_per_m),
+            ("floor_rcs_per_m", self.floor_rcs_per_m),
+            ("floor_object_rcs_m2", self.floor_object_rcs_m2),
+            ("wall_rcs_m2", self.wall_rcs_m2),
+            (
+                "fluctuation_decorrelation_m",
+                self.fluctuation_decorrelation_m,
+            ),
+        ];
+        let k_factors = [
+            ("nosing_k_factor", self.nosing_k_factor),
+            ("corner_k_factor", self.corner_k_factor),
+            ("distributed_k_factor", self.distributed_k_factor),
+        ];
+        let positive = [
+            ("surface_spacing_m", self.surface_spacing_m),
+            ("floor_spacing_m", self.floor_spacing_m),
+            ("wall_spacing_m", self.wall_spacing_m),
+        ];
+        let invalid = |field, value, expected| {
+            Err(InvalidScattering {
+                field,
+                value,
+                expected,
+            })
+        };
+        for (field, value) in non_negative {
+            if !(value.is_finite() && value >= 0.0) {
+                return invalid(field, value, "a finite number ≥ 0");
+            }
+        }
+        for (field, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return invalid(field, value, "a finite number > 0");
+            }
+        }
+        for (field, value) in k_factors {
+            if value.is_nan() || value < 0.0 {
+                return invalid(field, value, "a number ≥ 0 (inf: steady)");
+            }
+        }
+        if !(0.0..=1.0).contains(&self.floor_reflection) {
+            return invalid(
+                "floor_reflection",
+                self.floor_reflection,
+                "a number in [0, 1]",
+            );
+        }
+        Ok(())
     }
 }
 

@@ -23,8 +23,8 @@
 //! ```
 
 use rand::Rng;
-use rand_distr::{Distribution, Exp1};
-use serde::Serialize;
+use rand_distr::{Distribution, Exp1, StandardNormal};
+use serde::{Deserialize, Serialize};
 
 use crate::params::{PersonParams, ScatteringParams, StairParams};
 
@@ -36,7 +36,7 @@ pub enum ScattererKind {
     Corner(CornerKind),
     /// A point of the distributed return of a riser or tread.
     Surface,
-    /// Floor clutter before the stairs.
+    /// Floor clutter and floor objects before the stairs.
     Floor,
     /// The side wall's junction with the floor and the stairs.
     Wall,
@@ -46,16 +46,8 @@ pub enum ScattererKind {
     FloorGhost(CornerKind),
 }
 
-impl ScattererKind {
-    /// Nosings and corners (and their ghosts) fluctuate little; everything
-    /// else is an unresolved sum of many returns and fluctuates strongly.
-    pub fn is_dominant(self) -> bool {
-        matches!(self, Self::Corner(_) | Self::FloorGhost(_))
-    }
-}
-
 /// The two corners of every step.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum CornerKind {
     /// The convex edge at the top of a riser.
@@ -99,6 +91,9 @@ impl Scatterer {
     }
 }
 
+/// How far before the first riser floor objects lie, m: nearest, farthest.
+const FLOOR_OBJECT_REACH_M: [f64; 2] = [0.2, 3.5];
+
 /// Distances shorter than this count as "at the endpoint" in the occlusion
 /// test, so a point on the profile does not occlude itself, m.
 const ENDPOINT_TOLERANCE_M: f64 = 1e-4;
@@ -126,16 +121,19 @@ impl Scene {
         let mut scatterers = Vec::new();
 
         for corner in &corners {
-            let rcs_m2 = match corner.kind {
+            let mean_rcs_m2 = match corner.kind {
                 CornerKind::Nosing => scattering.nosing_rcs_m2 * scale.nosing,
                 CornerKind::Concave => scattering.corner_rcs_m2 * scale.corner,
             };
+            let spread: f64 = StandardNormal.sample(rng);
+            let rcs_m2 = mean_rcs_m2 * 10f64.powf(scattering.corner_rcs_spread_db * spread / 10.0);
+            let phase_rad = rng.random_range(0.0..std::f64::consts::TAU);
             scatterers.push(point(
                 ScattererKind::Corner(corner.kind),
                 corner.position_m,
                 0.0,
                 rcs_m2,
-                0.0,
+                phase_rad,
             ));
             if scattering.floor_reflection > 0.0 && corner.position_m[1] > ENDPOINT_TOLERANCE_M {
                 let [x, y] = corner.position_m;
@@ -145,15 +143,21 @@ impl Scene {
                     [x, -y],
                     0.0,
                     ghost_rcs_m2,
-                    0.0,
+                    phase_rad + std::f64::consts::PI,
                 ));
             }
         }
 
-        // Distributed returns of risers and treads: the profile after the floor.
-        let surface_rcs_m2 =
-            scattering.surface_rcs_per_m * scattering.surface_spacing_m * scale.surface;
+        // Distributed returns of risers (vertical segments) and treads: the
+        // profile after the floor.
+        let [riser_rcs_m2, tread_rcs_m2] = [scattering.riser_rcs_per_m, scattering.tread_rcs_per_m]
+            .map(|per_m| per_m * scattering.surface_spacing_m * scale.surface);
         for segment in profile[1..].windows(2) {
+            let rcs_m2 = if segment[0][0] == segment[1][0] {
+                riser_rcs_m2
+            } else {
+                tread_rcs_m2
+            };
             for position_m in interior_points(segment[0], segment[1], scattering.surface_spacing_m)
             {
                 let phase_rad = rng.random_range(0.0..std::f64::consts::TAU);
@@ -161,7 +165,7 @@ impl Scene {
                     ScattererKind::Surface,
                     position_m,
                     0.0,
-                    surface_rcs_m2,
+                    rcs_m2,
                     phase_rad,
                 ));
             }
@@ -169,15 +173,16 @@ impl Scene {
 
         let floor_rcs_m2 = scattering.floor_rcs_per_m * scattering.floor_spacing_m;
         for position_m in interior_points(profile[0], profile[1], scattering.floor_spacing_m) {
-            let strength: f64 = Exp1.sample(rng);
-            let phase_rad = rng.random_range(0.0..std::f64::consts::TAU);
-            scatterers.push(point(
-                ScattererKind::Floor,
-                position_m,
-                0.0,
-                floor_rcs_m2 * strength,
-                phase_rad,
-            ));
+            scatterers.push(floor_point(rng, position_m, floor_rcs_m2));
+        }
+        // Before the first riser (x = 0; without stairs, the same stretch of floor).
+        let objects_from_m = profile[0][0].max(-FLOOR_OBJECT_REACH_M[1]);
+        let objects_to_m = -FLOOR_OBJECT_REACH_M[0];
+        if objects_from_m < objects_to_m {
+            for _ in 0..scattering.floor_objects {
+                let x_m = rng.random_range(objects_from_m..objects_to_m);
+                scatterers.push(floor_point(rng, [x_m, 0.0], scattering.floor_object_rcs_m2));
+            }
         }
 
         if let Some(offset_m) = stairs.side_wall_offset_m {
@@ -284,6 +289,20 @@ impl Scene {
             _ => self.line_of_sight(radar_m, target_m),
         }
     }
+}
+
+/// A floor scatterer at `position_m`: exponentially distributed RCS of mean
+/// `mean_rcs_m2`, random phase.
+fn floor_point(rng: &mut impl Rng, position_m: [f64; 2], mean_rcs_m2: f64) -> Scatterer {
+    let strength: f64 = Exp1.sample(rng);
+    let phase_rad = rng.random_range(0.0..std::f64::consts::TAU);
+    point(
+        ScattererKind::Floor,
+        position_m,
+        0.0,
+        mean_rcs_m2 * strength,
+        phase_rad,
+    )
 }
 
 fn point(

@@ -30,15 +30,15 @@ use num_complex::Complex;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::gait::{Gait, GaitError, RadarPose, Trajectory};
 use dimrad_core::imu::ImuSample;
 
 use crate::imu::ImuSimulator;
-use crate::params::SimParams;
+use crate::params::{InvalidScattering, ScatteringParams, SimParams};
 use crate::radar::{AdcSynthesizer, Echo, SynthesizerError};
-use crate::scene::{Corner, CornerKind, Scene};
+use crate::scene::{Corner, CornerKind, ScattererKind, Scene};
 
 /// The default radar profile (paper Table I), `config/iwr1642_dimrad.cfg`.
 pub const DEFAULT_CFG: &str = include_str!("../../../config/iwr1642_dimrad.cfg");
@@ -70,13 +70,16 @@ pub enum SimulationError {
     /// The walker parameters are invalid.
     #[error(transparent)]
     Gait(#[from] GaitError),
-    /// A non-positive step dimension (with steps) or spacing.
-    #[error("the scene needs positive step dimensions (when it has steps) and positive spacings")]
+    /// A non-positive step dimension (with steps).
+    #[error("the scene needs positive step dimensions when it has steps")]
     Stairs,
+    /// A scattering parameter outside its domain.
+    #[error(transparent)]
+    Scattering(#[from] InvalidScattering),
 }
 
 /// A corner as the radar sees it in one frame (truth.jsonl).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CornerTruth {
     /// Nosing or concave.
     pub kind: CornerKind,
@@ -96,8 +99,9 @@ pub struct CornerTruth {
     pub visible: bool,
 }
 
-/// The ground truth of one radar frame (one line of truth.jsonl).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The ground truth of one radar frame (one line of truth.jsonl; it reads
+/// back with serde).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FrameTruth {
     /// Frame index, from 0.
     pub frame: u32,
@@ -115,8 +119,23 @@ pub struct FrameTruth {
     pub stance: bool,
     /// I/Q values clipped by the ADC in this frame.
     pub clipped_values: u64,
+    /// Horizontal distance from the radar to the face of the first riser
+    /// (world x = 0), m: the first riser's `x_m`; `None` without a riser
+    /// (`steps = 0`). Negative once the radar is past it.
+    pub distance_to_riser_m: Option<f64>,
+    /// The first riser's two corners (also in `corners`, as step 1).
+    pub first_riser: Option<RiserTruth>,
     /// Every stair corner.
     pub corners: Vec<CornerTruth>,
+}
+
+/// The two corners of one riser as the radar sees them in one frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RiserTruth {
+    /// The concave corner at its foot (for the first riser: on the floor).
+    pub concave: CornerTruth,
+    /// The nosing at its top.
+    pub nosing: CornerTruth,
 }
 
 /// What [`Simulation::next_frame_into`] synthesized.
@@ -145,6 +164,10 @@ pub struct Simulation {
     frame_count: u32,
     next_frame: u32,
     echoes: Vec<Echo>,
+    /// Each scatterer's fluctuating part d (unit complex Gaussian).
+    fluctuation: Vec<Complex<f64>>,
+    /// Where the radar was at the last frame's start (`None` before frame 0).
+    last_position_m: Option<[f64; 2]>,
 }
 
 impl Simulation {
@@ -159,11 +182,7 @@ impl Simulation {
     ) -> Result<Simulation, SimulationError> {
         let stairs = &params.stairs;
         let scattering = &params.scattering;
-        let spacings = [
-            scattering.surface_spacing_m,
-            scattering.floor_spacing_m,
-            scattering.wall_spacing_m,
-        ];
+        scattering.validate()?;
         let steps = [
             stairs.depth_m,
             stairs.height_m,
@@ -171,7 +190,7 @@ impl Simulation {
             stairs.height_m + stairs.first_step_height_delta_m,
         ];
         let positive = |v: &f64| v.is_finite() && *v > 0.0;
-        if !spacings.iter().all(positive) || (stairs.steps > 0 && !steps.iter().all(positive)) {
+        if stairs.steps > 0 && !steps.iter().all(positive) {
             return Err(SimulationError::Stairs);
         }
         let config = RadarConfig::parse(cfg_text, source)?;
@@ -194,6 +213,8 @@ impl Simulation {
             speckle_rng: stream_rng(seed, Stream::Speckle),
             noise_rng: stream_rng(seed, Stream::Noise),
             echoes: Vec::with_capacity(scene.scatterers().len()),
+            fluctuation: vec![Complex::new(0.0, 0.0); scene.scatterers().len()],
+            last_position_m: None,
             config,
             params: params.clone(),
             scene,
@@ -259,6 +280,13 @@ impl Simulation {
         let frame = self.next_frame_into(cube.as_mut_slice())?;
         let pose = self.gait.pose(frame.t_s);
         let tilt_deg = self.params.walker.mount_tilt_deg;
+        let corners: Vec<CornerTruth> = self
+            .scene
+            .corners()
+            .iter()
+            .map(|corner| self.corner_truth(pose, corner))
+            .collect();
+        let first_riser = first_riser(&corners);
         Some(FrameTruth {
             frame: frame.frame,
             t_s: frame.t_s,
@@ -268,12 +296,9 @@ impl Simulation {
             radar_position_m: pose.position_m,
             stance: self.gait.is_stance(frame.t_s),
             clipped_values: frame.clipped_values,
-            corners: self
-                .scene
-                .corners()
-                .iter()
-                .map(|corner| self.corner_truth(pose, corner))
-                .collect(),
+            distance_to_riser_m: first_riser.map(|riser| riser.concave.x_m),
+            first_riser,
+            corners,
         })
     }
 
@@ -329,6 +354,7 @@ impl Simulation {
         self.speckle_rng = stream_rng(seed, Stream::Speckle);
         self.noise_rng = stream_rng(seed, Stream::Noise);
         self.next_frame = 0;
+        self.last_position_m = None;
     }
 
     /// Starts the IMU samples again from t = 0 with the sensor errors drawn
@@ -349,26 +375,29 @@ impl Simulation {
     }
 
     /// The visible scatterers at the frame start, each with this frame's
-    /// speckle (amplitude and phase fluctuation).
+    /// Rician fluctuation: amplitude √σ e^{jφ} (√(K/(K+1)) + d/√(K+1)) with
+    /// d a unit complex Gaussian that keeps exp(−travel / decorrelation) of
+    /// its last frame's value (the radar's travel since the last frame).
     fn collect_echoes(&mut self, pose: RadarPose, t_s: f64) {
         let scattering = &self.params.scattering;
+        let correlation = match self.last_position_m {
+            Some(last_m) if scattering.fluctuation_decorrelation_m > 0.0 => {
+                let travel_m =
+                    (pose.position_m[0] - last_m[0]).hypot(pose.position_m[1] - last_m[1]);
+                (-travel_m / scattering.fluctuation_decorrelation_m).exp()
+            }
+            _ => 0.0,
+        };
+        let renewal = (1.0 - correlation * correlation).sqrt();
+        self.last_position_m = Some(pose.position_m);
         self.echoes.clear();
-        for scatterer in self.scene.scatterers() {
-            let (amplitude_sd, phase_sd_rad) = if scatterer.kind.is_dominant() {
-                (
-                    scattering.dominant_amplitude_sd,
-                    scattering.dominant_phase_sd_rad,
-                )
-            } else {
-                (
-                    scattering.distributed_amplitude_sd,
-                    scattering.distributed_phase_sd_rad,
-                )
-            };
+        for (scatterer, fluctuation) in self.scene.scatterers().iter().zip(&mut self.fluctuation) {
             // Drawn for every scatterer, visible or not, so the stream does
             // not depend on the geometry.
-            let amplitude_noise: f64 = StandardNormal.sample(&mut self.speckle_rng);
-            let phase_noise: f64 = StandardNormal.sample(&mut self.speckle_rng);
+            let re: f64 = StandardNormal.sample(&mut self.speckle_rng);
+            let im: f64 = StandardNormal.sample(&mut self.speckle_rng);
+            *fluctuation = *fluctuation * correlation
+                + Complex::new(re, im) * (renewal * std::f64::consts::FRAC_1_SQRT_2);
             let position_m = scatterer.position_at(t_s);
             if !self
                 .scene
@@ -376,19 +405,22 @@ impl Simulation {
             {
                 continue;
             }
-            let magnitude =
-                scatterer.rcs_m2.sqrt() * (1.0 + amplitude_sd * amplitude_noise).max(0.0);
+            let k_factor = k_factor(scattering, scatterer.kind);
+            let relative = if k_factor.is_infinite() {
+                Complex::new(1.0, 0.0)
+            } else {
+                (k_factor / (k_factor + 1.0)).sqrt() + *fluctuation / (k_factor + 1.0).sqrt()
+            };
             self.echoes.push(Echo {
                 position_m,
                 velocity_mps: scatterer.velocity_mps,
-                amplitude: Complex::from_polar(
-                    magnitude,
-                    scatterer.phase_rad + phase_sd_rad * phase_noise,
-                ),
+                amplitude: Complex::from_polar(scatterer.rcs_m2.sqrt(), scatterer.phase_rad)
+                    * relative,
             });
         }
     }
 
+    /// A corner's range, angle and offsets from the radar at `pose`.
     fn corner_truth(&self, pose: RadarPose, corner: &Corner) -> CornerTruth {
         let [x_m, y_m] = [
             corner.position_m[0] - pose.position_m[0],
@@ -408,5 +440,143 @@ impl Simulation {
             visible: angle_rad.cos() > 0.0
                 && self.scene.line_of_sight(pose.position_m, corner.position_m),
         }
+    }
+}
+
+/// The concave corner and the nosing of step 1 among `corners`.
+fn first_riser(corners: &[CornerTruth]) -> Option<RiserTruth> {
+    let find = |kind: CornerKind| {
+        corners
+            .iter()
+            .find(|corner| corner.step == 1 && corner.kind == kind)
+            .copied()
+    };
+    Some(RiserTruth {
+        concave: find(CornerKind::Concave)?,
+        nosing: find(CornerKind::Nosing)?,
+    })
+}
+
+/// The Rician K factor of a scatterer's fluctuation class.
+fn k_factor(scattering: &ScatteringParams, kind: ScattererKind) -> f64 {
+    match kind {
+        ScattererKind::Corner(CornerKind::Nosing)
+        | ScattererKind::FloorGhost(CornerKind::Nosing) => scattering.nosing_k_factor,
+        ScattererKind::Corner(CornerKind::Concave)
+        | ScattererKind::FloorGhost(CornerKind::Concave) => scattering.corner_k_factor,
+        ScattererKind::Surface
+        | ScattererKind::Floor
+        | ScattererKind::Wall
+        | ScattererKind::Person => scattering.distributed_k_factor,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A staircase whose only non-zero scatterer is the first riser's
+    /// concave corner (1 m², spread 0), fluctuating with `k_factor`.
+    fn one_corner(k_factor: f64, decorrelation_m: f64) -> Simulation {
+        let mut params = SimParams::default();
+        params.stairs.steps = 2;
+        params.stairs.side_wall_offset_m = None;
+        let s = &mut params.scattering;
+        (s.nosing_rcs_m2, s.corner_rcs_m2, s.corner_rcs_spread_db) = (0.0, 1.0, 0.0);
+        (s.riser_rcs_per_m, s.tread_rcs_per_m, s.floor_rcs_per_m) = (0.0, 0.0, 0.0);
+        s.floor_reflection = 0.0;
+        s.corner_k_factor = k_factor;
+        s.fluctuation_decorrelation_m = decorrelation_m;
+        Simulation::new(DEFAULT_CFG, "default", &params, 3).unwrap()
+    }
+
+    /// The first concave corner's echo amplitude over `frames` frames, the
+    /// radar stepping `travel_m` back and forth between frames.
+    fn corner_amplitudes(sim: &mut Simulation, frames: usize, travel_m: f64) -> Vec<Complex<f64>> {
+        let start = sim.gait.pose(0.0);
+        (0..frames)
+            .map(|frame| {
+                let mut pose = start;
+                pose.position_m[0] += travel_m * (frame % 2) as f64;
+                sim.collect_echoes(pose, 0.0);
+                let echo = sim
+                    .echoes
+                    .iter()
+                    .find(|e| e.position_m == [0.0; 3])
+                    .unwrap();
+                echo.amplitude
+            })
+            .collect()
+    }
+
+    /// Mean of |a|² and the variance of |a|² over its squared mean.
+    fn power_moments(amplitudes: &[Complex<f64>]) -> (f64, f64) {
+        let n = amplitudes.len() as f64;
+        let mean = amplitudes.iter().map(|a| a.norm_sqr()).sum::<f64>() / n;
+        let variance = amplitudes
+            .iter()
+            .map(|a| (a.norm_sqr() - mean).powi(2))
+            .sum::<f64>()
+            / n;
+        (mean, variance / (mean * mean))
+    }
+
+    #[test]
+    fn a_scattering_parameter_outside_its_domain_is_named() {
+        for (toml_text, expected) in [
+            (
+                "corner_k_factor = -1.0",
+                "scattering.corner_k_factor = -1: expected a number ≥ 0",
+            ),
+            (
+                "floor_reflection = 1.5",
+                "scattering.floor_reflection = 1.5: expected a number in [0, 1]",
+            ),
+            (
+                "surface_spacing_m = 0.0",
+                "scattering.surface_spacing_m = 0: expected a finite number > 0",
+            ),
+            (
+                "tread_rcs_per_m = nan",
+                "scattering.tread_rcs_per_m = NaN: expected a finite number ≥ 0",
+            ),
+        ] {
+            let params: SimParams =
+                toml::from_str(&format!("[scattering]\n{toml_text}\n")).unwrap();
+            let error = Simulation::new(DEFAULT_CFG, "default", &params, 1).unwrap_err();
+            assert!(error.to_string().starts_with(expected), "{error}");
+        }
+        let steady: SimParams = toml::from_str("[scattering]\nnosing_k_factor = inf\n").unwrap();
+        assert!(Simulation::new(DEFAULT_CFG, "default", &steady, 1).is_ok());
+    }
+
+    #[test]
+    fn rician_fluctuation_keeps_the_mean_power_and_has_its_k_factor() {
+        // Var|a|² / (E|a|²)² = (1 + 2K) / (1 + K)²: 1 for Rayleigh, 7/16 at K = 3.
+        for (k_factor, expected) in [(0.0, 1.0), (3.0, 7.0 / 16.0)] {
+            let mut sim = one_corner(k_factor, 0.0);
+            let (mean, spread) = power_moments(&corner_amplitudes(&mut sim, 20_000, 0.0));
+            assert!((mean - 1.0).abs() < 0.04, "K {k_factor}: mean power {mean}");
+            assert!((spread - expected).abs() < 0.08, "K {k_factor}: {spread}");
+        }
+        let mut steady = one_corner(f64::INFINITY, 0.0);
+        let amplitudes = corner_amplitudes(&mut steady, 10, 0.1);
+        assert!(amplitudes.iter().all(|a| *a == amplitudes[0]));
+        assert!((amplitudes[0].norm() - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_fluctuation_decorrelates_with_the_radar_s_travel() {
+        let correlation = |travel_m: f64| {
+            let mut sim = one_corner(0.0, 0.1);
+            let a = corner_amplitudes(&mut sim, 20_000, travel_m);
+            let sum: Complex<f64> = a.windows(2).map(|w| w[1] * w[0].conj()).sum();
+            let power: f64 = a.iter().map(|a| a.norm_sqr()).sum();
+            sum.norm() / power
+        };
+        // exp(−travel / 0.1 m): standing still keeps it, 10 cm keeps 37 %, 50 cm renews it.
+        assert!(correlation(0.0) > 0.999);
+        assert!((correlation(0.1) - (-1f64).exp()).abs() < 0.03);
+        assert!(correlation(0.5) < 0.03);
     }
 }

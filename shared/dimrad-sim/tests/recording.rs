@@ -14,7 +14,7 @@ use dimrad_sim::params::SimParams;
 use dimrad_sim::radar::{AdcSynthesizer, Echo};
 use dimrad_sim::recording::write_recording;
 use dimrad_sim::scene::{CornerKind, ScattererKind};
-use dimrad_sim::simulation::{Simulation, DEFAULT_CFG};
+use dimrad_sim::simulation::{FrameTruth, Simulation, DEFAULT_CFG};
 use num_complex::Complex;
 use rand::SeedableRng;
 
@@ -42,11 +42,12 @@ fn corners_only(radar_height_m: f64) -> SimParams {
     let s = &mut params.scattering;
     s.nosing_rcs_m2 = 0.0;
     s.corner_rcs_m2 = 1.0;
-    s.surface_rcs_per_m = 0.0;
+    s.riser_rcs_per_m = 0.0;
+    s.tread_rcs_per_m = 0.0;
     s.floor_rcs_per_m = 0.0;
     s.floor_reflection = 0.0;
-    s.dominant_amplitude_sd = 0.0;
-    s.dominant_phase_sd_rad = 0.0;
+    s.corner_rcs_spread_db = 0.0;
+    s.corner_k_factor = f64::INFINITY;
     params.stairs.side_wall_offset_m = None;
     params.walker.mount_height_m = radar_height_m;
     params.walker.amplitude_scale = 0.0;
@@ -85,7 +86,7 @@ fn occluded_corners_contribute_nothing() {
     let echo = Echo {
         position_m: first.position_m,
         velocity_mps: [0.0; 3],
-        amplitude: Complex::new(1.0, 0.0),
+        amplitude: Complex::from_polar(1.0, first.phase_rad),
     };
     let gait = Gait::new(&params.walker).unwrap();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
@@ -161,6 +162,25 @@ fn a_recording_parses_back_with_plausible_levels() {
     let gamma_deg = lines[0]["gamma_deg"].as_f64().unwrap();
     assert!((-80.0..10.0).contains(&gamma_deg));
 
+    // The first riser: its distance is the horizontal offset of its face,
+    // and its concave corner lies on the floor line, h_r below the radar.
+    let frames: Vec<FrameTruth> = truth
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for frame in &frames {
+        let distance_m = frame.distance_to_riser_m.unwrap();
+        assert!((distance_m + frame.radar_position_m[0]).abs() < 1e-12);
+        let riser = frame.first_riser.unwrap();
+        assert_eq!((riser.concave.step, riser.nosing.step), (1, 1));
+        assert_eq!(riser.concave.x_m, distance_m);
+        assert_eq!(riser.nosing.x_m, distance_m);
+        assert!((riser.concave.y_m + frame.radar_height_cm / 100.0).abs() < 1e-12);
+        assert!((riser.nosing.y_m - riser.concave.y_m - 0.16).abs() < 1e-12);
+        assert!((3.0..4.3).contains(&distance_m), "{distance_m}");
+    }
+    assert!(frames[3].distance_to_riser_m < frames[0].distance_to_riser_m);
+
     // The recording reads back through the project's own readers.
     let recording = Recording::open(&dir.0).unwrap();
     let imu_file = fs::File::open(recording.imu_csv.as_ref().unwrap()).unwrap();
@@ -228,21 +248,22 @@ fn a_dataset_split_is_a_directory_of_recordings_with_a_manifest() {
         5,
         options,
         &mut |_, total, _| {
-            assert_eq!(total, 8);
+            assert_eq!(total, 40);
             calls += 1;
         },
     )
     .unwrap();
     assert_eq!(
         (summary.recordings, summary.frames, summary.clipped_values),
-        (8, 8, 0)
+        (40, 40, 0)
     );
-    assert_eq!(calls, 9);
+    assert_eq!(calls, 41);
     let manifest = fs::read_to_string(dir.0.join("dataset.jsonl")).unwrap();
     for line in manifest.lines() {
         let line: serde_json::Value = serde_json::from_str(line).unwrap();
         let name = line["recording"].as_str().unwrap();
         assert!(name.starts_with("env-test-"), "{name}");
+        assert!(line["staircase"]["scattering"]["nosing_k_factor"].is_number());
         assert!(dir.0.join(name).join("adc_data.bin").is_file());
         assert!(dir.0.join(name).join("meta.toml").is_file());
     }

@@ -25,9 +25,9 @@ pub struct SimArgs {
 pub enum SimCommand {
     /// One approach toward one staircase, as a recording directory.
     Recording(SimRecordingArgs),
-    /// A train, test or validation split (the paper's protocol, plus a
-    /// validation split of other environments): a directory of recordings
-    /// and dataset.jsonl.
+    /// A train, validation or test split (residential staircases, each with
+    /// its own physics; training adds the paper's lab grid): a directory of
+    /// recordings and dataset.jsonl.
     Dataset(SimDatasetArgs),
 }
 
@@ -97,9 +97,9 @@ pub struct SimDatasetArgs {
     /// Output, seed and radar configuration.
     #[command(flatten)]
     pub output: OutputArgs,
-    /// Which split: train (35 lab + 10 environment staircases, 8 walkers),
-    /// test (8 environment staircases, 2 walkers) or validation (10 other
-    /// environment staircases, 2 other walkers).
+    /// Which split: train (35 lab + 120 residential staircases, 16 walkers),
+    /// validation or test (40 residential staircases, 8 walkers each); no
+    /// staircase and no walker is in two splits.
     #[arg(long)]
     pub split: Split,
     /// Recordings per staircase, each with the next walker of the split.
