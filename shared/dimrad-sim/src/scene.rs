@@ -454,6 +454,83 @@ mod tests {
     }
 
     #[test]
+    fn a_riser_face_returns_only_above_the_sight_line_over_the_nosing_below() {
+        // Default stairs (d 0.30, h 0.16): riser 4 stands at x = 0.90 from
+        // y = 0.48 to 0.64, and nosing 3 is at (0.60, 0.48). A radar 0.40 m
+        // up and 0.30 m before the first riser is below tread 3 (3h > h_r):
+        // it sees riser 4 above the line through nosing 3, not its concave
+        // corner and not the face below that line.
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let scattering = ScatteringParams {
+            surface_spacing_m: 0.01,
+            ..ScatteringParams::default()
+        };
+        let scene = Scene::new(&StairParams::default(), &scattering, None, &mut rng);
+        let radar_m = [-0.30, 0.40];
+        let riser_4: Vec<_> = scene
+            .scatterers()
+            .iter()
+            .filter(|s| s.kind == ScattererKind::Surface && (s.position_m[0] - 0.90).abs() < 1e-12)
+            .map(|s| [s.position_m[0], s.position_m[1]])
+            .collect();
+        assert_eq!(riser_4.len(), 15, "{riser_4:?}");
+        let sight_line_y_m = 0.48 + (0.48 - 0.40) / (0.60 + 0.30) * 0.30;
+        for &point_m in &riser_4 {
+            assert_eq!(
+                scene.line_of_sight(radar_m, point_m),
+                point_m[1] > sight_line_y_m,
+                "{point_m:?}"
+            );
+        }
+        assert!(riser_4.iter().filter(|p| p[1] < sight_line_y_m).count() >= 2);
+        assert!(!scene.line_of_sight(radar_m, [0.90, 0.48]));
+        assert!(scene.line_of_sight(radar_m, [0.90, 0.64]));
+    }
+
+    #[test]
+    fn floor_objects_lie_before_the_stairs_and_risers_and_treads_have_their_own_strengths() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let scattering = ScatteringParams {
+            floor_objects: 3,
+            floor_object_rcs_m2: 10.0,
+            floor_rcs_per_m: 0.0,
+            riser_rcs_per_m: 0.05,
+            tread_rcs_per_m: 0.01,
+            corner_rcs_spread_db: 0.0,
+            ..ScatteringParams::default()
+        };
+        let scene = Scene::new(&StairParams::default(), &scattering, None, &mut rng);
+        let objects: Vec<_> = scene
+            .scatterers()
+            .iter()
+            .filter(|s| s.kind == ScattererKind::Floor && s.rcs_m2 > 0.0)
+            .collect();
+        assert_eq!(objects.len(), 3);
+        for object in objects {
+            let [x, y, _] = object.position_m;
+            assert!((-3.5..-0.2).contains(&x) && y == 0.0, "{object:?}");
+        }
+        for surface in scene
+            .scatterers()
+            .iter()
+            .filter(|s| s.kind == ScattererKind::Surface)
+        {
+            let on_a_riser = scene
+                .corners()
+                .iter()
+                .any(|c| (c.position_m[0] - surface.position_m[0]).abs() < 1e-12);
+            let per_m = if on_a_riser { 0.05 } else { 0.01 };
+            assert!((surface.rcs_m2 - per_m * 0.03).abs() < 1e-15, "{surface:?}");
+        }
+        let nosing = scene
+            .scatterers()
+            .iter()
+            .find(|s| s.kind == ScattererKind::Corner(CornerKind::Nosing))
+            .unwrap();
+        assert_eq!(nosing.rcs_m2, 0.05, "no spread: the class mean");
+    }
+
+    #[test]
     fn a_floor_ghost_needs_its_bounce_point_on_the_floor() {
         let scene = scene(&StairParams::default());
         let ghost = scene
