@@ -78,7 +78,7 @@ pub struct Scatterer {
     pub velocity_mps: [f64; 3],
     /// Radar cross-section, m² (the material scale included).
     pub rcs_m2: f64,
-    /// Fixed reflection phase, rad (random for distributed scatterers).
+    /// Fixed reflection phase, rad (random per scatterer; 0 for a person).
     pub phase_rad: f64,
 }
 
