@@ -90,7 +90,7 @@ impl DspConfig {
         }
         check_power_of_two("angle_fft_size", self.angle_fft_size, 2, MAX_ANGLE_FFT_SIZE)?;
         check_range("min_range_m", self.min_range_m, 0.0, 1000.0)?;
-        if !(self.max_range_m > self.min_range_m) {
+        if self.max_range_m.is_nan() || self.max_range_m <= self.min_range_m {
             return Err(InvalidSetting::new(
                 "max_range_m",
                 self.max_range_m,

@@ -120,7 +120,7 @@ impl DspWorkerSettings {
     /// `[dsp_worker]`.
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         check_positive("mount_height_cm", self.mount_height_cm, 500.0)?;
-        if !(self.mount_tilt_deg > -90.0 && self.mount_tilt_deg < 90.0) {
+        if self.mount_tilt_deg.is_nan() || self.mount_tilt_deg.abs() >= 90.0 {
             return Err(InvalidSetting::new(
                 "mount_tilt_deg",
                 self.mount_tilt_deg,

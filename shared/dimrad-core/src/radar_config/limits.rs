@@ -106,7 +106,7 @@ pub(super) const NUM_LOOPS: Limit<u32> = Limit {
 /// `frameCfg` framePeriodicity, ms: 28 bits of 5 ns (1342.18 ms); at
 /// least 0.1 ms.
 pub(super) const FRAME_PERIODICITY_MS: Limit<f64> = Limit {
-    range: 0.1..=1342.177_28,
+    range: 0.1..=1_342.177_28,
     expected: "0.1 to 1342.17728 ms",
 };
 /// `frameCfg` frameTriggerDelay, ms: 32 bits of 5 ns.
