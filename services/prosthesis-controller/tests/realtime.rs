@@ -82,7 +82,7 @@ fn a_bad_real_time_setting_stops_the_controller_naming_the_key() {
     assert!(
         finished
             .stderr
-            .contains("[prosthesis_controller.realtime] fifo_priority = 120: must be 1 to 99"),
+            .contains(":2: prosthesis_controller.realtime.fifo_priority = 120: expected 1 to 99"),
         "{}",
         finished.stderr
     );

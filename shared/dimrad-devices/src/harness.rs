@@ -38,16 +38,20 @@ pub struct ServiceProcess {
 
 impl ServiceProcess {
     /// Starts the binary `exe` with `args`, the test's IPC settings and no
-    /// settings file.
+    /// `--config` (a test runs in its crate's folder, which has no
+    /// config/dimrad.toml: the built-in settings).
     pub fn start(exe: &str, ipc: &IpcSettings, args: &[&str]) -> Self {
-        Self::start_with_config(exe, Path::new("/nonexistent/dimrad.toml"), ipc, args)
+        let child = Self::command(exe, None, ipc, args)
+            .spawn()
+            .expect("starting the service");
+        Self { child: Some(child) }
     }
 
     /// Starts the binary `exe` with the settings file `config` (a
     /// `dimrad.toml`, e.g. one `[sim]` for several readers), `args` and the
     /// test's IPC settings.
     pub fn start_with_config(exe: &str, config: &Path, ipc: &IpcSettings, args: &[&str]) -> Self {
-        let child = Self::command(exe, config, ipc, args)
+        let child = Self::command(exe, Some(config), ipc, args)
             .spawn()
             .expect("starting the service");
         Self { child: Some(child) }
@@ -60,7 +64,7 @@ impl ServiceProcess {
     /// without them), RLIMIT_RTPRIO is 0 and RLIMIT_MEMLOCK 64 KiB.
     pub fn start_unprivileged(exe: &str, config: &Path, ipc: &IpcSettings, args: &[&str]) -> Self {
         use std::os::unix::process::CommandExt;
-        let mut command = Self::command(exe, config, ipc, args);
+        let mut command = Self::command(exe, Some(config), ipc, args);
         // SAFETY: the closure runs in the forked child before exec and
         // only makes system calls (prctl, setrlimit), which are
         // async-signal-safe; it touches no memory of the parent.
@@ -90,11 +94,12 @@ impl ServiceProcess {
         Self { child: Some(child) }
     }
 
-    fn command(exe: &str, config: &Path, ipc: &IpcSettings, args: &[&str]) -> Command {
+    fn command(exe: &str, config: Option<&Path>, ipc: &IpcSettings, args: &[&str]) -> Command {
         let mut command = Command::new(exe);
+        if let Some(config) = config {
+            command.arg("--config").arg(config);
+        }
         command
-            .arg("--config")
-            .arg(config)
             .arg("--iceoryx2-config")
             .arg(&ipc.iceoryx2_config)
             .arg("--ipc-prefix")
