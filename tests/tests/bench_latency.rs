@@ -212,19 +212,21 @@ fn the_reference_peer_is_hidden_and_fails_with_a_clear_error() {
 fn the_reference_peer_makes_the_real_time_set_up_of_the_service_it_stands_in_for() {
     let dir = tempfile::tempdir().unwrap();
     let config = dir.path().join("dimrad.toml");
+    // CPUs no machine here has: each is a warning line of the peer whose
+    // service's section names it, and the peer runs on.
     std::fs::write(
         &config,
         "[realtime]\nlock_memory = false\n\
          [imu_reader.realtime]\ncpus = [1023]\n\
-         [dsp_worker.realtime]\nfifo_priority = 120\n",
+         [dsp_worker.realtime]\ncpus = [1022]\n",
     )
     .unwrap();
     // Without the iceoryx2 arguments every stream fails, after its set-up.
-    let peer = |hop: &str| {
+    let peer = |hop: &str, config: &std::path::Path| {
         let output = Command::new(workspace_binary("dimrad"))
             .args(["bench", "reference-peer", "--hop", hop])
             .args(["--frames", "1", "--interval-ns", "1000000", "--config"])
-            .arg(&config)
+            .arg(config)
             .output()
             .unwrap();
         assert!(!output.status.success());
@@ -233,17 +235,17 @@ fn the_reference_peer_makes_the_real_time_set_up_of_the_service_it_stands_in_for
     };
     // The cube stream's peer takes the radar reader's settings: [realtime]
     // alone here.
-    let cube = peer("iceoryx2-cube");
+    let cube = peer("iceoryx2-cube", &config);
     assert!(
         cube.contains(
             "dimrad bench reference-peer iceoryx2-cube (standing in for dimrad-radar-reader): \
              real-time set-up: memory not locked"
-        ) && cube.contains("needs --iceoryx2-config"),
+        ) && cube.contains("needs --iceoryx2-config")
+            && !cube.contains("not applied"),
         "{cube}"
     );
-    // The IMU stream's, the IMU reader's own section, whose CPU no machine
-    // here has: one warning line, and the peer runs on.
-    let imu = peer("iceoryx2-imu");
+    // The IMU stream's, the IMU reader's own section.
+    let imu = peer("iceoryx2-imu", &config);
     assert!(
         imu.contains(
             "dimrad bench reference-peer iceoryx2-imu (standing in for dimrad-imu-reader): \
@@ -252,14 +254,27 @@ fn the_reference_peer_makes_the_real_time_set_up_of_the_service_it_stands_in_for
             && imu.contains("needs --iceoryx2-config"),
         "{imu}"
     );
-    // The event stream's, the DSP worker's: its bad priority stops the peer
-    // before it sends anything.
-    let event = peer("iceoryx2-event");
+    // The event stream's, the DSP worker's.
+    let event = peer("iceoryx2-event", &config);
     assert!(
-        event.contains("[dsp_worker.realtime] fifo_priority = 120")
-            && !event.contains("needs --iceoryx2-config"),
+        event.contains(
+            "dimrad bench reference-peer iceoryx2-event (standing in for dimrad-dsp-worker): \
+             CPU affinity 1022 not applied"
+        ) && event.contains("needs --iceoryx2-config"),
         "{event}"
     );
+    // A priority out of range in any section stops every peer before it
+    // sends anything, naming the file, the line and the key.
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "[dsp_worker.realtime]\nfifo_priority = 120\n").unwrap();
+    for hop in ["iceoryx2-cube", "iceoryx2-event"] {
+        let refused = peer(hop, &bad);
+        assert!(
+            refused.contains("bad.toml:2: dsp_worker.realtime.fifo_priority = 120")
+                && !refused.contains("needs --iceoryx2-config"),
+            "{refused}"
+        );
+    }
 }
 
 #[test]
