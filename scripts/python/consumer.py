@@ -20,6 +20,7 @@ from stair_event import (
     LAYOUT_VERSION,
     LAYOUT_VERSION_KEY,
     STATUS_NAMES,
+    TRACK_STATUS_NAMES,
     StairEvent,
 )
 
@@ -82,6 +83,11 @@ def as_dict(event: StairEvent) -> dict:
         "enhanced": event.enhanced.get(),
         "fused": event.fused.get(),
         "distance_to_riser_m": finite(event.distance_to_riser_m),
+        "staircase": event.staircase.get(),
+        "track_status": TRACK_STATUS_NAMES.get(event.track_status, "unknown"),
+        "depth_sigma_cm": finite(event.depth_sigma_cm),
+        "height_sigma_cm": finite(event.height_sigma_cm),
+        "distance_sigma_m": finite(event.distance_sigma_m),
     }
 
 

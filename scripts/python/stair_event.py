@@ -1,17 +1,18 @@
 """A ctypes mirror of DimRad's StairEvent (shared/dimrad-ipc/src/events.rs).
 
-Layout version 1. `scripts/python/check_layout.py` compares its size and
+Layout version 2. `scripts/python/check_layout.py` compares its size and
 every field offset with what the Rust build reports (`dimrad layout`), so
 that a change of the Rust type without this file fails CI.
 """
 
 import ctypes
 
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 LAYOUT_VERSION_KEY = "dimrad.layout-version"
 STAGE_COUNT = 6
 
 STATUS_NAMES = {0: "no_stairs", 1: "stairs", 2: "low_confidence", 3: "sensor_fault"}
+TRACK_STATUS_NAMES = {0: "none", 1: "measured", 2: "tracked_only"}
 GAIT_PHASE_NAMES = {0: "stance", 1: "swing", 2: "unknown"}
 
 
@@ -84,6 +85,15 @@ class StairEvent(ctypes.Structure):
         ("lower", CornerMsg),
         ("upper", CornerMsg),
         ("radar_missing_bytes", ctypes.c_uint32),
+        ("staircase", StairDimensionsMsg),
+        ("staircase_distance_m", ctypes.c_float),
+        ("staircase_risers", ctypes.c_uint32),
+        ("track_status", ctypes.c_uint32),
+        ("track_frames", ctypes.c_uint32),
+        ("depth_sigma_cm", ctypes.c_float),
+        ("height_sigma_cm", ctypes.c_float),
+        ("distance_sigma_m", ctypes.c_float),
+        ("reserved", ctypes.c_uint32),
     ]
 
     @staticmethod

@@ -6,7 +6,7 @@ use dimrad_dimensioning::inclination::{GaitPhase, InclinationLookupError};
 use dimrad_dimensioning::StairDimensions;
 use dimrad_ipc::events::{
     CornerMsg, ImuFault, StairDimensionsMsg, StairEvent, StairStatus, StairTargets, TargetMsg,
-    MAX_EVENT_TARGETS,
+    TrackStatus, MAX_EVENT_TARGETS,
 };
 use dimrad_ipc::payload::{FrameHeader, GAIT_STANCE, GAIT_SWING};
 use dimrad_pipeline::FrameResult;
@@ -102,9 +102,26 @@ pub(crate) fn fill_event(out: &mut StairEvent, facts: &FrameFacts, result: Optio
         out.corners_valid = 1;
         out.lower = corner(&pair.lower);
         out.upper = corner(&pair.upper);
-        out.distance_to_riser_m = pair.lower.x_m;
     }
-    out.status = match (estimate.initial.is_some(), inclination.phase) {
+    if let Some(fit) = &estimate.staircase {
+        out.staircase = dimensions(Some(fit.dimensions));
+        out.staircase_distance_m = fit.first_riser_x_m;
+        out.staircase_risers = fit.risers;
+    }
+    if let Some(track) = &estimate.track {
+        out.distance_to_riser_m = track.first_riser_x_m;
+        out.depth_sigma_cm = track.depth_sigma_cm;
+        out.height_sigma_cm = track.height_sigma_cm;
+        out.distance_sigma_m = track.distance_sigma_m;
+        out.track_frames = track.frames;
+        out.track_status = if track.measured {
+            TrackStatus::Measured
+        } else {
+            TrackStatus::TrackedOnly
+        } as u32;
+    }
+    let seen = estimate.initial.is_some() || estimate.staircase.is_some();
+    out.status = match (seen, inclination.phase) {
         (true, GaitPhase::Stance) => StairStatus::Stairs,
         (true, GaitPhase::Swing) => StairStatus::LowConfidence,
         (false, _) if estimate.fused.is_some() => StairStatus::LowConfidence,

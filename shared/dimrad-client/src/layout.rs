@@ -97,6 +97,17 @@ pub fn stair_event_layout() -> TypeLayout {
         upper.y_m: "f32", 4;
         upper.power_db: "f32", 4;
         radar_missing_bytes: "u32", 4;
+        staircase.depth_cm: "f32", 4;
+        staircase.height_cm: "f32", 4;
+        staircase.valid: "u32", 4;
+        staircase_distance_m: "f32", 4;
+        staircase_risers: "u32", 4;
+        track_status: "u32", 4;
+        track_frames: "u32", 4;
+        depth_sigma_cm: "f32", 4;
+        height_sigma_cm: "f32", 4;
+        distance_sigma_m: "f32", 4;
+        reserved: "u32", 4;
     ];
     fields.sort_by_key(|field| field.offset);
     TypeLayout {

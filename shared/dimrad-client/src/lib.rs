@@ -42,7 +42,7 @@ use dimrad_ipc::{Ipc, IpcOpenError};
 use thiserror::Error;
 
 pub use dimrad_ipc::events::{
-    CornerMsg, ImuFault, StairDimensionsMsg, StairEvent, StairStatus, GAIT_UNKNOWN,
+    CornerMsg, ImuFault, StairDimensionsMsg, StairEvent, StairStatus, TrackStatus, GAIT_UNKNOWN,
 };
 pub use dimrad_ipc::payload::{Payload, GAIT_STANCE, GAIT_SWING};
 pub use dimrad_ipc::trace::{LatencyTrace, Stage};

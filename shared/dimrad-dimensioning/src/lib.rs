@@ -7,17 +7,20 @@
 //!   search for a pair of consecutive stair corners.
 //! - [`network`]: the 6 → 16 → 8 → 2 enhancement network, its model file,
 //!   and allocation-free inference; [`training`]: Adam on mean squared error.
-//! - [`fusion`]: one estimate from all frames of an approach.
+//! - [`staircase`]: the staircase model fitted to every corner of a frame.
+//! - [`tracking`]: one track per staircase over an approach (the fused
+//!   estimate), with σ.
 //! - [`pipeline`]: the per-frame chain the live worker and `dimrad replay`
 //!   share.
 //!
 //! Everything per frame works on preallocated, fixed-size data.
 
 pub mod corners;
-pub mod fusion;
 pub mod inclination;
 pub mod network;
 pub mod pipeline;
+pub mod staircase;
+pub mod tracking;
 pub mod training;
 
 /// A stair's depth and height, cm.

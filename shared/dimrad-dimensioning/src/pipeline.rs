@@ -1,6 +1,6 @@
 //! The per-frame dimensioning chain that the live worker and `dimrad replay`
-//! share: targets and γ in, corner pair, initial, enhanced and fused
-//! estimates out.
+//! share: targets and γ in; the corner pair with its initial and enhanced
+//! estimates, the staircase fit, and the tracked (fused) staircase out.
 //!
 //! ```
 //! use dimrad_core::geometry::RadarTarget;
@@ -15,19 +15,27 @@
 //!     power_db: 30.0,
 //!     snr_db: 20.0,
 //! };
-//! let estimate = dimensioner.process(&[seen(1.2, -0.27), seen(1.5, -0.10)], gamma_rad);
+//! let h_r = mount.radar_height_cm(gamma_rad) / 100.0;
+//! // Three risers 30 cm apart and 17 cm high, each seen midway up its span.
+//! let targets = [seen(1.2, 0.085 - h_r), seen(1.5, 0.255 - h_r), seen(1.8, 0.425 - h_r)];
+//! let estimate = dimensioner.process(&targets, gamma_rad);
 //! let initial = estimate.initial.unwrap();
 //! assert!((initial.depth_cm - 30.0).abs() < 0.01 && (initial.height_cm - 17.0).abs() < 0.01);
 //! assert_eq!(estimate.enhanced, None, "no network loaded");
-//! assert_eq!(estimate.fused, estimate.initial);
+//! let fit = estimate.staircase.unwrap();
+//! assert!((fit.first_riser_x_m - 1.2).abs() < 0.01 && fit.risers == 3);
+//! let track = estimate.track.unwrap();
+//! assert!(track.measured && (track.dimensions.height_cm - 17.0).abs() < 0.1);
+//! assert_eq!(estimate.fused, Some(track.dimensions));
 //! ```
 
 use dimrad_core::geometry::RadarTarget;
 use serde::{Deserialize, Serialize};
 
 use crate::corners::{correct, find_corner_pair, Corner, CornerPair, StairStandards};
-use crate::fusion::{FusionConfig, FusionSource, WeightedMedianFusion};
 use crate::network::{features, EnhancementNetwork, Features};
+use crate::staircase::{StaircaseConfig, StaircaseFit, StaircaseFitter};
+use crate::tracking::{StaircaseTracker, TrackedStaircase, TrackingConfig};
 use crate::StairDimensions;
 
 /// How the radar sits on the tibia (a recording's `meta.toml`).
@@ -53,18 +61,22 @@ impl Mount {
 pub struct DimensioningConfig {
     /// The box a corner pair must fall in.
     pub standards: StairStandards,
-    /// Fusion over an approach.
-    pub fusion: FusionConfig,
+    /// The staircase estimator.
+    pub staircase: StaircaseConfig,
+    /// The tracker over an approach.
+    pub tracking: TrackingConfig,
     /// Most targets of a frame considered as corners (strongest first).
     pub max_targets: usize,
 }
 
 impl Default for DimensioningConfig {
-    /// The paper's standards, the default fusion, 32 targets.
+    /// The paper's standards, the default estimator and tracker, 32
+    /// targets.
     fn default() -> Self {
         Self {
             standards: StairStandards::default(),
-            fusion: FusionConfig::default(),
+            staircase: StaircaseConfig::default(),
+            tracking: TrackingConfig::default(),
             max_targets: 32,
         }
     }
@@ -85,8 +97,11 @@ pub struct FrameEstimate {
     pub initial: Option<StairDimensions>,
     /// The network-corrected estimate (`None` without a network).
     pub enhanced: Option<StairDimensions>,
-    /// The fusion of this approach's estimates so far (of the initial or the
-    /// enhanced ones: [`FusionConfig::source`]).
+    /// The staircase model fitted to this frame's targets.
+    pub staircase: Option<StaircaseFit>,
+    /// The tracked staircase after this frame.
+    pub track: Option<TrackedStaircase>,
+    /// The tracked depth and height (`track`'s dimensions).
     pub fused: Option<StairDimensions>,
 }
 
@@ -97,7 +112,8 @@ pub struct Dimensioner {
     config: DimensioningConfig,
     mount: Mount,
     network: Option<EnhancementNetwork>,
-    fusion: WeightedMedianFusion,
+    fitter: StaircaseFitter,
+    tracker: StaircaseTracker,
     corners: Vec<Corner>,
 }
 
@@ -112,7 +128,8 @@ impl Dimensioner {
             config,
             mount,
             network,
-            fusion: WeightedMedianFusion::new(config.fusion),
+            fitter: StaircaseFitter::new(config.staircase, config.max_targets),
+            tracker: StaircaseTracker::new(config.tracking),
             corners: Vec::with_capacity(config.max_targets),
         }
     }
@@ -127,9 +144,9 @@ impl Dimensioner {
         self.network.is_some()
     }
 
-    /// Starts a new approach: the fused estimate forgets earlier frames.
+    /// Starts a new approach: the track forgets earlier frames.
     pub fn start_approach(&mut self) {
-        self.fusion.clear();
+        self.tracker.clear();
     }
 
     /// Runs one frame: `targets` strongest first, in the chip frame; γ at
@@ -152,13 +169,8 @@ impl Dimensioner {
             }
             _ => None,
         };
-        let fused_input = match self.config.fusion.source {
-            FusionSource::Initial => initial,
-            FusionSource::Enhanced => enhanced.or(initial),
-        };
-        if let (Some(pair), Some(estimate)) = (pair, fused_input) {
-            self.fusion.add(estimate, pair.lower.range_m);
-        }
+        let staircase = self.fitter.fit(&self.corners, radar_height_cm);
+        let track = self.tracker.update(staircase.as_ref());
         FrameEstimate {
             gamma_rad,
             radar_height_cm,
@@ -166,7 +178,9 @@ impl Dimensioner {
             features,
             initial,
             enhanced,
-            fused: self.fusion.estimate(),
+            staircase,
+            track,
+            fused: track.map(|track| track.dimensions),
         }
     }
 }

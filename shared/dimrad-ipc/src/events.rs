@@ -9,12 +9,13 @@
 //! A value that does not exist is NaN with its `valid` flag 0.
 //!
 //! ```
-//! use dimrad_ipc::events::{StairEvent, StairStatus};
+//! use dimrad_ipc::events::{StairEvent, StairStatus, TrackStatus};
 //!
 //! let event = StairEvent::EMPTY;
 //! assert_eq!(StairStatus::from_code(event.status), Some(StairStatus::NoStairs));
 //! assert!(event.initial.get().is_none());
-//! assert_eq!(core::mem::size_of::<StairEvent>(), 224);
+//! assert_eq!(core::mem::size_of::<StairEvent>(), 264);
+//! assert_eq!(TrackStatus::from_code(event.track_status), Some(TrackStatus::None));
 //! ```
 
 use crate::payload::unsafe_impl_payload;
@@ -69,6 +70,38 @@ impl StairStatus {
             Self::Stairs => "stairs",
             Self::LowConfidence => "low_confidence",
             Self::SensorFault => "sensor_fault",
+        }
+    }
+}
+
+/// Where the event's tracked numbers (`fused`, `distance_to_riser_m` and
+/// the σ) come from ([`StairEvent::track_status`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u32)]
+pub enum TrackStatus {
+    /// No staircase is tracked: the tracked numbers are NaN.
+    None = 0,
+    /// This frame measured the staircase (its fit entered the track).
+    Measured = 1,
+    /// Tracked only: this frame did not measure it; the distance is a
+    /// prediction and its σ grows with every such frame.
+    TrackedOnly = 2,
+}
+
+impl TrackStatus {
+    /// The status whose code is `code`, if any.
+    pub fn from_code(code: u32) -> Option<Self> {
+        [Self::None, Self::Measured, Self::TrackedOnly]
+            .into_iter()
+            .find(|status| *status as u32 == code)
+    }
+
+    /// A short, stable name for tables and JSON.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::None => "none",
+            Self::Measured => "measured",
+            Self::TrackedOnly => "tracked_only",
         }
     }
 }
@@ -191,7 +224,8 @@ pub struct StairEvent {
     pub gamma_rate_radps: f32,
     /// Radar height h_r at this γ, cm (NaN without IMU).
     pub radar_height_cm: f32,
-    /// Horizontal distance to the first riser (the lower corner's x), m.
+    /// Horizontal distance to the first riser from the tracked staircase,
+    /// m (NaN without a track).
     pub distance_to_riser_m: f32,
     /// Targets the frame had (the list is on `stairs/targets`).
     pub target_count: u32,
@@ -201,7 +235,7 @@ pub struct StairEvent {
     pub initial: StairDimensionsMsg,
     /// The network-corrected estimate (not valid without a model).
     pub enhanced: StairDimensionsMsg,
-    /// The fusion of this approach's estimates up to this frame.
+    /// The tracked staircase's depth and height after this frame.
     pub fused: StairDimensionsMsg,
     /// The nearer, lower corner c₁.
     pub lower: CornerMsg,
@@ -209,6 +243,24 @@ pub struct StairEvent {
     pub upper: CornerMsg,
     /// Bytes of the radar frame that never arrived (0: complete).
     pub radar_missing_bytes: u32,
+    /// Depth and height of the staircase model fitted to this frame.
+    pub staircase: StairDimensionsMsg,
+    /// Horizontal distance to the first riser of this frame's fit, m.
+    pub staircase_distance_m: f32,
+    /// Risers this frame's fit saw (0 without a fit).
+    pub staircase_risers: u32,
+    /// A [`TrackStatus`] code.
+    pub track_status: u32,
+    /// Frames that entered the track.
+    pub track_frames: u32,
+    /// σ of `fused.depth_cm`, cm (NaN without a track).
+    pub depth_sigma_cm: f32,
+    /// σ of `fused.height_cm`, cm (NaN without a track).
+    pub height_sigma_cm: f32,
+    /// σ of `distance_to_riser_m`, m (NaN without a track).
+    pub distance_sigma_m: f32,
+    /// Zero; keeps the event a multiple of its alignment without padding.
+    pub reserved: u32,
 }
 
 impl StairEvent {
@@ -241,17 +293,31 @@ impl StairEvent {
         lower: CornerMsg::NONE,
         upper: CornerMsg::NONE,
         radar_missing_bytes: 0,
+        staircase: StairDimensionsMsg::NONE,
+        staircase_distance_m: f32::NAN,
+        staircase_risers: 0,
+        track_status: TrackStatus::None as u32,
+        track_frames: 0,
+        depth_sigma_cm: f32::NAN,
+        height_sigma_cm: f32::NAN,
+        distance_sigma_m: f32::NAN,
+        reserved: 0,
     };
 
     /// The status, if the code is known.
     pub fn stair_status(&self) -> Option<StairStatus> {
         StairStatus::from_code(self.status)
     }
+
+    /// The track status, if the code is known.
+    pub fn track(&self) -> Option<TrackStatus> {
+        TrackStatus::from_code(self.track_status)
+    }
 }
 
 // SAFETY: repr(C), integers, floats and arrays of them only.
 // Subscriber buffer: 1.6 s at 10 Hz: a consumer that stalls that long loses the oldest.
-unsafe_impl_payload!(StairEvent, version 1, topic "stairs/events", buffer 16);
+unsafe_impl_payload!(StairEvent, version 2, topic "stairs/events", buffer 16);
 
 /// One target of [`StairTargets`], in the chip frame (θ before the IMU
 /// correction).
@@ -407,7 +473,7 @@ mod tests {
         assert_eq!(size_of::<CornerMsg>(), 20);
         assert_eq!(
             size_of::<StairEvent>(),
-            size_of::<FrameHeader>() + 3 * 8 + 10 * 4 + 3 * 12 + 2 * 20 + 4
+            size_of::<FrameHeader>() + 3 * 8 + 10 * 4 + 4 * 12 + 2 * 20 + 4 + 8 * 4
         );
         assert_eq!(
             size_of::<StairTargets>(),
@@ -440,6 +506,14 @@ mod tests {
         ] {
             assert_eq!(MissKind::from_code(kind as u32), Some(kind));
         }
+        for track in [
+            TrackStatus::None,
+            TrackStatus::Measured,
+            TrackStatus::TrackedOnly,
+        ] {
+            assert_eq!(TrackStatus::from_code(track as u32), Some(track));
+        }
+        assert_eq!(TrackStatus::from_code(3), None);
         for fault in [
             ImuFault::None,
             ImuFault::NoData,

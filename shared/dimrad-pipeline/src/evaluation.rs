@@ -1,11 +1,13 @@
 //! Training data and evaluation over datasets of recordings, through the
 //! same replay as `dimrad replay` (paper Sec. IV, Table II).
 
+use std::path::PathBuf;
+
 use dimrad_dimensioning::network::EnhancementNetwork;
 use dimrad_dimensioning::training::TrainingSample;
 use dimrad_dimensioning::StairDimensions;
 use dimrad_recording::Recording;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::PipelineConfig;
 use crate::replay::{default_capture, pipeline_for, replay, ReplayError, ReplaySummary};
@@ -73,17 +75,125 @@ impl DimensionErrors {
     }
 }
 
+/// Why a recording could not be scored.
+#[derive(Debug, thiserror::Error)]
+pub enum EvaluationError {
+    /// The replay failed.
+    #[error(transparent)]
+    Replay(#[from] ReplayError),
+    /// `truth.jsonl` could not be read.
+    #[error("{}: {source}", path.display())]
+    TruthIo {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A line of `truth.jsonl` is malformed.
+    #[error("{}:{line}: {message}", path.display())]
+    TruthLine {
+        /// The file.
+        path: PathBuf,
+        /// 1-based line number.
+        line: usize,
+        /// What was wrong.
+        message: String,
+    },
+}
+
+/// The per-frame truth file of a simulated recording.
+pub const TRUTH_FILE: &str = "truth.jsonl";
+
+#[derive(Debug, Deserialize)]
+struct TruthCorner {
+    kind: String,
+    step: u32,
+    x_m: f64,
+}
+
+#[derive(Debug, Deserialize)]
+struct TruthLine {
+    frame: u64,
+    /// An explicit first-riser distance, where the simulator writes one.
+    #[serde(default)]
+    first_riser_x_m: Option<f64>,
+    #[serde(default)]
+    corners: Vec<TruthCorner>,
+}
+
+/// The true horizontal distance from the radar to the first riser in every
+/// frame of a recording (index: frame), from its `truth.jsonl`: the line's
+/// `first_riser_x_m` where present, else the x of the first riser's concave
+/// corner. Empty when the recording has no `truth.jsonl`.
+pub fn first_riser_truth(recording: &Recording) -> Result<Vec<Option<f32>>, EvaluationError> {
+    let path = recording.dir.join(TRUTH_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(error) if error.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(source) => return Err(EvaluationError::TruthIo { path, source }),
+    };
+    let mut truth = Vec::new();
+    for (index, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let parsed: TruthLine =
+            serde_json::from_str(line).map_err(|error| EvaluationError::TruthLine {
+                path: path.clone(),
+                line: index + 1,
+                message: error.to_string(),
+            })?;
+        let first = parsed.first_riser_x_m.or_else(|| {
+            parsed
+                .corners
+                .iter()
+                .find(|c| c.step == 1 && c.kind == "concave")
+                .map(|c| c.x_m)
+        });
+        let frame = parsed.frame as usize;
+        if truth.len() <= frame {
+            truth.resize(frame + 1, None);
+        }
+        truth[frame] = first.map(|x| x as f32);
+    }
+    Ok(truth)
+}
+
+/// One frame's errors against the truth.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FrameScore {
+    /// The true distance to the first riser, m (when the truth has it).
+    pub first_riser_m: Option<f32>,
+    /// The tracked (fused) estimate's errors and its σ (depth, height cm).
+    pub fused: Option<(DimensionErrors, DimensionErrors)>,
+    /// The tracked distance's error and σ, m.
+    pub distance: Option<(f32, f32)>,
+    /// The staircase fit's distance error, m.
+    pub staircase_distance_m: Option<f32>,
+    /// The corner pair's lower corner's distance error, m.
+    pub pair_distance_m: Option<f32>,
+    /// Whether the frame had a staircase fit.
+    pub has_staircase: bool,
+}
+
 /// Per-frame errors of one recording.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct RecordingEvaluation {
     /// What the replay went through.
     pub summary: ReplaySummary,
+    /// The staircase's true dimensions.
+    pub truth: StairDimensions,
     /// Errors of the initial estimate, one per frame that has one.
     pub initial: Vec<DimensionErrors>,
     /// Errors of the enhanced estimate, one per frame that has one.
     pub enhanced: Vec<DimensionErrors>,
+    /// Errors of the staircase fit, one per frame that has one.
+    pub staircase: Vec<DimensionErrors>,
     /// Error of the last fused estimate of the approach.
     pub fused: Option<DimensionErrors>,
+    /// Every frame's scores.
+    pub frames: Vec<FrameScore>,
 }
 
 /// Replays a recording with `network` and scores every frame against its
@@ -92,30 +202,59 @@ pub fn evaluate_recording(
     recording: &Recording,
     config: &PipelineConfig,
     network: Option<EnhancementNetwork>,
-) -> Result<Option<RecordingEvaluation>, ReplayError> {
+) -> Result<Option<RecordingEvaluation>, EvaluationError> {
     let Some(truth) = recording_truth(recording) else {
         return Ok(None);
     };
+    let first_riser = first_riser_truth(recording)?;
     let mut pipeline = pipeline_for(recording, config, network)?;
-    let mut evaluation = RecordingEvaluation::default();
+    let mut evaluation = RecordingEvaluation {
+        truth,
+        ..RecordingEvaluation::default()
+    };
     let mut last_fused = None;
     evaluation.summary = replay(
         recording,
         default_capture(recording),
         &mut pipeline,
         |frame| {
-            let Some(estimate) = frame.result.estimate else {
-                return;
+            let first_riser_m = first_riser.get(frame.frame as usize).copied().flatten();
+            let mut score = FrameScore {
+                first_riser_m,
+                ..FrameScore::default()
             };
-            if let Some(initial) = estimate.initial {
-                evaluation.initial.push(DimensionErrors::of(initial, truth));
+            if let Some(estimate) = frame.result.estimate {
+                if let Some(initial) = estimate.initial {
+                    evaluation.initial.push(DimensionErrors::of(initial, truth));
+                }
+                if let Some(enhanced) = estimate.enhanced {
+                    evaluation
+                        .enhanced
+                        .push(DimensionErrors::of(enhanced, truth));
+                }
+                if let Some(fit) = estimate.staircase {
+                    evaluation
+                        .staircase
+                        .push(DimensionErrors::of(fit.dimensions, truth));
+                    score.has_staircase = true;
+                    score.staircase_distance_m = first_riser_m.map(|t| fit.first_riser_x_m - t);
+                }
+                score.pair_distance_m = estimate
+                    .pair
+                    .zip(first_riser_m)
+                    .map(|(pair, t)| pair.lower.x_m - t);
+                if let Some(track) = estimate.track {
+                    let sigma = DimensionErrors {
+                        depth_cm: track.depth_sigma_cm,
+                        height_cm: track.height_sigma_cm,
+                    };
+                    score.fused = Some((DimensionErrors::of(track.dimensions, truth), sigma));
+                    score.distance =
+                        first_riser_m.map(|t| (track.first_riser_x_m - t, track.distance_sigma_m));
+                }
+                last_fused = estimate.fused.or(last_fused);
             }
-            if let Some(enhanced) = estimate.enhanced {
-                evaluation
-                    .enhanced
-                    .push(DimensionErrors::of(enhanced, truth));
-            }
-            last_fused = estimate.fused.or(last_fused);
+            evaluation.frames.push(score);
         },
     )?;
     evaluation.fused = last_fused.map(|fused| DimensionErrors::of(fused, truth));
@@ -123,7 +262,9 @@ pub fn evaluate_recording(
 }
 
 /// Mean absolute error, root mean square error and standard deviation of a
-/// set of errors (the paper's Table II columns), cm.
+/// set of errors (the paper's Table II columns), the mean (bias), and the
+/// standard errors of MAE and bias with the recordings as independent
+/// clusters (frames of one approach are correlated), cm.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct ErrorStats {
     /// Mean of |e|.
@@ -132,26 +273,74 @@ pub struct ErrorStats {
     pub rmse_cm: Option<f64>,
     /// Standard deviation of e around its mean.
     pub sd_cm: Option<f64>,
+    /// Mean of e.
+    pub bias_cm: Option<f64>,
+    /// Standard error of `mae_cm`.
+    pub mae_se_cm: Option<f64>,
+    /// Standard error of `bias_cm`.
+    pub bias_se_cm: Option<f64>,
     /// Number of errors.
     pub n: usize,
 }
 
+/// Cluster-robust standard error of a ratio mean Σv / N over groups.
+fn clustered_se(groups: &[Vec<f64>], mean: f64) -> Option<f64> {
+    let used: Vec<&Vec<f64>> = groups.iter().filter(|g| !g.is_empty()).collect();
+    let g = used.len();
+    if g < 2 {
+        return None;
+    }
+    let n: f64 = used.iter().map(|g| g.len() as f64).sum();
+    let sum_sq: f64 = used
+        .iter()
+        .map(|values| (values.iter().sum::<f64>() - mean * values.len() as f64).powi(2))
+        .sum();
+    Some((sum_sq * g as f64 / (g as f64 - 1.0)).sqrt() / n)
+}
+
 impl ErrorStats {
-    /// The statistics of `errors` (all `None` when empty).
+    /// The statistics of `errors`, each its own cluster (all `None` when
+    /// empty).
     pub fn of(errors: impl Iterator<Item = f32> + Clone) -> Self {
-        let n = errors.clone().count();
+        let groups: Vec<Vec<f32>> = errors.map(|e| vec![e]).collect();
+        Self::of_groups(&groups)
+    }
+
+    /// The statistics of errors grouped by recording.
+    pub fn of_groups(groups: &[Vec<f32>]) -> Self {
+        let all = || groups.iter().flatten().map(|&e| f64::from(e));
+        let n = all().count();
         if n == 0 {
             return Self::default();
         }
         let count = n as f64;
-        let mean = errors.clone().map(f64::from).sum::<f64>() / count;
-        let mae = errors.clone().map(|e| f64::from(e).abs()).sum::<f64>() / count;
-        let mean_square = errors.clone().map(|e| f64::from(e).powi(2)).sum::<f64>() / count;
-        let variance = errors.map(|e| (f64::from(e) - mean).powi(2)).sum::<f64>() / count;
+        let mean = all().sum::<f64>() / count;
+        let mae = all().map(f64::abs).sum::<f64>() / count;
+        let mean_square = all().map(|e| e.powi(2)).sum::<f64>() / count;
+        let variance = all().map(|e| (e - mean).powi(2)).sum::<f64>() / count;
+        let as_f64 = |abs: bool| -> Vec<Vec<f64>> {
+            groups
+                .iter()
+                .map(|g| {
+                    g.iter()
+                        .map(|&e| {
+                            if abs {
+                                f64::from(e).abs()
+                            } else {
+                                f64::from(e)
+                            }
+                        })
+                        .collect()
+                })
+                .collect()
+        };
         Self {
             mae_cm: Some(mae),
             rmse_cm: Some(mean_square.sqrt()),
             sd_cm: Some(variance.sqrt()),
+            bias_cm: Some(mean),
+            mae_se_cm: clustered_se(&as_f64(true), mae),
+            bias_se_cm: clustered_se(&as_f64(false), mean),
             n,
         }
     }
@@ -167,11 +356,192 @@ pub struct EstimateStats {
 }
 
 impl EstimateStats {
-    /// The statistics of a set of errors.
+    /// The statistics of a set of errors (each its own cluster).
     pub fn of(errors: &[DimensionErrors]) -> Self {
         Self {
             depth: ErrorStats::of(errors.iter().map(|e| e.depth_cm)),
             height: ErrorStats::of(errors.iter().map(|e| e.height_cm)),
+        }
+    }
+
+    /// The statistics of errors grouped by recording.
+    pub fn of_groups<'a>(groups: impl Iterator<Item = &'a [DimensionErrors]> + Clone) -> Self {
+        let pick = |coordinate: fn(&DimensionErrors) -> f32| -> Vec<Vec<f32>> {
+            groups
+                .clone()
+                .map(|g| g.iter().map(coordinate).collect())
+                .collect()
+        };
+        Self {
+            depth: ErrorStats::of_groups(&pick(|e| e.depth_cm)),
+            height: ErrorStats::of_groups(&pick(|e| e.height_cm)),
+        }
+    }
+}
+
+/// Bias and MAE of the initial, staircase and fused estimates for the
+/// recordings whose true rise (or going) lies in one bin.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BinStats {
+    /// Lower bound of the true value, cm (included).
+    pub min_cm: f32,
+    /// Upper bound, cm (excluded, except for the last bin).
+    pub max_cm: f32,
+    /// Recordings in the bin.
+    pub recordings: usize,
+    /// Per-frame initial estimates.
+    pub initial: EstimateStats,
+    /// Per-frame staircase fits.
+    pub staircase: EstimateStats,
+    /// The last fused estimate of each recording.
+    pub fused: EstimateStats,
+}
+
+/// The true-rise bins of the evaluation, cm.
+pub const RISE_BINS_CM: [f32; 6] = [12.0, 14.0, 16.0, 18.0, 20.0, 22.0];
+/// The true-going bins of the evaluation, cm.
+pub const GOING_BINS_CM: [f32; 6] = [22.0, 25.0, 28.0, 31.0, 34.0, 37.0];
+
+/// Scores per bin of a true dimension (`edges`: bin bounds).
+pub fn bin_stats(
+    evaluations: &[RecordingEvaluation],
+    edges: &[f32],
+    truth: fn(&StairDimensions) -> f32,
+) -> Vec<BinStats> {
+    let last = edges.len().saturating_sub(2);
+    edges
+        .windows(2)
+        .enumerate()
+        .map(|(index, bounds)| {
+            let inside = |e: &&RecordingEvaluation| {
+                let value = truth(&e.truth);
+                value >= bounds[0] && (value < bounds[1] || (index == last && value <= bounds[1]))
+            };
+            let members: Vec<&RecordingEvaluation> = evaluations.iter().filter(inside).collect();
+            let fused: Vec<DimensionErrors> = members.iter().filter_map(|e| e.fused).collect();
+            BinStats {
+                min_cm: bounds[0],
+                max_cm: bounds[1],
+                recordings: members.len(),
+                initial: EstimateStats::of_groups(members.iter().map(|e| e.initial.as_slice())),
+                staircase: EstimateStats::of_groups(members.iter().map(|e| e.staircase.as_slice())),
+                fused: EstimateStats::of(&fused),
+            }
+        })
+        .collect()
+}
+
+/// How well one kind of estimate gives the distance to the first riser, over
+/// the frames whose truth has a first riser.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct DistanceStats {
+    /// Mean |error|, cm.
+    pub mae_cm: Option<f64>,
+    /// Standard error of `mae_cm` (recordings as clusters), cm.
+    pub mae_se_cm: Option<f64>,
+    /// Mean error, cm.
+    pub bias_cm: Option<f64>,
+    /// Share of the reported distances within 5 cm.
+    pub within_5cm: Option<f64>,
+    /// Share of the reported distances within 10 cm.
+    pub within_10cm: Option<f64>,
+    /// Share of the frames (with a true first riser) that report a distance.
+    pub reported: Option<f64>,
+    /// Distances reported.
+    pub n: usize,
+}
+
+impl DistanceStats {
+    /// The statistics of `error` (m) picked from every frame.
+    pub fn of(evaluations: &[RecordingEvaluation], error: fn(&FrameScore) -> Option<f32>) -> Self {
+        let frames = || {
+            evaluations
+                .iter()
+                .flat_map(|e| &e.frames)
+                .filter(|f| f.first_riser_m.is_some())
+        };
+        let eligible = frames().count();
+        let groups: Vec<Vec<f32>> = evaluations
+            .iter()
+            .map(|e| {
+                e.frames
+                    .iter()
+                    .filter_map(error)
+                    .map(|m| m * 100.0)
+                    .collect()
+            })
+            .collect();
+        let stats = ErrorStats::of_groups(&groups);
+        let n = stats.n;
+        let share = |limit_cm: f32| {
+            (n > 0).then(|| {
+                groups
+                    .iter()
+                    .flatten()
+                    .filter(|e| e.abs() <= limit_cm)
+                    .count() as f64
+                    / n as f64
+            })
+        };
+        Self {
+            mae_cm: stats.mae_cm,
+            mae_se_cm: stats.mae_se_cm,
+            bias_cm: stats.bias_cm,
+            within_5cm: share(5.0),
+            within_10cm: share(10.0),
+            reported: (eligible > 0).then(|| n as f64 / eligible as f64),
+            n,
+        }
+    }
+}
+
+/// The share of errors within 1σ and 2σ of their own reported σ.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Calibration {
+    /// Share of |e| ≤ σ (68 % for a calibrated Gaussian σ).
+    pub within_1sigma: Option<f64>,
+    /// Share of |e| ≤ 2σ (95 %).
+    pub within_2sigma: Option<f64>,
+    /// Errors scored.
+    pub n: usize,
+}
+
+impl Calibration {
+    /// The calibration of (error, σ) pairs.
+    pub fn of(pairs: impl Iterator<Item = (f32, f32)> + Clone) -> Self {
+        let n = pairs.clone().count();
+        let share = |k: f32| {
+            (n > 0)
+                .then(|| pairs.clone().filter(|(e, s)| e.abs() <= k * s).count() as f64 / n as f64)
+        };
+        Self {
+            within_1sigma: share(1.0),
+            within_2sigma: share(2.0),
+            n,
+        }
+    }
+}
+
+/// The σ calibration of the tracked estimate, over every frame with a track.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct TrackCalibration {
+    /// Of the fused depth.
+    pub depth: Calibration,
+    /// Of the fused height.
+    pub height: Calibration,
+    /// Of the tracked distance to the first riser.
+    pub distance: Calibration,
+}
+
+impl TrackCalibration {
+    /// The calibration over every frame of `evaluations`.
+    pub fn of(evaluations: &[RecordingEvaluation]) -> Self {
+        let frames = || evaluations.iter().flat_map(|e| &e.frames);
+        let fused = || frames().filter_map(|f| f.fused);
+        Self {
+            depth: Calibration::of(fused().map(|(e, s)| (e.depth_cm, s.depth_cm))),
+            height: Calibration::of(fused().map(|(e, s)| (e.height_cm, s.height_cm))),
+            distance: Calibration::of(frames().filter_map(|f| f.distance)),
         }
     }
 }
@@ -189,6 +559,59 @@ mod tests {
         assert_eq!(stats.sd_cm, Some(5f64.sqrt()));
         let biased = ErrorStats::of([2.0f32, 2.0].into_iter());
         assert_eq!((biased.mae_cm, biased.sd_cm), (Some(2.0), Some(0.0)));
+        assert_eq!((biased.bias_cm, biased.bias_se_cm), (Some(2.0), Some(0.0)));
         assert_eq!(ErrorStats::of(std::iter::empty()), ErrorStats::default());
+    }
+}
+
+#[cfg(test)]
+mod grouped_tests {
+    use super::*;
+
+    #[test]
+    fn standard_errors_treat_each_recording_as_one_sample() {
+        // Two recordings, each internally constant: the spread between
+        // recordings is all the evidence there is.
+        let stats = ErrorStats::of_groups(&[vec![1.0; 10], vec![3.0; 10]]);
+        assert_eq!(stats.bias_cm, Some(2.0));
+        // Σ(S_g − mean·n_g)² = 2·10², × g/(g−1) = 2, sqrt / 20 = 1.
+        assert!((stats.bias_se_cm.unwrap() - 1.0).abs() < 1e-9);
+        assert_eq!(ErrorStats::of_groups(&[vec![1.0]]).bias_se_cm, None);
+    }
+
+    #[test]
+    fn calibration_counts_errors_within_their_own_sigma() {
+        let pairs = [(0.5f32, 1.0f32), (-1.5, 1.0), (2.5, 1.0), (0.1, 0.2)];
+        let calibration = Calibration::of(pairs.into_iter());
+        assert_eq!(calibration.within_1sigma, Some(0.5));
+        assert_eq!(calibration.within_2sigma, Some(0.75));
+        assert_eq!(Calibration::of(std::iter::empty()).within_1sigma, None);
+    }
+
+    #[test]
+    fn bins_hold_the_recordings_of_their_true_rise() {
+        let recording = |height_cm: f32, error_cm: f32| RecordingEvaluation {
+            truth: StairDimensions {
+                depth_cm: 30.0,
+                height_cm,
+            },
+            initial: vec![DimensionErrors {
+                depth_cm: 0.0,
+                height_cm: error_cm,
+            }],
+            fused: Some(DimensionErrors::default()),
+            ..RecordingEvaluation::default()
+        };
+        let evaluations = [
+            recording(13.0, 1.0),
+            recording(22.0, -2.0),
+            recording(25.0, 9.0),
+        ];
+        let bins = bin_stats(&evaluations, &RISE_BINS_CM, |t| t.height_cm);
+        assert_eq!(bins.len(), 5);
+        assert_eq!(bins[0].initial.height.bias_cm, Some(1.0));
+        assert_eq!(bins[4].recordings, 1, "22 cm belongs to the last bin");
+        assert_eq!(bins[4].initial.height.bias_cm, Some(-2.0));
+        assert_eq!(bins.iter().map(|b| b.recordings).sum::<usize>(), 2);
     }
 }

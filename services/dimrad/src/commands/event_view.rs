@@ -2,8 +2,8 @@
 //! one JSON line per event (docs/running.md, "Event JSON").
 
 use dimrad_client::{
-    CornerMsg, ImuFault, Stage, StairDimensionsMsg, StairEvent, StairStatus, GAIT_STANCE,
-    GAIT_SWING,
+    CornerMsg, ImuFault, Stage, StairDimensionsMsg, StairEvent, StairStatus, TrackStatus,
+    GAIT_STANCE, GAIT_SWING,
 };
 use serde::Serialize;
 
@@ -53,6 +53,14 @@ struct EventJson {
     fused: Option<DimensionsJson>,
     corners: Option<CornersJson>,
     distance_to_riser_m: Option<f32>,
+    staircase: Option<DimensionsJson>,
+    staircase_distance_m: Option<f32>,
+    staircase_risers: u32,
+    track_status: &'static str,
+    track_frames: u32,
+    depth_sigma_cm: Option<f32>,
+    height_sigma_cm: Option<f32>,
+    distance_sigma_m: Option<f32>,
     targets: u32,
     imu_fault: Option<&'static str>,
     radar_missing_bytes: u32,
@@ -83,6 +91,11 @@ fn corner(msg: &CornerMsg) -> CornerJson {
 /// The status's name ("unknown" for a code this build does not know).
 pub fn status_name(event: &StairEvent) -> &'static str {
     event.stair_status().map_or("unknown", StairStatus::name)
+}
+
+/// The track status's name ("unknown" for a code this build does not know).
+pub fn track_name(event: &StairEvent) -> &'static str {
+    event.track().map_or("unknown", TrackStatus::name)
 }
 
 /// The gait phase's name.
@@ -119,6 +132,14 @@ pub fn event_json(event: &StairEvent) -> String {
             upper: corner(&event.upper),
         }),
         distance_to_riser_m: finite(event.distance_to_riser_m),
+        staircase: dimensions(&event.staircase),
+        staircase_distance_m: finite(event.staircase_distance_m),
+        staircase_risers: event.staircase_risers,
+        track_status: track_name(event),
+        track_frames: event.track_frames,
+        depth_sigma_cm: finite(event.depth_sigma_cm),
+        height_sigma_cm: finite(event.height_sigma_cm),
+        distance_sigma_m: finite(event.distance_sigma_m),
         targets: event.target_count,
         imu_fault: match ImuFault::from_code(event.imu_fault) {
             Some(ImuFault::None) => None,
@@ -144,7 +165,7 @@ pub fn event_json(event: &StairEvent) -> String {
 /// The table's header line.
 pub fn table_header() -> String {
     format!(
-        "{:>6} {:>7} {:<14} {:<7} {:>7} {:>13}  {:>13}  {:>13}  {:>7} {:>9}",
+        "{:>6} {:>7} {:<14} {:<7} {:>7} {:>13}  {:>13}  {:>13}  {:>13}  {:>11} {:>7} {:>5} {:<12} {:>9}",
         "frame",
         "t_s",
         "status",
@@ -152,8 +173,12 @@ pub fn table_header() -> String {
         "γ",
         "initial d h",
         "enhanced d h",
+        "staircase d h",
         "fused d h",
+        "σ d h",
         "riser",
+        "σ m",
+        "track",
         "e2e ms"
     )
 }
@@ -163,6 +188,13 @@ fn dimensions_cell(msg: &StairDimensionsMsg) -> String {
         || format!("{:>13}", "—"),
         |(d, h)| format!("{d:>6.1} {h:>6.1}"),
     )
+}
+
+fn sigma_cell(event: &StairEvent) -> String {
+    match (finite(event.depth_sigma_cm), finite(event.height_sigma_cm)) {
+        (Some(d), Some(h)) => format!("{d:>5.1} {h:>5.1}"),
+        _ => format!("{:>11}", "—"),
+    }
 }
 
 fn optional_cell(value: Option<f64>, width: usize, decimals: usize) -> String {
@@ -176,7 +208,7 @@ fn optional_cell(value: Option<f64>, width: usize, decimals: usize) -> String {
 pub fn table_row(event: &StairEvent) -> String {
     let gamma = finite(event.gamma_rad).map(|g| f64::from(g.to_degrees()));
     format!(
-        "{:>6} {:>7.2} {:<14} {:<7} {} {}  {}  {}  {} {}",
+        "{:>6} {:>7.2} {:<14} {:<7} {} {}  {}  {}  {}  {} {} {} {:<12} {}",
         event.header.frame_index,
         event.t_s,
         status_name(event),
@@ -184,8 +216,12 @@ pub fn table_row(event: &StairEvent) -> String {
         optional_cell(gamma, 7, 1),
         dimensions_cell(&event.initial),
         dimensions_cell(&event.enhanced),
+        dimensions_cell(&event.staircase),
         dimensions_cell(&event.fused),
+        sigma_cell(event),
         optional_cell(finite(event.distance_to_riser_m).map(f64::from), 7, 2),
+        optional_cell(finite(event.distance_sigma_m).map(f64::from), 5, 2),
+        track_name(event),
         optional_cell(
             hop_us(event, Stage::AcquisitionComplete, Stage::ConsumerReceive).map(|us| us / 1e3),
             9,

@@ -5,6 +5,8 @@
 use std::io::Write;
 use std::path::PathBuf;
 
+use dimrad_client::TrackStatus;
+use dimrad_dimensioning::tracking::TrackedStaircase;
 use dimrad_dimensioning::StairDimensions;
 use dimrad_pipeline::replay::{default_capture, pipeline_for, replay, RadarCapture, ReplayFrame};
 use dimrad_recording::Recording;
@@ -74,13 +76,33 @@ struct FrameJson {
     initial: Option<DimensionsJson>,
     enhanced: Option<DimensionsJson>,
     fused: Option<DimensionsJson>,
+    staircase: Option<DimensionsJson>,
+    staircase_distance_m: Option<f32>,
+    staircase_risers: u32,
+    distance_to_riser_m: Option<f32>,
+    track_status: &'static str,
+    track_frames: u32,
+    depth_sigma_cm: Option<f32>,
+    height_sigma_cm: Option<f32>,
+    distance_sigma_m: Option<f32>,
     #[serde(skip_serializing_if = "Option::is_none")]
     imu_error: Option<String>,
+}
+
+/// The track's status as the event names it.
+fn track_status(track: Option<&TrackedStaircase>) -> TrackStatus {
+    match track {
+        None => TrackStatus::None,
+        Some(track) if track.measured => TrackStatus::Measured,
+        Some(_) => TrackStatus::TrackedOnly,
+    }
 }
 
 fn frame_json(frame: &ReplayFrame<'_>) -> FrameJson {
     let result = &frame.result;
     let estimate = result.estimate.as_ref();
+    let fit = estimate.and_then(|e| e.staircase);
+    let track = estimate.and_then(|e| e.track.as_ref());
     FrameJson {
         frame: frame.frame,
         t_s: result.t_s,
@@ -98,6 +120,15 @@ fn frame_json(frame: &ReplayFrame<'_>) -> FrameJson {
         initial: estimate.and_then(|e| e.initial).map(Into::into),
         enhanced: estimate.and_then(|e| e.enhanced).map(Into::into),
         fused: estimate.and_then(|e| e.fused).map(Into::into),
+        staircase: fit.map(|f| f.dimensions.into()),
+        staircase_distance_m: fit.map(|f| f.first_riser_x_m),
+        staircase_risers: fit.map_or(0, |f| f.risers),
+        distance_to_riser_m: track.map(|t| t.first_riser_x_m),
+        track_status: track_status(track).name(),
+        track_frames: track.map_or(0, |t| t.frames),
+        depth_sigma_cm: track.map(|t| t.depth_sigma_cm),
+        height_sigma_cm: track.map(|t| t.height_sigma_cm),
+        distance_sigma_m: track.map(|t| t.distance_sigma_m),
         imu_error: result.inclination.err().map(|e| e.to_string()),
     }
 }
@@ -119,13 +150,18 @@ fn frame_line(frame: &ReplayFrame<'_>) -> String {
         Err(error) => (format!("{:>7}", "—"), format!("no IMU: {error}")),
     };
     let estimate = result.estimate.as_ref();
+    let riser = estimate.and_then(|e| e.track).map_or_else(
+        || format!("{:>13}", "—"),
+        |t| format!("{:>5.2} ± {:<5.2}", t.first_riser_x_m, t.distance_sigma_m),
+    );
     format!(
-        "{:>5} {:>7.2} {gamma} {:>3} {}  {}  {}  {phase}",
+        "{:>5} {:>7.2} {gamma} {:>3} {}  {}  {}  {}  {riser}  {phase}",
         frame.frame,
         result.t_s,
         result.targets.len(),
         dimensions_cell(estimate.and_then(|e| e.initial)),
         dimensions_cell(estimate.and_then(|e| e.enhanced)),
+        dimensions_cell(estimate.and_then(|e| e.staircase.map(|f| f.dimensions))),
         dimensions_cell(estimate.and_then(|e| e.fused)),
     )
 }
@@ -144,8 +180,16 @@ pub fn run(args: &ReplayArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     if !args.json {
         writeln!(
             out,
-            "{:>5} {:>7} {:>7} {:>3} {:>13}  {:>13}  {:>13}  phase",
-            "frame", "t_s", "γ", "tgt", "initial d h", "enhanced d h", "fused d h"
+            "{:>5} {:>7} {:>7} {:>3} {:>13}  {:>13}  {:>13}  {:>13}  {:>13}  phase",
+            "frame",
+            "t_s",
+            "γ",
+            "tgt",
+            "initial d h",
+            "enhanced d h",
+            "staircase d h",
+            "fused d h",
+            "riser m"
         )?;
     }
     let mut write_result = Ok(());

@@ -1,0 +1,645 @@
+//! The staircase estimator: a model of the whole visible flight fitted to
+//! every corner of a frame (beyond the paper, whose pair search is the
+//! `initial` estimate).
+//!
+//! Model (radar frame after the inclination correction, floor at
+//! y = −h_r): riser k stands at x_k = X₀ + k·d; its concave corner is at
+//! y = −h_r + k·h and its nosing at −h_r + (k+1)·h. The two corners of one
+//! riser lie within the array's angular resolution, so the radar shows one
+//! peak somewhere between them, at a blend u ∈ [0, 1] of the span that
+//! depends on the corners' relative strength and phase: the model predicts
+//! y = −h_r + (k+1)·h − s for a riser that shows both corners, with the sag
+//! s = (1 − u)·h ∈ [0, h] a parameter of the frame, and y = −h_r + (k+1)·h
+//! for a riser whose concave corner is hidden behind the nosing below it
+//! (k·h > h_r: only the nosing and the face above the line of sight show).
+//! Targets nearer than X₀ are floor clutter, predicted on the floor line.
+//! Floor-bounce images (below the floor) are mirrored back above it.
+//!
+//! The fit:
+//! 1. targets nearer than [`StaircaseConfig::min_range_m`] (clutter just
+//!    below the radar) are dropped, images below the floor mirrored;
+//! 2. the targets are grouped by x into riser candidates; every pair of
+//!    candidates, m = 1 … 3 risers apart, proposes a comb (X, d), scored by
+//!    how many candidates lie on it (a robust count) plus the soft depth
+//!    prior, so the search cannot get stuck in a local optimum;
+//! 3. the best comb is refined by iteratively reweighted least squares of
+//!    x on the riser index (Tukey weights: outliers count for nothing);
+//! 4. which riser is the first one is chosen by the height fit: for each
+//!    candidate first riser, h and s are fitted by robust least squares to
+//!    the targets' heights (the floor line is known from the mount, so an
+//!    index off by one needs s outside [0, h] and fits worse); soft priors
+//!    over the code ranges of depth and height, never a hard box.
+//!
+//! ```
+//! use dimrad_dimensioning::corners::Corner;
+//! use dimrad_dimensioning::staircase::{StaircaseConfig, StaircaseFitter};
+//!
+//! // Four risers 29 cm apart and 18 cm high, 1.2 m ahead of a radar 45 cm
+//! // above the floor: each shows one peak 60 % up its span (the fourth,
+//! // hidden below, only its nosing), plus floor clutter.
+//! let corner = |x_m: f32, y_m: f32| Corner { x_m, y_m, range_m: x_m.hypot(y_m), ..Corner::default() };
+//! let (floor_m, depth_m, height_m) = (-0.45, 0.29, 0.18);
+//! let mut corners: Vec<Corner> = (0..3)
+//!     .map(|k| corner(1.2 + k as f32 * depth_m, floor_m + (k as f32 + 0.6) * height_m))
+//!     .collect();
+//! corners.push(corner(1.2 + 3.0 * depth_m, floor_m + 4.0 * height_m));
+//! corners.push(corner(0.8, floor_m));
+//! let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+//! let fit = fitter.fit(&corners, 45.0).unwrap();
+//! assert!((fit.dimensions.depth_cm - 29.0).abs() < 0.1);
+//! assert!((fit.dimensions.height_cm - 18.0).abs() < 0.1);
+//! assert!((fit.first_riser_x_m - 1.2).abs() < 0.005);
+//! assert_eq!(fit.risers, 4);
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::corners::Corner;
+use crate::StairDimensions;
+
+/// Settings of the staircase estimator (`[dimensioning.staircase]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct StaircaseConfig {
+    /// Targets nearer than this horizontal distance are clutter just below
+    /// the radar, m.
+    pub min_range_m: f32,
+    /// Shortest and longest comb spacing the search proposes, cm (wider than
+    /// the prior: the prior, not the search, decides).
+    pub search_depth_min_cm: f32,
+    /// See [`Self::search_depth_min_cm`].
+    pub search_depth_max_cm: f32,
+    /// Depths inside this range cost nothing (the building codes' going), cm.
+    pub depth_prior_min_cm: f32,
+    /// See [`Self::depth_prior_min_cm`].
+    pub depth_prior_max_cm: f32,
+    /// Heights inside this range cost nothing (the codes' rise), cm.
+    pub height_prior_min_cm: f32,
+    /// See [`Self::height_prior_min_cm`].
+    pub height_prior_max_cm: f32,
+    /// Outside a prior range, a distance of this many cm costs as much as
+    /// half an unexplained target.
+    pub prior_softness_cm: f32,
+    /// A target further than this from its riser in x explains nothing
+    /// (Tukey cut-off), cm.
+    pub riser_tolerance_cm: f32,
+    /// A target further than this from its modelled height explains nothing
+    /// (Tukey cut-off), cm.
+    pub height_tolerance_cm: f32,
+    /// Targets this far below the floor line or more are floor-bounce
+    /// images and are mirrored above it, cm.
+    pub image_margin_cm: f32,
+    /// Weight of the prior that the peak sits midway up a riser's span
+    /// (u = 0.5), in targets; it only matters when few risers show.
+    pub blend_prior_weight: f32,
+}
+
+impl Default for StaircaseConfig {
+    /// Code ranges going 22–37 cm and rise 12–22 cm, soft by 3 cm.
+    fn default() -> Self {
+        Self {
+            min_range_m: 0.3,
+            search_depth_min_cm: 16.0,
+            search_depth_max_cm: 45.0,
+            depth_prior_min_cm: 22.0,
+            depth_prior_max_cm: 37.0,
+            height_prior_min_cm: 12.0,
+            height_prior_max_cm: 22.0,
+            prior_softness_cm: 3.0,
+            riser_tolerance_cm: 4.0,
+            height_tolerance_cm: 8.0,
+            image_margin_cm: 5.0,
+            blend_prior_weight: 0.05,
+        }
+    }
+}
+
+/// The staircase model fitted to one frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StaircaseFit {
+    /// Depth and height, cm.
+    pub dimensions: StairDimensions,
+    /// Horizontal distance from the radar to the first riser, m.
+    pub first_riser_x_m: f32,
+    /// Risers the targets show (with at least one target on them).
+    pub risers: u32,
+    /// Standard error of the depth from the fit's residuals, cm.
+    pub depth_sigma_cm: f32,
+    /// Standard error of the height from the fit's residuals, cm.
+    pub height_sigma_cm: f32,
+    /// Standard error of the first riser's distance, m.
+    pub distance_sigma_m: f32,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Point {
+    x_m: f32,
+    y_m: f32,
+    /// Index on the current comb (relative to the comb's anchor).
+    index: i32,
+    /// Tukey weight in x (0: not on the comb).
+    weight_x: f32,
+}
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Candidate {
+    x_m: f32,
+}
+
+/// The estimator; every buffer is reserved at construction.
+#[derive(Debug, Clone)]
+pub struct StaircaseFitter {
+    config: StaircaseConfig,
+    points: Vec<Point>,
+    candidates: Vec<Candidate>,
+}
+
+/// Tukey's biweight: the weight of a residual `r` with cut-off `c`.
+fn tukey_weight(r: f32, c: f32) -> f32 {
+    let q = r / c;
+    if q.abs() >= 1.0 {
+        0.0
+    } else {
+        let t = 1.0 - q * q;
+        t * t
+    }
+}
+
+/// Tukey's loss normalised to 1 for an outlier.
+fn tukey_loss(r: f32, c: f32) -> f32 {
+    let q = r / c;
+    if q.abs() >= 1.0 {
+        1.0
+    } else {
+        let t = 1.0 - q * q;
+        1.0 - t * t * t
+    }
+}
+
+/// Cost of `value` outside `[min, max]` with softness `soft` (0 inside).
+fn soft_prior(value: f32, min: f32, max: f32, soft: f32) -> f32 {
+    let outside = value - value.clamp(min, max);
+    0.5 * (outside / soft).powi(2)
+}
+
+/// The cost of explaining a target on the comb, before the first riser,
+/// as floor clutter rather than a riser: half an unexplained target.
+const COMB_COINCIDENCE_COST: f32 = 0.5;
+
+/// What the height fit made of one choice of the first riser.
+#[derive(Debug, Clone, Copy)]
+struct HeightFit {
+    height_m: f32,
+    cost: f32,
+    sigma_m: f32,
+}
+
+impl StaircaseFitter {
+    /// An estimator for frames of at most `max_targets` targets.
+    pub fn new(config: StaircaseConfig, max_targets: usize) -> Self {
+        Self {
+            config,
+            points: Vec::with_capacity(max_targets),
+            candidates: Vec::with_capacity(max_targets),
+        }
+    }
+
+    /// Fits the model to `corners` seen from a radar `radar_height_cm`
+    /// above the floor; `None` when fewer than two risers show.
+    pub fn fit(&mut self, corners: &[Corner], radar_height_cm: f32) -> Option<StaircaseFit> {
+        let floor_m = -radar_height_cm / 100.0;
+        self.collect_points(corners, floor_m);
+        self.collect_candidates();
+        let (anchor_m, depth_m) = self.best_comb()?;
+        let (mut anchor_m, mut depth_m) = (anchor_m, depth_m);
+        for _ in 0..3 {
+            self.assign(anchor_m, depth_m);
+            (anchor_m, depth_m) = self.refine_comb(anchor_m, depth_m, i32::MIN)?;
+        }
+        self.assign(anchor_m, depth_m);
+        let (first, height) = self.best_first_riser(floor_m, depth_m)?;
+        let (anchor_m, depth_m, depth_sigma_m) = self.comb_fit(first)?;
+        let risers = self.risers_from(first);
+        if risers < 2 {
+            return None;
+        }
+        let first_riser_x_m = anchor_m + first as f32 * depth_m;
+        Some(StaircaseFit {
+            dimensions: StairDimensions {
+                depth_cm: depth_m * 100.0,
+                height_cm: height.height_m * 100.0,
+            },
+            first_riser_x_m,
+            risers,
+            depth_sigma_cm: depth_sigma_m * 100.0,
+            height_sigma_cm: height.sigma_m * 100.0,
+            distance_sigma_m: self.distance_sigma_m(first, anchor_m, depth_m),
+        })
+    }
+
+    fn collect_points(&mut self, corners: &[Corner], floor_m: f32) {
+        let image_below_m = floor_m - self.config.image_margin_cm / 100.0;
+        self.points.clear();
+        for corner in corners.iter().take(self.points.capacity()) {
+            if corner.x_m < self.config.min_range_m || !corner.y_m.is_finite() {
+                continue;
+            }
+            let y_m = if corner.y_m < image_below_m {
+                2.0 * floor_m - corner.y_m
+            } else {
+                corner.y_m
+            };
+            self.points.push(Point {
+                x_m: corner.x_m,
+                y_m,
+                ..Point::default()
+            });
+        }
+        self.points.sort_unstable_by(|a, b| a.x_m.total_cmp(&b.x_m));
+    }
+
+    /// Riser candidates: runs of targets within one riser tolerance in x.
+    fn collect_candidates(&mut self) {
+        let width_m = self.config.riser_tolerance_cm / 100.0;
+        self.candidates.clear();
+        let mut start = 0;
+        while start < self.points.len() {
+            let first_x = self.points[start].x_m;
+            let mut end = start + 1;
+            while end < self.points.len() && self.points[end].x_m - first_x < width_m {
+                end += 1;
+            }
+            let sum: f32 = self.points[start..end].iter().map(|p| p.x_m).sum();
+            self.candidates.push(Candidate {
+                x_m: sum / (end - start) as f32,
+            });
+            start = end;
+        }
+    }
+
+    /// The comb (anchor, spacing) that the most riser candidates lie on.
+    fn best_comb(&self) -> Option<(f32, f32)> {
+        let config = &self.config;
+        let tolerance_m = config.riser_tolerance_cm / 100.0;
+        let (search_min_m, search_max_m) = (
+            config.search_depth_min_cm / 100.0,
+            config.search_depth_max_cm / 100.0,
+        );
+        let mut best: Option<(f32, f32, f32)> = None;
+        for (a, low) in self.candidates.iter().enumerate() {
+            for high in &self.candidates[a + 1..] {
+                for apart in 1..=3 {
+                    let depth_m = (high.x_m - low.x_m) / apart as f32;
+                    if !(search_min_m..=search_max_m).contains(&depth_m) {
+                        continue;
+                    }
+                    let support: f32 = self
+                        .candidates
+                        .iter()
+                        .map(|c| {
+                            let offset = (c.x_m - low.x_m) / depth_m;
+                            let residual_m = (offset - offset.round()) * depth_m;
+                            let q = residual_m / tolerance_m;
+                            (1.0 - q * q).max(0.0)
+                        })
+                        .sum();
+                    let score = support
+                        - soft_prior(
+                            depth_m * 100.0,
+                            config.depth_prior_min_cm,
+                            config.depth_prior_max_cm,
+                            config.prior_softness_cm,
+                        );
+                    if best.is_none_or(|(s, _, _)| score > s) {
+                        best = Some((score, low.x_m, depth_m));
+                    }
+                }
+            }
+        }
+        best.map(|(_, anchor_m, depth_m)| (anchor_m, depth_m))
+    }
+
+    /// Puts every point on its nearest tooth of the comb with its x weight.
+    fn assign(&mut self, anchor_m: f32, depth_m: f32) {
+        let tolerance_m = self.config.riser_tolerance_cm / 100.0;
+        for point in &mut self.points {
+            let offset = (point.x_m - anchor_m) / depth_m;
+            let index = offset.round();
+            point.index = index as i32;
+            point.weight_x = tukey_weight((offset - index) * depth_m, tolerance_m);
+        }
+    }
+
+    /// Weighted least squares of x on the index over the points with index
+    /// ≥ `first`: (anchor, spacing); `None` when the indices do not span.
+    fn refine_comb(&self, anchor_m: f32, depth_m: f32, first: i32) -> Option<(f32, f32)> {
+        self.comb_fit(first)
+            .map(|(a, d, _)| (a, d))
+            .or(Some((anchor_m, depth_m)))
+            .filter(|(_, d)| *d > 0.0)
+    }
+
+    /// The comb fit over points with index ≥ `first`: anchor, spacing and
+    /// the spacing's standard error, m.
+    fn comb_fit(&self, first: i32) -> Option<(f32, f32, f32)> {
+        let (mut sw, mut sk, mut sx, mut skk, mut skx) = (0.0f32, 0.0, 0.0, 0.0, 0.0);
+        for p in self.points.iter().filter(|p| p.index >= first) {
+            let (w, k) = (p.weight_x, p.index as f32);
+            sw += w;
+            sk += w * k;
+            sx += w * p.x_m;
+            skk += w * k * k;
+            skx += w * k * p.x_m;
+        }
+        let det = sw * skk - sk * sk;
+        if sw <= 0.0 || det <= 1e-6 * sw * sw {
+            return None;
+        }
+        let depth_m = (sw * skx - sk * sx) / det;
+        let anchor_m = (sx - depth_m * sk) / sw;
+        let residual: f32 = self
+            .points
+            .iter()
+            .filter(|p| p.index >= first)
+            .map(|p| p.weight_x * (p.x_m - anchor_m - depth_m * p.index as f32).powi(2))
+            .sum();
+        let dof = (sw - 2.0).max(1.0);
+        let variance_m2 = (residual / dof).max(1e-4f32.powi(2));
+        let depth_sigma_m = (variance_m2 * sw / det).sqrt();
+        (depth_m > 0.0).then_some((anchor_m, depth_m, depth_sigma_m))
+    }
+
+    /// The first riser's distance's standard error from the comb fit, m.
+    fn distance_sigma_m(&self, first: i32, anchor_m: f32, depth_m: f32) -> f32 {
+        let (mut sw, mut sk, mut skk, mut residual) = (0.0f32, 0.0, 0.0, 0.0);
+        for p in self.points.iter().filter(|p| p.index >= first) {
+            let (w, k) = (p.weight_x, (p.index - first) as f32);
+            sw += w;
+            sk += w * k;
+            skk += w * k * k;
+            residual += w * (p.x_m - anchor_m - depth_m * p.index as f32).powi(2);
+        }
+        let det = (sw * skk - sk * sk).max(1e-6);
+        let variance_m2 = (residual / (sw - 2.0).max(1.0)).max(1e-4f32.powi(2));
+        (variance_m2 * skk / det).sqrt()
+    }
+
+    /// Distinct risers with a target on them, from riser `first` on.
+    fn risers_from(&self, first: i32) -> u32 {
+        let mut seen = 0u64;
+        for p in &self.points {
+            let n = p.index - first;
+            if p.weight_x > 0.0 && (0..64).contains(&n) {
+                seen |= 1 << n;
+            }
+        }
+        seen.count_ones()
+    }
+
+    /// Chooses the first riser among the comb's indices by the height fit.
+    fn best_first_riser(&self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
+        let on_comb = || self.points.iter().filter(|p| p.weight_x > 0.0);
+        let lowest = on_comb().map(|p| p.index).min()?;
+        let highest = on_comb().map(|p| p.index).max()?;
+        let config = &self.config;
+        let depth_cost = soft_prior(
+            depth_m * 100.0,
+            config.depth_prior_min_cm,
+            config.depth_prior_max_cm,
+            config.prior_softness_cm,
+        );
+        let mut best: Option<(i32, HeightFit)> = None;
+        for first in (lowest - 2)..highest {
+            if self.risers_from(first) < 2 {
+                continue;
+            }
+            let Some(fit) = self.fit_height(first, floor_m) else {
+                continue;
+            };
+            let cost = fit.cost + depth_cost;
+            if best.is_none_or(|(_, b)| cost < b.cost) {
+                best = Some((first, HeightFit { cost, ..fit }));
+            }
+        }
+        best
+    }
+
+    /// Robust fit of h and the sag s with riser `first` as the first riser;
+    /// its cost includes the points before it (predicted on the floor).
+    fn fit_height(&self, first: i32, floor_m: f32) -> Option<HeightFit> {
+        let config = &self.config;
+        let c_m = config.height_tolerance_cm / 100.0;
+        let radar_height_m = -floor_m;
+        let mut height_m = 0.5 * (config.height_prior_min_cm + config.height_prior_max_cm) / 100.0;
+        let mut sag_m = 0.5 * height_m;
+        let residual = |p: &Point, height_m: f32, sag_m: f32| -> f32 {
+            let n = (p.index - first) as f32;
+            let shows_both = n * height_m <= radar_height_m;
+            let model_m = floor_m + (n + 1.0) * height_m - if shows_both { sag_m } else { 0.0 };
+            p.y_m - model_m
+        };
+        let mut sigma_m = c_m;
+        for iteration in 0..6 {
+            // The first pass weighs every target on the comb alike (the
+            // start is too far off to judge outliers by).
+            let robust = |r: f32| {
+                if iteration == 0 {
+                    1.0
+                } else {
+                    tukey_weight(r, c_m)
+                }
+            };
+            // Normal equations of t = a·h + b·s.
+            let (mut saa, mut sab, mut sbb, mut sat, mut sbt, mut sw) =
+                (0.0f32, 0.0, 0.0, 0.0, 0.0, 0.0);
+            for p in self
+                .points
+                .iter()
+                .filter(|p| p.weight_x > 0.0 && p.index >= first)
+            {
+                let n = (p.index - first) as f32;
+                let w = p.weight_x * robust(residual(p, height_m, sag_m));
+                let a = n + 1.0;
+                let b = if n * height_m <= radar_height_m {
+                    -1.0
+                } else {
+                    0.0
+                };
+                let t = p.y_m - floor_m;
+                saa += w * a * a;
+                sab += w * a * b;
+                sbb += w * b * b;
+                sat += w * a * t;
+                sbt += w * b * t;
+                sw += w;
+            }
+            if sw <= 0.0 {
+                return None;
+            }
+            // Prior s = h/2 as a pseudo-observation 0 = −h/2 + s.
+            let wp = config.blend_prior_weight * if sbb > 0.0 { 1.0 } else { 0.0 };
+            saa += wp * 0.25;
+            sab += wp * -0.5;
+            sbb += wp;
+            let det = saa * sbb - sab * sab;
+            let (mut h, mut s) = if det > 1e-9 {
+                ((sbb * sat - sab * sbt) / det, (saa * sbt - sab * sat) / det)
+            } else {
+                (sat / saa, 0.0)
+            };
+            if s < 0.0 || s > h {
+                // On the boundary: s = 0 (the peak at the nosing) or s = h.
+                let s_ratio = if s < 0.0 { 0.0 } else { 1.0 };
+                let (mut num, mut den) = (0.0f32, 0.0f32);
+                for p in self
+                    .points
+                    .iter()
+                    .filter(|p| p.weight_x > 0.0 && p.index >= first)
+                {
+                    let n = (p.index - first) as f32;
+                    let w = p.weight_x * robust(residual(p, height_m, sag_m));
+                    let both = if n * height_m <= radar_height_m {
+                        1.0
+                    } else {
+                        0.0
+                    };
+                    let a = n + 1.0 - both * s_ratio;
+                    num += w * a * (p.y_m - floor_m);
+                    den += w * a * a;
+                }
+                if den <= 0.0 {
+                    return None;
+                }
+                h = num / den;
+                s = s_ratio * h;
+            }
+            if !h.is_finite() || h <= 0.0 {
+                return None;
+            }
+            height_m = h;
+            sag_m = s;
+            let spread: f32 = self
+                .points
+                .iter()
+                .filter(|p| p.weight_x > 0.0 && p.index >= first)
+                .map(|p| {
+                    let r = residual(p, h, s);
+                    p.weight_x * tukey_weight(r, c_m) * r * r
+                })
+                .sum();
+            let information = if det > 1e-9 { det / sbb } else { saa };
+            sigma_m = ((spread / (sw - 2.0).max(1.0)).max(1e-4) / information).sqrt();
+        }
+        let mut cost = soft_prior(
+            height_m * 100.0,
+            config.height_prior_min_cm,
+            config.height_prior_max_cm,
+            config.prior_softness_cm,
+        );
+        for p in &self.points {
+            let n = p.index - first;
+            cost += if p.weight_x > 0.0 && n >= 0 {
+                tukey_loss(residual(p, height_m, sag_m), c_m)
+            } else if n < 0 {
+                // Before the first riser: floor clutter on the floor line;
+                // clutter that falls on the comb is a coincidence and costs
+                // half a target more.
+                tukey_loss(p.y_m - floor_m, c_m) + COMB_COINCIDENCE_COST * p.weight_x
+            } else {
+                1.0
+            };
+        }
+        Some(HeightFit {
+            height_m,
+            cost,
+            sigma_m,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn corner(x_m: f32, y_m: f32) -> Corner {
+        Corner {
+            range_m: x_m.hypot(y_m),
+            elevation_rad: y_m.atan2(x_m),
+            x_m,
+            y_m,
+            power_db: 20.0,
+        }
+    }
+
+    /// A flight's peaks at blend `u` of each visible riser's span.
+    fn flight(first_m: f32, depth_m: f32, height_m: f32, radar_m: f32, u: f32) -> Vec<Corner> {
+        (0..5)
+            .map(|k| {
+                let k_f = k as f32;
+                let hidden = k_f * height_m > radar_m;
+                let lift = if hidden { 1.0 } else { k_f + u };
+                let y = -radar_m
+                    + if hidden {
+                        (k_f + 1.0) * height_m
+                    } else {
+                        lift * height_m
+                    };
+                corner(first_m + k_f * depth_m, y)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_height_is_unbiased_whatever_the_blend() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        for u in [0.1, 0.5, 0.9] {
+            for height_m in [0.12, 0.17, 0.21] {
+                let fit = fitter
+                    .fit(&flight(1.5, 0.27, height_m, 0.44, u), 44.0)
+                    .unwrap();
+                assert!(
+                    (fit.dimensions.height_cm - height_m * 100.0).abs() < 0.3,
+                    "u {u} h {height_m}: {fit:?}"
+                );
+                assert!((fit.first_riser_x_m - 1.5).abs() < 0.01, "{fit:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_first_riser_is_found_when_its_own_peak_is_missing() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        let mut corners = flight(1.2, 0.30, 0.16, 0.45, 0.5);
+        corners.remove(0);
+        let fit = fitter.fit(&corners, 45.0).unwrap();
+        assert!((fit.first_riser_x_m - 1.2).abs() < 0.01, "{fit:?}");
+        assert!((fit.dimensions.depth_cm - 30.0).abs() < 0.1, "{fit:?}");
+    }
+
+    #[test]
+    fn outliers_images_and_clutter_are_harmless() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        let mut corners = flight(1.4, 0.28, 0.19, 0.46, 0.4);
+        // A floor image of the second riser's peak, clutter just below the
+        // radar and on the floor, and a wall return far above.
+        let image_y = -2.0 * 0.46 - corners[1].y_m;
+        corners.push(corner(corners[1].x_m, image_y));
+        corners.push(corner(0.2, -0.4));
+        corners.push(corner(0.9, -0.46));
+        corners.push(corner(2.05, 0.9));
+        let fit = fitter.fit(&corners, 46.0).unwrap();
+        assert!((fit.dimensions.height_cm - 19.0).abs() < 0.3, "{fit:?}");
+        assert!((fit.dimensions.depth_cm - 28.0).abs() < 0.2, "{fit:?}");
+        assert!((fit.first_riser_x_m - 1.4).abs() < 0.01, "{fit:?}");
+    }
+
+    #[test]
+    fn one_riser_is_no_staircase() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        assert_eq!(fitter.fit(&[], 45.0), None);
+        assert_eq!(
+            fitter.fit(&[corner(1.0, -0.3), corner(1.01, -0.2)], 45.0),
+            None
+        );
+    }
+}

@@ -1,0 +1,401 @@
+//! One track per staircase over an approach: depth and height are static
+//! states estimated robustly from every frame's staircase fit, the distance
+//! to the first riser a moving one, re-identified in every frame that
+//! measures it and predicted in between.
+//!
+//! - Depth and height: Huber M-estimates (k = 1.345, scale from the median
+//!   absolute deviation) over the track's frames, with their asymptotic
+//!   variance s²·E[ψ²]/E[ψ']²/n_eff (n_eff = n / correlation_frames), plus
+//!   a systematic floor that no number of frames removes (the inclination's
+//!   error tilts the whole flight).
+//! - Distance: a frame's first riser is re-identified against the
+//!   prediction (the fitted one, or one riser nearer or further, whichever
+//!   lies closest), and accepted within a gate; without a measurement the
+//!   distance is predicted with the approach's mean progress per frame and
+//!   its σ grows with the gait's step per frame ("tracked only").
+//! - A new track starts when `new_track_after_frames` frames in a row
+//!   disagree with the track by more than `disagreement_sigmas` of its
+//!   spread (another staircase), or after `lost_after_frames` frames
+//!   without a measurement (the top of the flight, or a turn away).
+//!
+//! ```
+//! use dimrad_dimensioning::staircase::StaircaseFit;
+//! use dimrad_dimensioning::tracking::{StaircaseTracker, TrackingConfig};
+//! use dimrad_dimensioning::StairDimensions;
+//!
+//! let mut tracker = StaircaseTracker::new(TrackingConfig::default());
+//! let frame = |depth_cm, height_cm, first_riser_x_m| StaircaseFit {
+//!     dimensions: StairDimensions { depth_cm, height_cm },
+//!     first_riser_x_m,
+//!     risers: 3,
+//!     depth_sigma_cm: 0.5,
+//!     height_sigma_cm: 1.5,
+//!     distance_sigma_m: 0.01,
+//! };
+//! for (k, height_cm) in [17.0, 18.5, 16.0, 17.5, 25.0, 17.2].into_iter().enumerate() {
+//!     tracker.update(Some(&frame(30.0, height_cm, 2.0 - 0.05 * k as f32)));
+//! }
+//! let track = tracker.update(None).unwrap();
+//! assert!((track.dimensions.height_cm - 17.2).abs() < 0.5, "{track:?}");
+//! assert!(!track.measured, "no fit in this frame: tracked only");
+//! assert!((track.first_riser_x_m - 1.70).abs() < 0.02, "predicted on: {track:?}");
+//! ```
+
+use serde::{Deserialize, Serialize};
+
+use crate::staircase::StaircaseFit;
+use crate::StairDimensions;
+
+/// Settings of the staircase tracker (`[dimensioning.tracking]`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrackingConfig {
+    /// Most recent frame fits a track keeps (≈ 13 s at 10 Hz).
+    pub window: usize,
+    /// Frames over which per-frame errors stay correlated: n frames count
+    /// as n / this independent ones in the σ.
+    pub correlation_frames: f32,
+    /// Systematic σ of the tracked depth that averaging does not remove, cm.
+    pub depth_floor_sigma_cm: f32,
+    /// Systematic σ of the tracked height, cm.
+    pub height_floor_sigma_cm: f32,
+    /// Systematic σ of a measured distance, m.
+    pub distance_floor_sigma_m: f32,
+    /// How far the walker may move in one frame beyond the prediction (σ
+    /// of the distance's prediction per frame), m.
+    pub step_sigma_m: f32,
+    /// A measured first riser further than this from the prediction (and
+    /// 3 σ) is not accepted, m.
+    pub distance_gate_m: f32,
+    /// A frame disagrees with the track when its depth or height is this
+    /// many spreads of the track away.
+    pub disagreement_sigmas: f32,
+    /// Consecutive disagreeing frames that start a new track.
+    pub new_track_after_frames: u32,
+    /// Frames without a measurement after which the track is dropped.
+    pub lost_after_frames: u32,
+}
+
+impl Default for TrackingConfig {
+    /// 128 frames, floors of 0.3 cm (depth), 0.4 cm (height) and 2 cm
+    /// (distance) (docs/dimensioning.md has how they were chosen).
+    fn default() -> Self {
+        Self {
+            window: 128,
+            correlation_frames: 2.0,
+            depth_floor_sigma_cm: 0.3,
+            height_floor_sigma_cm: 0.4,
+            distance_floor_sigma_m: 0.02,
+            step_sigma_m: 0.15,
+            distance_gate_m: 0.12,
+            disagreement_sigmas: 5.0,
+            new_track_after_frames: 5,
+            lost_after_frames: 30,
+        }
+    }
+}
+
+/// The tracked staircase after a frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackedStaircase {
+    /// Depth and height, cm.
+    pub dimensions: StairDimensions,
+    /// σ of the depth, cm.
+    pub depth_sigma_cm: f32,
+    /// σ of the height, cm.
+    pub height_sigma_cm: f32,
+    /// Horizontal distance to the first riser, m.
+    pub first_riser_x_m: f32,
+    /// σ of that distance, m.
+    pub distance_sigma_m: f32,
+    /// Whether this frame measured the staircase (else: tracked only,
+    /// the distance predicted).
+    pub measured: bool,
+    /// Frames that entered the track.
+    pub frames: u32,
+}
+
+/// A robust location estimate with its standard error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Robust {
+    value: f32,
+    sigma: f32,
+    spread: f32,
+}
+
+/// A ring buffer of one static state's per-frame values.
+#[derive(Debug, Clone)]
+struct StaticState {
+    values: Vec<f32>,
+    next: usize,
+    scratch: Vec<f32>,
+}
+
+impl StaticState {
+    fn new(capacity: usize) -> Self {
+        Self {
+            values: Vec::with_capacity(capacity),
+            next: 0,
+            scratch: Vec::with_capacity(capacity),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.values.clear();
+        self.next = 0;
+    }
+
+    fn push(&mut self, value: f32) {
+        if self.values.len() < self.values.capacity() {
+            self.values.push(value);
+        } else {
+            self.values[self.next] = value;
+        }
+        self.next = (self.next + 1) % self.values.capacity();
+    }
+
+    fn median_of_scratch(&mut self) -> f32 {
+        let n = self.scratch.len();
+        let (_, upper, _) = self.scratch.select_nth_unstable_by(n / 2, f32::total_cmp);
+        let upper = *upper;
+        if n % 2 == 1 {
+            upper
+        } else {
+            let lower = self.scratch[..n / 2]
+                .iter()
+                .copied()
+                .fold(f32::NEG_INFINITY, f32::max);
+            0.5 * (lower + upper)
+        }
+    }
+
+    /// Huber M-estimate with the MAD scale (floored at `min_spread`), and
+    /// its standard error for `correlation` frames per independent one.
+    fn estimate(&mut self, min_spread: f32, correlation: f32) -> Option<Robust> {
+        const K: f32 = 1.345;
+        if self.values.is_empty() {
+            return None;
+        }
+        self.scratch.clear();
+        self.scratch.extend_from_slice(&self.values);
+        let median = self.median_of_scratch();
+        for (slot, value) in self.scratch.iter_mut().zip(&self.values) {
+            *slot = (value - median).abs();
+        }
+        let spread = (1.4826 * self.median_of_scratch()).max(min_spread);
+        let mut location = median;
+        for _ in 0..10 {
+            let (mut sum_w, mut sum_wx) = (0.0f32, 0.0f32);
+            for &value in &self.values {
+                let r = (value - location) / spread;
+                let w = if r.abs() <= K { 1.0 } else { K / r.abs() };
+                sum_w += w;
+                sum_wx += w * value;
+            }
+            let next = sum_wx / sum_w;
+            let settled = (next - location).abs() < 1e-4 * spread;
+            location = next;
+            if settled {
+                break;
+            }
+        }
+        let n = self.values.len() as f32;
+        let (mut psi2, mut dpsi) = (0.0f32, 0.0f32);
+        for &value in &self.values {
+            let r = (value - location) / spread;
+            psi2 += r.clamp(-K, K).powi(2);
+            dpsi += if r.abs() <= K { 1.0 } else { 0.0 };
+        }
+        let n_eff = (n / correlation.max(1.0)).max(1.0);
+        let sigma = if dpsi > 0.0 {
+            spread * (psi2 / n).sqrt() / (dpsi / n) / n_eff.sqrt()
+        } else {
+            spread
+        };
+        Some(Robust {
+            value: location,
+            sigma,
+            spread,
+        })
+    }
+}
+
+/// The distance to the first riser, moving.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct DistanceState {
+    x_m: f32,
+    sigma_m: f32,
+    progress_m_per_frame: f32,
+    frames_since_measured: u32,
+    rejected_in_a_row: u32,
+}
+
+/// The tracker; allocation-free after construction.
+#[derive(Debug, Clone)]
+pub struct StaircaseTracker {
+    config: TrackingConfig,
+    depth: StaticState,
+    height: StaticState,
+    distance: Option<DistanceState>,
+    disagreeing_in_a_row: u32,
+    frames: u32,
+}
+
+/// Spreads below these are not believed (per-frame noise is never that
+/// small): depth, height cm.
+const MIN_SPREAD_CM: f32 = 0.3;
+
+impl StaircaseTracker {
+    /// A tracker with room for `config.window` frames (at least 1).
+    pub fn new(config: TrackingConfig) -> Self {
+        let window = config.window.max(1);
+        Self {
+            config: TrackingConfig { window, ..config },
+            depth: StaticState::new(window),
+            height: StaticState::new(window),
+            distance: None,
+            disagreeing_in_a_row: 0,
+            frames: 0,
+        }
+    }
+
+    /// Forgets the track (a new approach).
+    pub fn clear(&mut self) {
+        self.depth.clear();
+        self.height.clear();
+        self.distance = None;
+        self.disagreeing_in_a_row = 0;
+        self.frames = 0;
+    }
+
+    /// Takes one frame's fit (`None`: the frame showed no staircase) and
+    /// returns the track, `None` while there is none.
+    pub fn update(&mut self, fit: Option<&StaircaseFit>) -> Option<TrackedStaircase> {
+        let mut measured = false;
+        if let Some(fit) = fit {
+            let mut disagrees = self.disagrees(fit);
+            if disagrees {
+                self.disagreeing_in_a_row += 1;
+                if self.disagreeing_in_a_row >= self.config.new_track_after_frames {
+                    self.clear();
+                    disagrees = false;
+                }
+            }
+            if !disagrees {
+                self.disagreeing_in_a_row = 0;
+                self.depth.push(fit.dimensions.depth_cm);
+                self.height.push(fit.dimensions.height_cm);
+                self.frames += 1;
+                measured = self.measure_distance(fit);
+            }
+        }
+        if !measured {
+            self.predict_distance();
+        }
+        let (first_riser_x_m, distance_sigma_m) = self.predicted()?;
+        let correlation = self.config.correlation_frames;
+        let depth = self.depth.estimate(MIN_SPREAD_CM, correlation)?;
+        let height = self.height.estimate(MIN_SPREAD_CM, correlation)?;
+        Some(TrackedStaircase {
+            dimensions: StairDimensions {
+                depth_cm: depth.value,
+                height_cm: height.value,
+            },
+            depth_sigma_cm: depth.sigma.hypot(self.config.depth_floor_sigma_cm),
+            height_sigma_cm: height.sigma.hypot(self.config.height_floor_sigma_cm),
+            first_riser_x_m,
+            distance_sigma_m,
+            measured,
+            frames: self.frames,
+        })
+    }
+
+    /// Whether `fit` lies too far from an established track.
+    fn disagrees(&mut self, fit: &StaircaseFit) -> bool {
+        if self.depth.values.len() < 3 {
+            return false;
+        }
+        let limit = self.config.disagreement_sigmas;
+        let correlation = self.config.correlation_frames;
+        let off = |state: &mut StaticState, value: f32| {
+            state
+                .estimate(MIN_SPREAD_CM, correlation)
+                .is_some_and(|r| (value - r.value).abs() > limit * r.spread.max(1.0))
+        };
+        off(&mut self.depth, fit.dimensions.depth_cm)
+            || off(&mut self.height, fit.dimensions.height_cm)
+    }
+
+    /// Re-identifies the frame's first riser against the prediction;
+    /// whether the frame measured the distance.
+    fn measure_distance(&mut self, fit: &StaircaseFit) -> bool {
+        let config = self.config;
+        let sigma_m = fit.distance_sigma_m.hypot(config.distance_floor_sigma_m);
+        let Some(state) = self.distance.as_mut() else {
+            self.distance = Some(DistanceState {
+                x_m: fit.first_riser_x_m,
+                sigma_m,
+                progress_m_per_frame: 0.0,
+                frames_since_measured: 0,
+                rejected_in_a_row: 0,
+            });
+            return true;
+        };
+        let frames = (state.frames_since_measured + 1) as f32;
+        let predicted_m = state.x_m + state.progress_m_per_frame * frames;
+        let depth_m = fit.dimensions.depth_cm / 100.0;
+        let measured_m = [-1.0f32, 0.0, 1.0]
+            .map(|j| fit.first_riser_x_m + j * depth_m)
+            .into_iter()
+            .min_by(|a, b| (a - predicted_m).abs().total_cmp(&(b - predicted_m).abs()))
+            .unwrap_or(fit.first_riser_x_m);
+        let predicted_sigma_m = state.sigma_m.hypot(config.step_sigma_m * frames);
+        let gate_m = config
+            .distance_gate_m
+            .max(3.0 * predicted_sigma_m.min(0.5 * depth_m));
+        if (measured_m - predicted_m).abs() > gate_m {
+            state.rejected_in_a_row += 1;
+            if state.rejected_in_a_row < 3 {
+                return false;
+            }
+            // The track lost its riser: start the distance afresh.
+            *state = DistanceState {
+                x_m: fit.first_riser_x_m,
+                sigma_m,
+                progress_m_per_frame: 0.0,
+                frames_since_measured: 0,
+                rejected_in_a_row: 0,
+            };
+            return true;
+        }
+        let progress = (measured_m - state.x_m) / frames;
+        state.progress_m_per_frame = 0.7 * state.progress_m_per_frame + 0.3 * progress;
+        state.x_m = measured_m;
+        state.sigma_m = sigma_m;
+        state.frames_since_measured = 0;
+        state.rejected_in_a_row = 0;
+        true
+    }
+
+    /// The distance the track reports after a frame without measurement.
+    fn predicted(&self) -> Option<(f32, f32)> {
+        self.distance.map(|state| {
+            let frames = state.frames_since_measured as f32;
+            (
+                state.x_m + state.progress_m_per_frame * frames,
+                state.sigma_m.hypot(self.config.step_sigma_m * frames),
+            )
+        })
+    }
+
+    /// Carries the distance one frame on without a measurement.
+    fn predict_distance(&mut self) {
+        let Some(state) = self.distance.as_mut() else {
+            return;
+        };
+        state.frames_since_measured += 1;
+        if state.frames_since_measured > self.config.lost_after_frames {
+            self.clear();
+        }
+    }
+}
