@@ -86,9 +86,6 @@ pub struct StaircaseConfig {
     /// A target further than this from its modelled height explains nothing
     /// (Tukey cut-off), cm.
     pub height_tolerance_cm: f32,
-    /// Targets this far below the floor line or more are floor-bounce
-    /// images and are mirrored above it, cm.
-    pub image_margin_cm: f32,
     /// Weight of the prior that the peak sits midway up a riser's span
     /// (u = 0.5), in targets; it only matters when few risers show.
     pub blend_prior_weight: f32,
@@ -108,7 +105,6 @@ impl Default for StaircaseConfig {
             prior_softness_cm: 3.0,
             riser_tolerance_cm: 4.0,
             height_tolerance_cm: 8.0,
-            image_margin_cm: 5.0,
             blend_prior_weight: 0.05,
         }
     }
@@ -182,9 +178,27 @@ fn soft_prior(value: f32, min: f32, max: f32, soft: f32) -> f32 {
     0.5 * (outside / soft).powi(2)
 }
 
-/// The cost of explaining a target on the comb, before the first riser,
-/// as floor clutter rather than a riser: half an unexplained target.
+/// The cost of a coincidence: a target on the comb before the first riser
+/// (clutter, not a riser), or a riser between the first and the nearest
+/// one seen without any target: half an unexplained target.
 const COMB_COINCIDENCE_COST: f32 = 0.5;
+
+/// A fit whose height lies this many prior softnesses outside the code
+/// range is no staircase (a 40 cm "rise" is a wall and a floor), and gives
+/// no estimate; within, the soft prior decides.
+const IMPLAUSIBLE_SOFTNESSES: f32 = 2.0;
+
+/// Most risers before the nearest one seen that may show no target (in
+/// swing the nearest risers leave the zero-Doppler bin first).
+const MAX_UNSEEN_FIRST_RISERS: i32 = 3;
+
+/// σ of a peak's height about the model (blend jitter and noise), cm.
+const OBSERVATION_SIGMA_CM: f32 = 3.0;
+
+/// σ of the inclination's error that tilts the whole frame, rad (the
+/// filter's error is about 1° MAE, docs/dimensioning.md; 2° covers most
+/// frames).
+const TILT_SIGMA_RAD: f32 = 0.035;
 
 /// What the height fit made of one choice of the first riser.
 #[derive(Debug, Clone, Copy)]
@@ -208,7 +222,7 @@ impl StaircaseFitter {
     /// above the floor; `None` when fewer than two risers show.
     pub fn fit(&mut self, corners: &[Corner], radar_height_cm: f32) -> Option<StaircaseFit> {
         let floor_m = -radar_height_cm / 100.0;
-        self.collect_points(corners, floor_m);
+        self.collect_points(corners);
         self.collect_candidates();
         let (anchor_m, depth_m) = self.best_comb()?;
         let (mut anchor_m, mut depth_m) = (anchor_m, depth_m);
@@ -220,7 +234,19 @@ impl StaircaseFitter {
         let (first, height) = self.best_first_riser(floor_m, depth_m)?;
         let (anchor_m, depth_m, depth_sigma_m) = self.comb_fit(first)?;
         let risers = self.risers_from(first);
-        if risers < 2 {
+        let implausible = |value_cm: f32, min_cm: f32, max_cm: f32| {
+            let soft_cm = self.config.prior_softness_cm;
+            value_cm < min_cm - IMPLAUSIBLE_SOFTNESSES * soft_cm
+                || value_cm > max_cm + IMPLAUSIBLE_SOFTNESSES * soft_cm
+        };
+        let config = &self.config;
+        if risers < 2
+            || implausible(
+                height.height_m * 100.0,
+                config.height_prior_min_cm,
+                config.height_prior_max_cm,
+            )
+        {
             return None;
         }
         let first_riser_x_m = anchor_m + first as f32 * depth_m;
@@ -237,21 +263,15 @@ impl StaircaseFitter {
         })
     }
 
-    fn collect_points(&mut self, corners: &[Corner], floor_m: f32) {
-        let image_below_m = floor_m - self.config.image_margin_cm / 100.0;
+    fn collect_points(&mut self, corners: &[Corner]) {
         self.points.clear();
         for corner in corners.iter().take(self.points.capacity()) {
             if corner.x_m < self.config.min_range_m || !corner.y_m.is_finite() {
                 continue;
             }
-            let y_m = if corner.y_m < image_below_m {
-                2.0 * floor_m - corner.y_m
-            } else {
-                corner.y_m
-            };
             self.points.push(Point {
                 x_m: corner.x_m,
-                y_m,
+                y_m: corner.y_m,
                 ..Point::default()
             });
         }
@@ -384,6 +404,19 @@ impl StaircaseFitter {
         (variance_m2 * skk / det).sqrt()
     }
 
+    /// Risers from `first` to the furthest seen without a target on them.
+    fn unseen_risers(&self, first: i32) -> u32 {
+        let highest = self
+            .points
+            .iter()
+            .filter(|p| p.weight_x > 0.0)
+            .map(|p| p.index)
+            .max()
+            .unwrap_or(first);
+        let span = (highest - first + 1).clamp(0, 64) as u32;
+        span - self.risers_from(first)
+    }
+
     /// Distinct risers with a target on them, from riser `first` on.
     fn risers_from(&self, first: i32) -> u32 {
         let mut seen = 0u64;
@@ -409,7 +442,7 @@ impl StaircaseFitter {
             config.prior_softness_cm,
         );
         let mut best: Option<(i32, HeightFit)> = None;
-        for first in (lowest - 2)..highest {
+        for first in (lowest - MAX_UNSEEN_FIRST_RISERS)..highest {
             if self.risers_from(first) < 2 {
                 continue;
             }
@@ -424,24 +457,46 @@ impl StaircaseFitter {
         best
     }
 
-    /// Robust fit of h and the sag s with riser `first` as the first riser;
-    /// its cost includes the points before it (predicted on the floor).
+    /// Robust fit with riser `first` as the first riser of the model
+    /// y = c + n·h + o·s (n the riser's index from the first, o = 1 for a
+    /// riser whose concave corner is hidden: it shows its nosing, higher up
+    /// its span than the blend of both corners). The intercept c is the
+    /// first riser's peak: the floor line plus half a rise, give or take
+    /// the blend (h/3) and the tilt the inclination's error adds at that
+    /// range (`c`'s prior widens with distance). Its cost includes the
+    /// comb's targets before the first riser (clutter that falls on the
+    /// comb, a coincidence) and the risers from the first to the last seen
+    /// that show no target (a missed detection, another coincidence).
     fn fit_height(&self, first: i32, floor_m: f32) -> Option<HeightFit> {
         let config = &self.config;
         let c_m = config.height_tolerance_cm / 100.0;
         let radar_height_m = -floor_m;
-        let mut height_m = 0.5 * (config.height_prior_min_cm + config.height_prior_max_cm) / 100.0;
-        let mut sag_m = 0.5 * height_m;
-        let residual = |p: &Point, height_m: f32, sag_m: f32| -> f32 {
+        let first_x_m = self
+            .points
+            .iter()
+            .filter(|p| p.weight_x > 0.0 && p.index >= first)
+            .map(|p| p.x_m - (p.index - first) as f32 * 0.3)
+            .fold(f32::INFINITY, f32::min)
+            .max(0.5);
+        let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
+        let mut params = [
+            floor_m + 0.08,
+            0.5 * (config.height_prior_min_cm + config.height_prior_max_cm) / 100.0,
+            0.0,
+        ];
+        let hidden = |n: f32, height_m: f32| {
+            if n * height_m > radar_height_m {
+                1.0
+            } else {
+                0.0
+            }
+        };
+        let model = |p: &Point, params: &[f32; 3]| -> f32 {
             let n = (p.index - first) as f32;
-            let shows_both = n * height_m <= radar_height_m;
-            let model_m = floor_m + (n + 1.0) * height_m - if shows_both { sag_m } else { 0.0 };
-            p.y_m - model_m
+            params[0] + n * params[1] + hidden(n, params[1]) * params[2]
         };
         let mut sigma_m = c_m;
         for iteration in 0..6 {
-            // The first pass weighs every target on the comb alike (the
-            // start is too far off to judge outliers by).
             let robust = |r: f32| {
                 if iteration == 0 {
                     1.0
@@ -449,102 +504,78 @@ impl StaircaseFitter {
                     tukey_weight(r, c_m)
                 }
             };
-            // Normal equations of t = a·h + b·s.
-            let (mut saa, mut sab, mut sbb, mut sat, mut sbt, mut sw) =
-                (0.0f32, 0.0, 0.0, 0.0, 0.0, 0.0);
+            let mut normal = nalgebra::Matrix3::<f32>::zeros();
+            let mut rhs = nalgebra::Vector3::<f32>::zeros();
+            let mut sw = 0.0;
             for p in self
                 .points
                 .iter()
                 .filter(|p| p.weight_x > 0.0 && p.index >= first)
             {
                 let n = (p.index - first) as f32;
-                let w = p.weight_x * robust(residual(p, height_m, sag_m));
-                let a = n + 1.0;
-                let b = if n * height_m <= radar_height_m {
-                    -1.0
-                } else {
-                    0.0
-                };
-                let t = p.y_m - floor_m;
-                saa += w * a * a;
-                sab += w * a * b;
-                sbb += w * b * b;
-                sat += w * a * t;
-                sbt += w * b * t;
+                let w = p.weight_x * robust(p.y_m - model(p, &params));
+                let row = nalgebra::Vector3::new(1.0, n, hidden(n, params[1]));
+                normal += w * row * row.transpose();
+                rhs += w * p.y_m * row;
                 sw += w;
             }
             if sw <= 0.0 {
                 return None;
             }
-            // Prior s = h/2 as a pseudo-observation 0 = −h/2 + s.
-            let wp = config.blend_prior_weight * if sbb > 0.0 { 1.0 } else { 0.0 };
-            saa += wp * 0.25;
-            sab += wp * -0.5;
-            sbb += wp;
-            let det = saa * sbb - sab * sab;
-            let (mut h, mut s) = if det > 1e-9 {
-                ((sbb * sat - sab * sbt) / det, (saa * sbt - sab * sat) / det)
-            } else {
-                (sat / saa, 0.0)
-            };
-            if s < 0.0 || s > h {
-                // On the boundary: s = 0 (the peak at the nosing) or s = h.
-                let s_ratio = if s < 0.0 { 0.0 } else { 1.0 };
-                let (mut num, mut den) = (0.0f32, 0.0f32);
-                for p in self
-                    .points
-                    .iter()
-                    .filter(|p| p.weight_x > 0.0 && p.index >= first)
-                {
-                    let n = (p.index - first) as f32;
-                    let w = p.weight_x * robust(residual(p, height_m, sag_m));
-                    let both = if n * height_m <= radar_height_m {
-                        1.0
-                    } else {
-                        0.0
-                    };
-                    let a = n + 1.0 - both * s_ratio;
-                    num += w * a * (p.y_m - floor_m);
-                    den += w * a * a;
-                }
-                if den <= 0.0 {
-                    return None;
-                }
-                h = num / den;
-                s = s_ratio * h;
+            // Priors as pseudo-observations, in units of one target:
+            // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak).
+            let h_m = params[1].max(0.05);
+            let c_sigma_m = (h_m / 3.0).hypot(first_x_m * TILT_SIGMA_RAD);
+            let rows = [
+                (
+                    nalgebra::Vector3::new(1.0, -0.5, 0.0),
+                    floor_m,
+                    (observation_sigma_m / c_sigma_m).powi(2),
+                ),
+                (
+                    nalgebra::Vector3::new(0.0, -0.5, 1.0),
+                    0.0,
+                    config.blend_prior_weight,
+                ),
+            ];
+            for (row, target, weight) in rows {
+                normal += weight * row * row.transpose();
+                rhs += weight * target * row;
             }
-            if !h.is_finite() || h <= 0.0 {
+            let inverse = normal.try_inverse()?;
+            let solution = inverse * rhs;
+            if !solution.iter().all(|v| v.is_finite()) || solution[1] <= 0.0 {
                 return None;
             }
-            height_m = h;
-            sag_m = s;
+            params = [solution[0], solution[1], solution[2]];
             let spread: f32 = self
                 .points
                 .iter()
                 .filter(|p| p.weight_x > 0.0 && p.index >= first)
                 .map(|p| {
-                    let r = residual(p, h, s);
+                    let r = p.y_m - model(p, &params);
                     p.weight_x * tukey_weight(r, c_m) * r * r
                 })
                 .sum();
-            let information = if det > 1e-9 { det / sbb } else { saa };
-            sigma_m = ((spread / (sw - 2.0).max(1.0)).max(1e-4) / information).sqrt();
+            let variance = (spread / (sw - 2.0).max(1.0)).max(1e-4);
+            sigma_m = (variance * inverse[(1, 1)]).sqrt();
         }
+        let height_m = params[1];
+        let h_m = height_m.max(0.05);
+        let c_sigma_m = (h_m / 3.0).hypot(first_x_m * TILT_SIGMA_RAD);
         let mut cost = soft_prior(
             height_m * 100.0,
             config.height_prior_min_cm,
             config.height_prior_max_cm,
             config.prior_softness_cm,
-        );
+        ) + 0.5 * ((params[0] - 0.5 * h_m - floor_m) / c_sigma_m).powi(2)
+            + COMB_COINCIDENCE_COST * self.unseen_risers(first) as f32;
         for p in &self.points {
             let n = p.index - first;
             cost += if p.weight_x > 0.0 && n >= 0 {
-                tukey_loss(residual(p, height_m, sag_m), c_m)
-            } else if n < 0 {
-                // Before the first riser: floor clutter on the floor line;
-                // clutter that falls on the comb is a coincidence and costs
-                // half a target more.
-                tukey_loss(p.y_m - floor_m, c_m) + COMB_COINCIDENCE_COST * p.weight_x
+                tukey_loss(p.y_m - model(p, &params), c_m)
+            } else if p.weight_x > 0.0 {
+                COMB_COINCIDENCE_COST
             } else {
                 1.0
             };

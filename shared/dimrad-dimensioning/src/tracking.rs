@@ -9,8 +9,8 @@
 //!   a systematic floor that no number of frames removes (the inclination's
 //!   error tilts the whole flight).
 //! - Distance: a frame's first riser is re-identified against the
-//!   prediction (the fitted one, or one riser nearer or further, whichever
-//!   lies closest), and accepted within a gate; without a measurement the
+//!   prediction (a whole number of risers off it; the track follows only
+//!   an offset that several frames agree on); without a measurement the
 //!   distance is predicted with the approach's mean progress per frame and
 //!   its σ grows with the gait's step per frame ("tracked only").
 //! - A new track starts when `new_track_after_frames` frames in a row
@@ -64,9 +64,6 @@ pub struct TrackingConfig {
     /// How far the walker may move in one frame beyond the prediction (σ
     /// of the distance's prediction per frame), m.
     pub step_sigma_m: f32,
-    /// A measured first riser further than this from the prediction (and
-    /// 3 σ) is not accepted, m.
-    pub distance_gate_m: f32,
     /// A frame disagrees with the track when its depth or height is this
     /// many spreads of the track away.
     pub disagreement_sigmas: f32,
@@ -87,7 +84,6 @@ impl Default for TrackingConfig {
             height_floor_sigma_cm: 0.4,
             distance_floor_sigma_m: 0.02,
             step_sigma_m: 0.15,
-            distance_gate_m: 0.12,
             disagreement_sigmas: 5.0,
             new_track_after_frames: 5,
             lost_after_frames: 30,
@@ -227,8 +223,19 @@ struct DistanceState {
     sigma_m: f32,
     progress_m_per_frame: f32,
     frames_since_measured: u32,
-    rejected_in_a_row: u32,
+    /// Decaying votes for the offset (in risers) between the frames' first
+    /// riser and the track's, index `OFFSET_ZERO` for none.
+    votes: [f32; OFFSETS],
 }
+
+/// Offsets −2 … 2 risers are voted on.
+const OFFSETS: usize = 5;
+/// The slot of offset 0.
+const OFFSET_ZERO: usize = 2;
+/// Votes keep this share of their weight per measured frame.
+const OFFSET_VOTE_DECAY: f32 = 0.8;
+/// By how many votes another offset must lead before the track moves.
+const OFFSET_VOTE_MARGIN: f32 = 0.5;
 
 /// The tracker; allocation-free after construction.
 #[derive(Debug, Clone)]
@@ -326,54 +333,67 @@ impl StaircaseTracker {
             || off(&mut self.height, fit.dimensions.height_cm)
     }
 
-    /// Re-identifies the frame's first riser against the prediction;
-    /// whether the frame measured the distance.
+    /// Re-identifies the frame's first riser against the prediction: the
+    /// frame's first riser lies a whole number j of risers from it (j = 0
+    /// when both agree). Every frame votes for its j (votes decay by
+    /// `OFFSET_VOTE_DECAY` per frame); the track follows a j ≠ 0 only once
+    /// it out-votes j = 0 by `OFFSET_VOTE_MARGIN`, so one frame that took
+    /// the wrong riser for the first is snapped back to the track's riser,
+    /// and a track that started on the wrong riser is corrected by the
+    /// frames that follow. Always measures (returns true).
     fn measure_distance(&mut self, fit: &StaircaseFit) -> bool {
         let config = self.config;
         let sigma_m = fit.distance_sigma_m.hypot(config.distance_floor_sigma_m);
         let Some(state) = self.distance.as_mut() else {
+            let mut votes = [0.0; OFFSETS];
+            votes[OFFSET_ZERO] = 1.0;
             self.distance = Some(DistanceState {
                 x_m: fit.first_riser_x_m,
                 sigma_m,
                 progress_m_per_frame: 0.0,
                 frames_since_measured: 0,
-                rejected_in_a_row: 0,
+                votes,
             });
             return true;
         };
         let frames = (state.frames_since_measured + 1) as f32;
-        let predicted_m = state.x_m + state.progress_m_per_frame * frames;
+        let mut predicted_m = state.x_m + state.progress_m_per_frame * frames;
         let depth_m = fit.dimensions.depth_cm / 100.0;
-        let measured_m = [-1.0f32, 0.0, 1.0]
-            .map(|j| fit.first_riser_x_m + j * depth_m)
-            .into_iter()
-            .min_by(|a, b| (a - predicted_m).abs().total_cmp(&(b - predicted_m).abs()))
-            .unwrap_or(fit.first_riser_x_m);
-        let predicted_sigma_m = state.sigma_m.hypot(config.step_sigma_m * frames);
-        let gate_m = config
-            .distance_gate_m
-            .max(3.0 * predicted_sigma_m.min(0.5 * depth_m));
-        if (measured_m - predicted_m).abs() > gate_m {
-            state.rejected_in_a_row += 1;
-            if state.rejected_in_a_row < 3 {
-                return false;
-            }
-            // The track lost its riser: start the distance afresh.
-            *state = DistanceState {
-                x_m: fit.first_riser_x_m,
-                sigma_m,
-                progress_m_per_frame: 0.0,
-                frames_since_measured: 0,
-                rejected_in_a_row: 0,
-            };
-            return true;
+        let offset = ((fit.first_riser_x_m - predicted_m) / depth_m).round() as i32;
+        let slot = (offset + OFFSET_ZERO as i32).clamp(0, OFFSETS as i32 - 1) as usize;
+        for vote in &mut state.votes {
+            *vote *= OFFSET_VOTE_DECAY;
         }
-        let progress = (measured_m - state.x_m) / frames;
-        state.progress_m_per_frame = 0.7 * state.progress_m_per_frame + 0.3 * progress;
+        state.votes[slot] += 1.0;
+        let (leader, lead) = state
+            .votes
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .map(|(slot, votes)| (slot, *votes))
+            .unwrap_or((OFFSET_ZERO, 0.0));
+        let mut track_offset = 0;
+        if leader != OFFSET_ZERO && lead > state.votes[OFFSET_ZERO] + OFFSET_VOTE_MARGIN {
+            // The frames agree on another riser: the track moves there.
+            track_offset = leader as i32 - OFFSET_ZERO as i32;
+            predicted_m += track_offset as f32 * depth_m;
+            let mut shifted = [0.0; OFFSETS];
+            for (slot, votes) in state.votes.iter().enumerate() {
+                let moved = slot as i32 - track_offset;
+                if (0..OFFSETS as i32).contains(&moved) {
+                    shifted[moved as usize] = *votes;
+                }
+            }
+            state.votes = shifted;
+        }
+        let measured_m = fit.first_riser_x_m - (offset - track_offset) as f32 * depth_m;
+        if state.frames_since_measured == 0 || track_offset == 0 {
+            let progress = (measured_m - predicted_m) / frames + state.progress_m_per_frame;
+            state.progress_m_per_frame = 0.7 * state.progress_m_per_frame + 0.3 * progress;
+        }
         state.x_m = measured_m;
         state.sigma_m = sigma_m;
         state.frames_since_measured = 0;
-        state.rejected_in_a_row = 0;
         true
     }
 
