@@ -109,10 +109,12 @@ pub(crate) fn fill_event(out: &mut StairEvent, facts: &FrameFacts, result: Optio
         out.staircase_risers = fit.risers;
     }
     if let Some(track) = &estimate.track {
-        out.distance_to_riser_m = track.first_riser_x_m;
+        if let Some((distance_m, sigma_m)) = track.reported_distance() {
+            out.distance_to_riser_m = distance_m;
+            out.distance_sigma_m = sigma_m;
+        }
         out.depth_sigma_cm = track.depth_sigma_cm;
         out.height_sigma_cm = track.height_sigma_cm;
-        out.distance_sigma_m = track.distance_sigma_m;
         out.track_frames = track.frames;
         out.track_status = if track.measured {
             TrackStatus::Measured

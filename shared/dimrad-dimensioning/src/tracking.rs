@@ -74,14 +74,15 @@ pub struct TrackingConfig {
 }
 
 impl Default for TrackingConfig {
-    /// 128 frames, floors of 0.3 cm (depth), 0.4 cm (height) and 2 cm
-    /// (distance) (docs/dimensioning.md has how they were chosen).
+    /// 128 frames, 4 frames per independent error, floors of 0.6 cm
+    /// (depth), 0.7 cm (height) and 2 cm (distance) (docs/dimensioning.md
+    /// has how they were chosen).
     fn default() -> Self {
         Self {
             window: 128,
-            correlation_frames: 2.0,
-            depth_floor_sigma_cm: 0.3,
-            height_floor_sigma_cm: 0.4,
+            correlation_frames: 4.0,
+            depth_floor_sigma_cm: 0.6,
+            height_floor_sigma_cm: 0.7,
             distance_floor_sigma_m: 0.02,
             step_sigma_m: 0.15,
             disagreement_sigmas: 5.0,
@@ -104,11 +105,24 @@ pub struct TrackedStaircase {
     pub first_riser_x_m: f32,
     /// σ of that distance, m.
     pub distance_sigma_m: f32,
+    /// Whether this frame measured the distance and the frames agree on
+    /// which riser is the first (at least two in a row).
+    pub distance_confirmed: bool,
     /// Whether this frame measured the staircase (else: tracked only,
     /// the distance predicted).
     pub measured: bool,
     /// Frames that entered the track.
     pub frames: u32,
+}
+
+impl TrackedStaircase {
+    /// The distance to the first riser and its σ, m, as reported: only in
+    /// a frame that confirmed it (a prediction across a swing is not
+    /// precise enough to act on).
+    pub fn reported_distance(&self) -> Option<(f32, f32)> {
+        self.distance_confirmed
+            .then_some((self.first_riser_x_m, self.distance_sigma_m))
+    }
 }
 
 /// A robust location estimate with its standard error.
@@ -228,6 +242,13 @@ struct DistanceState {
     votes: [f32; OFFSETS],
 }
 
+/// Frames without a measurement after which the first riser is
+/// re-acquired from the next frame alone.
+const REACQUIRE_AFTER_FRAMES: u32 = 2;
+/// Votes for the track's riser that make its distance confirmed (two
+/// frames in a row that agree).
+const CONFIRMED_VOTES: f32 = 1.5;
+
 /// Offsets −2 … 2 risers are voted on.
 const OFFSETS: usize = 5;
 /// The slot of offset 0.
@@ -312,6 +333,10 @@ impl StaircaseTracker {
             height_sigma_cm: height.sigma.hypot(self.config.height_floor_sigma_cm),
             first_riser_x_m,
             distance_sigma_m,
+            distance_confirmed: measured
+                && self
+                    .distance
+                    .is_some_and(|d| d.votes[OFFSET_ZERO] >= CONFIRMED_VOTES),
             measured,
             frames: self.frames,
         })
@@ -356,6 +381,21 @@ impl StaircaseTracker {
             });
             return true;
         };
+        if state.frames_since_measured >= REACQUIRE_AFTER_FRAMES {
+            // After a gap (a swing) the prediction is too coarse to tell
+            // risers apart: the frame's own first riser starts the votes
+            // afresh and later frames confirm or correct it.
+            let mut votes = [0.0; OFFSETS];
+            votes[OFFSET_ZERO] = 1.0;
+            *state = DistanceState {
+                x_m: fit.first_riser_x_m,
+                sigma_m,
+                votes,
+                frames_since_measured: 0,
+                ..*state
+            };
+            return true;
+        }
         let frames = (state.frames_since_measured + 1) as f32;
         let mut predicted_m = state.x_m + state.progress_m_per_frame * frames;
         let depth_m = fit.dimensions.depth_cm / 100.0;

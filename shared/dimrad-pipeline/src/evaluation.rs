@@ -249,8 +249,9 @@ pub fn evaluate_recording(
                         height_cm: track.height_sigma_cm,
                     };
                     score.fused = Some((DimensionErrors::of(track.dimensions, truth), sigma));
-                    score.distance =
-                        first_riser_m.map(|t| (track.first_riser_x_m - t, track.distance_sigma_m));
+                    score.distance = first_riser_m
+                        .zip(track.reported_distance())
+                        .map(|(t, (distance_m, sigma_m))| (distance_m - t, sigma_m));
                 }
                 last_fused = estimate.fused.or(last_fused);
             }

@@ -103,6 +103,7 @@ fn frame_json(frame: &ReplayFrame<'_>) -> FrameJson {
     let estimate = result.estimate.as_ref();
     let fit = estimate.and_then(|e| e.staircase);
     let track = estimate.and_then(|e| e.track.as_ref());
+    let distance = track.and_then(TrackedStaircase::reported_distance);
     FrameJson {
         frame: frame.frame,
         t_s: result.t_s,
@@ -123,12 +124,12 @@ fn frame_json(frame: &ReplayFrame<'_>) -> FrameJson {
         staircase: fit.map(|f| f.dimensions.into()),
         staircase_distance_m: fit.map(|f| f.first_riser_x_m),
         staircase_risers: fit.map_or(0, |f| f.risers),
-        distance_to_riser_m: track.map(|t| t.first_riser_x_m),
+        distance_to_riser_m: distance.map(|(d, _)| d),
         track_status: track_status(track).name(),
         track_frames: track.map_or(0, |t| t.frames),
         depth_sigma_cm: track.map(|t| t.depth_sigma_cm),
         height_sigma_cm: track.map(|t| t.height_sigma_cm),
-        distance_sigma_m: track.map(|t| t.distance_sigma_m),
+        distance_sigma_m: distance.map(|(_, s)| s),
         imu_error: result.inclination.err().map(|e| e.to_string()),
     }
 }
@@ -150,10 +151,13 @@ fn frame_line(frame: &ReplayFrame<'_>) -> String {
         Err(error) => (format!("{:>7}", "—"), format!("no IMU: {error}")),
     };
     let estimate = result.estimate.as_ref();
-    let riser = estimate.and_then(|e| e.track).map_or_else(
-        || format!("{:>13}", "—"),
-        |t| format!("{:>5.2} ± {:<5.2}", t.first_riser_x_m, t.distance_sigma_m),
-    );
+    let riser = estimate
+        .and_then(|e| e.track)
+        .and_then(|t| t.reported_distance())
+        .map_or_else(
+            || format!("{:>13}", "—"),
+            |(distance_m, sigma_m)| format!("{distance_m:>5.2} ± {sigma_m:<5.2}"),
+        );
     format!(
         "{:>5} {:>7.2} {gamma} {:>3} {}  {}  {}  {}  {riser}  {phase}",
         frame.frame,
