@@ -4,7 +4,9 @@
 //! [`ModeSwitch`] decides with hysteresis, so that one odd frame never
 //! flips the leg's mode: it enters stair ascent after `enter_frames`
 //! consecutive stair frames with the first riser within
-//! `enter_distance_m`, and returns to walking after `exit_frames`
+//! `enter_distance_m` and sure enough to act on — the distance's σ at most
+//! `max_distance_sigma_m` and the tracked height's σ at most
+//! `max_height_sigma_cm` — and returns to walking after `exit_frames`
 //! consecutive frames without stairs. Sensor faults count for neither.
 //!
 //! ```
@@ -16,6 +18,10 @@
 //! event.status = StairStatus::Stairs as u32;
 //! event.distance_to_riser_m = 1.2;
 //! event.fused = StairDimensionsMsg::new(29.0, 17.0);
+//! (event.distance_sigma_m, event.height_sigma_cm) = (0.3, 0.8);
+//! assert_eq!(switch.update(&event), None);
+//! assert_eq!(switch.update(&event), None, "the distance is too uncertain");
+//! event.distance_sigma_m = 0.03;
 //! assert_eq!(switch.update(&event), None);
 //! assert_eq!(switch.update(&event).map(|d| d.to), Some(Mode::StairAscent));
 //! ```
@@ -40,17 +46,24 @@ pub struct SwitchSettings {
     pub enter_frames: u32,
     /// ... with the first riser at most this far ahead, m.
     pub enter_distance_m: f32,
+    /// ... and that distance's σ at most this, m.
+    pub max_distance_sigma_m: f32,
+    /// ... and the tracked height's σ at most this, cm.
+    pub max_height_sigma_cm: f32,
     /// Consecutive frames without stairs needed to return to walking.
     pub exit_frames: u32,
 }
 
 impl Default for SwitchSettings {
     /// Two stair frames (0.2 s at 10 Hz) with the riser within 2 m (about
-    /// one stride and a half); back to walking after 1 s without stairs.
+    /// one stride and a half), its σ at most 10 cm and the height's at
+    /// most 1.5 cm; back to walking after 1 s without stairs.
     fn default() -> Self {
         Self {
             enter_frames: 2,
             enter_distance_m: 2.0,
+            max_distance_sigma_m: 0.1,
+            max_height_sigma_cm: 1.5,
             exit_frames: 10,
         }
     }
@@ -98,8 +111,11 @@ impl ModeSwitch {
 
     /// Takes one event; returns the decision when the mode changes.
     pub fn update(&mut self, event: &StairEvent) -> Option<Decision> {
+        // NaN (no track, no confirmed distance) compares false: not near.
         let near_stairs = event.stair_status() == Some(StairStatus::Stairs)
-            && event.distance_to_riser_m <= self.settings.enter_distance_m;
+            && event.distance_to_riser_m <= self.settings.enter_distance_m
+            && event.distance_sigma_m <= self.settings.max_distance_sigma_m
+            && event.height_sigma_cm <= self.settings.max_height_sigma_cm;
         match event.stair_status() {
             Some(StairStatus::SensorFault) | None => return None,
             Some(StairStatus::NoStairs) => {
@@ -138,8 +154,31 @@ mod tests {
         StairEvent {
             status: status as u32,
             distance_to_riser_m: riser_m,
+            distance_sigma_m: 0.03,
+            height_sigma_cm: 0.8,
             ..StairEvent::EMPTY
         }
+    }
+
+    #[test]
+    fn uncertain_numbers_never_enter_stair_mode() {
+        let mut switch = ModeSwitch::new(SwitchSettings::default());
+        let vague_distance = StairEvent {
+            distance_sigma_m: 0.25,
+            ..event(StairStatus::Stairs, 1.0)
+        };
+        let vague_height = StairEvent {
+            height_sigma_cm: 3.0,
+            ..event(StairStatus::Stairs, 1.0)
+        };
+        let no_distance = event(StairStatus::Stairs, f32::NAN);
+        for vague in [vague_distance, vague_height, no_distance] {
+            assert_eq!(switch.update(&vague), None);
+            assert_eq!(switch.update(&vague), None);
+            assert_eq!(switch.mode(), Mode::Walking);
+        }
+        switch.update(&event(StairStatus::Stairs, 1.0));
+        assert!(switch.update(&event(StairStatus::Stairs, 1.0)).is_some());
     }
 
     #[test]

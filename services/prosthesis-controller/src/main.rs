@@ -65,6 +65,12 @@ struct Args {
     /// Largest distance to the first riser that counts, m.
     #[arg(long, default_value_t = SwitchSettings::default().enter_distance_m)]
     enter_distance_m: f32,
+    /// Largest σ of that distance that counts, m.
+    #[arg(long, default_value_t = SwitchSettings::default().max_distance_sigma_m)]
+    max_distance_sigma_m: f32,
+    /// Largest σ of the tracked step height that counts, cm.
+    #[arg(long, default_value_t = SwitchSettings::default().max_height_sigma_cm)]
+    max_height_sigma_cm: f32,
     /// Consecutive frames without stairs to return to walking.
     #[arg(long, default_value_t = SwitchSettings::default().exit_frames)]
     exit_frames: u32,
@@ -129,6 +135,8 @@ fn real_main() -> anyhow::Result<()> {
     let mut switch = ModeSwitch::new(SwitchSettings {
         enter_frames: args.enter_frames,
         enter_distance_m: args.enter_distance_m,
+        max_distance_sigma_m: args.max_distance_sigma_m,
+        max_height_sigma_cm: args.max_height_sigma_cm,
         exit_frames: args.exit_frames,
     });
     let waitset = WaitSetBuilder::new()

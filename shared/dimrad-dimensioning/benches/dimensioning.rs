@@ -1,5 +1,5 @@
 //! Per-frame dimensioning: corner correction and pair search, the network,
-//! and the fusion, on a 12-target frame of a staircase.
+//! the staircase fit and the tracker, on a 12-target frame of a staircase.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -21,10 +21,10 @@ fn per_frame(c: &mut Criterion) {
     );
     let mut geometry_only = Dimensioner::new(DimensioningConfig::default(), mount, None);
     let mut group = c.benchmark_group("dimensioning_per_frame");
-    group.bench_function("corners_network_fusion", |b| {
+    group.bench_function("corners_network_staircase_tracker", |b| {
         b.iter(|| with_network.process(std::hint::black_box(&targets), gamma_rad))
     });
-    group.bench_function("corners_fusion_only", |b| {
+    group.bench_function("corners_staircase_tracker_only", |b| {
         b.iter(|| geometry_only.process(std::hint::black_box(&targets), gamma_rad))
     });
     group.finish();

@@ -6,18 +6,19 @@
 //! y = −h_r): riser k stands at x_k = X₀ + k·d; its concave corner is at
 //! y = −h_r + k·h and its nosing at −h_r + (k+1)·h. The two corners of one
 //! riser lie within the array's angular resolution, so the radar shows one
-//! peak somewhere between them, at a blend u ∈ [0, 1] of the span that
-//! depends on the corners' relative strength and phase: the model predicts
-//! y = −h_r + (k+1)·h − s for a riser that shows both corners, with the sag
-//! s = (1 − u)·h ∈ [0, h] a parameter of the frame, and y = −h_r + (k+1)·h
-//! for a riser whose concave corner is hidden behind the nosing below it
-//! (k·h > h_r: only the nosing and the face above the line of sight show).
-//! Targets nearer than X₀ are floor clutter, predicted on the floor line.
-//! Floor-bounce images (below the floor) are mirrored back above it.
+//! peak somewhere up the span, at a blend that depends on the corners'
+//! relative strength and phase. The model predicts the peak of riser k at
+//! y = c + k·h + o_k·s: c is the first riser's peak (free, so the unknown
+//! blend cannot bias h), o_k = 1 for a riser whose concave corner is hidden
+//! behind the nosing below it (k·h > h_r: only its nosing shows, s higher
+//! up than the blend). The floor line is a prior on c (c − h/2 = −h_r) whose
+//! σ grows with the first riser's distance, since an inclination error
+//! tilts the whole frame. Floor-bounce images, floor clutter and walls are
+//! outliers of a robust loss.
 //!
 //! The fit:
 //! 1. targets nearer than [`StaircaseConfig::min_range_m`] (clutter just
-//!    below the radar) are dropped, images below the floor mirrored;
+//!    below the radar) are dropped;
 //! 2. the targets are grouped by x into riser candidates; every pair of
 //!    candidates, m = 1 … 3 risers apart, proposes a comb (X, d), scored by
 //!    how many candidates lie on it (a robust count) plus the soft depth
@@ -25,10 +26,11 @@
 //! 3. the best comb is refined by iteratively reweighted least squares of
 //!    x on the riser index (Tukey weights: outliers count for nothing);
 //! 4. which riser is the first one is chosen by the height fit: for each
-//!    candidate first riser, h and s are fitted by robust least squares to
-//!    the targets' heights (the floor line is known from the mount, so an
-//!    index off by one needs s outside [0, h] and fits worse); soft priors
-//!    over the code ranges of depth and height, never a hard box.
+//!    candidate first riser, c, h and s are fitted by robust least squares
+//!    to the targets' heights, and the cost (unexplained targets, comb
+//!    targets before the first riser, risers without a target, the priors)
+//!    decides; soft priors over the code ranges of depth and height, never
+//!    a hard box.
 //!
 //! ```
 //! use dimrad_dimensioning::corners::Corner;

@@ -1,5 +1,5 @@
-//! The per-frame dimensioning chain (corners, network, fusion) and the IMU
-//! filter allocate nothing after construction.
+//! The per-frame dimensioning chain (corners, network, staircase fit,
+//! tracker) and the IMU filter allocate nothing after construction.
 
 mod common;
 
@@ -29,7 +29,11 @@ fn per_frame_dimensioning_allocates_nothing() {
     let allocations = allocations_during(|| {
         for _ in 0..200 {
             let estimate = dimensioner.process(&targets, gamma_rad);
-            estimates += usize::from(estimate.enhanced.is_some() && estimate.fused.is_some());
+            estimates += usize::from(
+                estimate.enhanced.is_some()
+                    && estimate.staircase.is_some()
+                    && estimate.fused.is_some(),
+            );
         }
     });
     assert_eq!(allocations, 0);
