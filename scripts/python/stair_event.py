@@ -93,7 +93,6 @@ class StairEvent(ctypes.Structure):
         ("depth_sigma_cm", ctypes.c_float),
         ("height_sigma_cm", ctypes.c_float),
         ("distance_sigma_m", ctypes.c_float),
-        ("reserved", ctypes.c_uint32),
     ]
 
     @staticmethod

@@ -74,9 +74,19 @@ fn the_layout_lists_every_field_of_the_event() {
     assert_eq!(layout.code, 0, "{}", layout.stderr);
     let json = &layout.json_lines()[0];
     assert_eq!(json["type_name"], "dimrad.StairEvent");
-    assert_eq!(json["size"], 224);
+    assert_eq!(json["size"], 264);
+    assert_eq!(json["layout_version"], 2);
     let fields = json["fields"].as_array().unwrap();
     let covered: u64 = fields.iter().map(|f| f["size"].as_u64().unwrap()).sum();
-    assert_eq!(covered, 224);
-    assert!(fields.iter().any(|f| f["name"] == "fused.height_cm"));
+    assert_eq!(covered, 264);
+    for name in [
+        "fused.height_cm",
+        "staircase.depth_cm",
+        "track_status",
+        "depth_sigma_cm",
+        "height_sigma_cm",
+        "distance_sigma_m",
+    ] {
+        assert!(fields.iter().any(|f| f["name"] == name), "{name}");
+    }
 }

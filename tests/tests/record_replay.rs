@@ -133,7 +133,7 @@ fn assert_nothing_dropped(log: &str) {
 }
 
 /// The keys `dimrad replay --json` shares with the live events.
-const OFFLINE_KEYS: [&str; 7] = [
+const OFFLINE_KEYS: [&str; 16] = [
     "frame",
     "t_s",
     "gamma_deg",
@@ -141,6 +141,15 @@ const OFFLINE_KEYS: [&str; 7] = [
     "initial",
     "enhanced",
     "fused",
+    "staircase",
+    "staircase_distance_m",
+    "staircase_risers",
+    "distance_to_riser_m",
+    "track_status",
+    "track_frames",
+    "depth_sigma_cm",
+    "height_sigma_cm",
+    "distance_sigma_m",
 ];
 
 /// Starts `dimrad record --out DIR` on `prefix` and waits until it listens.

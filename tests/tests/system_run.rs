@@ -88,6 +88,15 @@ fn live_events_equal_the_offline_replay_field_by_field() {
             "initial",
             "enhanced",
             "fused",
+            "staircase",
+            "staircase_distance_m",
+            "staircase_risers",
+            "distance_to_riser_m",
+            "track_status",
+            "track_frames",
+            "depth_sigma_cm",
+            "height_sigma_cm",
+            "distance_sigma_m",
         ] {
             assert_eq!(
                 live[key], offline[key],

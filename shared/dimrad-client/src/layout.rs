@@ -107,7 +107,6 @@ pub fn stair_event_layout() -> TypeLayout {
         depth_sigma_cm: "f32", 4;
         height_sigma_cm: "f32", 4;
         distance_sigma_m: "f32", 4;
-        reserved: "u32", 4;
     ];
     fields.sort_by_key(|field| field.offset);
     TypeLayout {

@@ -259,8 +259,6 @@ pub struct StairEvent {
     pub height_sigma_cm: f32,
     /// σ of `distance_to_riser_m`, m (NaN without a track).
     pub distance_sigma_m: f32,
-    /// Zero; keeps the event a multiple of its alignment without padding.
-    pub reserved: u32,
 }
 
 impl StairEvent {
@@ -301,7 +299,6 @@ impl StairEvent {
         depth_sigma_cm: f32::NAN,
         height_sigma_cm: f32::NAN,
         distance_sigma_m: f32::NAN,
-        reserved: 0,
     };
 
     /// The status, if the code is known.
@@ -473,7 +470,7 @@ mod tests {
         assert_eq!(size_of::<CornerMsg>(), 20);
         assert_eq!(
             size_of::<StairEvent>(),
-            size_of::<FrameHeader>() + 3 * 8 + 10 * 4 + 4 * 12 + 2 * 20 + 4 + 8 * 4
+            size_of::<FrameHeader>() + 3 * 8 + 10 * 4 + 4 * 12 + 2 * 20 + 4 + 7 * 4
         );
         assert_eq!(
             size_of::<StairTargets>(),
