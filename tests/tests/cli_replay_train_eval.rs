@@ -260,10 +260,10 @@ fn train_then_eval_gives_the_table_and_the_plot() {
     assert!(result["frames"].as_u64().unwrap() > 0);
     let coverage = result["coverage"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&coverage));
-    for estimate in ["initial", "enhanced", "fused"] {
+    for estimate in ["initial", "enhanced", "staircase", "fused"] {
         for dimension in ["depth", "height"] {
             let stats = &result[estimate][dimension];
-            for key in ["mae_cm", "rmse_cm", "sd_cm", "n"] {
+            for key in ["mae_cm", "rmse_cm", "sd_cm", "bias_cm", "mae_se_cm", "n"] {
                 assert!(
                     stats.get(key).is_some(),
                     "{estimate}.{dimension} lacks {key}"
@@ -275,8 +275,33 @@ fn train_then_eval_gives_the_table_and_the_plot() {
         result["initial"]["depth"]["n"],
         result["enhanced"]["depth"]["n"]
     );
+    let rise_bins = result["by_rise"].as_array().unwrap();
+    assert_eq!(rise_bins.len(), 5);
+    assert_eq!(rise_bins[0]["min_cm"], 12.0);
+    assert_eq!(
+        rise_bins
+            .iter()
+            .map(|b| b["recordings"].as_u64().unwrap())
+            .sum::<u64>(),
+        40,
+        "every residential test staircase lies in a rise bin"
+    );
+    assert_eq!(result["by_going"].as_array().unwrap().len(), 5);
+    let distance = &result["distance"]["fused"];
+    assert!(distance["n"].as_u64().unwrap() > 0, "{distance}");
+    for key in ["mae_cm", "within_5cm", "within_10cm", "reported"] {
+        assert!(distance[key].is_number(), "distance lacks {key}");
+    }
+    for dimension in ["depth", "height", "distance"] {
+        let within = result["calibration"][dimension]["within_1sigma"]
+            .as_f64()
+            .unwrap();
+        assert!((0.0..=1.0).contains(&within));
+    }
     let png = std::fs::read(&plot).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let extra = std::fs::read(plot.with_extension("rise-distance.png")).unwrap();
+    assert_eq!(&extra[..8], b"\x89PNG\r\n\x1a\n");
 
     let table = dimrad(&["eval", "--dataset", test_split.to_str().unwrap()]);
     assert!(table.stdout.contains("initial depth"), "{}", table.stdout);
