@@ -78,12 +78,12 @@ fn a_system_of_another_layout_version_is_refused_clearly() {
         .unwrap();
     let error = StairEvents::open(&settings, "client-test-consumer").unwrap_err();
     assert!(
-        matches!(&error, ConnectError::LayoutMismatch { expected: 1, found } if found == "999"),
+        matches!(&error, ConnectError::LayoutMismatch { expected: 2, found } if found == "999"),
         "{error:?}"
     );
     assert_eq!(
         error.to_string(),
         "the running system's stair events have layout version 999, this consumer was built \
-         for version 1: rebuild the consumer against the same DimRad version"
+         for version 2: rebuild the consumer against the same DimRad version"
     );
 }
