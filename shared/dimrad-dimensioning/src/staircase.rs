@@ -242,7 +242,11 @@ impl StaircaseFitter {
                 || value_cm > max_cm + IMPLAUSIBLE_SOFTNESSES * soft_cm
         };
         let config = &self.config;
+        // Most risers of the flight between the first and the furthest seen
+        // must show: a few targets that happen to fall on a comb with more
+        // gaps than teeth are no staircase.
         if risers < 2
+            || self.unseen_risers(first) >= risers
             || implausible(
                 height.height_m * 100.0,
                 config.height_prior_min_cm,
@@ -664,6 +668,14 @@ mod tests {
         assert!((fit.dimensions.height_cm - 19.0).abs() < 0.3, "{fit:?}");
         assert!((fit.dimensions.depth_cm - 28.0).abs() < 0.2, "{fit:?}");
         assert!((fit.first_riser_x_m - 1.4).abs() < 0.01, "{fit:?}");
+    }
+
+    #[test]
+    fn a_comb_with_more_gaps_than_teeth_is_no_staircase() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        // Three targets that fall on a 36.6 cm comb, with three empty teeth.
+        let sparse = [corner(0.57, -0.23), corner(2.03, 0.40), corner(2.40, 0.55)];
+        assert_eq!(fitter.fit(&sparse, 37.0), None);
     }
 
     #[test]
