@@ -267,6 +267,9 @@ pub struct StaircaseTracker {
     distance: Option<DistanceState>,
     disagreeing_in_a_row: u32,
     frames: u32,
+    /// The depth and height estimates after the last frame that changed
+    /// them.
+    last: Option<(Robust, Robust)>,
 }
 
 /// Spreads below these are not believed (per-frame noise is never that
@@ -284,6 +287,7 @@ impl StaircaseTracker {
             distance: None,
             disagreeing_in_a_row: 0,
             frames: 0,
+            last: None,
         }
     }
 
@@ -294,6 +298,7 @@ impl StaircaseTracker {
         self.distance = None;
         self.disagreeing_in_a_row = 0;
         self.frames = 0;
+        self.last = None;
     }
 
     /// Takes one frame's fit (`None`: the frame showed no staircase) and
@@ -322,8 +327,13 @@ impl StaircaseTracker {
         }
         let (first_riser_x_m, distance_sigma_m) = self.predicted()?;
         let correlation = self.config.correlation_frames;
-        let depth = self.depth.estimate(MIN_SPREAD_CM, correlation)?;
-        let height = self.height.estimate(MIN_SPREAD_CM, correlation)?;
+        if measured || self.last.is_none() {
+            self.last = self
+                .depth
+                .estimate(MIN_SPREAD_CM, correlation)
+                .zip(self.height.estimate(MIN_SPREAD_CM, correlation));
+        }
+        let (depth, height) = self.last?;
         Some(TrackedStaircase {
             dimensions: StairDimensions {
                 depth_cm: depth.value,
@@ -342,20 +352,18 @@ impl StaircaseTracker {
         })
     }
 
-    /// Whether `fit` lies too far from an established track.
-    fn disagrees(&mut self, fit: &StaircaseFit) -> bool {
+    /// Whether `fit` lies too far from an established track (as the last
+    /// frame left it).
+    fn disagrees(&self, fit: &StaircaseFit) -> bool {
         if self.depth.values.len() < 3 {
             return false;
         }
         let limit = self.config.disagreement_sigmas;
-        let correlation = self.config.correlation_frames;
-        let off = |state: &mut StaticState, value: f32| {
-            state
-                .estimate(MIN_SPREAD_CM, correlation)
-                .is_some_and(|r| (value - r.value).abs() > limit * r.spread.max(1.0))
+        let off = |state: Option<Robust>, value: f32| {
+            state.is_some_and(|r| (value - r.value).abs() > limit * r.spread.max(1.0))
         };
-        off(&mut self.depth, fit.dimensions.depth_cm)
-            || off(&mut self.height, fit.dimensions.height_cm)
+        let (depth, height) = self.last.unzip();
+        off(depth, fit.dimensions.depth_cm) || off(height, fit.dimensions.height_cm)
     }
 
     /// Re-identifies the frame's first riser against the prediction: the
