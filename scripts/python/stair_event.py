@@ -12,6 +12,7 @@ LAYOUT_VERSION_KEY = "dimrad.layout-version"
 STAGE_COUNT = 6
 
 STATUS_NAMES = {0: "no_stairs", 1: "stairs", 2: "low_confidence", 3: "sensor_fault"}
+TRACK_STATUS_NAMES = {0: "none", 1: "measured", 2: "tracked_only"}
 GAIT_PHASE_NAMES = {0: "stance", 1: "swing", 2: "unknown"}
 
 
@@ -85,6 +86,14 @@ class StairEvent(ctypes.Structure):
         ("upper", CornerMsg),
         ("radar_missing_bytes", ctypes.c_uint32),
         ("radar_fault", ctypes.c_uint32),
+        ("staircase", StairDimensionsMsg),
+        ("staircase_distance_m", ctypes.c_float),
+        ("staircase_risers", ctypes.c_uint32),
+        ("track_status", ctypes.c_uint32),
+        ("track_frames", ctypes.c_uint32),
+        ("depth_sigma_cm", ctypes.c_float),
+        ("height_sigma_cm", ctypes.c_float),
+        ("distance_sigma_m", ctypes.c_float),
         ("reserved", ctypes.c_uint32),
     ]
 

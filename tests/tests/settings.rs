@@ -97,10 +97,10 @@ fn every_service_refuses_a_misspelt_section_naming_it_and_the_valid_ones() {
 fn every_service_checks_every_section_not_only_its_own() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("dimrad.toml");
-    std::fs::write(&path, "[dimensioning.fusion]\nwindow = 1000000000\n").unwrap();
+    std::fs::write(&path, "[dimensioning.tracking]\nwindow = 1000000000\n").unwrap();
     let config = path.display().to_string();
     let expected =
-        format!("{config}:2: dimensioning.fusion.window = 1000000000: expected 1 to 10000");
+        format!("{config}:2: dimensioning.tracking.window = 1000000000: expected 1 to 10000");
     for name in SERVICES {
         let output = run_binary(name, &["--config", &config], dir.path());
         assert!(!output.status.success(), "{name}");
@@ -140,8 +140,8 @@ fn a_run_refuses_an_absurd_setting_before_anything_starts() {
     let config = path.display().to_string();
     for (text, expected) in [
         (
-            "[dimensioning.fusion]\nwindow = 1000000000\n",
-            ":2: dimensioning.fusion.window = 1000000000: expected 1 to 10000",
+            "[dimensioning.tracking]\nwindow = 1000000000\n",
+            ":2: dimensioning.tracking.window = 1000000000: expected 1 to 10000",
         ),
         (
             "[imu_history]\ncapacity = 10000000000\n",

@@ -67,6 +67,12 @@ struct Args {
     #[arg(long, default_value_t = SwitchSettings::default().enter_distance_m,
           value_parser = f32_in(0.0..=100.0))]
     enter_distance_m: f32,
+    /// Largest σ of that distance that counts, m.
+    #[arg(long, default_value_t = SwitchSettings::default().max_distance_sigma_m)]
+    max_distance_sigma_m: f32,
+    /// Largest σ of the tracked step height that counts, cm.
+    #[arg(long, default_value_t = SwitchSettings::default().max_height_sigma_cm)]
+    max_height_sigma_cm: f32,
     /// Consecutive frames without stairs to return to walking.
     #[arg(long, default_value_t = SwitchSettings::default().exit_frames,
           value_parser = clap::value_parser!(u32).range(1..=10_000))]
@@ -124,6 +130,8 @@ fn real_main() -> anyhow::Result<()> {
     let mut switch = ModeSwitch::new(SwitchSettings {
         enter_frames: args.enter_frames,
         enter_distance_m: args.enter_distance_m,
+        max_distance_sigma_m: args.max_distance_sigma_m,
+        max_height_sigma_cm: args.max_height_sigma_cm,
         exit_frames: args.exit_frames,
     });
     let waitset = WaitSetBuilder::new()

@@ -7,8 +7,8 @@
 //!
 //! assert!(check_range("window", 64usize, 1, 100_000).is_ok());
 //! let error = check_range("window", 0usize, 1, 100_000).unwrap_err();
-//! assert_eq!(error.within("dimensioning.fusion").to_string(),
-//!            "dimensioning.fusion.window = 0: expected 1 to 100000");
+//! assert_eq!(error.within("dimensioning.tracking").to_string(),
+//!            "dimensioning.tracking.window = 0: expected 1 to 100000");
 //! ```
 
 use core::fmt::Display;

@@ -1,33 +1,38 @@
 //! Range checks of the dimensioning settings (`[dimensioning]`,
-//! `[dimensioning.standards]`, `[dimensioning.fusion]` and `[imu_filter]`
+//! `[dimensioning.standards]`, `[dimensioning.staircase]`,
+//! `[dimensioning.tracking]` and `[imu_filter]`
 //! of `config/dimrad.toml`), run before anything is sized from them; each
 //! error names the key below its section.
 
 use dimrad_core::settings::{check_order, check_positive, check_range, InvalidSetting};
 
 use crate::corners::StairStandards;
-use crate::fusion::FusionConfig;
 use crate::inclination::ImuFilterConfig;
 use crate::pipeline::DimensioningConfig;
+use crate::staircase::StaircaseConfig;
+use crate::tracking::TrackingConfig;
 
 /// Most targets of a frame considered as corners.
 pub const MAX_CORNER_TARGETS: usize = 4096;
-/// Most frame estimates fused (at 10 frames/s, about 17 minutes).
-pub const MAX_FUSION_WINDOW: usize = 10_000;
+/// Most frame estimates a track keeps (at 10 frames/s, about 17 minutes).
+pub const MAX_TRACK_WINDOW: usize = 10_000;
 /// Largest tread depth or riser height of the standards box, cm.
 pub const MAX_STAIR_CM: f32 = 200.0;
 
 impl DimensioningConfig {
     /// Checks every key's range; the error names the key below
-    /// `[dimensioning]` (`fusion.window`, ...).
+    /// `[dimensioning]` (`tracking.window`, ...).
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         check_positive("max_targets", self.max_targets, MAX_CORNER_TARGETS)?;
         self.standards
             .validate()
             .map_err(|error| error.within("standards"))?;
-        self.fusion
+        self.staircase
             .validate()
-            .map_err(|error| error.within("fusion"))
+            .map_err(|error| error.within("staircase"))?;
+        self.tracking
+            .validate()
+            .map_err(|error| error.within("tracking"))
     }
 }
 
@@ -53,13 +58,64 @@ impl StairStandards {
     }
 }
 
-impl FusionConfig {
-    /// A window of 1 to 10000 estimates, a positive weighting range, a
-    /// bandwidth of 0 to 100 cm.
+impl StaircaseConfig {
+    /// Ranges and tolerances positive and finite, each minimum at most its
+    /// maximum, the blend prior's weight 0 to 100 targets.
     pub fn validate(&self) -> Result<(), InvalidSetting> {
-        check_range("window", self.window, 1, MAX_FUSION_WINDOW)?;
-        check_positive("min_weight_range_m", self.min_weight_range_m, 1000.0)?;
-        check_range("mode_bandwidth_cm", self.mode_bandwidth_cm, 0.0, 100.0)
+        check_range("min_range_m", self.min_range_m, 0.0, 10.0)?;
+        for (key, value) in [
+            ("search_depth_min_cm", self.search_depth_min_cm),
+            ("search_depth_max_cm", self.search_depth_max_cm),
+            ("depth_prior_min_cm", self.depth_prior_min_cm),
+            ("depth_prior_max_cm", self.depth_prior_max_cm),
+            ("height_prior_min_cm", self.height_prior_min_cm),
+            ("height_prior_max_cm", self.height_prior_max_cm),
+            ("prior_softness_cm", self.prior_softness_cm),
+            ("riser_tolerance_cm", self.riser_tolerance_cm),
+            ("height_tolerance_cm", self.height_tolerance_cm),
+        ] {
+            check_positive(key, value, MAX_STAIR_CM)?;
+        }
+        check_order(
+            "search_depth_min_cm",
+            self.search_depth_min_cm,
+            "search_depth_max_cm",
+            self.search_depth_max_cm,
+        )?;
+        check_order(
+            "depth_prior_min_cm",
+            self.depth_prior_min_cm,
+            "depth_prior_max_cm",
+            self.depth_prior_max_cm,
+        )?;
+        check_order(
+            "height_prior_min_cm",
+            self.height_prior_min_cm,
+            "height_prior_max_cm",
+            self.height_prior_max_cm,
+        )?;
+        check_range("blend_prior_weight", self.blend_prior_weight, 0.0, 100.0)
+    }
+}
+
+impl TrackingConfig {
+    /// A window of 1 to 10000 estimates, positive σ floors and gates, frame
+    /// counts of 1 to 10000.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
+        check_range("window", self.window, 1, MAX_TRACK_WINDOW)?;
+        check_positive("correlation_frames", self.correlation_frames, 1000.0)?;
+        check_positive("depth_floor_sigma_cm", self.depth_floor_sigma_cm, 100.0)?;
+        check_positive("height_floor_sigma_cm", self.height_floor_sigma_cm, 100.0)?;
+        check_positive("distance_floor_sigma_m", self.distance_floor_sigma_m, 10.0)?;
+        check_positive("step_sigma_m", self.step_sigma_m, 10.0)?;
+        check_positive("disagreement_sigmas", self.disagreement_sigmas, 1000.0)?;
+        check_range(
+            "new_track_after_frames",
+            self.new_track_after_frames,
+            1,
+            10_000,
+        )?;
+        check_range("lost_after_frames", self.lost_after_frames, 1, 10_000)
     }
 }
 
@@ -95,15 +151,25 @@ mod tests {
     }
 
     #[test]
-    fn a_fusion_window_that_would_exhaust_memory_is_refused() {
+    fn a_track_window_that_would_exhaust_memory_is_refused() {
         let mut config = DimensioningConfig::default();
-        config.fusion.window = 1_000_000_000;
+        config.tracking.window = 1_000_000_000;
         assert_eq!(
             config.validate().unwrap_err().to_string(),
-            "fusion.window = 1000000000: expected 1 to 10000"
+            "tracking.window = 1000000000: expected 1 to 10000"
         );
-        config.fusion.window = 0;
+        config.tracking.window = 0;
         assert!(config.validate().is_err());
+    }
+
+    #[test]
+    fn a_prior_minimum_above_its_maximum_is_refused() {
+        let mut config = DimensioningConfig::default();
+        config.staircase.height_prior_min_cm = 30.0;
+        assert_eq!(
+            config.validate().unwrap_err().key,
+            "staircase.height_prior_min_cm"
+        );
     }
 
     #[test]

@@ -45,7 +45,7 @@ impl ImuHistoryConfig {
 pub struct PipelineConfig {
     /// The DSP chain.
     pub dsp: DspConfig,
-    /// Corner pairs, standards, fusion.
+    /// Corner pairs, standards, the staircase estimator and the tracker.
     pub dimensioning: DimensioningConfig,
     /// The inclination filter and gait-phase detector.
     pub imu_filter: ImuFilterConfig,
@@ -55,7 +55,7 @@ pub struct PipelineConfig {
 
 impl PipelineConfig {
     /// Checks every key's range; the error names the key from the top of
-    /// the file (`dimensioning.fusion.window`, ...).
+    /// the file (`dimensioning.tracking.window`, ...).
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         self.dsp.validate().map_err(|e| e.within("dsp"))?;
         self.dimensioning

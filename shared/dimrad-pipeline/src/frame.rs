@@ -39,7 +39,7 @@ pub struct FrameResult<'a> {
 }
 
 /// The per-frame chain: DSP (for raw cubes), IMU inclination, dimensioning,
-/// network and fusion. Everything is sized at construction; processing a
+/// network and the tracker. Everything is sized at construction; processing a
 /// frame or an IMU sample allocates nothing.
 #[derive(Debug)]
 pub struct FramePipeline {

@@ -6,7 +6,7 @@
 //! and the key:
 //!
 //! ```text
-//! config/dimrad.toml:63: dimensioning.fusion.window = 1000000000: expected 1 to 10000
+//! config/dimrad.toml:63: dimensioning.tracking.window = 1000000000: expected 1 to 10000
 //! config/dimrad.toml:8: [dsq]: unknown section `dsq`, expected one of `dsp`, `dimensioning`, …
 //! ```
 //!
@@ -70,7 +70,7 @@ pub const DEFAULT_PATH: &str = "config/dimrad.toml";
 pub struct Settings {
     /// `[dsp]`: the DSP chain.
     pub dsp: DspConfig,
-    /// `[dimensioning]`: corner pairs, standards, fusion.
+    /// `[dimensioning]`: corner pairs, standards, the staircase estimator and the tracker.
     pub dimensioning: DimensioningConfig,
     /// `[imu_filter]`: the inclination filter and gait-phase detector.
     pub imu_filter: ImuFilterConfig,
@@ -168,7 +168,7 @@ impl Settings {
     }
 
     /// Checks every key of every section; the error names the key from the
-    /// top of the file (`dimensioning.fusion.window`).
+    /// top of the file (`dimensioning.tracking.window`).
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         self.pipeline().validate()?;
         self.sim.validate().map_err(|e| e.within("sim"))?;

@@ -45,7 +45,7 @@ pub(crate) fn line_of(text: &str, offset: usize) -> usize {
 /// What one line of a settings file is.
 #[derive(Debug, Clone, PartialEq, Eq)]
 enum Entry {
-    /// A table header: `[dimensioning.fusion]` gives `dimensioning.fusion`.
+    /// A table header: `[dimensioning.tracking]` gives `dimensioning.tracking`.
     Header(String),
     /// `key = value` below the last header: the dotted key from the top of
     /// the file, and the value as written.
@@ -123,11 +123,11 @@ mod tests {
     use super::*;
 
     const TEXT: &str =
-        "# c\n[dimensioning.fusion]\nwindow = 64 # frames\n\n[ dsq ]\nx = \"a # b\"\n";
+        "# c\n[dimensioning.tracking]\nwindow = 64 # frames\n\n[ dsq ]\nx = \"a # b\"\n";
 
     #[test]
     fn keys_are_found_below_their_header() {
-        assert_eq!(line_of_key(TEXT, "dimensioning.fusion.window"), Some(3));
+        assert_eq!(line_of_key(TEXT, "dimensioning.tracking.window"), Some(3));
         assert_eq!(line_of_key(TEXT, "dsq.x"), Some(6));
         assert_eq!(line_of_key(TEXT, "window"), None);
     }
@@ -136,7 +136,7 @@ mod tests {
     fn a_line_is_described_by_its_key_and_value() {
         assert_eq!(
             describe(TEXT, Some(3), "invalid"),
-            "dimensioning.fusion.window = 64: invalid"
+            "dimensioning.tracking.window = 64: invalid"
         );
         assert_eq!(
             describe(TEXT, Some(5), "unknown field `dsq`"),

@@ -66,9 +66,9 @@ fn a_key_error_names_its_own_section_and_line() {
 
 #[test]
 fn a_value_of_the_wrong_type_keeps_its_line() {
-    let error = error_of("[dimensioning]\n[dimensioning.fusion]\nwindow = \"many\"\n");
+    let error = error_of("[dimensioning]\n[dimensioning.tracking]\nwindow = \"many\"\n");
     assert!(
-        error.starts_with("x.toml:3: dimensioning.fusion.window = \"many\": invalid type"),
+        error.starts_with("x.toml:3: dimensioning.tracking.window = \"many\": invalid type"),
         "{error}"
     );
 }
@@ -80,10 +80,10 @@ fn a_toml_syntax_error_keeps_its_line() {
 }
 
 #[test]
-fn a_fusion_window_that_would_exhaust_memory_is_refused_with_its_line() {
+fn a_track_window_that_would_exhaust_memory_is_refused_with_its_line() {
     assert_eq!(
-        error_of("# fusion\n[dimensioning.fusion]\nwindow = 1000000000\n"),
-        "x.toml:3: dimensioning.fusion.window = 1000000000: expected 1 to 10000"
+        error_of("# tracking\n[dimensioning.tracking]\nwindow = 1000000000\n"),
+        "x.toml:3: dimensioning.tracking.window = 1000000000: expected 1 to 10000"
     );
 }
 
@@ -117,8 +117,8 @@ fn keys_of_every_process_are_range_checked() {
             "dimensioning.max_targets",
         ),
         (
-            "[dimensioning.fusion]\nwindow = 0\n",
-            "dimensioning.fusion.window",
+            "[dimensioning.tracking]\nwindow = 0\n",
+            "dimensioning.tracking.window",
         ),
         (
             "[dimensioning.standards]\ndepth_min_cm = 40.0\n",

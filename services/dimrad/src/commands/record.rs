@@ -88,6 +88,9 @@ pub struct RecordArgs {
 }
 
 /// What the receiving thread hands to the writer.
+// The items travel by value through a channel of fixed capacity: boxing the
+// event to even out the variants would allocate once per frame.
+#[allow(clippy::large_enum_variant)]
 enum Item {
     /// A raw cube in one of the reserved buffers.
     Frame {

@@ -134,9 +134,9 @@ impl SettingsTarget {
 /// The ranges an accepted document promises, checked independently of
 /// `Settings::validate`.
 fn assert_in_range(settings: &Settings, input: u64) {
-    let fusion_window = settings.dimensioning.fusion.window;
+    let track_window = settings.dimensioning.tracking.window;
     let standards = &settings.dimensioning.standards;
-    let ok = (1..=10_000).contains(&fusion_window)
+    let ok = (1..=10_000).contains(&track_window)
         && (1..=100_000).contains(&settings.imu_history.capacity)
         && settings.imu_history.stale_after_s > 0.0
         && settings.dsp.angle_fft_size.is_power_of_two()
