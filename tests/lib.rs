@@ -41,6 +41,24 @@ pub fn dimrad(args: &[&str]) -> CliOutput {
     }
 }
 
+/// Writes a simulated approach of `frames` frames (simulation seed `seed`)
+/// into `dir` with `dimrad sim recording`; returns `dir` for command lines.
+pub fn sim_recording(dir: &Path, frames: u32, seed: u64) -> String {
+    let out = dir.display().to_string();
+    let sim = dimrad(&[
+        "sim",
+        "recording",
+        "--out",
+        &out,
+        "--frames",
+        &frames.to_string(),
+        "--seed",
+        &seed.to_string(),
+    ]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    out
+}
+
 /// The repository's top folder (for shipped configs and fixtures).
 pub fn repo_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -3,31 +3,14 @@
 //! event, never a frame held or lost for no reason.
 
 use std::io::{BufRead, BufReader};
-use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use dimrad_client::{RadarFault, StairEvents, StairStatus};
 use dimrad_system_tests::{
-    dimrad, repo_path, repo_root, summary, test_ipc, unique_prefix, workspace_binary, SystemRun,
+    dimrad, repo_path, repo_root, sim_recording, summary, test_ipc, unique_prefix,
+    workspace_binary, SystemRun,
 };
-
-/// A simulated approach of `frames` frames in `dir`.
-fn recording(dir: &Path, frames: u32) -> String {
-    let out = dir.display().to_string();
-    let sim = dimrad(&[
-        "sim",
-        "recording",
-        "--out",
-        &out,
-        "--frames",
-        &frames.to_string(),
-        "--seed",
-        "5",
-    ]);
-    assert_eq!(sim.code, 0, "{}", sim.stderr);
-    out
-}
 
 /// The options every service process of a test gets.
 fn service_args(prefix: &str) -> Vec<String> {
@@ -44,7 +27,7 @@ fn service_args(prefix: &str) -> Vec<String> {
 #[test]
 fn cubes_of_another_profile_than_the_workers_are_counted_sensor_faults() {
     let dir = tempfile::tempdir().unwrap();
-    let recording = recording(dir.path(), 6);
+    let recording = sim_recording(dir.path(), 6, 5);
     let prefix = unique_prefix("layout");
     let events = StairEvents::open(&test_ipc(&prefix), "layout-consumer").unwrap();
     // The worker is configured for 512 samples per chirp, the recording
@@ -197,7 +180,7 @@ fn a_second_run_on_the_same_prefix_is_refused_and_the_first_runs_on_untouched() 
 #[test]
 fn with_an_empty_imu_log_every_frame_runs_on_time_as_an_imu_fault() {
     let dir = tempfile::tempdir().unwrap();
-    let recording = recording(dir.path(), 20);
+    let recording = sim_recording(dir.path(), 20, 5);
     std::fs::write(
         dir.path().join("imu.csv"),
         "t_s,ax,ay,az,gx,gy,gz\n".as_bytes(),
@@ -250,7 +233,7 @@ fn with_an_empty_imu_log_every_frame_runs_on_time_as_an_imu_fault() {
 fn an_unpaced_replay_waits_for_a_slow_display_and_it_misses_no_event() {
     let dir = tempfile::tempdir().unwrap();
     let frames = 60;
-    let recording = recording(dir.path(), frames);
+    let recording = sim_recording(dir.path(), frames, 5);
     let prefix = unique_prefix("slow-display");
     let mut child = Command::new(workspace_binary("dimrad"))
         .current_dir(repo_root())

@@ -1,30 +1,13 @@
 //! The running system, end to end: real processes started by `dimrad run`
 //! on simulated staircase recordings.
 
-use std::path::Path;
 use std::time::Duration;
 
 use dimrad_client::StairEvents;
 use dimrad_system_tests::{
-    assert_nothing_left, dimrad, repo_path, summary, test_ipc, unique_prefix, SystemRun,
+    assert_nothing_left, dimrad, repo_path, sim_recording, summary, test_ipc, unique_prefix,
+    SystemRun,
 };
-
-/// A simulated approach of `frames` frames.
-fn recording(dir: &Path, frames: u32) -> String {
-    let out = dir.display().to_string();
-    let sim = dimrad(&[
-        "sim",
-        "recording",
-        "--out",
-        &out,
-        "--frames",
-        &frames.to_string(),
-        "--seed",
-        "7",
-    ]);
-    assert_eq!(sim.code, 0, "{}", sim.stderr);
-    out
-}
 
 /// The shipped model, which both sides use.
 fn model() -> String {
@@ -34,7 +17,7 @@ fn model() -> String {
 #[test]
 fn live_events_equal_the_offline_replay_field_by_field() {
     let dir = tempfile::tempdir().unwrap();
-    let recording = recording(dir.path(), 30);
+    let recording = sim_recording(dir.path(), 30, 7);
     let prefix = unique_prefix("e2e");
     let model_file = model();
     let mut run = SystemRun::start(
@@ -121,7 +104,7 @@ fn live_events_equal_the_offline_replay_field_by_field() {
 #[test]
 fn a_stuck_consumer_delays_neither_the_pipeline_nor_other_consumers() {
     let dir = tempfile::tempdir().unwrap();
-    let recording = recording(dir.path(), 30);
+    let recording = sim_recording(dir.path(), 30, 7);
     let prefix = unique_prefix("stuck");
     let settings = test_ipc(&prefix);
     // Subscribed before the run starts, never reading.
