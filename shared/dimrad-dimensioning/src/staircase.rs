@@ -501,7 +501,9 @@ impl StaircaseFitter {
             let n = (p.index - first) as f32;
             params[0] + n * params[1] + hidden(n, params[1]) * params[2]
         };
-        let mut sigma_m = c_m;
+        // The last iteration's weight sum and the inverse normal matrix's
+        // height entry give the height's σ.
+        let (mut sw_last, mut height_variance_factor) = (0.0f32, 0.0f32);
         for iteration in 0..6 {
             let robust = |r: f32| {
                 if iteration == 0 {
@@ -554,18 +556,19 @@ impl StaircaseFitter {
                 return None;
             }
             params = [solution[0], solution[1], solution[2]];
-            let spread: f32 = self
-                .points
-                .iter()
-                .filter(|p| p.weight_x > 0.0 && p.index >= first)
-                .map(|p| {
-                    let r = p.y_m - model(p, &params);
-                    p.weight_x * tukey_weight(r, c_m) * r * r
-                })
-                .sum();
-            let variance = (spread / (sw - 2.0).max(1.0)).max(1e-4);
-            sigma_m = (variance * inverse[(1, 1)]).sqrt();
+            (sw_last, height_variance_factor) = (sw, inverse[(1, 1)]);
         }
+        let spread: f32 = self
+            .points
+            .iter()
+            .filter(|p| p.weight_x > 0.0 && p.index >= first)
+            .map(|p| {
+                let r = p.y_m - model(p, &params);
+                p.weight_x * tukey_weight(r, c_m) * r * r
+            })
+            .sum();
+        let variance = (spread / (sw_last - 2.0).max(1.0)).max(1e-4);
+        let sigma_m = (variance * height_variance_factor).sqrt();
         let height_m = params[1];
         let h_m = height_m.max(0.05);
         let c_sigma_m = (h_m / 3.0).hypot(first_x_m * TILT_SIGMA_RAD);

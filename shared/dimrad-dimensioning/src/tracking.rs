@@ -133,25 +133,30 @@ struct Robust {
     spread: f32,
 }
 
-/// A ring buffer of one static state's per-frame values.
+/// A ring buffer of one static state's per-frame values, with the same
+/// values kept sorted (by `f32::total_cmp`) so that the median and the
+/// median absolute deviation need no selection over the window.
 #[derive(Debug, Clone)]
 struct StaticState {
     values: Vec<f32>,
     next: usize,
-    scratch: Vec<f32>,
+    sorted: Vec<f32>,
 }
 
 impl StaticState {
     fn new(capacity: usize) -> Self {
+        let values = Vec::with_capacity(capacity);
+        let sorted = Vec::with_capacity(values.capacity());
         Self {
-            values: Vec::with_capacity(capacity),
+            values,
             next: 0,
-            scratch: Vec::with_capacity(capacity),
+            sorted,
         }
     }
 
     fn clear(&mut self) {
         self.values.clear();
+        self.sorted.clear();
         self.next = 0;
     }
 
@@ -159,22 +164,56 @@ impl StaticState {
         if self.values.len() < self.values.capacity() {
             self.values.push(value);
         } else {
-            self.values[self.next] = value;
+            let evicted = std::mem::replace(&mut self.values[self.next], value);
+            let at = self
+                .sorted
+                .partition_point(|v| v.total_cmp(&evicted).is_lt());
+            self.sorted.remove(at);
         }
+        let at = self.sorted.partition_point(|v| v.total_cmp(&value).is_lt());
+        self.sorted.insert(at, value);
         self.next = (self.next + 1) % self.values.capacity();
     }
 
-    fn median_of_scratch(&mut self) -> f32 {
-        let n = self.scratch.len();
-        let (_, upper, _) = self.scratch.select_nth_unstable_by(n / 2, f32::total_cmp);
-        let upper = *upper;
+    /// The median of the window: the middle value, or for an even count
+    /// the mean of the two middle ones (the lower one the largest non-NaN
+    /// value of the lower half, −∞ if there is none).
+    fn median(&self) -> f32 {
+        let n = self.sorted.len();
+        let upper = self.sorted[n / 2];
         if n % 2 == 1 {
             upper
         } else {
-            let lower = self.scratch[..n / 2]
+            let lower = self.sorted[..n / 2]
                 .iter()
+                .rev()
                 .copied()
-                .fold(f32::NEG_INFINITY, f32::max);
+                .find(|v| !v.is_nan())
+                .unwrap_or(f32::NEG_INFINITY);
+            0.5 * (lower + upper)
+        }
+    }
+
+    /// The median of |value − `median`| over the window: the deviations
+    /// grow outwards from `median` on both sides of the sorted values, so
+    /// merging both sides yields them in increasing order.
+    fn median_absolute_deviation(&self, median: f32) -> f32 {
+        let n = self.sorted.len();
+        let split = self
+            .sorted
+            .partition_point(|v| v.total_cmp(&median).is_lt());
+        let (below, above) = self.sorted.split_at(split);
+        let mut below = below.iter().rev().map(|v| (v - median).abs()).peekable();
+        let mut above = above.iter().map(|v| (v - median).abs()).peekable();
+        let mut lower = f32::NEG_INFINITY;
+        for _ in 0..n / 2 {
+            let deviation = next_smallest(&mut below, &mut above);
+            lower = lower.max(deviation);
+        }
+        let upper = next_smallest(&mut below, &mut above);
+        if n % 2 == 1 {
+            upper
+        } else {
             0.5 * (lower + upper)
         }
     }
@@ -186,13 +225,8 @@ impl StaticState {
         if self.values.is_empty() {
             return None;
         }
-        self.scratch.clear();
-        self.scratch.extend_from_slice(&self.values);
-        let median = self.median_of_scratch();
-        for (slot, value) in self.scratch.iter_mut().zip(&self.values) {
-            *slot = (value - median).abs();
-        }
-        let spread = (1.4826 * self.median_of_scratch()).max(min_spread);
+        let median = self.median();
+        let spread = (1.4826 * self.median_absolute_deviation(median)).max(min_spread);
         let mut location = median;
         for _ in 0..10 {
             let (mut sum_w, mut sum_wx) = (0.0f32, 0.0f32);
@@ -227,6 +261,20 @@ impl StaticState {
             sigma,
             spread,
         })
+    }
+}
+
+/// The smaller of the next values of two increasing sequences (by
+/// `f32::total_cmp`), taken from its sequence; the caller takes no more
+/// than both hold.
+fn next_smallest(
+    a: &mut std::iter::Peekable<impl Iterator<Item = f32>>,
+    b: &mut std::iter::Peekable<impl Iterator<Item = f32>>,
+) -> f32 {
+    match (a.peek(), b.peek()) {
+        (Some(x), Some(y)) if x.total_cmp(y).is_le() => a.next().unwrap_or(f32::NAN),
+        (Some(_), None) => a.next().unwrap_or(f32::NAN),
+        _ => b.next().unwrap_or(f32::NAN),
     }
 }
 
@@ -464,6 +512,59 @@ impl StaircaseTracker {
         state.frames_since_measured += 1;
         if state.frames_since_measured > self.config.lost_after_frames {
             self.clear();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// The median as a selection over an unsorted copy computes it.
+    fn selected_median(values: &[f32]) -> f32 {
+        let mut values = values.to_vec();
+        let n = values.len();
+        let (_, upper, _) = values.select_nth_unstable_by(n / 2, f32::total_cmp);
+        let upper = *upper;
+        if n % 2 == 1 {
+            upper
+        } else {
+            let lower = values[..n / 2]
+                .iter()
+                .copied()
+                .fold(f32::NEG_INFINITY, f32::max);
+            0.5 * (lower + upper)
+        }
+    }
+
+    #[test]
+    fn the_sorted_window_gives_the_selected_median_and_deviation_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for capacity in [1, 2, 7, 128] {
+            let mut state = StaticState::new(capacity);
+            for frame in 0..3000 {
+                // Ties, signed zeros and spread values alike.
+                let value = match rng.random_range(0..4) {
+                    0 => rng.random_range(-3..=3) as f32 * 0.5,
+                    1 => -0.0,
+                    _ => rng.random_range(10.0f32..40.0),
+                };
+                state.push(value);
+                let median = state.median();
+                assert_eq!(
+                    median.to_bits(),
+                    selected_median(&state.values).to_bits(),
+                    "capacity {capacity} frame {frame}"
+                );
+                let deviations: Vec<f32> =
+                    state.values.iter().map(|v| (v - median).abs()).collect();
+                assert_eq!(
+                    state.median_absolute_deviation(median).to_bits(),
+                    selected_median(&deviations).to_bits(),
+                    "capacity {capacity} frame {frame}"
+                );
+            }
         }
     }
 }
