@@ -11,7 +11,7 @@ use dimrad_ipc::realtime::RealtimeSection;
 use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
 
-use crate::radar_reader::{BAUD_RANGE, MAX_TIMEOUT_MS};
+use crate::radar_reader::{check_backoff, BAUD_RANGE, MAX_TIMEOUT_MS};
 
 /// Which source the reader publishes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
@@ -96,18 +96,7 @@ impl ImuReaderSettings {
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         check_range("baud", self.baud, BAUD_RANGE.0, BAUD_RANGE.1)?;
         check_range("data_timeout_ms", self.data_timeout_ms, 1, MAX_TIMEOUT_MS)?;
-        check_range(
-            "initial_backoff_ms",
-            self.initial_backoff_ms,
-            1,
-            MAX_TIMEOUT_MS,
-        )?;
-        check_range(
-            "max_backoff_ms",
-            self.max_backoff_ms,
-            self.initial_backoff_ms,
-            MAX_TIMEOUT_MS,
-        )
+        check_backoff(self.initial_backoff_ms, self.max_backoff_ms)
     }
 }
 

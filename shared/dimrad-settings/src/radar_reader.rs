@@ -233,19 +233,16 @@ impl ReconnectSettings {
     /// A first delay of 1 ms to 10 minutes, a longest delay of at least
     /// the first.
     pub fn validate(&self) -> Result<(), InvalidSetting> {
-        check_range(
-            "initial_backoff_ms",
-            self.initial_backoff_ms,
-            1,
-            MAX_TIMEOUT_MS,
-        )?;
-        check_range(
-            "max_backoff_ms",
-            self.max_backoff_ms,
-            self.initial_backoff_ms,
-            MAX_TIMEOUT_MS,
-        )
+        check_backoff(self.initial_backoff_ms, self.max_backoff_ms)
     }
+}
+
+/// The reconnect backoff of a sensor reader (`initial_backoff_ms`,
+/// `max_backoff_ms`): a first delay of 1 ms to 10 minutes, a longest delay
+/// of at least the first.
+pub(crate) fn check_backoff(initial_ms: u64, max_ms: u64) -> Result<(), InvalidSetting> {
+    check_range("initial_backoff_ms", initial_ms, 1, MAX_TIMEOUT_MS)?;
+    check_range("max_backoff_ms", max_ms, initial_ms, MAX_TIMEOUT_MS)
 }
 
 #[cfg(test)]
