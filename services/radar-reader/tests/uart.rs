@@ -54,6 +54,11 @@ fn options(garbage: usize) -> Iwr1642Options {
     }
 }
 
+/// An emulated IWR1642 with its CLI and data ports in `dir` (`cli`, `data`).
+fn emulator(dir: &Path, options: Iwr1642Options) -> Iwr1642Emulator {
+    Iwr1642Emulator::start(&dir.join("cli"), &dir.join("data"), options).unwrap()
+}
+
 fn uart_args<'a>(dir: &'a Path, extra: &[&'a str]) -> Vec<String> {
     let mut args: Vec<String> = [
         "--source",
@@ -83,12 +88,7 @@ fn start(
 #[test]
 fn frames_are_configured_decoded_published_and_garbage_counted() {
     let dir = tempfile::tempdir().unwrap();
-    let device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
-        options(7),
-    )
-    .unwrap();
+    let device = emulator(dir.path(), options(7));
     let ipc = unique_ipc("uart");
     let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
     let reader = start(&ipc, &uart_args(dir.path(), &[]));
@@ -145,15 +145,13 @@ fn frames_are_configured_decoded_published_and_garbage_counted() {
 #[test]
 fn a_rejected_line_stops_with_an_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();
-    let device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
+    let device = emulator(
+        dir.path(),
         Iwr1642Options {
             reject_command: Some("profileCfg".into()),
             ..options(0)
         },
-    )
-    .unwrap();
+    );
     let ipc = unique_ipc("uart-reject");
     let mut reader = start(&ipc, &uart_args(dir.path(), &[]));
     let finished = reader.wait_exit(Duration::from_secs(10));
@@ -169,15 +167,13 @@ fn a_rejected_line_stops_with_an_error_naming_it() {
 #[test]
 fn a_silent_device_is_a_timeout_error() {
     let dir = tempfile::tempdir().unwrap();
-    let _device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
+    let _device = emulator(
+        dir.path(),
         Iwr1642Options {
             replies: CliReplies::Silent,
             ..options(0)
         },
-    )
-    .unwrap();
+    );
     let ipc = unique_ipc("uart-silent");
     let mut reader = start(&ipc, &uart_args(dir.path(), &["--reply-timeout-ms", "200"]));
     let finished = reader.wait_exit(Duration::from_secs(10));
@@ -194,12 +190,7 @@ fn a_silent_device_is_a_timeout_error() {
 #[test]
 fn an_unplugged_device_is_reconnected_and_configured_again() {
     let dir = tempfile::tempdir().unwrap();
-    let device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
-        options(0),
-    )
-    .unwrap();
+    let device = emulator(dir.path(), options(0));
     let ipc = unique_ipc("uart-unplug");
     let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
     let mut reader = start(&ipc, &uart_args(dir.path(), &["--data-timeout-ms", "300"]));
@@ -290,15 +281,13 @@ fn glitched_and_repeated_frame_numbers_never_move_the_index_back_nor_count_as_lo
         12 => [frame_numbered(11, 11), frame_numbered(12, 12)].concat(),
         _ => frame_numbered(n, n),
     });
-    let device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
+    let device = emulator(
+        dir.path(),
         Iwr1642Options {
             frames,
             ..options(0)
         },
-    )
-    .unwrap();
+    );
     let ipc = unique_ipc("uart-glitch");
     let (_node, mut subscriber) = subscribe::<PointCloudFrame>(&ipc);
     let reader = start(&ipc, &uart_args(dir.path(), &[]));
@@ -323,12 +312,7 @@ fn glitched_and_repeated_frame_numbers_never_move_the_index_back_nor_count_as_lo
 #[test]
 fn a_stale_frame_of_an_earlier_stream_is_flushed_not_published() {
     let dir = tempfile::tempdir().unwrap();
-    let device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
-        options(0),
-    )
-    .unwrap();
+    let device = emulator(dir.path(), options(0));
     // Frame 59 of the stream before: still in the data port's buffer.
     device.inject_data(&frame_numbered(59, 59)).unwrap();
     let ipc = unique_ipc("uart-stale");
@@ -358,16 +342,14 @@ fn cfg_line_of(word: &str) -> usize {
 #[test]
 fn a_late_answer_to_an_earlier_line_is_not_taken_for_the_next_line() {
     let dir = tempfile::tempdir().unwrap();
-    let _device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
+    let _device = emulator(
+        dir.path(),
         Iwr1642Options {
             reject_command: Some("guiMonitor".into()),
             replies: CliReplies::StrayDoneAfter("channelCfg".into()),
             ..options(0)
         },
-    )
-    .unwrap();
+    );
     let ipc = unique_ipc("uart-late");
     let mut reader = start(&ipc, &uart_args(dir.path(), &[]));
     let finished = reader.wait_exit(Duration::from_secs(10));
@@ -382,15 +364,13 @@ fn a_late_answer_to_an_earlier_line_is_not_taken_for_the_next_line() {
 #[test]
 fn a_rejected_sensor_start_stops_with_an_error_naming_it() {
     let dir = tempfile::tempdir().unwrap();
-    let device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
+    let device = emulator(
+        dir.path(),
         Iwr1642Options {
             reject_command: Some("sensorStart".into()),
             ..options(0)
         },
-    )
-    .unwrap();
+    );
     let ipc = unique_ipc("uart-start");
     let mut reader = start(&ipc, &uart_args(dir.path(), &[]));
     let finished = reader.wait_exit(Duration::from_secs(10));
@@ -406,15 +386,13 @@ fn a_rejected_sensor_start_stops_with_an_error_naming_it() {
 #[test]
 fn garbage_on_the_cli_port_is_reported_as_garbage_not_as_silence() {
     let dir = tempfile::tempdir().unwrap();
-    let _device = Iwr1642Emulator::start(
-        &dir.path().join("cli"),
-        &dir.path().join("data"),
+    let _device = emulator(
+        dir.path(),
         Iwr1642Options {
             replies: CliReplies::Garbled,
             ..options(0)
         },
-    )
-    .unwrap();
+    );
     let ipc = unique_ipc("uart-garbled");
     let mut reader = start(&ipc, &uart_args(dir.path(), &["--reply-timeout-ms", "200"]));
     let finished = reader.wait_exit(Duration::from_secs(10));
