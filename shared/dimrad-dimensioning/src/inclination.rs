@@ -113,6 +113,9 @@ pub struct InclinationFilter {
     gyro_bias_radps: f32,
     rest: RestWindow,
     restarts: u64,
+    /// Accelerometer samples that corrected γ since the filter (re)started:
+    /// while few, their mean outweighs the time constant's gain.
+    accel_corrections: u32,
 }
 
 /// Where the sensor sits relative to the ankle, about which the tibia turns
@@ -174,6 +177,7 @@ impl InclinationFilter {
             gyro_bias_radps: 0.0,
             rest: RestWindow::default(),
             restarts: 0,
+            accel_corrections: 0,
         }
     }
 
@@ -202,6 +206,7 @@ impl InclinationFilter {
         self.track_rest(sample.t_s, gy, raw_error_mps2);
         let rate_radps = -(gy - self.gyro_bias_radps);
 
+        let trusted_raw = raw_error_mps2 < self.config.accel_trust_band_mps2;
         let gamma_rad = match self.last {
             Some(last) if self.is_continuous(last.t_s, sample.t_s) => {
                 let dt_s = (sample.t_s - last.t_s) as f32;
@@ -215,17 +220,18 @@ impl InclinationFilter {
                 };
                 let accel_error_mps2 = (norm(accel) - STANDARD_GRAVITY_MPS2).abs();
                 if accel_error_mps2 < self.config.accel_trust_band_mps2 {
-                    let alpha = self.config.time_constant_s / (self.config.time_constant_s + dt_s);
-                    alpha * predicted + (1.0 - alpha) * accel[0].atan2(accel[2])
+                    self.accel_corrections = self.accel_corrections.saturating_add(1);
+                    let gain = self.accel_gain(dt_s);
+                    predicted + gain * (accel[0].atan2(accel[2]) - predicted)
                 } else {
                     predicted
                 }
             }
             Some(_) => {
                 self.restarts += 1;
-                sample.accel_mps2[0].atan2(sample.accel_mps2[2])
+                self.restart(sample, trusted_raw)
             }
-            None => sample.accel_mps2[0].atan2(sample.accel_mps2[2]),
+            None => self.restart(sample, trusted_raw),
         };
         let previous_phase = self.last.map_or(GaitPhase::Stance, |last| last.phase);
         let phase = match previous_phase {
@@ -245,6 +251,25 @@ impl InclinationFilter {
         };
         self.last = Some(estimate);
         estimate
+    }
+
+    /// γ from the accelerometer alone, at the start or after a gap. An
+    /// accelerometer outside the trust band (a start in swing) gives only a
+    /// provisional γ, which the first trusted sample replaces.
+    fn restart(&mut self, sample: &ImuSample, trusted: bool) -> f32 {
+        self.accel_corrections = u32::from(trusted);
+        sample.accel_mps2[0].atan2(sample.accel_mps2[2])
+    }
+
+    /// The accelerometer's weight in the n-th correction since a restart:
+    /// the complementary filter's dt/(τ + dt), but at least 1/n. γ then
+    /// starts as the mean of the first trusted accelerometer samples (each
+    /// carried on by the gyroscope) instead of converging from whatever the
+    /// first sample said with the time constant, which took about 2 s from
+    /// a start in swing (tens of degrees off).
+    fn accel_gain(&self, dt_s: f32) -> f32 {
+        let tau = self.config.time_constant_s;
+        (dt_s / (tau + dt_s)).max(1.0 / self.accel_corrections.max(1) as f32)
     }
 
     fn is_continuous(&self, last_t_s: f64, t_s: f64) -> bool {
@@ -435,13 +460,16 @@ mod tests {
     fn the_accelerometer_pulls_the_estimate_with_the_time_constant() {
         let config = ImuFilterConfig::default();
         let mut filter = InclinationFilter::new(config);
-        filter.update(&resting_at(0.0, 0.0, 0.0));
+        let dt_s = 0.005;
+        // Settled: a second at rest, well beyond the start-up mean.
+        for step in 0..200 {
+            filter.update(&resting_at(step as f64 * dt_s, 0.0, 0.0));
+        }
         // The true γ jumps to 0.1 rad without gyro signal (a pure tilt the
         // gyro missed): after one time constant ~63 % of the step is corrected.
-        let dt_s = 0.005;
         let steps = (f64::from(config.time_constant_s) / dt_s).round() as usize;
         let mut estimate = InclinationEstimate::default();
-        for step in 1..=steps {
+        for step in 200..200 + steps {
             estimate = filter.update(&resting_at(step as f64 * dt_s, 0.1, 0.0));
         }
         let corrected = estimate.gamma_rad / 0.1;
@@ -518,6 +546,42 @@ mod tests {
             "{with_pivot}° with the pivot removed, {without}° without"
         );
         assert!(without > 5.0 * with_pivot, "{without}° without");
+    }
+
+    #[test]
+    fn a_start_in_swing_is_replaced_by_the_first_trusted_accelerometer_samples() {
+        let mut filter = InclinationFilter::new(ImuFilterConfig::default());
+        // The first sample is mid-swing: its specific force (3 g, pointing
+        // anywhere) says nothing about gravity.
+        let mut swing = resting_at(0.0, 2.5, 0.0);
+        swing.accel_mps2 = swing.accel_mps2.map(|a| 3.0 * a);
+        filter.update(&swing);
+        // Then the sensor rests at −20°: within a few samples γ is there,
+        // not one time constant (0.2 s) per e-fold later.
+        let gamma = (-20f32).to_radians();
+        let mut estimate = InclinationEstimate::default();
+        for step in 1..=4 {
+            estimate = filter.update(&resting_at(step as f64 * 0.005, gamma, 0.0));
+        }
+        assert!(
+            (estimate.gamma_rad - gamma).abs() < 1e-4,
+            "{}°",
+            estimate.gamma_rad.to_degrees()
+        );
+    }
+
+    #[test]
+    fn the_start_up_mean_averages_the_accelerometer_noise() {
+        let mut filter = InclinationFilter::new(ImuFilterConfig::default());
+        // Alternating ±0.1 rad accelerometer error about γ = 0: the first
+        // 20 samples' mean is exact, where the time constant's gain alone
+        // would still carry most of the first sample's error.
+        let mut estimate = InclinationEstimate::default();
+        for step in 0..20 {
+            let error = if step % 2 == 0 { 0.1 } else { -0.1 };
+            estimate = filter.update(&resting_at(step as f64 * 0.005, error, 0.0));
+        }
+        assert!(estimate.gamma_rad.abs() < 1e-5, "{}", estimate.gamma_rad);
     }
 
     #[test]
