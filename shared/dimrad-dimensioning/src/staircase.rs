@@ -180,10 +180,16 @@ fn soft_prior(value: f32, min: f32, max: f32, soft: f32) -> f32 {
     0.5 * (outside / soft).powi(2)
 }
 
-/// The cost of a coincidence: a target on the comb before the first riser
-/// (clutter, not a riser), or a riser between the first and the nearest
-/// one seen without any target: half an unexplained target.
-const COMB_COINCIDENCE_COST: f32 = 0.5;
+/// The cost of what the model does not explain: a target off the model
+/// (the Tukey loss of an outlier), a target on the comb before the first
+/// riser (clutter taken for no riser), and a riser between the first and
+/// the furthest one seen without any target. One unit each: the model has
+/// no reason to expect clutter to line up with the risers, so calling a
+/// target on the comb clutter is no cheaper than any other outlier (at half
+/// the cost, the fit called the first riser's peak clutter whenever the
+/// floor-bounce image pulled it below the floor line, and started one riser
+/// late in a quarter of the frames).
+const UNEXPLAINED_COST: f32 = 1.0;
 
 /// A fit whose height lies this many prior softnesses outside the code
 /// range is no staircase (a 40 cm "rise" is a wall and a floor), and gives
@@ -578,15 +584,13 @@ impl StaircaseFitter {
             config.height_prior_max_cm,
             config.prior_softness_cm,
         ) + 0.5 * ((params[0] - 0.5 * h_m - floor_m) / c_sigma_m).powi(2)
-            + COMB_COINCIDENCE_COST * self.unseen_risers(first) as f32;
+            + UNEXPLAINED_COST * self.unseen_risers(first) as f32;
         for p in &self.points {
             let n = p.index - first;
             cost += if p.weight_x > 0.0 && n >= 0 {
-                tukey_loss(p.y_m - model(p, &params), c_m)
-            } else if p.weight_x > 0.0 {
-                COMB_COINCIDENCE_COST
+                UNEXPLAINED_COST * tukey_loss(p.y_m - model(p, &params), c_m)
             } else {
-                1.0
+                UNEXPLAINED_COST
             };
         }
         Some(HeightFit {
@@ -671,6 +675,25 @@ mod tests {
         assert!((fit.dimensions.height_cm - 19.0).abs() < 0.3, "{fit:?}");
         assert!((fit.dimensions.depth_cm - 28.0).abs() < 0.2, "{fit:?}");
         assert!((fit.first_riser_x_m - 1.4).abs() < 0.01, "{fit:?}");
+    }
+
+    #[test]
+    fn a_first_riser_peak_pulled_below_the_floor_line_is_not_taken_for_clutter() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        // A validation frame (risers 30.2 cm apart, 14.3 cm high, the first
+        // at 1.752 m, the radar 40.1 cm up): the first riser's peak on the
+        // floor line (its nosing's floor-bounce image merged in), floor
+        // clutter one tread before it and just below the radar.
+        let floor_m = -0.401;
+        let corners = [
+            corner(0.116, floor_m - 0.003),
+            corner(1.746, floor_m - 0.010),
+            corner(2.040, floor_m + 0.104),
+            corner(2.346, floor_m + 0.275),
+            corner(1.443, floor_m - 0.032),
+        ];
+        let fit = fitter.fit(&corners, 40.1).unwrap();
+        assert!((fit.first_riser_x_m - 1.752).abs() < 0.02, "{fit:?}");
     }
 
     #[test]
