@@ -104,8 +104,7 @@ impl TrackingConfig {
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         check_range("window", self.window, 1, MAX_TRACK_WINDOW)?;
         check_positive("correlation_frames", self.correlation_frames, 1000.0)?;
-        check_positive("depth_floor_sigma_cm", self.depth_floor_sigma_cm, 100.0)?;
-        check_positive("height_floor_sigma_cm", self.height_floor_sigma_cm, 100.0)?;
+        check_positive("inclination_sigma_deg", self.inclination_sigma_deg, 90.0)?;
         check_positive("distance_floor_sigma_m", self.distance_floor_sigma_m, 10.0)?;
         check_positive("step_sigma_m", self.step_sigma_m, 10.0)?;
         check_positive("disagreement_sigmas", self.disagreement_sigmas, 1000.0)?;

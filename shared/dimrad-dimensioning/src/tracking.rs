@@ -6,8 +6,9 @@
 //! - Depth and height: Huber M-estimates (k = 1.345, scale from the median
 //!   absolute deviation) over the track's frames, with their asymptotic
 //!   variance s²·E[ψ²]/E[ψ']²/n_eff (n_eff = n / correlation_frames), plus
-//!   a systematic floor that no number of frames removes (the inclination's
-//!   error tilts the whole flight).
+//!   a systematic floor that no number of frames removes: the inclination's
+//!   error δγ tilts the whole flight, so the rise, measured over a going d,
+//!   is off by d·δγ and the going, over a rise h, by h·δγ.
 //! - Distance: a frame's first riser is re-identified against the
 //!   prediction (a whole number of risers off it; the track follows only
 //!   an offset that several frames agree on); without a measurement the
@@ -55,10 +56,11 @@ pub struct TrackingConfig {
     /// Frames over which per-frame errors stay correlated: n frames count
     /// as n / this independent ones in the σ.
     pub correlation_frames: f32,
-    /// Systematic σ of the tracked depth that averaging does not remove, cm.
-    pub depth_floor_sigma_cm: f32,
-    /// Systematic σ of the tracked height, cm.
-    pub height_floor_sigma_cm: f32,
+    /// σ of the inclination's error, degrees: it tilts the whole flight,
+    /// which no averaging removes, and makes the systematic floor of the
+    /// tracked σ (a rise measured over a going d is off by d·δγ, a going
+    /// over a rise h by h·δγ).
+    pub inclination_sigma_deg: f32,
     /// Systematic σ of a measured distance, m.
     pub distance_floor_sigma_m: f32,
     /// How far the walker may move in one frame beyond the prediction (σ
@@ -74,15 +76,15 @@ pub struct TrackingConfig {
 }
 
 impl Default for TrackingConfig {
-    /// 128 frames, 4 frames per independent error, floors of 0.6 cm
-    /// (depth), 0.7 cm (height) and 2 cm (distance) (docs/dimensioning.md
-    /// has how they were chosen).
+    /// 128 frames, 4 frames per independent error, an inclination σ of
+    /// 1.25° (the IMU filter's 1.0° mean absolute error after its first
+    /// second, as a Gaussian σ: docs/dimensioning.md) and a distance floor
+    /// of 2 cm.
     fn default() -> Self {
         Self {
             window: 128,
             correlation_frames: 4.0,
-            depth_floor_sigma_cm: 0.6,
-            height_floor_sigma_cm: 0.7,
+            inclination_sigma_deg: 1.25,
             distance_floor_sigma_m: 0.02,
             step_sigma_m: 0.15,
             disagreement_sigmas: 5.0,
@@ -382,13 +384,14 @@ impl StaircaseTracker {
                 .zip(self.height.estimate(MIN_SPREAD_CM, correlation));
         }
         let (depth, height) = self.last?;
+        let tilt_rad = self.config.inclination_sigma_deg.to_radians();
         Some(TrackedStaircase {
             dimensions: StairDimensions {
                 depth_cm: depth.value,
                 height_cm: height.value,
             },
-            depth_sigma_cm: depth.sigma.hypot(self.config.depth_floor_sigma_cm),
-            height_sigma_cm: height.sigma.hypot(self.config.height_floor_sigma_cm),
+            depth_sigma_cm: depth.sigma.hypot(height.value * tilt_rad),
+            height_sigma_cm: height.sigma.hypot(depth.value * tilt_rad),
             first_riser_x_m,
             distance_sigma_m,
             distance_confirmed: measured
@@ -536,6 +539,42 @@ mod tests {
                 .fold(f32::NEG_INFINITY, f32::max);
             0.5 * (lower + upper)
         }
+    }
+
+    #[test]
+    fn the_tracked_sigma_keeps_the_tilt_of_the_flight_that_no_averaging_removes() {
+        let config = TrackingConfig::default();
+        let mut tracker = StaircaseTracker::new(config);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut track = None;
+        for k in 0..config.window {
+            let fit = StaircaseFit {
+                dimensions: StairDimensions {
+                    depth_cm: 30.0 + rng.random_range(-0.1..0.1),
+                    height_cm: 18.0 + rng.random_range(-0.1..0.1),
+                },
+                first_riser_x_m: 3.0 - 0.01 * k as f32,
+                risers: 4,
+                depth_sigma_cm: 0.1,
+                height_sigma_cm: 0.1,
+                distance_sigma_m: 0.01,
+            };
+            track = tracker.update(Some(&fit));
+        }
+        let track = track.unwrap();
+        // Many nearly identical frames: what remains is a tilt of 1.25°,
+        // which moves the rise by d·δγ and the going by h·δγ.
+        let tilt_rad = config.inclination_sigma_deg.to_radians();
+        let height_floor_cm = 30.0 * tilt_rad;
+        let depth_floor_cm = 18.0 * tilt_rad;
+        assert!(
+            (track.height_sigma_cm - height_floor_cm).abs() < 0.02,
+            "{track:?}"
+        );
+        assert!(
+            (track.depth_sigma_cm - depth_floor_cm).abs() < 0.02,
+            "{track:?}"
+        );
     }
 
     #[test]
