@@ -91,7 +91,7 @@ impl Default for ImuFilterConfig {
 }
 
 /// The filter's state after one sample.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct InclinationEstimate {
     /// Time of the sample, s.
     pub t_s: f64,
@@ -104,8 +104,10 @@ pub struct InclinationEstimate {
 }
 
 /// Complementary filter for γ with gyro-bias estimation at rest and a
-/// hysteresis gait-phase detector.
-#[derive(Debug, Clone)]
+/// hysteresis gait-phase detector. Its whole state (estimate, gyro bias,
+/// rest interval) serialises, so that a replay can start where a running
+/// worker was.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InclinationFilter {
     config: ImuFilterConfig,
     pivot: Option<AnklePivot>,
@@ -117,7 +119,7 @@ pub struct InclinationFilter {
 
 /// Where the sensor sits relative to the ankle, about which the tibia turns
 /// in stance.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AnklePivot {
     /// h_i: sensor height above the ankle with the tibia vertical, m.
     pub sensor_height_m: f32,
@@ -157,7 +159,7 @@ impl AnklePivot {
 }
 
 /// Running mean of gy over the current rest interval.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 struct RestWindow {
     since_s: Option<f64>,
     gy_sum: f64,
@@ -193,6 +195,17 @@ impl InclinationFilter {
     /// How often a gap or a step back in time restarted the filter.
     pub fn restarts(&self) -> u64 {
         self.restarts
+    }
+
+    /// Takes over `saved`, the state of a filter with the same settings and
+    /// mount (serialised by a running worker); false, and nothing changes,
+    /// when they differ from this filter's.
+    pub fn continue_from(&mut self, saved: Self) -> bool {
+        if saved.config != self.config || saved.pivot != self.pivot {
+            return false;
+        }
+        *self = saved;
+        true
     }
 
     /// Takes one sample; returns the new estimate.
@@ -336,6 +349,37 @@ impl InclinationHistory {
     pub fn clear(&mut self) {
         self.entries.clear();
         self.start = 0;
+    }
+
+    /// Replaces the kept estimates by `saved` (oldest first, as
+    /// [`InclinationHistory::usable_from`] gives them); the newest
+    /// `capacity` are kept.
+    pub fn continue_from(&mut self, saved: impl IntoIterator<Item = InclinationEstimate>) {
+        self.clear();
+        for estimate in saved {
+            self.push(estimate);
+        }
+    }
+
+    /// Estimates kept at most.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// How far past the newest estimate a frame may lie, s.
+    pub fn stale_after_s(&self) -> f64 {
+        self.stale_after_s
+    }
+
+    /// The estimates a lookup at `t_s` or later can still use, oldest
+    /// first: the newest one at or before `t_s` and every later one (all of
+    /// them when none is that old).
+    pub fn usable_from(&self, t_s: f64) -> impl ExactSizeIterator<Item = InclinationEstimate> + '_ {
+        let first = (0..self.entries.len())
+            .rev()
+            .find(|&index| self.get(index).t_s <= t_s)
+            .unwrap_or(0);
+        (first..self.entries.len()).map(|index| self.get(index))
     }
 
     fn get(&self, index: usize) -> InclinationEstimate {

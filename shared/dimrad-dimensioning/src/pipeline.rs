@@ -144,6 +144,16 @@ impl Dimensioner {
         self.network.is_some()
     }
 
+    /// The tracker, whose state a running worker saves.
+    pub fn tracker(&self) -> &StaircaseTracker {
+        &self.tracker
+    }
+
+    /// The tracker, to restore a saved state into.
+    pub fn tracker_mut(&mut self) -> &mut StaircaseTracker {
+        &mut self.tracker
+    }
+
     /// Starts a new approach: the track forgets earlier frames.
     pub fn start_approach(&mut self) {
         self.tracker.clear();

@@ -126,7 +126,7 @@ impl TrackedStaircase {
 }
 
 /// A robust location estimate with its standard error.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct Robust {
     value: f32,
     sigma: f32,
@@ -136,7 +136,7 @@ struct Robust {
 /// A ring buffer of one static state's per-frame values, with the same
 /// values kept sorted (by `f32::total_cmp`) so that the median and the
 /// median absolute deviation need no selection over the window.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct StaticState {
     values: Vec<f32>,
     next: usize,
@@ -279,7 +279,7 @@ fn next_smallest(
 }
 
 /// The distance to the first riser, moving.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 struct DistanceState {
     x_m: f32,
     sigma_m: f32,
@@ -306,8 +306,9 @@ const OFFSET_VOTE_DECAY: f32 = 0.8;
 /// By how many votes another offset must lead before the track moves.
 const OFFSET_VOTE_MARGIN: f32 = 0.5;
 
-/// The tracker; allocation-free after construction.
-#[derive(Debug, Clone)]
+/// The tracker; allocation-free after construction. Its whole state
+/// serialises, so that a replay can start where a running worker was.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StaircaseTracker {
     config: TrackingConfig,
     depth: StaticState,
@@ -337,6 +338,23 @@ impl StaircaseTracker {
             frames: 0,
             last: None,
         }
+    }
+
+    /// Takes over `saved`, the state of a tracker with the same settings
+    /// (serialised by a running worker), with room reserved for the whole
+    /// window so that later frames allocate nothing; false, and nothing
+    /// changes, when its settings differ from this tracker's.
+    pub fn continue_from(&mut self, saved: Self) -> bool {
+        if saved.config != self.config {
+            return false;
+        }
+        *self = saved;
+        let window = self.config.window;
+        for state in [&mut self.depth, &mut self.height] {
+            state.values.reserve_exact(window.saturating_sub(state.values.len()));
+            state.sorted.reserve_exact(window.saturating_sub(state.sorted.len()));
+        }
+        true
     }
 
     /// Forgets the track (a new approach).

@@ -11,6 +11,7 @@ use dimrad_dimensioning::inclination::{
 };
 use dimrad_dimensioning::network::EnhancementNetwork;
 use dimrad_dimensioning::pipeline::{Dimensioner, FrameEstimate, Mount};
+use dimrad_dimensioning::tracking::StaircaseTracker;
 use dimrad_dsp::{DspBuildError, DspChain};
 
 use crate::config::PipelineConfig;
@@ -87,6 +88,24 @@ impl FramePipeline {
     /// Whether an enhancement network is loaded.
     pub fn has_network(&self) -> bool {
         self.dimensioner.has_network()
+    }
+
+    /// The parts of the chain that carry state from frame to frame
+    /// (`crate::state`).
+    pub(crate) fn saved_parts(&self) -> (&InclinationFilter, &InclinationHistory, &StaircaseTracker) {
+        (&self.filter, &self.history, self.dimensioner.tracker())
+    }
+
+    /// Puts restored parts in place (`crate::state`, after its checks).
+    pub(crate) fn restore_parts(
+        &mut self,
+        filter: InclinationFilter,
+        history: Vec<InclinationEstimate>,
+        tracker: StaircaseTracker,
+    ) {
+        self.filter = filter;
+        self.history.continue_from(history);
+        *self.dimensioner.tracker_mut() = tracker;
     }
 
     /// Takes one IMU sample (in time order); returns the filter's estimate.

@@ -12,6 +12,7 @@ mod config;
 pub mod evaluation;
 mod frame;
 pub mod replay;
+pub mod state;
 
 pub use config::{ImuHistoryConfig, PipelineConfig, MAX_IMU_HISTORY};
 pub use frame::{point_targets, FramePipeline, FrameResult, PipelineBuildError};

@@ -8,12 +8,17 @@
 //! conventions §3.2 and §3.3. A missing, malformed or truncated `imu.csv`
 //! never yields numbers: the frames it cannot serve carry the lookup error
 //! and no estimate, and the summary says why.
+//!
+//! A recording of the running system begun in the middle of a run holds
+//! `worker_state.bin`: the replay then starts from the live chain's state,
+//! numbers and times the frames as the live system did, and so gives the
+//! live events (docs/recording.md).
 
 use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use dimrad_core::clock::quantize_s;
+use dimrad_core::clock::{seconds, to_ns};
 use dimrad_core::dca1000::{AdcFileReader, AdcReadError, RawCube};
 use dimrad_core::imu::ImuSample;
 use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
@@ -21,6 +26,7 @@ use dimrad_core::tlv::{recording_max_jump, DecoderLimits, FrameNumbering, TlvStr
 use dimrad_dimensioning::network::EnhancementNetwork;
 use dimrad_dimensioning::pipeline::Mount;
 use dimrad_recording::imu_csv::{read_imu_csv, ImuCsvReader};
+use dimrad_recording::worker_state::WorkerStateFile;
 use dimrad_recording::{Recording, RecordingError};
 
 use crate::config::PipelineConfig;
@@ -39,7 +45,8 @@ pub enum RadarCapture {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReplayFrame<'a> {
     /// Frame index from the start of the recording (UART: frameNumber minus
-    /// the first frame's).
+    /// the first frame's), plus the live index of its first frame for a
+    /// recording with a worker state.
     pub frame: u64,
     /// What the chain made of it.
     pub result: FrameResult<'a>,
@@ -63,6 +70,11 @@ pub struct ReplaySummary {
     pub trailing_partial_bytes: usize,
     /// UART bytes that belonged to no frame.
     pub uart_skipped_bytes: u64,
+    /// The chain started from the recording's `worker_state.bin`.
+    pub worker_state_restored: bool,
+    /// Why the recording's worker state could not be used (the chain then
+    /// started afresh, and its first frames may differ from the live ones).
+    pub worker_state_problem: Option<String>,
 }
 
 /// Why a recording could not be replayed.
@@ -161,8 +173,21 @@ pub fn replay(
 ) -> Result<ReplaySummary, ReplayError> {
     let radar = recording_radar_config(recording)?;
     let frame_period_s = radar.derived().frame_period_s;
-    let mut imu = ImuFeed::open(recording)?;
     let mut summary = ReplaySummary::default();
+    let saved = recording.read_worker_state()?;
+    let clock = ReplayClock::of(saved.as_ref());
+    if let Some(saved) = &saved {
+        match pipeline.restore_state(&saved.chain_state) {
+            Ok(()) => summary.worker_state_restored = true,
+            Err(error) => {
+                summary.worker_state_problem = Some(format!(
+                    "{}: {error}; replayed from a fresh state",
+                    recording.dir.join(dimrad_recording::worker_state::WORKER_STATE_FILE).display()
+                ))
+            }
+        }
+    }
+    let mut imu = ImuFeed::open(recording, clock)?;
     let mut account = |summary: &mut ReplaySummary, frame: &ReplayFrame<'_>| {
         summary.frames += 1;
         if frame.result.inclination.is_err() {
@@ -199,13 +224,13 @@ pub fn replay(
                         source,
                     })?
             {
-                let t_s = quantize_s(info.t_s);
+                let t_s = clock.t_s(info.t_s);
                 imu.feed_until(t_s, pipeline, &mut summary);
                 let result = pipeline.process_cube(cube.view(), t_s);
                 account(
                     &mut summary,
                     &ReplayFrame {
-                        frame: info.index,
+                        frame: clock.frame(info.index),
                         result,
                     },
                 );
@@ -241,13 +266,13 @@ pub fn replay(
                         return;
                     };
                     let index = numbered.index;
-                    let t_s = quantize_s(index as f64 * frame_period_s);
+                    let t_s = clock.t_s(index as f64 * frame_period_s);
                     imu.feed_until(t_s, pipeline, &mut summary);
                     let result = pipeline.process_points(frame, t_s);
                     account(
                         &mut summary,
                         &ReplayFrame {
-                            frame: index,
+                            frame: clock.frame(index),
                             result,
                         },
                     );
@@ -269,8 +294,37 @@ fn open(path: &Path) -> Result<File, ReplayError> {
     })
 }
 
+/// How a replay numbers and times its frames: from 0 on the recording's
+/// own clock, or, for a recording with a worker state, as the live system
+/// did. Times go through nanoseconds, as they do in the running system.
+#[derive(Debug, Clone, Copy, Default)]
+struct ReplayClock {
+    first_frame_index: u64,
+    first_frame_offset_ns: u64,
+}
+
+impl ReplayClock {
+    fn of(saved: Option<&WorkerStateFile>) -> Self {
+        saved.map_or_else(Self::default, |saved| Self {
+            first_frame_index: saved.first_frame_index,
+            first_frame_offset_ns: saved.first_frame_offset_ns,
+        })
+    }
+
+    /// The chain's time of a moment `t_s` after the recording's frame 0.
+    fn t_s(self, t_s: f64) -> f64 {
+        seconds(to_ns(t_s) + self.first_frame_offset_ns)
+    }
+
+    /// The index of the recording's frame `index`.
+    fn frame(self, index: u64) -> u64 {
+        self.first_frame_index + index
+    }
+}
+
 /// The recording's IMU samples, handed to the chain up to each frame's time.
 struct ImuFeed {
+    clock: ReplayClock,
     reader: Option<ImuCsvReader<BufReader<File>>>,
     /// The first sample not yet handed out (later than the last frame time).
     pending: Option<ImuSample>,
@@ -278,9 +332,10 @@ struct ImuFeed {
 }
 
 impl ImuFeed {
-    fn open(recording: &Recording) -> Result<Self, ReplayError> {
+    fn open(recording: &Recording, clock: ReplayClock) -> Result<Self, ReplayError> {
         let Some(path) = &recording.imu_csv else {
             return Ok(Self {
+                clock,
                 reader: None,
                 pending: None,
                 problem: Some(format!(
@@ -292,6 +347,7 @@ impl ImuFeed {
         };
         let file = open(path)?;
         Ok(Self {
+            clock,
             reader: Some(read_imu_csv(
                 BufReader::new(file),
                 &path.display().to_string(),
@@ -307,7 +363,7 @@ impl ImuFeed {
                 Some(sample) => sample,
                 None => match self.reader.as_mut().and_then(Iterator::next) {
                     Some(Ok(sample)) => ImuSample {
-                        t_s: quantize_s(sample.t_s),
+                        t_s: self.clock.t_s(sample.t_s),
                         ..sample
                     },
                     Some(Err(error)) => {

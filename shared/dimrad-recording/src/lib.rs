@@ -8,7 +8,9 @@
 //! - `meta.toml`: mount height and tilt, and optionally the staircase's
 //!   measured dimensions ([`RecordingMeta`]);
 //! - `events.jsonl` (recordings of the running system only): the stair
-//!   events of the live run, with their latencies, one JSON object a line.
+//!   events of the live run, with their latencies, one JSON object a line;
+//! - `worker_state.bin` (recordings of the running system only): where the
+//!   live chain was at the first frame ([`worker_state`]).
 //!
 //! [`writer::RecordingWriter`] writes a recording while the sensors run.
 //!
@@ -32,6 +34,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub mod imu_csv;
+pub mod worker_state;
 pub mod writer;
 
 /// File name of the radar configuration in a recording.
@@ -73,6 +76,14 @@ pub enum RecordingError {
         file: String,
         /// 1-based line number.
         line: usize,
+        /// What is wrong and what was expected.
+        message: String,
+    },
+    /// `worker_state.bin` is malformed.
+    #[error("{file}: {message}")]
+    WorkerState {
+        /// The file's name.
+        file: String,
         /// What is wrong and what was expected.
         message: String,
     },
@@ -175,6 +186,8 @@ pub struct Recording {
     pub uart_data: Option<PathBuf>,
     /// `imu.csv`, when present.
     pub imu_csv: Option<PathBuf>,
+    /// `worker_state.bin`, when present.
+    pub worker_state: Option<PathBuf>,
 }
 
 impl Recording {
@@ -196,6 +209,7 @@ impl Recording {
             adc_data: existing(ADC_DATA_FILE),
             uart_data: existing(UART_DATA_FILE),
             imu_csv: existing(IMU_CSV_FILE),
+            worker_state: existing(worker_state::WORKER_STATE_FILE),
         };
         if recording.adc_data.is_none() && recording.uart_data.is_none() {
             return Err(RecordingError::Missing {
@@ -204,6 +218,14 @@ impl Recording {
             });
         }
         Ok(recording)
+    }
+
+    /// Its `worker_state.bin`, read and checked, if it has one.
+    pub fn read_worker_state(&self) -> Result<Option<worker_state::WorkerStateFile>, RecordingError> {
+        self.worker_state
+            .as_deref()
+            .map(worker_state::WorkerStateFile::read)
+            .transpose()
     }
 
     /// The path of `radar.cfg`, for error messages.
