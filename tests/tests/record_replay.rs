@@ -234,6 +234,60 @@ fn a_live_recording_replays_through_the_running_system_to_the_same_events() {
 }
 
 #[test]
+fn a_recording_begun_in_the_middle_of_a_run_replays_to_the_live_events() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = sim_config(dir.path(), 60);
+    let out = dir.path().join("mid-run");
+    let recording = out.display().to_string();
+    let prefix = unique_prefix("rec-mid");
+    let model = model();
+    let mut live = SystemRun::spawn("run", &config, &prefix, &["--json", "--model", &model]);
+    assert!(
+        live.wait_for(Duration::from_secs(60), |run| run.events().len() >= 20),
+        "{}",
+        live.log()
+    );
+    let mut recorder = start_recorder(&config, &prefix, &recording, &[]);
+    assert_eq!(
+        live.wait_exit(Duration::from_secs(120)),
+        Some(0),
+        "{}",
+        live.log()
+    );
+    assert_eq!(recorder.terminate(), Some(0), "{}", recorder.log());
+    assert_nothing_left(&prefix);
+    let live_events = live.events();
+    assert_eq!(live_events.len(), 60, "{}", live.log());
+
+    let recorder_summary = json_lines(&out.join("recorder.json")).remove(0);
+    let first = recorder_summary["first_frame_index"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no first frame: {recorder_summary}"));
+    assert!(first >= 20, "{recorder_summary}");
+    assert_eq!(
+        recorder_summary["frames_zero_filled"], 0,
+        "{recorder_summary}"
+    );
+    assert!(out.join("worker_state.bin").is_file());
+    let expected = &live_events[first as usize..];
+    assert!(expected.len() >= 10, "{} frames recorded", expected.len());
+    assert!(
+        expected.iter().any(|e| !e["fused"].is_null()),
+        "the recorded frames carry a tracked estimate"
+    );
+
+    let recorded = json_lines(&out.join("events.jsonl"));
+    assert_same_events("events.jsonl", expected, &recorded, &[]);
+    let (paced, paced_log) = replay_through_the_system(&config, &recording, true);
+    assert_same_events("paced replay", expected, &paced, &[]);
+    assert_nothing_dropped(&paced_log);
+    let (unpaced, _) = replay_through_the_system(&config, &recording, false);
+    assert_same_events("unpaced replay", expected, &unpaced, &[]);
+    let offline = offline_replay(&config, &recording);
+    assert_same_events("dimrad replay", expected, &offline, &OFFLINE_KEYS);
+}
+
+#[test]
 fn an_unpaced_replay_of_a_long_recording_drops_and_retimes_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let recording = dir.path().join("long").display().to_string();

@@ -10,13 +10,28 @@ use std::collections::VecDeque;
 use dimrad_core::imu::ImuSample;
 use dimrad_pipeline::FramePipeline;
 
+/// An IMU sample as it arrived: the chain's sample, and the reader's
+/// index and sensor-clock time of it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct QueuedSample {
+    /// What the chain takes.
+    pub(crate) sample: ImuSample,
+    /// The reader's sample index.
+    pub(crate) index: u64,
+    /// Sensor-clock time, ns.
+    pub(crate) t_ns: u64,
+}
+
 /// A bounded queue of IMU samples in time order.
 #[derive(Debug)]
 pub(crate) struct ImuQueue {
-    samples: VecDeque<ImuSample>,
+    samples: VecDeque<QueuedSample>,
     /// Samples handed to the chain before their frame because the queue
     /// was full (the radar stalled).
     fed_early: u64,
+    /// The index and sensor-clock time of the last sample handed to the
+    /// chain.
+    last_fed: Option<(u64, u64)>,
 }
 
 impl ImuQueue {
@@ -25,14 +40,15 @@ impl ImuQueue {
         Self {
             samples: VecDeque::with_capacity(capacity),
             fed_early: 0,
+            last_fed: None,
         }
     }
 
     /// Queues `sample`; when full, the oldest goes to the chain first.
-    pub(crate) fn push(&mut self, sample: ImuSample, pipeline: &mut FramePipeline) {
+    pub(crate) fn push(&mut self, sample: QueuedSample, pipeline: &mut FramePipeline) {
         if self.samples.len() == self.samples.capacity() {
             if let Some(oldest) = self.samples.pop_front() {
-                pipeline.push_imu(&oldest);
+                self.feed(&oldest, pipeline);
                 self.fed_early += 1;
             }
         }
@@ -41,13 +57,24 @@ impl ImuQueue {
 
     /// Hands the chain every sample taken at or before `t_s`.
     pub(crate) fn feed_until(&mut self, t_s: f64, pipeline: &mut FramePipeline) {
-        while let Some(sample) = self.samples.front() {
-            if sample.t_s > t_s {
+        while let Some(&queued) = self.samples.front() {
+            if queued.sample.t_s > t_s {
                 return;
             }
-            pipeline.push_imu(sample);
+            self.feed(&queued, pipeline);
             self.samples.pop_front();
         }
+    }
+
+    fn feed(&mut self, queued: &QueuedSample, pipeline: &mut FramePipeline) {
+        pipeline.push_imu(&queued.sample);
+        self.last_fed = Some((queued.index, queued.t_ns));
+    }
+
+    /// The index and sensor-clock time of the last sample handed to the
+    /// chain, if any.
+    pub(crate) fn last_fed(&self) -> Option<(u64, u64)> {
+        self.last_fed
     }
 
     /// Whether a sample taken at or after `t_s` has arrived. IMU times
@@ -55,7 +82,9 @@ impl ImuQueue {
     /// a frame acquired at the time of an IMU sample (200 Hz against 10 Hz
     /// on one clock: every frame) runs as soon as that sample arrives.
     pub(crate) fn has_reached(&self, t_s: f64) -> bool {
-        self.samples.back().is_some_and(|sample| sample.t_s >= t_s)
+        self.samples
+            .back()
+            .is_some_and(|queued| queued.sample.t_s >= t_s)
     }
 
     /// Samples handed over early (queue full).

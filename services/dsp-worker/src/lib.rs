@@ -31,6 +31,8 @@ use dimrad_ipc::port::{PortError, ReceiveFrameError};
 use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
 use dimrad_pipeline::{FramePipeline, PipelineBuildError, PipelineConfig};
+use dimrad_recording::worker_state::WorkerStateFile;
+use dimrad_recording::RecordingError;
 use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 use serde::Serialize;
 use thiserror::Error;
@@ -85,6 +87,9 @@ pub enum WorkerError {
     /// The chain rejected its configuration.
     #[error(transparent)]
     Pipeline(#[from] PipelineBuildError),
+    /// The worker state to start from could not be read.
+    #[error(transparent)]
+    WorkerState(#[from] RecordingError),
     /// The iceoryx2 node could not be created.
     #[error(transparent)]
     Ipc(#[from] IpcOpenError),
@@ -131,6 +136,8 @@ pub struct WorkerSummary {
     pub frames_not_waited_for_imu: u64,
     /// Events flagged as sensor fault.
     pub sensor_faults: u64,
+    /// Chain-state snapshots published on request (`dimrad record`).
+    pub state_snapshots: u64,
     /// Radar frames whose dimensions were not the worker's radar
     /// configuration's (sensor faults; the first is logged).
     pub radar_layout_mismatches: u64,
@@ -158,6 +165,9 @@ pub struct WorkerOptions {
     pub clock_origin_ns: u64,
     /// Stop after this many frames (0: until shut down).
     pub max_frames: u64,
+    /// A recording's `worker_state.bin` to start the chain from (a replay
+    /// of a recording begun in the middle of a run).
+    pub restore_state: Option<PathBuf>,
 }
 
 fn read_radar_config(settings: &DspWorkerSettings) -> Result<RadarConfig, WorkerError> {
@@ -187,6 +197,26 @@ pub fn load_network(
     )?))
 }
 
+/// Starts the chain from the state in `path` (`worker_state.bin`). One
+/// taken with other settings is not used: the chain starts afresh, and the
+/// log says so.
+fn restore_state(pipeline: &mut FramePipeline, path: &std::path::Path) -> Result<(), WorkerError> {
+    let saved = WorkerStateFile::read(path)?;
+    match pipeline.restore_state(&saved.chain_state) {
+        Ok(()) => tracing::info!(
+            path = %path.display(),
+            first_frame = saved.first_frame_index,
+            "the chain continues from the recorded worker state"
+        ),
+        Err(error) => tracing::warn!(
+            path = %path.display(),
+            "{error}: the chain starts afresh, and the first frames may differ from the \
+             recorded events"
+        ),
+    }
+    Ok(())
+}
+
 /// Starts the worker and runs it until shutdown or `max_frames`.
 pub fn run(
     settings: &DspWorkerSettings,
@@ -206,7 +236,10 @@ pub fn run(
         height_cm: settings.mount_height_cm,
         tilt_rad: settings.mount_tilt_deg.to_radians(),
     };
-    let pipeline = FramePipeline::new(&radar, chain, mount, network)?;
+    let mut pipeline = FramePipeline::new(&radar, chain, mount, network)?;
+    if let Some(path) = &options.restore_state {
+        restore_state(&mut pipeline, path)?;
+    }
     let ipc = Ipc::open_exclusive(&options.ipc, NODE_NAME)?;
     match settings.radar_input {
         RadarInput::Cube => {

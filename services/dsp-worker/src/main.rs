@@ -52,6 +52,9 @@ struct Args {
     /// Stop after this many frames (default: run until SIGINT/SIGTERM).
     #[arg(long, default_value_t = 0)]
     frames: u64,
+    /// Start the chain from a recording's worker_state.bin.
+    #[arg(long)]
+    restore_state: Option<PathBuf>,
     /// Overrides of [ipc].
     #[command(flatten)]
     ipc: IpcOverrides,
@@ -93,6 +96,7 @@ fn real_main() -> anyhow::Result<()> {
         shutdown: Shutdown::install()?,
         clock_origin_ns: args.clock_origin_ns,
         max_frames: args.frames,
+        restore_state: args.restore_state,
     };
     let summary = run(&settings, &chain, &options).context("DSP worker stopped")?;
     println!("{}", serde_json::to_string(&summary)?);

@@ -9,15 +9,18 @@ use dimrad_core::clock::{seconds, to_ns};
 use dimrad_core::imu::ImuSample as CoreSample;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::{StairEvent, StairStatus, StairTargets};
-use dimrad_ipc::payload::ImuSample;
+use dimrad_ipc::payload::{FrameHeader, ImuSample};
 use dimrad_ipc::port::{FramePublisher, FrameSubscriber, PublishError, Received};
 use dimrad_ipc::trace::{monotonic_ns, Stage};
+use dimrad_ipc::worker_state::{
+    SnapshotStatus, WorkerStateRequest, WorkerStateSnapshot, MAX_WORKER_STATE_BYTES,
+};
 use dimrad_ipc::Ipc;
 use dimrad_pipeline::FramePipeline;
 use iceoryx2::prelude::*;
 
 use crate::event::{fill_event, fill_targets, FrameFacts};
-use crate::imu_queue::ImuQueue;
+use crate::imu_queue::{ImuQueue, QueuedSample};
 use crate::imu_watch::{ImuDecision, ImuWatch};
 use crate::input::{FrameFault, RadarFrame};
 use crate::{
@@ -33,6 +36,9 @@ const LOANS_PER_FRAME: u64 = 2;
 struct FramePath<R: RadarFrame> {
     events: FramePublisher<StairEvent>,
     targets: FramePublisher<StairTargets>,
+    snapshots: FramePublisher<WorkerStateSnapshot>,
+    /// A state request to answer before the next frame is dimensioned.
+    state_requested: Option<u64>,
     pipeline: FramePipeline,
     scratch: R::Scratch,
     queue: ImuQueue,
@@ -70,12 +76,16 @@ impl<R: RadarFrame> FramePath<R> {
     /// Takes every queued IMU sample into the queue.
     fn take_imu(&mut self, imu: &FrameSubscriber<ImuSample>) -> Result<(), WorkerError> {
         while let Some(sample) = imu.receive()? {
-            let core = CoreSample {
-                t_s: self.t_s(sample.header.t_ns),
-                accel_mps2: sample.accel_mps2,
-                gyro_radps: sample.gyro_radps,
+            let queued = QueuedSample {
+                sample: CoreSample {
+                    t_s: self.t_s(sample.header.t_ns),
+                    accel_mps2: sample.accel_mps2,
+                    gyro_radps: sample.gyro_radps,
+                },
+                index: sample.header.frame_index,
+                t_ns: sample.header.t_ns,
             };
-            self.queue.push(core, &mut self.pipeline);
+            self.queue.push(queued, &mut self.pipeline);
             self.summary.imu_samples += 1;
             if self.imu_watch.on_sample(Instant::now()) {
                 self.imu_silence_changed = true;
@@ -132,6 +142,9 @@ impl<R: RadarFrame> FramePath<R> {
             .stamp(Stage::WorkerReceive, frame.received_ns());
         let t_s = self.t_s(header.t_ns);
         self.queue.feed_until(t_s, &mut self.pipeline);
+        if let Some(request_id) = self.state_requested.take() {
+            self.publish_state(request_id, &header, t_s);
+        }
         let fault = frame.fault(&self.scratch);
         if let Some(mismatch @ FrameFault::LayoutMismatch { .. }) = fault {
             self.summary.radar_layout_mismatches += 1;
@@ -192,6 +205,62 @@ impl<R: RadarFrame> FramePath<R> {
     }
 }
 
+impl<R: RadarFrame> FramePath<R> {
+    /// Takes the state requests that arrived; the latest is answered
+    /// before the next frame is dimensioned.
+    fn take_state_requests(
+        &mut self,
+        requests: &FrameSubscriber<WorkerStateRequest>,
+    ) -> Result<(), WorkerError> {
+        while let Some(request) = requests.receive()? {
+            self.state_requested = Some(request.request_id);
+        }
+        Ok(())
+    }
+
+    /// Publishes the chain's state as it is before the frame of `header`
+    /// (at `t_s`) is dimensioned: written into the loaned sample, no
+    /// allocation.
+    fn publish_state(&mut self, request_id: u64, header: &FrameHeader, t_s: f64) {
+        let pipeline = &self.pipeline;
+        let last_fed = self.queue.last_fed();
+        let origin_ns = self.origin_ns;
+        let mut status = SnapshotStatus::Saved;
+        let published = self.snapshots.publish(|out| {
+            out.header.frame_index = header.frame_index;
+            out.header.t_ns = header.t_ns;
+            out.request_id = request_id;
+            out.clock_origin_ns = origin_ns;
+            let (index, t_ns) = last_fed.unwrap_or((0, 0));
+            out.last_imu_index = index;
+            out.last_imu_t_ns = t_ns;
+            out.imu_taken = u32::from(last_fed.is_some());
+            match pipeline.save_state(t_s, &mut out.state) {
+                Ok(written) => out.state_len = written as u64,
+                Err(_) => {
+                    status = SnapshotStatus::TooLarge;
+                    out.state_len = 0;
+                }
+            }
+            out.status = status as u32;
+        });
+        self.summary.state_snapshots += 1;
+        if status == SnapshotStatus::TooLarge {
+            tracing::error!(
+                frame = header.frame_index,
+                "the chain's state does not fit in a snapshot of {MAX_WORKER_STATE_BYTES} bytes: \
+                 the requester is told so"
+            );
+        }
+        if let Err(error) = published {
+            if !matches!(error, PublishError::Notify(_)) {
+                self.summary.publish_errors += 1;
+                tracing::error!("worker state snapshot dropped: {error}");
+            }
+        }
+    }
+}
+
 /// Logs an IMU that went silent (frames are then flagged as sensor faults,
 /// never given a stale γ) or came back.
 fn report_imu_silence<R: RadarFrame>(path: &FramePath<R>) {
@@ -210,15 +279,16 @@ fn report_imu_silence<R: RadarFrame>(path: &FramePath<R>) {
 fn account_allocations(
     summary: &mut WorkerSummary,
     allocations_per_publish: u64,
-    frames_before: u64,
+    (frames_before, snapshots_before): (u64, u64),
     turn_allocations: u64,
     waitset_allocations: u64,
 ) {
     if frames_before < WARMUP_FRAMES {
         return;
     }
-    let loans =
-        (summary.frames_processed - frames_before) * LOANS_PER_FRAME * allocations_per_publish;
+    let published = (summary.frames_processed - frames_before) * LOANS_PER_FRAME
+        + (summary.state_snapshots - snapshots_before);
+    let loans = published * allocations_per_publish;
     let loans = loans.min(turn_allocations);
     summary.iceoryx2_loan_allocations += loans;
     summary.steady_state_allocations += turn_allocations - loans;
@@ -257,11 +327,14 @@ pub(crate) fn run<R: RadarFrame>(
     })?;
     let frame_period_s = radar_config.derived().frame_period_s;
     // Subscribers first: a supervisor starts the readers once they exist.
+    let state_requests = ipc.subscriber::<WorkerStateRequest>()?;
     let imu = ipc.subscriber::<ImuSample>()?;
     let radar = ipc.subscriber::<R>()?;
     let mut path = FramePath::<R> {
         events: ipc.publisher::<StairEvent>(Stage::EventPublish)?,
         targets: ipc.publisher::<StairTargets>(Stage::EventPublish)?,
+        snapshots: ipc.publisher::<WorkerStateSnapshot>(Stage::EventPublish)?,
+        state_requested: None,
         pipeline,
         scratch,
         queue: ImuQueue::new(settings.imu_queue_capacity),
@@ -365,8 +438,10 @@ pub(crate) fn run<R: RadarFrame>(
         let waitset_allocations = allocations_on_this_thread() - before_wait;
         let turn_start = allocations_on_this_thread();
         let frames_before = path.summary.frames_processed;
+        let snapshots_before = path.summary.state_snapshots;
         radar.clear_wakeups()?;
         imu.clear_wakeups()?;
+        path.take_state_requests(&state_requests)?;
         path.take_imu(&imu)?;
         path.run_ready_frames(&radar)?;
         if path.summary.frames_processed > frames_before || path.pending.is_some() {
@@ -389,7 +464,7 @@ pub(crate) fn run<R: RadarFrame>(
         account_allocations(
             &mut path.summary,
             path.events.allocations_per_publish(),
-            frames_before,
+            (frames_before, snapshots_before),
             turn_allocations,
             waitset_allocations,
         );

@@ -57,6 +57,9 @@ pub enum ReaderError {
     /// The radar configuration is invalid.
     #[error(transparent)]
     Cfg(#[from] CfgError),
+    /// A replayed recording's `worker_state.bin` is malformed.
+    #[error(transparent)]
+    WorkerState(#[from] dimrad_recording::RecordingError),
     /// The configuration has no raw frame layout (real ADC output).
     #[error("{}: {error}", path.display())]
     RawLayout {

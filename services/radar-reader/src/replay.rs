@@ -2,6 +2,11 @@
 //! `uart.dat` (point clouds), paced at the frame period or as fast as
 //! possible without ever running ahead of the DSP worker (backpressure,
 //! [`dimrad_ipc::flow`]: an unpaced replay drops no frame). The same payload writers as the live sources fill the frames.
+//!
+//! A recording with a worker state (`worker_state.bin`, begun in the middle
+//! of a run) is numbered from the live index of its first frame, as
+//! `dimrad replay` numbers it; the supervisor moves the clock origin to
+//! that frame's live time.
 
 use std::cell::RefCell;
 use std::fs::File;
@@ -20,6 +25,7 @@ use dimrad_ipc::payload::{
 use dimrad_ipc::runtime::{Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::Ipc;
+use dimrad_recording::worker_state::{WorkerStateFile, WORKER_STATE_FILE};
 use dimrad_recording::{ADC_DATA_FILE, RADAR_CFG_FILE, UART_DATA_FILE};
 
 use crate::frames::{fill_cube, fill_points, FrameMeta};
@@ -33,9 +39,11 @@ use crate::{
 /// last one.
 struct Schedule {
     pacer: Pacer,
-    /// Frames before this index are not published (a restarted reader
-    /// continues where the system was).
+    /// Frames of the recording before this one are not published (a
+    /// restarted reader continues where the system was).
     first_index: u64,
+    /// The published index of the recording's frame 0.
+    index_offset: u64,
     linger: Duration,
     /// Unpaced: the DSP worker's progress, which the replay never runs
     /// ahead of by more than [`UNPACED_LEAD_FRAMES`] (its buffer holds 4).
@@ -109,10 +117,17 @@ pub(crate) fn run(
     };
     let origin_ns = options.clock_origin_ns.unwrap_or_else(monotonic_ns);
     let period_s = radar.derived().frame_period_s;
-    let first_index = first_index(options, settings.replay.pace, to_ns(period_s));
-    if first_index > 0 {
-        tracing::info!("restarted: the replay continues at frame {first_index}");
+    let state_path = recording.join(WORKER_STATE_FILE);
+    let index_offset = if state_path.is_file() {
+        WorkerStateFile::read(&state_path)?.first_frame_index
+    } else {
+        0
+    };
+    let published_first = first_index(options, settings.replay.pace, to_ns(period_s));
+    if published_first > 0 {
+        tracing::info!("restarted: the replay continues at frame {published_first}");
     }
+    let first_index = published_first.saturating_sub(index_offset);
     let backpressure = if settings.replay.pace {
         None
     } else {
@@ -130,6 +145,7 @@ pub(crate) fn run(
             settings.replay.pace,
         ),
         first_index,
+        index_offset,
         linger: Duration::from_millis(settings.replay.linger_ms),
         backpressure,
     };
@@ -202,7 +218,7 @@ fn replay_adc(
         }
         let meta = FrameMeta {
             source: SourceKind::Replay,
-            frame_index: index,
+            frame_index: schedule.index_offset + index,
             t_ns,
             acquisition_complete_ns: monotonic_ns(),
         };
@@ -301,7 +317,7 @@ fn replay_uart(
             }
             let meta = FrameMeta {
                 source: SourceKind::Replay,
-                frame_index: numbered.index,
+                frame_index: schedule.index_offset + numbered.index,
                 t_ns,
                 acquisition_complete_ns: monotonic_ns(),
             };

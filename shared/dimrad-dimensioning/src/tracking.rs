@@ -351,8 +351,12 @@ impl StaircaseTracker {
         *self = saved;
         let window = self.config.window;
         for state in [&mut self.depth, &mut self.height] {
-            state.values.reserve_exact(window.saturating_sub(state.values.len()));
-            state.sorted.reserve_exact(window.saturating_sub(state.sorted.len()));
+            state
+                .values
+                .reserve_exact(window.saturating_sub(state.values.len()));
+            state
+                .sorted
+                .reserve_exact(window.saturating_sub(state.sorted.len()));
         }
         true
     }

@@ -49,6 +49,7 @@ pub mod runtime;
 pub mod settings;
 mod socket;
 pub mod trace;
+pub mod worker_state;
 
 pub use node::{
     unique_service_prefix, Ipc, IpcOpenError, IpcSettings, Transport, DEFAULT_ICEORYX2_CONFIG,

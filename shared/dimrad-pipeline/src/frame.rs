@@ -92,7 +92,9 @@ impl FramePipeline {
 
     /// The parts of the chain that carry state from frame to frame
     /// (`crate::state`).
-    pub(crate) fn saved_parts(&self) -> (&InclinationFilter, &InclinationHistory, &StaircaseTracker) {
+    pub(crate) fn saved_parts(
+        &self,
+    ) -> (&InclinationFilter, &InclinationHistory, &StaircaseTracker) {
         (&self.filter, &self.history, self.dimensioner.tracker())
     }
 

@@ -182,7 +182,10 @@ pub fn replay(
             Err(error) => {
                 summary.worker_state_problem = Some(format!(
                     "{}: {error}; replayed from a fresh state",
-                    recording.dir.join(dimrad_recording::worker_state::WORKER_STATE_FILE).display()
+                    recording
+                        .dir
+                        .join(dimrad_recording::worker_state::WORKER_STATE_FILE)
+                        .display()
                 ))
             }
         }

@@ -8,7 +8,9 @@
 //! one frame to the next. The bytes are postcard's encoding, written
 //! without allocating (the worker saves on the per-frame thread).
 
-use dimrad_dimensioning::inclination::{InclinationEstimate, InclinationFilter, InclinationHistory};
+use dimrad_dimensioning::inclination::{
+    InclinationEstimate, InclinationFilter, InclinationHistory,
+};
 use dimrad_dimensioning::tracking::StaircaseTracker;
 use serde::{Deserialize, Serialize, Serializer};
 

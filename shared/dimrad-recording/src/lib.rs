@@ -221,7 +221,9 @@ impl Recording {
     }
 
     /// Its `worker_state.bin`, read and checked, if it has one.
-    pub fn read_worker_state(&self) -> Result<Option<worker_state::WorkerStateFile>, RecordingError> {
+    pub fn read_worker_state(
+        &self,
+    ) -> Result<Option<worker_state::WorkerStateFile>, RecordingError> {
         self.worker_state
             .as_deref()
             .map(worker_state::WorkerStateFile::read)

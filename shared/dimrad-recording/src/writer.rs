@@ -123,6 +123,17 @@ impl RecordingWriter {
         self.first_frame_index
     }
 
+    /// The recording directory.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    /// Makes `index` the recording's frame 0 before any frame is written,
+    /// so that a frame 0 that never arrives is written zero-filled.
+    pub fn start_at(&mut self, index: u64) {
+        self.first_frame_index.get_or_insert(index);
+    }
+
     /// Appends the radar frame `index` (the reader's frame index). Frames
     /// between the last one written and `index` are written zero-filled
     /// first (counted in [`WrittenCounts::filler_frames`]), so that every

@@ -107,6 +107,9 @@ struct Plan {
     /// Both readers and the worker get one clock origin: the chain then
     /// sees the recording's (simulation's) own times, as `dimrad replay`.
     shared_clock: bool,
+    /// How far the readers' origin lies after the worker's, ns: a
+    /// recording with a worker state is timed as the live system timed it.
+    reader_clock_shift_ns: u64,
 }
 
 /// How far in the future the shared clock origin lies when the worker
@@ -143,7 +146,7 @@ fn replay_plan(dir: &Path, pace: bool) -> anyhow::Result<Plan> {
         radar_args.push("--no-pace".into());
         imu_args.push("--no-pace".into());
     }
-    let worker_args = vec![
+    let mut worker_args = vec![
         "--radar-cfg".into(),
         arg(recording.radar_cfg_path()),
         "--mount-height-cm".into(),
@@ -151,6 +154,13 @@ fn replay_plan(dir: &Path, pace: bool) -> anyhow::Result<Plan> {
         "--mount-tilt-deg".into(),
         recording.meta.mount_tilt_deg.to_string(),
     ];
+    // A recording begun in the middle of a run: the worker starts from the
+    // live chain's state, and the frames keep their live times.
+    let mut reader_clock_shift_ns = 0;
+    if let (Some(path), Some(saved)) = (&recording.worker_state, recording.read_worker_state()?) {
+        worker_args.extend(["--restore-state".into(), arg(path)]);
+        reader_clock_shift_ns = saved.first_frame_offset_ns;
+    }
     Ok(Plan {
         radar_input,
         radar_args,
@@ -158,6 +168,7 @@ fn replay_plan(dir: &Path, pace: bool) -> anyhow::Result<Plan> {
         worker_args,
         readers_finish: true,
         shared_clock: true,
+        reader_clock_shift_ns,
     })
 }
 
@@ -191,6 +202,7 @@ fn sim_plan(sim: &LiveSimSettings, seed: Option<u64>, pace: bool) -> anyhow::Res
         ],
         readers_finish: !sim.loop_approaches,
         shared_clock: true,
+        reader_clock_shift_ns: 0,
     })
 }
 
@@ -202,6 +214,7 @@ fn live_plan(radar_source: &str, radar_input: dsp_worker::RadarInput) -> Plan {
         worker_args: Vec::new(),
         readers_finish: false,
         shared_clock: false,
+        reader_clock_shift_ns: 0,
     }
 }
 
@@ -313,14 +326,13 @@ pub(super) fn start_system(
         OnSuccess::Restart,
     ))?;
     if plan.shared_clock {
-        let origin = (monotonic_ns() + STARTUP_MARGIN.as_nanos() as u64).to_string();
-        for args in [
-            &mut plan.radar_args,
-            &mut plan.imu_args,
-            &mut plan.worker_args,
-        ] {
-            args.extend(["--clock-origin-ns".into(), origin.clone()]);
+        let origin_ns = monotonic_ns() + STARTUP_MARGIN.as_nanos() as u64;
+        let readers_origin = (origin_ns + plan.reader_clock_shift_ns).to_string();
+        for args in [&mut plan.radar_args, &mut plan.imu_args] {
+            args.extend(["--clock-origin-ns".into(), readers_origin.clone()]);
         }
+        plan.worker_args
+            .extend(["--clock-origin-ns".into(), origin_ns.to_string()]);
     }
     let mut worker_args = plan.worker_args.clone();
     worker_args.extend([

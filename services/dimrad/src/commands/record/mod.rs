@@ -11,6 +11,11 @@
 //! ([`dimrad_recording::writer::RecordingWriter`]). When the writer falls
 //! behind, the receiving thread drops (and counts) what does not fit; the
 //! system never waits for the recorder (iceoryx2's safe overflow).
+//!
+//! A recording starts at the frame whose DSP-worker state it holds
+//! ([`start`]): begun at any moment of a run, it replays to the live events.
+
+mod start;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -27,6 +32,7 @@ use dimrad_core::imu::ImuSample as CoreImuSample;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{as_complex, ImuSample, PointCloudFrame, RadarCubeFrame};
 use dimrad_ipc::runtime::Shutdown;
+use dimrad_ipc::worker_state::{WorkerStateRequest, WorkerStateSnapshot};
 use dimrad_ipc::Ipc;
 use dimrad_recording::writer::{label_recording, RecordingWriter, WrittenCounts};
 use dimrad_recording::{RecordingMeta, TruthDimensions};
@@ -37,6 +43,7 @@ use serde::Serialize;
 use super::common::read_radar_config;
 use super::event_view::event_json;
 use super::ipc_args::IpcArgs;
+use start::{RecordingStart, StateRequester};
 
 /// File the recorder's counters go to when it stops.
 pub const RECORDER_SUMMARY_FILE: &str = "recorder.json";
@@ -96,13 +103,13 @@ enum Item {
     Frame {
         /// The reader's frame index.
         index: u64,
-        /// Acquisition time on the sensor clock, ns.
-        t_ns: u64,
         /// The samples.
         cube: RawCube,
     },
     /// An IMU sample.
     Imu {
+        /// The reader's sample index.
+        index: u64,
         /// Sensor-clock time, ns.
         t_ns: u64,
         /// Specific force, m/s², sensor frame.
@@ -112,11 +119,18 @@ enum Item {
     },
     /// A stair event of the running system.
     Event(StairEvent),
+    /// Where the recording starts: the worker's state at its frame 0.
+    Start(RecordingStart),
 }
 
 /// The recorder's counters (`recorder.json`, and one JSON line on stdout).
 #[derive(Debug, Default, Clone, Serialize)]
 struct RecorderSummary {
+    /// The live index of the recording's frame 0 (its worker state's).
+    first_frame_index: Option<u64>,
+    /// Requests for the worker's state sent until one could start the
+    /// recording.
+    state_requests: u64,
     /// Radar frames written with their data.
     frames_recorded: u64,
     /// Frames written zero-filled because the recorder never had them
@@ -130,7 +144,10 @@ struct RecorderSummary {
     frames_of_another_layout: u64,
     /// IMU samples written to imu.csv.
     imu_samples_recorded: u64,
-    /// IMU samples taken before the first recorded frame (before t = 0).
+    /// Radar frames received before the recording's frame 0.
+    frames_before_first_frame: u64,
+    /// IMU samples the worker's chain had taken at frame 0, or taken
+    /// before it (before t = 0).
     imu_samples_before_first_frame: u64,
     /// IMU samples the writer was too far behind for.
     imu_samples_dropped_by_recorder: u64,
@@ -207,16 +224,19 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     let cubes = ipc.subscriber::<RadarCubeFrame>()?;
     let imu = ipc.subscriber::<ImuSample>()?;
     let events = StairEvents::with_node(&ipc)?;
-    let found =
-        super::common::wait_for_publisher(&shutdown, Duration::from_secs_f64(args.wait_s), || {
-            let points = ipc.connections::<PointCloudFrame>()?.publishers > 0;
-            let cubes = ipc.connections::<RadarCubeFrame>()?.publishers > 0;
-            Ok(points || cubes)
-        })?;
+    let snapshots = ipc.subscriber::<WorkerStateSnapshot>()?;
+    let mut requester = StateRequester::new(&ipc)?;
+    let wait = Duration::from_secs_f64(args.wait_s);
+    let found = super::common::wait_for_publisher(&shutdown, wait, || {
+        let points = ipc.connections::<PointCloudFrame>()?.publishers > 0;
+        let cubes = ipc.connections::<RadarCubeFrame>()?.publishers > 0;
+        let worker = ipc.connections::<WorkerStateRequest>()?.subscribers > 0;
+        Ok((points || cubes) && worker)
+    })?;
     if !found {
         bail!(
-            "no running system publishes on {} (waited {} s): start `dimrad run` first, or \
-             check --ipc-prefix (here {:?})",
+            "no running system publishes on {} with a DSP worker (waited {} s): start \
+             `dimrad run` first, or check --ipc-prefix (here {:?})",
             ipc.service_name::<RadarCubeFrame>(),
             args.wait_s,
             settings.service_prefix
@@ -242,7 +262,7 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     }
     // Room for every reserved cube plus 2 s of IMU (200 Hz) and events.
     let (items_tx, items_rx) = sync_channel::<Item>(args.queue_frames + 400 + 20);
-    let writing = spawn_writer(writer, items_rx, free_tx.clone())?;
+    let writing = spawn_writer(writer, items_rx, free_tx.clone(), args.queue_frames)?;
     tracing::info!(
         dir = %dir.display(),
         prefix = %settings.service_prefix,
@@ -261,17 +281,27 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     let _cube_guard = attach(cubes.wake_source())?;
     let _imu_guard = attach(imu.wake_source())?;
     let _event_guard = attach(events.wake_source())?;
+    let _snapshot_guard = attach(snapshots.wake_source())?;
+    requester.request()?;
+    // The worker answers before its next frame: give it the wait a running
+    // system gets, and at least a few frame periods.
+    let state_timeout = wait.max(Duration::from_secs(2));
 
     let mut summary = RecorderSummary::default();
     let start = Instant::now();
     let mut writer_gone = false;
     let mut frames_received = 0u64;
+    let mut no_state = false;
     while !shutdown.is_requested()
         && !writer_gone
         && !args
             .duration_s
             .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
     {
+        if requester.timed_out(state_timeout) {
+            no_state = true;
+            break;
+        }
         waitset
             .wait_and_process_once_with_timeout(
                 |_| CallbackProgression::Continue,
@@ -284,6 +314,7 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
         imu.clear_wakeups()?;
         while let Some(frame) = cubes.receive()? {
             frames_received += 1;
+            requester.frame_received(frame.header.frame_index);
             if frame.layout() != Some(layout) {
                 summary.frames_of_another_layout += 1;
                 continue;
@@ -296,7 +327,6 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
                 .copy_from_slice(as_complex(frame.samples()));
             let item = Item::Frame {
                 index: frame.header.frame_index,
-                t_ns: frame.header.t_ns,
                 cube,
             };
             match items_tx.try_send(item) {
@@ -309,7 +339,9 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
             }
         }
         while let Some(sample) = imu.receive()? {
+            requester.imu_received(sample.header.frame_index);
             let item = Item::Imu {
+                index: sample.header.frame_index,
                 t_ns: sample.header.t_ns,
                 accel_mps2: sample.accel_mps2,
                 gyro_radps: sample.gyro_radps,
@@ -327,6 +359,15 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
                 Err(TrySendError::Disconnected(_)) => writer_gone = true,
             }
         }
+        while let Some(snapshot) = snapshots.receive()? {
+            if let Some(start) = requester.consider(&snapshot)? {
+                // Once per recording, and never lost: the writer takes it
+                // at once.
+                if items_tx.send(Item::Start(start)).is_err() {
+                    writer_gone = true;
+                }
+            }
+        }
         if counted {
             summary.steady_state_allocations += allocations_on_this_thread() - turn_start;
         }
@@ -335,6 +376,18 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     let written = writing
         .join()
         .map_err(|_| anyhow::anyhow!("the writer thread panicked"))??;
+    summary.state_requests = requester.requests_sent;
+    if no_state {
+        bail!(
+            "the DSP worker sent no state the recording could start from within {} s \
+             ({} requests on {}): is the worker running and processing frames?",
+            state_timeout.as_secs_f64(),
+            requester.requests_sent,
+            ipc.service_name::<WorkerStateRequest>()
+        );
+    }
+    summary.first_frame_index = written.first_frame_index;
+    summary.frames_before_first_frame = written.frames_before_first_frame;
     summary.frames_recorded = written.counts.frames;
     summary.frames_zero_filled = written.counts.filler_frames;
     summary.frames_lost_in_transport = cubes.frames_lost();
@@ -406,69 +459,117 @@ fn empty_dir(dir: &Path) -> anyhow::Result<()> {
 /// What the writer thread wrote.
 struct Written {
     counts: WrittenCounts,
+    first_frame_index: Option<u64>,
+    frames_before_first_frame: u64,
     imu_before_first_frame: u64,
 }
 
-/// The writer thread: writes every item in order, returns the cubes to the
-/// pool, and closes the files once the receiving thread hangs up.
+/// Radar frames the writer thread holds while the recording's start is
+/// not known yet; older ones go back to the pool (they would precede it).
+fn frames_held_before_start(queue_frames: usize) -> usize {
+    (queue_frames / 2).max(1)
+}
+
+/// The writer thread: holds what arrives until the recording's start is
+/// known, then writes every item from it on in order, returns the cubes to
+/// the pool, and closes the files once the receiving thread hangs up.
 fn spawn_writer(
     mut writer: RecordingWriter,
     items: Receiver<Item>,
     free: SyncSender<RawCube>,
+    queue_frames: usize,
 ) -> anyhow::Result<JoinHandle<anyhow::Result<Written>>> {
     let thread = std::thread::Builder::new()
         .name("recording-writer".into())
         .spawn(move || {
-            // t = 0 of the recording: the first recorded frame's time. IMU
-            // samples that come before it wait here (off the per-frame path).
-            let mut origin_ns: Option<u64> = None;
-            let mut early: Vec<(u64, [f32; 3], [f32; 3])> = Vec::new();
-            let mut imu_before_first_frame = 0;
-            let mut write_imu = |writer: &mut RecordingWriter,
-                                 origin_ns: u64,
-                                 (t_ns, accel_mps2, gyro_radps): (u64, [f32; 3], [f32; 3])|
-             -> anyhow::Result<()> {
-                if t_ns < origin_ns {
-                    imu_before_first_frame += 1;
-                    return Ok(());
-                }
-                writer.write_imu(&CoreImuSample {
-                    t_s: seconds(t_ns - origin_ns),
-                    accel_mps2,
-                    gyro_radps,
-                })?;
-                Ok(())
+            let mut written = Written {
+                counts: WrittenCounts::default(),
+                first_frame_index: None,
+                frames_before_first_frame: 0,
+                imu_before_first_frame: 0,
             };
+            let mut start: Option<RecordingStart> = None;
+            let mut held: std::collections::VecDeque<Item> = std::collections::VecDeque::new();
+            let mut held_frames = 0;
             for item in items {
-                match item {
-                    Item::Frame { index, t_ns, cube } => {
-                        writer.write_frame(index, &cube)?;
-                        let _ = free.try_send(cube);
-                        if origin_ns.is_none() {
-                            origin_ns = Some(t_ns);
-                            for sample in early.drain(..) {
-                                write_imu(&mut writer, t_ns, sample)?;
+                if let Item::Start(known) = item {
+                    known.file.write(writer.dir())?;
+                    writer.start_at(known.first_frame_index);
+                    written.first_frame_index = Some(known.first_frame_index);
+                    for item in held.drain(..) {
+                        write_item(&mut writer, &known, item, &free, &mut written)?;
+                    }
+                    start = Some(known);
+                    continue;
+                }
+                match &start {
+                    Some(known) => write_item(&mut writer, known, item, &free, &mut written)?,
+                    None => {
+                        if matches!(item, Item::Frame { .. }) {
+                            held_frames += 1;
+                        }
+                        held.push_back(item);
+                        if held_frames > frames_held_before_start(queue_frames) {
+                            let oldest = held
+                                .iter()
+                                .position(|item| matches!(item, Item::Frame { .. }));
+                            if let Some(Item::Frame { cube, .. }) =
+                                oldest.and_then(|at| held.remove(at))
+                            {
+                                let _ = free.try_send(cube);
+                                held_frames -= 1;
+                                written.frames_before_first_frame += 1;
                             }
                         }
                     }
-                    Item::Imu {
-                        t_ns,
-                        accel_mps2,
-                        gyro_radps,
-                    } => match origin_ns {
-                        Some(origin_ns) => {
-                            write_imu(&mut writer, origin_ns, (t_ns, accel_mps2, gyro_radps))?
-                        }
-                        None => early.push((t_ns, accel_mps2, gyro_radps)),
-                    },
-                    Item::Event(event) => writer.write_event_line(&event_json(&event))?,
                 }
             }
-            let counts = writer.finish()?;
-            Ok(Written {
-                counts,
-                imu_before_first_frame: imu_before_first_frame + early.len() as u64,
-            })
+            written.counts = writer.finish()?;
+            Ok(written)
         })?;
     Ok(thread)
+}
+
+/// Writes one item of a recording that starts at `start` (or counts why
+/// it is not part of it).
+fn write_item(
+    writer: &mut RecordingWriter,
+    start: &RecordingStart,
+    item: Item,
+    free: &SyncSender<RawCube>,
+    written: &mut Written,
+) -> anyhow::Result<()> {
+    match item {
+        Item::Frame { index, cube, .. } => {
+            if start.keeps_frame(index) {
+                writer.write_frame(index, &cube)?;
+            } else {
+                written.frames_before_first_frame += 1;
+            }
+            let _ = free.try_send(cube);
+        }
+        Item::Imu {
+            index,
+            t_ns,
+            accel_mps2,
+            gyro_radps,
+        } => {
+            if start.keeps_imu(index, t_ns) {
+                writer.write_imu(&CoreImuSample {
+                    t_s: seconds(t_ns - start.first_frame_t_ns),
+                    accel_mps2,
+                    gyro_radps,
+                })?;
+            } else {
+                written.imu_before_first_frame += 1;
+            }
+        }
+        Item::Event(event) => {
+            if start.keeps_frame(event.header.frame_index) {
+                writer.write_event_line(&event_json(&event))?;
+            }
+        }
+        Item::Start(_) => {}
+    }
+    Ok(())
 }
