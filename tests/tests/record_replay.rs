@@ -258,6 +258,8 @@ fn a_recording_begun_in_the_middle_of_a_run_replays_to_the_live_events() {
     assert_nothing_left(&prefix);
     let live_events = live.events();
     assert_eq!(live_events.len(), 60, "{}", live.log());
+    let worker = summary(&live.log(), "frames_processed");
+    assert!(worker["state_snapshots"].as_u64() >= Some(1), "{worker}");
 
     let recorder_summary = json_lines(&out.join("recorder.json")).remove(0);
     let first = recorder_summary["first_frame_index"]
@@ -283,8 +285,17 @@ fn a_recording_begun_in_the_middle_of_a_run_replays_to_the_live_events() {
     assert_nothing_dropped(&paced_log);
     let (unpaced, _) = replay_through_the_system(&config, &recording, false);
     assert_same_events("unpaced replay", expected, &unpaced, &[]);
-    let offline = offline_replay(&config, &recording);
-    assert_same_events("dimrad replay", expected, &offline, &OFFLINE_KEYS);
+    let offline = dimrad(&[
+        "replay", &recording, "--json", "--config", &config, "--model", &model,
+    ]);
+    assert_eq!(offline.code, 0, "{}", offline.stderr);
+    let mut lines = offline.json_lines();
+    let replayed = lines.pop().expect("a summary line");
+    assert_eq!(
+        replayed["summary"]["worker_state_restored"], true,
+        "{replayed}"
+    );
+    assert_same_events("dimrad replay", expected, &lines, &OFFLINE_KEYS);
 }
 
 #[test]

@@ -215,7 +215,10 @@ pub fn run(args: &ReplayArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
         };
     })?;
     write_result?;
-    if let Some(problem) = &summary.imu_problem {
+    for problem in [&summary.imu_problem, &summary.worker_state_problem]
+        .into_iter()
+        .flatten()
+    {
         writeln!(err, "warning: {problem}")?;
     }
     if summary.trailing_partial_bytes > 0 {
@@ -233,6 +236,8 @@ pub fn run(args: &ReplayArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
             "frames_without_imu": summary.frames_without_imu,
             "imu_samples": summary.imu_samples,
             "imu_problem": summary.imu_problem,
+            "worker_state_restored": summary.worker_state_restored,
+            "worker_state_problem": summary.worker_state_problem,
             "fused": last_fused.map(DimensionsJson::from),
             "truth": truth.map(|t| serde_json::json!({"depth_cm": t.depth_cm, "height_cm": t.height_cm})),
         }});
