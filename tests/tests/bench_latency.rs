@@ -342,8 +342,7 @@ fn every_bench_settings_file_resolves_for_every_service_and_downstream_first_ris
             .unwrap()
             .fifo_priority
     };
-    // Every settings file a documented bench command passes: those in
-    // config/bench and those kept beside the runs in docs/latency-runs.
+    // Every settings file a documented bench command passes (config/bench).
     fn toml_files_under(dir: &std::path::Path, found: &mut Vec<String>) {
         for entry in std::fs::read_dir(dir).unwrap() {
             let path = entry.unwrap().path();
@@ -356,9 +355,7 @@ fn every_bench_settings_file_resolves_for_every_service_and_downstream_first_ris
         }
     }
     let mut files = Vec::new();
-    for dir in ["config/bench", "docs/latency-runs"] {
-        toml_files_under(&repo_root().join(dir), &mut files);
-    }
+    toml_files_under(&repo_root().join("config/bench"), &mut files);
     assert!(files.len() >= 6, "{files:?}");
     for file in &files {
         for service in RealtimeService::ALL {

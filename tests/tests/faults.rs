@@ -458,7 +458,7 @@ fn a_killed_simulated_radar_reader_continues_at_the_frame_due_now() {
     assert_nothing_left(&prefix);
 }
 
-/// `dimrad sim recording` of the approach into `dir`; returns the
+/// `dimrad sim recording` of one simulated approach into `dir`; returns the
 /// recording's frame count.
 fn sim_recording(dir: &std::path::Path) -> u64 {
     let sim = dimrad_system_tests::dimrad(&[
@@ -528,7 +528,7 @@ fn a_replay_reader_killed_after_its_last_frame_does_not_replay_again() {
 fn a_damaged_imu_csv_in_a_replay_ends_that_stream_once_instead_of_a_crash_loop() {
     let dir = tempfile::tempdir().unwrap();
     let frame_count = sim_recording(dir.path());
-    // The issue's `head -c 19990`: the file cut off mid-line.
+    // `head -c 19990`: the file cut off mid-line.
     let csv = dir.path().join("imu.csv");
     let text = std::fs::read(&csv).unwrap();
     std::fs::write(&csv, &text[..text.len() * 3 / 5]).unwrap();

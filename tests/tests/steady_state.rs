@@ -1,4 +1,4 @@
-//! The steady state of every service, proved on a long run (issue 8): the
+//! The steady state of every service, proved on a long run: the
 //! radar reader, the IMU reader, the DSP worker, the deadline monitor and
 //! a consumer (the example prosthesis controller) run 10,000 radar frames
 //! of the simulator over shared memory (and 3,000 over the copying

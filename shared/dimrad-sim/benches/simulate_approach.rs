@@ -1,6 +1,6 @@
 //! A 5 s approach with the Table I profile: 50 radar frames and 1000 IMU
 //! samples, simulated and encoded as `adc_data.bin`, `imu.csv` and
-//! `truth.jsonl` into memory. Target: under 1 s (issue 3).
+//! `truth.jsonl` into memory. Target: under 1 s.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use dimrad_sim::params::SimParams;

@@ -113,7 +113,7 @@ pub struct LatencyArgs {
     pub no_stall_probe: bool,
 }
 
-/// Interval of the reference streams: the 1 kHz of the probe in issue 8
+/// Interval of the reference streams: 1 kHz
 /// (a 10 Hz stream of 10,000 frames would take 17 minutes per stream).
 const REFERENCE_INTERVAL: Duration = Duration::from_millis(1);
 /// Most frames of one bench run (at 1 kHz, over 16 minutes).

@@ -15,7 +15,7 @@
 //! frame after its wake-up, both on CLOCK_MONOTONIC, which is one clock for
 //! every process of the machine.
 //!
-//! The iceoryx2 streams run either alone at 1 kHz (the probe of issue 8)
+//! The iceoryx2 streams run either alone at 1 kHz (a raw hop's cost)
 //! or paced like the pipeline ([`PacedReferences`]: at the radar's frame
 //! period, during the real-rate run, between its frames), their receivers
 //! waiting as the pipeline's do ([`ReceiverWait`]).

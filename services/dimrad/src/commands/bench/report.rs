@@ -1,5 +1,5 @@
 //! The bench's results: the table on stdout, the JSON file, the targets of
-//! issue 8 with whether each is met.
+//! latency targets (docs/latency.md) with whether each is met.
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -301,7 +301,7 @@ impl Ratio {
     }
 }
 
-/// A target of issue 8 and whether this run met it.
+/// A latency target and whether this run met it.
 #[derive(Debug, Clone, Serialize)]
 pub struct Target {
     /// What is required.
@@ -366,7 +366,7 @@ pub struct BenchReport {
     /// Per Unix-socket mode: the same pipeline on the copying transport
     /// against its shared-memory run.
     pub copying_over_zero_copy: BTreeMap<String, CopyingOverZeroCopy>,
-    /// Issue 8's targets.
+    /// The latency targets.
     pub targets: Vec<Target>,
 }
 
