@@ -137,8 +137,13 @@ fn every_service_binary_has_a_unit_that_starts_it() {
     let units = service_units();
     let bins = workspace_bins();
     // The services are the workspace's binaries but the dimrad command
-    // line (on the SoM systemd is the supervisor, not `dimrad run`).
-    let services: BTreeSet<String> = bins.iter().filter(|b| *b != "dimrad").cloned().collect();
+    // line and its bench (on the SoM systemd is the supervisor, not
+    // `dimrad run`).
+    let services: BTreeSet<String> = bins
+        .iter()
+        .filter(|b| !["dimrad", "dimrad-bench"].contains(&b.as_str()))
+        .cloned()
+        .collect();
     let with_units: BTreeSet<String> = units
         .keys()
         .map(|name| name.trim_end_matches(".service").to_owned())

@@ -240,7 +240,6 @@ fn command_line_numbers_out_of_range_are_usage_errors_naming_the_option() {
             vec!["record", "--out", &out, "--mount-height-cm", "1e39"],
             "--mount-height-cm",
         ),
-        (vec!["bench", "latency", "--frames", "1"], "--frames"),
     ] {
         let run = dimrad(&args);
         assert_eq!(run.code, dimrad::EXIT_USAGE, "{args:?}: {}", run.stderr);
@@ -250,6 +249,14 @@ fn command_line_numbers_out_of_range_are_usage_errors_naming_the_option() {
             run.stderr
         );
     }
+    // The bench's own check, through the `dimrad bench` launcher.
+    let bench = run_binary("dimrad", &["bench", "latency", "--frames", "1"], dir.path());
+    assert_eq!(bench.status.code(), Some(2), "{}", stderr(&bench));
+    assert!(
+        stderr(&bench).contains("invalid value") && stderr(&bench).contains("--frames"),
+        "{}",
+        stderr(&bench)
+    );
     for (name, args) in [
         ("dimrad-dsp-worker", ["--mount-height-cm", "nan"]),
         ("dimrad-radar-reader", ["--reply-timeout-ms", "0"]),

@@ -12,6 +12,17 @@ mod supervisor;
 
 pub use commands::Command;
 
+/// What the latency bench (services/dimrad-bench) starts and measures: the
+/// system exactly as `dimrad run` starts it.
+pub mod system {
+    pub use crate::commands::ipc_args::IpcArgs;
+    pub use crate::commands::plot::register_embedded_font;
+    pub use crate::commands::run::{
+        check_settings, clean_up_after_crashes, open_after_cleanup, start_system, CheckedSettings,
+        RunArgs, RunTuning, SourceArg, StartedSystem,
+    };
+}
+
 /// Exit code for a failed command (bad input, unreadable file, ...).
 pub const EXIT_FAILURE: i32 = 1;
 /// Exit code for a malformed command line.
@@ -38,24 +49,54 @@ where
 {
     let cli = match Cli::try_parse_from(args) {
         Ok(cli) => cli,
-        Err(parse_error) => {
-            let stream: &mut dyn Write = if parse_error.use_stderr() { err } else { out };
-            let _ = write!(stream, "{}", parse_error.render());
-            return if parse_error.use_stderr() {
-                EXIT_USAGE
-            } else {
-                0
-            };
-        }
+        Err(parse_error) => return report_usage(&parse_error, out, err),
     };
-    match cli.command.run(out, err).and_then(|()| Ok(out.flush()?)) {
+    exit_code(
+        cli.command.run(out, err).and_then(|()| Ok(out.flush()?)),
+        err,
+    )
+}
+
+/// Writes a command-line parse error (or the help or version it stands
+/// for) and returns its exit code: [`EXIT_USAGE`], or 0 for help and
+/// version.
+pub fn report_usage(parse_error: &clap::Error, out: &mut dyn Write, err: &mut dyn Write) -> i32 {
+    let stream: &mut dyn Write = if parse_error.use_stderr() { err } else { out };
+    let _ = write!(stream, "{}", parse_error.render());
+    if parse_error.use_stderr() {
+        EXIT_USAGE
+    } else {
+        0
+    }
+}
+
+/// The exit code of a command's `result`: 0 on success (and for a closed
+/// output pipe), the bench's own code when `dimrad bench` launched it, else
+/// [`EXIT_FAILURE`] after writing the error with its causes to `err`.
+pub fn exit_code(result: anyhow::Result<()>, err: &mut dyn Write) -> i32 {
+    match result {
         Ok(()) => 0,
         Err(error) if is_broken_pipe(&error) => 0,
-        Err(error) => {
-            let _ = writeln!(err, "error: {error:#}");
-            EXIT_FAILURE
-        }
+        Err(error) => match error.downcast_ref::<commands::bench::BenchExit>() {
+            Some(exit) => exit.0,
+            None => {
+                let _ = writeln!(err, "error: {error:#}");
+                EXIT_FAILURE
+            }
+        },
     }
+}
+
+/// Logs of a command-line tool: to stderr, the level from RUST_LOG
+/// (default info).
+pub fn init_cli_logging() {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+        )
+        .with_writer(io::stderr)
+        .init();
 }
 
 /// A closed output pipe (`dimrad tlv FILE | head`) ends the command quietly.

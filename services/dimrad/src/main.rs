@@ -12,13 +12,7 @@ use alloc_counter::CountingAllocator;
 static ALLOCATOR: CountingAllocator = CountingAllocator;
 
 fn main() {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .with_writer(io::stderr)
-        .init();
+    dimrad::init_cli_logging();
     let stdout = io::stdout();
     let mut out = BufWriter::new(stdout.lock());
     let code = dimrad::run(std::env::args_os(), &mut out, &mut io::stderr());

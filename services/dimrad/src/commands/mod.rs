@@ -6,19 +6,19 @@ use std::io::Write;
 use clap::Subcommand;
 
 mod adc;
-mod bench;
+pub(crate) mod bench;
 mod cfg;
 mod common;
 mod dsp;
 mod eval;
 mod event_view;
-mod ipc_args;
+pub(crate) mod ipc_args;
 mod layout;
 mod monitor;
-mod plot;
+pub(crate) mod plot;
 mod record;
 mod replay;
-mod run;
+pub(crate) mod run;
 mod sim;
 mod sim_device;
 mod tlv;
@@ -56,7 +56,8 @@ pub enum Command {
     Record(record::RecordArgs),
     /// Show the running system's stair events: a live table, or JSON lines.
     Monitor(monitor::MonitorArgs),
-    /// Benchmarks of the running system (`dimrad bench latency`).
+    /// Benchmarks of the running system (`dimrad bench latency`): launches
+    /// `dimrad-bench` with the arguments that follow.
     Bench(bench::BenchArgs),
     /// Print the memory layout of the stair event as JSON (for consumers in
     /// other languages).

@@ -22,7 +22,7 @@ const AFTER: RGBColor = RGBColor(115, 201, 133);
 
 /// Makes the embedded font plotters' "sans-serif" (every plot of the CLI
 /// draws its labels with it).
-pub(crate) fn register_embedded_font() -> anyhow::Result<()> {
+pub fn register_embedded_font() -> anyhow::Result<()> {
     register_font("sans-serif", FontStyle::Normal, FONT)
         .map_err(|_| anyhow::anyhow!("the embedded font is invalid"))
 }

@@ -23,7 +23,7 @@ use dimrad_sim::live::LiveSimSettings;
 
 use super::ipc_args::IpcArgs;
 use super::monitor::{show_events, EventFormat};
-use crate::supervisor::binaries::{ensure_binaries, own_dir};
+use crate::supervisor::binaries::{ensure_binaries, own_dir, SERVICE_BINARIES};
 use crate::supervisor::{ChildSpec, OnSuccess, Supervisor};
 
 /// Where the sensor data comes from.
@@ -71,7 +71,7 @@ pub struct RunArgs {
 /// The whole settings document, parsed and range-checked before anything
 /// starts (a bad key anywhere stops `dimrad run` with its name and line),
 /// and the worker's section with the command line applied.
-pub(super) struct CheckedSettings {
+pub struct CheckedSettings {
     /// The settings document and its file.
     pub loaded: LoadedSettings,
     worker: dsp_worker::DspWorkerSettings,
@@ -86,7 +86,7 @@ impl CheckedSettings {
 
 /// Reads the settings document, applies the command line to the worker's
 /// section and loads its model.
-pub(super) fn check_settings(args: &RunArgs) -> anyhow::Result<CheckedSettings> {
+pub fn check_settings(args: &RunArgs) -> anyhow::Result<CheckedSettings> {
     let loaded = args.ipc.load()?;
     let mut worker = loaded.settings.dsp_worker.clone();
     if let Some(model) = &args.model {
@@ -257,7 +257,7 @@ fn wait_until(
 /// What a caller other than `dimrad run` (the latency bench) changes in
 /// the processes it starts.
 #[derive(Debug, Clone, Default)]
-pub(super) struct RunTuning {
+pub struct RunTuning {
     /// The radar reader stops after this many frames (0: never).
     pub radar_frames: u64,
     /// Further options of the DSP worker.
@@ -267,7 +267,7 @@ pub(super) struct RunTuning {
 }
 
 /// The started system: its supervisor, and whether its readers finish.
-pub(super) struct StartedSystem {
+pub struct StartedSystem {
     /// Watches the four processes.
     pub supervisor: Supervisor,
     /// The readers end by themselves (replay, non-looping simulation).
@@ -278,7 +278,7 @@ pub(super) struct StartedSystem {
 /// once the worker listens) with the settings `checked` from `args`.
 /// Subscribe to the outputs through `ipc` before calling it, so that no
 /// event is missed.
-pub(super) fn start_system(
+pub fn start_system(
     args: &RunArgs,
     checked: &CheckedSettings,
     ipc: &Ipc,
@@ -286,7 +286,7 @@ pub(super) fn start_system(
 ) -> anyhow::Result<StartedSystem> {
     let ipc_settings = checked.ipc(&args.ipc);
     let dir = own_dir()?;
-    ensure_binaries(&dir)?;
+    ensure_binaries(&dir, &SERVICE_BINARIES)?;
     let mut plan = match args.source {
         SourceArg::Replay => {
             let Some(recording) = &args.recording else {
@@ -398,7 +398,7 @@ pub(super) fn start_system(
 /// (`kill -9`, a crash, a power cut of a supervisor) left in iceoryx2 —
 /// their nodes' ports and the services only they held, which may even have
 /// another payload type or layout version than this build's — and says so.
-pub(super) fn clean_up_after_crashes(ipc: &IpcSettings) -> anyhow::Result<()> {
+pub fn clean_up_after_crashes(ipc: &IpcSettings) -> anyhow::Result<()> {
     let removed = remove_dead_nodes(ipc)?;
     if removed > 0 {
         tracing::warn!(
@@ -417,7 +417,7 @@ const STALE_SERVICE_GRACE: Duration = Duration::from_secs(2);
 /// Opens with `open`; while it fails (an incompatible service of a dead
 /// process that is still being removed), cleans dead nodes again and
 /// retries for up to [`STALE_SERVICE_GRACE`], then returns the last error.
-pub(super) fn open_after_cleanup<T, E: std::error::Error + Send + Sync + 'static>(
+pub fn open_after_cleanup<T, E: std::error::Error + Send + Sync + 'static>(
     ipc: &IpcSettings,
     mut open: impl FnMut() -> Result<T, E>,
 ) -> anyhow::Result<T> {

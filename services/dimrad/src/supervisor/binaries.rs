@@ -30,17 +30,18 @@ pub fn own_dir() -> anyhow::Result<PathBuf> {
         .to_path_buf())
 }
 
-fn missing(dir: &Path) -> Vec<&'static str> {
-    SERVICE_BINARIES
-        .into_iter()
+fn missing(dir: &Path, names: &[&'static str]) -> Vec<&'static str> {
+    names
+        .iter()
+        .copied()
         .filter(|name| !dir.join(name).is_file())
         .collect()
 }
 
-/// Makes sure every service binary is in `dir`; builds them with cargo
-/// when cargo started us, else fails naming the command.
-pub fn ensure_binaries(dir: &Path) -> anyhow::Result<()> {
-    let absent = missing(dir);
+/// Makes sure every binary of `names` is in `dir`; builds the workspace's
+/// binaries with cargo when cargo started us, else fails naming the command.
+pub fn ensure_binaries(dir: &Path, names: &[&'static str]) -> anyhow::Result<()> {
+    let absent = missing(dir, names);
     if absent.is_empty() {
         return Ok(());
     }
@@ -54,17 +55,17 @@ pub fn ensure_binaries(dir: &Path) -> anyhow::Result<()> {
             dir.display()
         );
     };
-    tracing::info!(missing = %absent.join(", "), "building the service binaries with cargo");
+    tracing::info!(missing = %absent.join(", "), "building the binaries with cargo");
     let mut command = Command::new(cargo);
     command.args(["build", "--workspace", "--bins"]);
     if release {
         command.arg("--release");
     }
     let status = command.status().context("cannot run cargo")?;
-    let absent = missing(dir);
+    let absent = missing(dir, names);
     if !status.success() || !absent.is_empty() {
         bail!(
-            "building the service binaries failed ({status}); still missing: {}",
+            "building the binaries failed ({status}); still missing: {}",
             absent.join(", ")
         );
     }

@@ -12,11 +12,14 @@ use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::Ipc;
 use serde::Serialize;
 
-use super::peer::PeerLauncher;
-use super::reference::{PacedHops, PacedReferences, ReceiverWait};
-use super::stall_probe::{MachineStalls, MissSpan, Span, StallProbe};
-use super::stats::LatencyHistogram;
-use crate::commands::run::{check_settings, start_system, RunArgs, RunTuning, StartedSystem};
+use crate::peer::PeerLauncher;
+use crate::reference::{PacedHops, PacedReferences, ReceiverWait};
+use crate::stall_probe::{MachineStalls, MissSpan, Span, StallProbe};
+use crate::stats::LatencyHistogram;
+use dimrad::system::{
+    check_settings, clean_up_after_crashes, open_after_cleanup, start_system, RunArgs, RunTuning,
+    StartedSystem,
+};
 
 /// The measured quantities of the trace, with their table and JSON names:
 /// the five hops and end to end (frame complete → event at this consumer).
@@ -292,10 +295,9 @@ pub fn measure_pipeline(
     let frames = tuning.radar_frames;
     let checked = check_settings(run_args)?;
     let settings = run_args.ipc.settings()?;
-    crate::commands::run::clean_up_after_crashes(&settings)?;
+    clean_up_after_crashes(&settings)?;
     let ipc = Ipc::open(&settings, &format!("dimrad-bench-{}", std::process::id()))?;
-    let events =
-        crate::commands::run::open_after_cleanup(&settings, || StairEvents::with_node(&ipc))?;
+    let events = open_after_cleanup(&settings, || StairEvents::with_node(&ipc))?;
     let misses = ipc.subscriber::<DeadlineMiss>()?;
     let StartedSystem { mut supervisor, .. } = start_system(run_args, &checked, &ipc, tuning)?;
     let mut measured = PipelineMeasurement::new(frames);

@@ -8,8 +8,8 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use super::report::{BenchReport, Curve};
-use crate::commands::plot::register_embedded_font;
+use crate::report::{BenchReport, Curve};
+use dimrad::system::register_embedded_font;
 
 /// Writes the PNG.
 pub fn plot_latency(path: &Path, report: &BenchReport) -> anyhow::Result<()> {

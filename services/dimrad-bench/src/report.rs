@@ -7,11 +7,12 @@ use std::time::Duration;
 
 use serde::Serialize;
 
-use super::pipeline::{MissCounts, PipelineMeasurement, END_TO_END_INDEX, QUANTITIES};
-use super::reference::{HopMeasurement, HopSchedule, PacedHops};
-use super::stall_probe::MachineStallReport;
-use super::stats::LatencyStatsUs;
-use super::LatencyArgs;
+use crate::args::LatencyArgs;
+use crate::hop::HopSchedule;
+use crate::pipeline::{MissCounts, PipelineMeasurement, END_TO_END_INDEX, QUANTITIES};
+use crate::reference::{HopMeasurement, PacedHops};
+use crate::stall_probe::MachineStallReport;
+use crate::stats::LatencyStatsUs;
 use dimrad_ipc::Transport;
 
 /// Points of each plotted distribution.

@@ -1,123 +1,34 @@
-//! `dimrad bench latency`: the latency of the real multi-process pipeline
-//! on simulated sensors, per stage and end to end, on shared memory and on
-//! the copying Unix-socket transport, next to one raw iceoryx2 hop and the
-//! same hop over a Unix domain socket between two processes, measured in
-//! the same run (docs/latency.md).
-
-mod peer;
-mod pipeline;
-mod plot;
-mod receiving_end;
-mod reference;
-mod report;
-mod stall_probe;
-mod stats;
-mod stress;
-mod threads;
+//! `dimrad bench latency`: the pipeline runs (each wait strategy on each
+//! transport at the real rate, then the flat-out ramp), the 1 kHz reference
+//! streams after them, and the report.
 
 use std::io::Write;
-use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context;
+use dimrad::system::{IpcArgs, RunArgs, RunTuning, SourceArg};
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
 use dimrad_ipc::realtime::RealtimeService;
 use dimrad_ipc::runtime::Shutdown;
-use dimrad_sim::live::LiveSimSettings;
-
-use super::ipc_args::IpcArgs;
-use super::run::{RunArgs, RunTuning, SourceArg};
 use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::Transport;
-use peer::{PeerLauncher, ReferencePeerArgs};
-use pipeline::{measure_pipeline, PacedSpec};
-use receiving_end::on_receiving_thread;
-use reference::{iceoryx2_hop, unix_socket_hop, HopSchedule, ReceiverWait};
-use report::{BenchReport, ModeReport, ReferenceReport};
-use stress::CpuLoad;
+use dimrad_sim::live::LiveSimSettings;
 
-/// The benchmarks.
-#[derive(Debug, clap::Subcommand)]
-pub enum BenchCommand {
-    /// Latency of the running pipeline on simulated sensors, per stage and
-    /// end to end, with iceoryx2 and Unix-socket reference hops.
-    Latency(LatencyArgs),
-    /// The sending process of one reference stream, started by
-    /// `bench latency` (internal).
-    #[command(hide = true)]
-    ReferencePeer(ReferencePeerArgs),
-}
-
-/// Arguments of `dimrad bench`.
-#[derive(Debug, clap::Args)]
-pub struct BenchArgs {
-    /// Which benchmark.
-    #[command(subcommand)]
-    pub command: BenchCommand,
-}
-
-/// How fast the simulated radar sends frames.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ModeArg {
-    /// At the radar's frame period.
-    RealRate,
-    /// As fast as the pipeline accepts frames: both simulated sensors
-    /// paced 4, 8, 16, … times faster than real until frames are lost
-    /// (unpaced, the IMU would outrun the radar and starve it of γ).
-    FlatOut,
-    /// Real rate, then flat out.
-    Both,
-}
-
-/// Arguments of `dimrad bench latency`.
-#[derive(Debug, clap::Args)]
-pub struct LatencyArgs {
-    /// The settings file and the iceoryx2 configuration (the bench uses
-    /// its own service prefix, so it never meets a running system).
-    #[command(flatten)]
-    pub ipc: IpcArgs,
-    /// Radar frames at the real rate and per reference stream (each
-    /// flat-out step sends a fifth of them, at least 50).
-    #[arg(long, default_value_t = 10_000,
-          value_parser = clap::value_parser!(u64).range(2..=MAX_BENCH_FRAMES))]
-    pub frames: u64,
-    /// Which modes to run.
-    #[arg(long, value_enum, default_value = "both")]
-    pub mode: ModeArg,
-    /// Load every core with a busy thread during the measurements.
-    #[arg(long)]
-    pub stress: bool,
-    /// The DSP worker's wait strategy (overrides [dsp_worker]
-    /// wait_strategy); several, comma-separated, run the real rate once
-    /// per entry, side by side, in that order (a strategy may come again,
-    /// to interleave; flat out and the 1 kHz references use the first).
-    #[arg(long, value_enum, value_delimiter = ',')]
-    pub wait_strategy: Vec<dsp_worker::WaitStrategy>,
-    /// The transports the real rate runs on, each once per wait strategy,
-    /// side by side (default: shared-memory,unix-socket; flat out uses
-    /// the first).
-    #[arg(long, value_enum, value_delimiter = ',')]
-    pub transport: Vec<Transport>,
-    /// Write the results as JSON to this file.
-    #[arg(long)]
-    pub json: Option<PathBuf>,
-    /// Draw the latency distributions into this PNG.
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
-    /// Run the pipeline without the machine's stall probe (a SCHED_FIFO
-    /// thread per CPU waking every millisecond, docs/latency.md "Machine
-    /// stalls"), e.g. to see that the probe does not change the figures.
-    #[arg(long)]
-    pub no_stall_probe: bool,
-}
+use crate::args::{LatencyArgs, ModeArg};
+use crate::hop::HopSchedule;
+use crate::peer::PeerLauncher;
+use crate::pipeline::{measure_pipeline, PacedSpec};
+use crate::plot;
+use crate::receiving_end::on_receiving_thread;
+use crate::reference::{iceoryx2_hop, unix_socket_hop, ReceiverWait};
+use crate::report::{BenchReport, ModeReport, ReferenceReport};
+use crate::stress::CpuLoad;
 
 /// Interval of the reference streams: 1 kHz
 /// (a 10 Hz stream of 10,000 frames would take 17 minutes per stream).
 const REFERENCE_INTERVAL: Duration = Duration::from_millis(1);
-/// Most frames of one bench run (at 1 kHz, over 16 minutes).
-pub const MAX_BENCH_FRAMES: u64 = 1_000_000;
 /// Speeds of the flat-out ramp.
 const FLAT_OUT_SPEEDS: [f64; 6] = [4.0, 8.0, 16.0, 32.0, 64.0, 128.0];
 
@@ -218,14 +129,6 @@ fn measure_references(
     ))
 }
 
-/// Runs `dimrad bench`.
-pub fn run(args: &BenchArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
-    match &args.command {
-        BenchCommand::Latency(args) => latency(args, out, err),
-        BenchCommand::ReferencePeer(args) => peer::run_peer(args, out),
-    }
-}
-
 /// The simulated radar's frame period and the bytes of one of its cube
 /// frames as a copying transport would carry them (header, dimensions,
 /// counters and the used samples).
@@ -239,7 +142,9 @@ fn sim_frame(sim: &LiveSimSettings) -> anyhow::Result<(Duration, usize, usize)> 
     Ok((period, samples, bytes))
 }
 
-fn latency(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+/// Runs `dimrad bench latency`: every pipeline run, the 1 kHz references,
+/// the table on `out`, the JSON and the plot where `args` say.
+pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let shutdown = Shutdown::install()?;
     let loaded = args.ipc.load()?;
     let (frame_period, cube_samples, cube_bytes) = sim_frame(&loaded.settings.sim)?;

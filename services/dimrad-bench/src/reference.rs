@@ -1,14 +1,13 @@
-//! The reference points measured in the same run as the pipeline: one
-//! iceoryx2 hop alone (through the same `dimrad-ipc` ports the services
-//! use), and the same hop over a copying transport (a Unix domain socket
-//! carrying the same number of bytes, the receiver blocked in `read`).
+//! The receiving ends of the reference points measured in the same run as
+//! the pipeline: one iceoryx2 hop alone (through the same `dimrad-ipc`
+//! ports the services use), and the same hop over a copying transport (a
+//! Unix domain socket carrying the same number of bytes, the receiver
+//! blocked in `read`).
 //!
 //! Like the pipeline's hops, every reference hop runs between two
-//! processes: the bench receives and measures, a child process it starts
-//! for the stream ([`super::peer`], `dimrad bench reference-peer`) sends.
-//! Both ends call the functions of this module, the sender's half
-//! ([`send_iceoryx2`], [`send_unix_socket`]) in the child, the receiver's
-//! half ([`iceoryx2_hop`], [`unix_socket_hop`]) in the bench.
+//! processes: the bench receives and measures here ([`iceoryx2_hop`],
+//! [`unix_socket_hop`]), a peer process it starts for the stream
+//! ([`crate::peer`]) sends ([`crate::hop_sender`]).
 //!
 //! Both measure what the pipeline's trace measures for a hop: from the
 //! publisher's stamp just before sending to the subscriber taking the
@@ -20,7 +19,7 @@
 //! period, during the real-rate run, between its frames), their receivers
 //! waiting as the pipeline's do ([`ReceiverWait`]).
 
-use std::io::{Read, Write};
+use std::io::Read;
 use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -28,77 +27,16 @@ use std::time::Duration;
 
 use anyhow::Context;
 use dimrad_ipc::events::StairEvent;
-use dimrad_ipc::payload::{ImuSample, IqSample, Payload, RadarCubeFrame};
+use dimrad_ipc::payload::{ImuSample, Payload, RadarCubeFrame};
 use dimrad_ipc::port::FrameSubscriber;
 use dimrad_ipc::realtime::RealtimeService;
 use dimrad_ipc::trace::{monotonic_ns, Stage};
-use dimrad_ipc::{Ipc, IpcSettings};
+use dimrad_ipc::Ipc;
 
-use super::peer::{Peer, PeerLauncher};
-use super::receiving_end::set_up_receiver;
-use super::stats::LatencyHistogram;
-
-/// How a reference stream is sent.
-#[derive(Debug, Clone, Copy)]
-pub struct HopSchedule {
-    /// Frames sent.
-    pub frames: u64,
-    /// Time between two frames.
-    pub interval: Duration,
-    /// When frame 0 is due, CLOCK_MONOTONIC ns (None: shortly after both
-    /// ends are ready, fixed by the sender).
-    pub start_ns: Option<u64>,
-}
-
-/// Time the receiver gets, after the sender said it is ready, before a
-/// stream's first frame (the message crosses a pipe and two threads).
-const START_MARGIN: Duration = Duration::from_millis(50);
-
-impl HopSchedule {
-    /// `frames` frames every `interval`, the first shortly after both ends
-    /// of the stream are ready.
-    pub fn when_ready(frames: u64, interval: Duration) -> Self {
-        Self {
-            frames,
-            interval,
-            start_ns: None,
-        }
-    }
-
-    /// When frame 0 is due (`START_MARGIN` from now if open).
-    fn start_ns_or_soon(&self) -> u64 {
-        self.start_ns
-            .unwrap_or_else(|| monotonic_ns() + START_MARGIN.as_nanos() as u64)
-    }
-
-    /// This schedule with its start fixed.
-    fn started(self) -> Self {
-        Self {
-            start_ns: Some(self.start_ns_or_soon()),
-            ..self
-        }
-    }
-
-    /// When frame `index` is due, CLOCK_MONOTONIC ns.
-    fn due_ns(&self, index: u64) -> u64 {
-        let start_ns = self.start_ns.unwrap_or_else(monotonic_ns);
-        start_ns + self.interval.as_nanos() as u64 * index
-    }
-
-    /// When the last frame is due, CLOCK_MONOTONIC ns.
-    pub fn end_ns(&self) -> u64 {
-        self.due_ns(self.frames.saturating_sub(1))
-    }
-
-    /// Sleeps until frame `index` is due (a late frame goes at once).
-    fn wait_for(&self, index: u64) {
-        let due_ns = self.due_ns(index);
-        let now_ns = monotonic_ns();
-        if due_ns > now_ns {
-            std::thread::sleep(Duration::from_nanos(due_ns - now_ns));
-        }
-    }
-}
+use crate::hop::{HopSchedule, ReferenceHop, ReferencePayload, STAMP_BYTES};
+use crate::peer::{Peer, PeerLauncher};
+use crate::receiving_end::set_up_receiver;
+use crate::stats::LatencyHistogram;
 
 /// How a reference receiver waits for its next frame: as the pipeline's
 /// receiver of that hop does (the DSP worker's `wait_strategy` for the
@@ -136,80 +74,6 @@ impl ReceiverWait {
             },
         }
     }
-}
-
-/// Which reference stream a peer sends (the `--hop` of
-/// `dimrad bench reference-peer`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum ReferenceHop {
-    /// `RadarCubeFrame` over iceoryx2.
-    Iceoryx2Cube,
-    /// `ImuSample` over iceoryx2.
-    Iceoryx2Imu,
-    /// `StairEvent` over iceoryx2.
-    Iceoryx2Event,
-    /// `--frame-bytes` bytes per frame over a Unix domain socket.
-    UnixSocket,
-}
-
-impl ReferenceHop {
-    /// The command-line name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Iceoryx2Cube => "iceoryx2-cube",
-            Self::Iceoryx2Imu => "iceoryx2-imu",
-            Self::Iceoryx2Event => "iceoryx2-event",
-            Self::UnixSocket => "unix-socket",
-        }
-    }
-
-    /// The service whose real-time set-up the peer of this stream makes:
-    /// the one that sends the stream in the pipeline (the radar reader the
-    /// cubes, the IMU reader the IMU samples, the DSP worker the events).
-    /// The Unix-socket stream, the copying counterpart of the cube hop,
-    /// takes the radar reader's as well.
-    pub fn stands_in_for(self) -> RealtimeService {
-        match self {
-            Self::Iceoryx2Cube | Self::UnixSocket => RealtimeService::RadarReader,
-            Self::Iceoryx2Imu => RealtimeService::ImuReader,
-            Self::Iceoryx2Event => RealtimeService::DspWorker,
-        }
-    }
-}
-
-/// A payload of the pipeline sent on a reference iceoryx2 stream, written
-/// in place as the pipeline's publisher of it writes it.
-pub trait ReferencePayload: Payload {
-    /// The stream that carries it.
-    const HOP: ReferenceHop;
-
-    /// Writes the payload into a loaned sample (`cube_samples`: the used
-    /// samples of a radar cube).
-    fn fill(&mut self, cube_samples: usize);
-}
-
-impl ReferencePayload for RadarCubeFrame {
-    const HOP: ReferenceHop = ReferenceHop::Iceoryx2Cube;
-
-    fn fill(&mut self, cube_samples: usize) {
-        let used = cube_samples.min(self.samples.len());
-        self.samples[..used].fill(IqSample { re: 1, im: -1 });
-    }
-}
-
-impl ReferencePayload for ImuSample {
-    const HOP: ReferenceHop = ReferenceHop::Iceoryx2Imu;
-
-    fn fill(&mut self, _cube_samples: usize) {
-        self.accel_mps2 = [0.0, 0.0, 9.81];
-        self.gyro_radps = [0.0; 3];
-    }
-}
-
-impl ReferencePayload for StairEvent {
-    const HOP: ReferenceHop = ReferenceHop::Iceoryx2Event;
-
-    fn fill(&mut self, _cube_samples: usize) {}
 }
 
 /// The longest a reference receiver blocks before it looks again.
@@ -280,33 +144,6 @@ const PEER_START_TIMEOUT: Duration = Duration::from_secs(20);
 /// How long past its last frame's due time a stream may take to end
 /// before the bench gives up on it and kills the peer.
 const PEER_END_MARGIN: Duration = Duration::from_secs(10);
-
-/// The sender's half of an iceoryx2 reference stream of `T` (service
-/// `{prefix}/{T::TOPIC}` of `settings`, which must be the bench's own
-/// prefix), run by the peer: opens the publisher, fixes the start, tells it
-/// to `ready` and sends every frame of `schedule`; returns the frames sent.
-pub fn send_iceoryx2<T: ReferencePayload>(
-    settings: &IpcSettings,
-    schedule: HopSchedule,
-    cube_samples: usize,
-    ready: &mut dyn FnMut(u64) -> anyhow::Result<()>,
-) -> anyhow::Result<u64> {
-    let ipc = Ipc::open(settings, "bench-reference-publisher")?;
-    let mut publisher = ipc.publisher::<T>(Stage::ReaderPublish)?;
-    let schedule = schedule.started();
-    ready(schedule.start_ns_or_soon())?;
-    for index in 0..schedule.frames {
-        schedule.wait_for(index);
-        publisher
-            .publish(|frame| {
-                frame.header_mut().frame_index = index;
-                frame.header_mut().t_ns = monotonic_ns();
-                frame.fill(cube_samples);
-            })
-            .with_context(|| format!("cannot publish reference frame {index} on {}", T::TOPIC))?;
-    }
-    Ok(schedule.frames)
-}
 
 /// The receiver's half of an iceoryx2 reference stream of `T`, in this
 /// process: subscribes, starts the peer that publishes `schedule` and
@@ -484,32 +321,6 @@ impl PacedReferences {
     }
 }
 
-/// The send stamp travels in the first 8 bytes of a socket frame.
-const STAMP_BYTES: usize = 8;
-
-/// The sender's half of the Unix-socket stream, run by the peer: tells
-/// `ready` when frame 0 is due, then writes `frame_bytes` (at least 8) per
-/// frame of `schedule` into `stream`, its send stamp in the first 8;
-/// returns the frames sent.
-pub fn send_unix_socket(
-    stream: &mut UnixStream,
-    frame_bytes: usize,
-    schedule: HopSchedule,
-    ready: &mut dyn FnMut(u64) -> anyhow::Result<()>,
-) -> anyhow::Result<u64> {
-    let mut frame = vec![0x5au8; frame_bytes.max(STAMP_BYTES)];
-    let schedule = schedule.started();
-    ready(schedule.start_ns_or_soon())?;
-    for index in 0..schedule.frames {
-        schedule.wait_for(index);
-        frame[..STAMP_BYTES].copy_from_slice(&monotonic_ns().to_ne_bytes());
-        stream
-            .write_all(&frame)
-            .with_context(|| format!("cannot write reference frame {index} to the Unix socket"))?;
-    }
-    Ok(schedule.frames)
-}
-
 /// Reads `frames` frames of `frame.len()` bytes from `stream` (which has a
 /// read timeout) and records each one's latency, until the sender closes
 /// its end; a stream still open at `give_up_ns` is an error.
@@ -661,6 +472,7 @@ pub fn unix_socket_hop(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::hop_sender::send_unix_socket;
 
     #[test]
     fn the_socket_halves_deliver_every_frame() {

@@ -5,7 +5,7 @@
 use std::hint::black_box;
 use std::sync::atomic::Ordering;
 
-use super::threads::StoppableThreads;
+use crate::threads::StoppableThreads;
 
 /// One busy thread per core, at normal priority, until dropped.
 #[derive(Debug)]

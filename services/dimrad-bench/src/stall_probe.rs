@@ -14,8 +14,8 @@ use dimrad_ipc::realtime::{current_affinity, CpuSet, Policy, RealtimeSettings, S
 use dimrad_ipc::trace::monotonic_ns;
 use serde::Serialize;
 
-use super::stats::{LatencyHistogram, LatencyStatsUs};
-use super::threads::StoppableThreads;
+use crate::stats::{LatencyHistogram, LatencyStatsUs};
+use crate::threads::StoppableThreads;
 
 /// Wake-up interval of the probe threads.
 pub const PROBE_INTERVAL: Duration = Duration::from_millis(1);
