@@ -6,7 +6,7 @@ use std::io::Write;
 use std::time::Duration;
 
 use anyhow::Context;
-use dimrad::system::{IpcArgs, RunArgs, RunTuning, SourceArg};
+use dimrad::system::IpcArgs;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
@@ -15,6 +15,7 @@ use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::Transport;
 use dimrad_sim::live::LiveSimSettings;
+use dimrad_supervisor::RunTuning;
 
 use crate::args::{LatencyArgs, ModeArg};
 use crate::hop::HopSchedule;
@@ -188,22 +189,13 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
             speed,
             frames,
         } = step;
-        let run_args = RunArgs {
-            ipc: IpcArgs {
-                overrides: IpcOverrides {
-                    ipc_prefix: Some(format!("{base_prefix}-{name}")),
-                    ipc_transport: Some(*transport),
-                    ..args.ipc.overrides.clone()
-                },
-                ..args.ipc.clone()
+        let ipc_args = IpcArgs {
+            overrides: IpcOverrides {
+                ipc_prefix: Some(format!("{base_prefix}-{name}")),
+                ipc_transport: Some(*transport),
+                ..args.ipc.overrides.clone()
             },
-            source: SourceArg::Sim,
-            recording: None,
-            no_pace: false,
-            json: false,
-            model: None,
-            duration_s: None,
-            seed: None,
+            ..args.ipc.clone()
         };
         writeln!(
             err,
@@ -228,7 +220,7 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
             &loaded.settings,
             || {
                 measure_pipeline(
-                    &run_args,
+                    &ipc_args,
                     &tuning,
                     paced.as_ref(),
                     !args.no_stall_probe,

@@ -16,9 +16,10 @@ use crate::peer::PeerLauncher;
 use crate::reference::{PacedHops, PacedReferences, ReceiverWait};
 use crate::stall_probe::{MachineStalls, MissSpan, Span, StallProbe};
 use crate::stats::LatencyHistogram;
-use dimrad::system::{
-    check_settings, clean_up_after_crashes, open_after_cleanup, start_system, RunArgs, RunTuning,
-    StartedSystem,
+use dimrad::system::IpcArgs;
+use dimrad_supervisor::{
+    check_settings, clean_up_after_crashes, open_after_cleanup, start_system, RunTuning, Source,
+    StartedSystem, SystemSource,
 };
 
 /// The measured quantities of the trace, with their table and JSON names:
@@ -281,25 +282,33 @@ fn worker_pid() -> Option<u32> {
         })
 }
 
-/// Runs the system (`run_args`: `--source sim`, the bench's own prefix) for
+/// Runs the system on simulated sensors (`ipc_args`: the bench's own
+/// prefix) for
 /// `tuning.radar_frames` radar frames and records every event; with
 /// `paced`, the raw hops run alongside from the first event on, and with
 /// `probe_stalls`, the machine's stall probe.
 pub fn measure_pipeline(
-    run_args: &RunArgs,
+    ipc_args: &IpcArgs,
     tuning: &RunTuning,
     paced: Option<&PacedSpec>,
     probe_stalls: bool,
     shutdown: &Shutdown,
 ) -> anyhow::Result<PipelineMeasurement> {
     let frames = tuning.radar_frames;
-    let checked = check_settings(run_args)?;
-    let settings = run_args.ipc.settings()?;
+    let checked = check_settings(ipc_args.load()?, None)?;
+    let settings = checked.ipc(&ipc_args.overrides);
     clean_up_after_crashes(&settings)?;
     let ipc = Ipc::open(&settings, &format!("dimrad-bench-{}", std::process::id()))?;
     let events = open_after_cleanup(&settings, || StairEvents::with_node(&ipc))?;
     let misses = ipc.subscriber::<DeadlineMiss>()?;
-    let StartedSystem { mut supervisor, .. } = start_system(run_args, &checked, &ipc, tuning)?;
+    let source = SystemSource {
+        source: Source::Sim,
+        recording: None,
+        pace: true,
+        seed: None,
+    };
+    let StartedSystem { mut supervisor, .. } =
+        start_system(&source, &checked, &settings, &ipc, tuning)?;
     let mut measured = PipelineMeasurement::new(frames);
     let mut last_event_at = Instant::now();
     // The first frame comes after the start-up margin of the clock origin.

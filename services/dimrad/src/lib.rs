@@ -8,19 +8,15 @@ use std::io::{self, Write};
 use clap::Parser;
 
 mod commands;
-mod supervisor;
 
 pub use commands::Command;
 
-/// What the latency bench (services/dimrad-bench) starts and measures: the
-/// system exactly as `dimrad run` starts it.
+/// What the latency bench (services/dimrad-bench) shares with the command
+/// line: the options that say where the running system is, and the plots'
+/// font.
 pub mod system {
     pub use crate::commands::ipc_args::IpcArgs;
     pub use crate::commands::plot::register_embedded_font;
-    pub use crate::commands::run::{
-        check_settings, clean_up_after_crashes, open_after_cleanup, start_system, CheckedSettings,
-        RunArgs, RunTuning, SourceArg, StartedSystem,
-    };
 }
 
 /// Exit code for a failed command (bad input, unreadable file, ...).
@@ -71,19 +67,16 @@ pub fn report_usage(parse_error: &clap::Error, out: &mut dyn Write, err: &mut dy
 }
 
 /// The exit code of a command's `result`: 0 on success (and for a closed
-/// output pipe), the bench's own code when `dimrad bench` launched it, else
-/// [`EXIT_FAILURE`] after writing the error with its causes to `err`.
+/// output pipe), else [`EXIT_FAILURE`] after writing the error with its
+/// causes to `err`.
 pub fn exit_code(result: anyhow::Result<()>, err: &mut dyn Write) -> i32 {
     match result {
         Ok(()) => 0,
         Err(error) if is_broken_pipe(&error) => 0,
-        Err(error) => match error.downcast_ref::<commands::bench::BenchExit>() {
-            Some(exit) => exit.0,
-            None => {
-                let _ = writeln!(err, "error: {error:#}");
-                EXIT_FAILURE
-            }
-        },
+        Err(error) => {
+            let _ = writeln!(err, "error: {error:#}");
+            EXIT_FAILURE
+        }
     }
 }
 

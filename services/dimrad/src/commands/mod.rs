@@ -6,7 +6,7 @@ use std::io::Write;
 use clap::Subcommand;
 
 mod adc;
-pub(crate) mod bench;
+mod bench;
 mod cfg;
 mod common;
 mod dsp;
@@ -18,7 +18,7 @@ mod monitor;
 pub(crate) mod plot;
 mod record;
 mod replay;
-pub(crate) mod run;
+mod run;
 mod sim;
 mod sim_device;
 mod tlv;
@@ -80,7 +80,7 @@ impl Command {
             Self::Monitor(args) => monitor::run(args, out, err),
             Self::Record(args) => record::run(args, out, err),
             Self::Layout(args) => layout::run(args, out),
-            Self::Bench(args) => bench::run(args, out, err),
+            Self::Bench(args) => bench::run(args, out),
         }
     }
 }

@@ -13,8 +13,6 @@
 //! [`Supervisor::stop`] sends SIGTERM to all, waits, and kills any that
 //! hang.
 
-pub mod binaries;
-
 use std::os::fd::AsFd;
 use std::os::unix::process::CommandExt;
 use std::path::PathBuf;
