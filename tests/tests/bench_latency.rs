@@ -333,7 +333,7 @@ fn the_fifo_bench_settings_give_each_service_its_systemd_units_priority() {
 #[test]
 fn every_bench_settings_file_resolves_for_every_service_and_downstream_first_rises_along_the_chain()
 {
-    use dimrad_ipc::realtime::RealtimeService;
+    use dimrad_runtime::realtime::RealtimeService;
     let priority = |file: &str, service: RealtimeService| {
         let path = std::path::PathBuf::from(repo_path(file));
         dimrad_settings::Settings::read(&path)

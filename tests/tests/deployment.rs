@@ -8,7 +8,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use dimrad_ipc::realtime::{CpuSet, RealtimeService, RealtimeSettings};
+use dimrad_runtime::realtime::{CpuSet, RealtimeService, RealtimeSettings};
 use dimrad_settings::Settings;
 use dimrad_system_tests::{repo_root, workspace_binary};
 

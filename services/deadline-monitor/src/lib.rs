@@ -26,9 +26,9 @@ use dimrad_ipc::events::{
 };
 use dimrad_ipc::payload::GAIT_SWING;
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError, ReceiveFrameError};
-use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::trace::{monotonic_ns, LatencyTrace, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
+use dimrad_runtime::runtime::Shutdown;
 use serde::Serialize;
 use thiserror::Error;
 

@@ -8,9 +8,9 @@ use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
 use deadline_monitor::{run, MonitorOptions};
-use dimrad_ipc::realtime::{set_up, RealtimeService};
-use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::IpcOverrides;
+use dimrad_runtime::realtime::{set_up, RealtimeService};
+use dimrad_runtime::runtime::Shutdown;
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::cli::ConfigArg;
 
 // Counts allocations so that the monitor can prove its steady state
@@ -35,7 +35,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    dimrad_ipc::runtime::run_service(real_main)
+    dimrad_runtime::runtime::run_service(real_main)
 }
 
 fn real_main() -> anyhow::Result<()> {

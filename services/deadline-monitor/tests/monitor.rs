@@ -7,9 +7,9 @@ use std::time::Instant;
 use deadline_monitor::{run, DeadlineMonitorSettings, MonitorOptions, PhaseBudget};
 use dimrad_ipc::events::{DeadlineMiss, DeadlineReport, MissKind, StairEvent, END_TO_END};
 use dimrad_ipc::payload::{GAIT_STANCE, GAIT_SWING};
-use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::{Ipc, IpcSettings};
+use dimrad_runtime::runtime::Shutdown;
 
 fn settings() -> IpcSettings {
     IpcSettings::isolated("monitor-test")

@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use dimrad::system::IpcArgs;
 use dimrad_ipc::Transport;
+use dimrad_runtime::settings::transport_arg;
 
 /// Most frames of one bench run (at 1 kHz, over 16 minutes).
 pub const MAX_BENCH_FRAMES: u64 = 1_000_000;
@@ -48,7 +49,7 @@ pub struct LatencyArgs {
     /// The transports the real rate runs on, each once per wait strategy,
     /// side by side (default: shared-memory,unix-socket; flat out uses
     /// the first).
-    #[arg(long, value_enum, value_delimiter = ',')]
+    #[arg(long, value_parser = transport_arg(), value_delimiter = ',')]
     pub transport: Vec<Transport>,
     /// Write the results as JSON to this file.
     #[arg(long)]

@@ -6,8 +6,8 @@ use std::time::Duration;
 
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, IqSample, Payload, RadarCubeFrame};
-use dimrad_ipc::realtime::RealtimeService;
 use dimrad_ipc::trace::monotonic_ns;
+use dimrad_runtime::realtime::RealtimeService;
 
 /// How a reference stream is sent.
 #[derive(Debug, Clone, Copy)]

@@ -10,10 +10,10 @@ use dimrad::system::IpcArgs;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
-use dimrad_ipc::realtime::RealtimeService;
-use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::Transport;
+use dimrad_runtime::realtime::RealtimeService;
+use dimrad_runtime::runtime::Shutdown;
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_sim::live::LiveSimSettings;
 use dimrad_supervisor::RunTuning;
 

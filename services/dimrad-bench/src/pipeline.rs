@@ -7,9 +7,9 @@ use std::time::{Duration, Instant};
 use dimrad_client::StairEvents;
 use dimrad_ipc::events::{DeadlineMiss, MissKind, StairEvent, END_TO_END};
 use dimrad_ipc::port::FrameSubscriber;
-use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::Ipc;
+use dimrad_runtime::runtime::Shutdown;
 use serde::Serialize;
 
 use crate::peer::PeerLauncher;

@@ -10,7 +10,7 @@
 //! scheduling it was started with.
 
 use anyhow::Context;
-use dimrad_ipc::realtime::{set_up_standing_in, Inheritance, RealtimeService};
+use dimrad_runtime::realtime::{set_up_standing_in, Inheritance, RealtimeService};
 use dimrad_settings::Settings;
 
 /// Makes `service`'s real-time set-up on the calling thread, the receiving

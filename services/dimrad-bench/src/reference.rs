@@ -29,9 +29,9 @@ use anyhow::Context;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, Payload, RadarCubeFrame};
 use dimrad_ipc::port::FrameSubscriber;
-use dimrad_ipc::realtime::RealtimeService;
 use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::Ipc;
+use dimrad_runtime::realtime::RealtimeService;
 
 use crate::hop::{HopSchedule, ReferenceHop, ReferencePayload, STAMP_BYTES};
 use crate::peer::{Peer, PeerLauncher};

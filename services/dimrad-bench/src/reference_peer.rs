@@ -16,8 +16,8 @@ use std::time::Duration;
 use anyhow::Context;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
-use dimrad_ipc::realtime::{set_up_standing_in, Inheritance};
 use dimrad_ipc::IpcSettings;
+use dimrad_runtime::realtime::{set_up_standing_in, Inheritance};
 use dimrad_settings::LoadedSettings;
 
 use crate::args::MAX_BENCH_FRAMES;

@@ -10,8 +10,8 @@
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use dimrad_ipc::realtime::{current_affinity, CpuSet, Policy, RealtimeSettings, Scheduling};
 use dimrad_ipc::trace::monotonic_ns;
+use dimrad_runtime::realtime::{current_affinity, CpuSet, Policy, RealtimeSettings, Scheduling};
 use serde::Serialize;
 
 use crate::stats::{LatencyHistogram, LatencyStatsUs};

@@ -10,9 +10,9 @@ use std::process::ExitCode;
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
-use dimrad_ipc::realtime::{set_up, RealtimeService};
-use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::IpcOverrides;
+use dimrad_runtime::realtime::{set_up, RealtimeService};
+use dimrad_runtime::runtime::Shutdown;
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::cli::{f32_in, ConfigArg};
 use dsp_worker::{run, RadarInput, WaitStrategy, WorkerOptions};
 
@@ -58,7 +58,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    dimrad_ipc::runtime::run_service(real_main)
+    dimrad_runtime::runtime::run_service(real_main)
 }
 
 fn real_main() -> anyhow::Result<()> {

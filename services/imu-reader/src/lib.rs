@@ -20,9 +20,9 @@ use dimrad_dimensioning::inclination::{GaitPhase, InclinationFilter};
 use dimrad_ipc::flow::WorkerProgress;
 use dimrad_ipc::payload::{ImuSample, ImuStreamStats, SourceKind, GAIT_STANCE, GAIT_SWING};
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError};
-use dimrad_ipc::runtime::{Backoff, Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
+use dimrad_runtime::runtime::{Backoff, Pacer, Shutdown};
 use dimrad_sim::live::{LiveSimError, LiveSimSettings};
 use serde::Serialize;
 use thiserror::Error;
@@ -90,7 +90,7 @@ pub struct ImuRunSummary {
     pub backpressure_stalls: u64,
     /// The csv's bad data that ended its stream (file, line, field), if
     /// any: the reader then exits with
-    /// [`dimrad_ipc::runtime::STREAM_ENDED_EXIT_CODE`].
+    /// [`dimrad_runtime::runtime::STREAM_ENDED_EXIT_CODE`].
     pub csv_error: Option<String>,
 }
 
@@ -264,7 +264,7 @@ fn run_serial(settings: &ImuReaderSettings, options: &ImuRunOptions, path: &mut 
                     decoder.stats(),
                 ));
             }
-            match dimrad_ipc::runtime::wait_readable(&port, POLL_INTERVAL) {
+            match dimrad_runtime::runtime::wait_readable(&port, POLL_INTERVAL) {
                 Ok(true) => {}
                 Ok(false) => {
                     path.end();
@@ -406,7 +406,8 @@ fn run_csv(
         let due = match &mut backpressure {
             Some(progress) => {
                 let lead_ns = unpaced_lead_ns(progress);
-                let due = progress.wait_until_due(t_ns, lead_ns, &options.shutdown)?;
+                let due =
+                    progress.wait_until_due(t_ns, lead_ns, &|| options.shutdown.is_requested())?;
                 path.summary.backpressure_stalls = progress.stalls();
                 due
             }
@@ -426,7 +427,7 @@ fn run_csv(
         path.end();
     }
     if let Some(progress) = &mut backpressure {
-        progress.wait_until_quiet(QUIET_AT_END, &options.shutdown)?;
+        progress.wait_until_quiet(QUIET_AT_END, &|| options.shutdown.is_requested())?;
     }
     Ok(())
 }

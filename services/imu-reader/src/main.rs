@@ -9,9 +9,9 @@ use std::process::ExitCode;
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
-use dimrad_ipc::realtime::{set_up, RealtimeService};
-use dimrad_ipc::runtime::{ServiceEnd, Shutdown};
-use dimrad_ipc::settings::IpcOverrides;
+use dimrad_runtime::realtime::{set_up, RealtimeService};
+use dimrad_runtime::runtime::{ServiceEnd, Shutdown};
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::cli::{f64_in, ConfigArg};
 use imu_reader::{run, ImuRunOptions, ImuSourceChoice, MountChoice};
 
@@ -67,7 +67,7 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    dimrad_ipc::runtime::run_service_until(real_main)
+    dimrad_runtime::runtime::run_service_until(real_main)
 }
 
 fn real_main() -> anyhow::Result<ServiceEnd> {

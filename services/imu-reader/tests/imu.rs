@@ -287,7 +287,7 @@ fn a_damaged_imu_csv_ends_the_stream_once_with_its_own_exit_code() {
     assert_eq!(received, 20, "the samples before the bad line stand");
     assert_eq!(
         finished.code,
-        Some(i32::from(dimrad_ipc::runtime::STREAM_ENDED_EXIT_CODE)),
+        Some(i32::from(dimrad_runtime::runtime::STREAM_ENDED_EXIT_CODE)),
         "{}",
         finished.stderr
     );

@@ -14,9 +14,9 @@ use alloc_counter::{allocations_on_this_thread, CountingAllocator};
 use anyhow::Context;
 use clap::Parser;
 use dimrad_client::StairEvents;
-use dimrad_ipc::realtime::{set_up, RealtimeService};
-use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::IpcOverrides;
+use dimrad_runtime::realtime::{set_up, RealtimeService};
+use dimrad_runtime::runtime::Shutdown;
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::cli::{f32_in, f64_in, ConfigArg, MAX_DURATION_S};
 use iceoryx2::prelude::*;
 use prosthesis_controller::{Decision, Mode, ModeSwitch, SwitchSettings};
@@ -178,5 +178,5 @@ fn real_main() -> anyhow::Result<()> {
 }
 
 fn main() -> ExitCode {
-    dimrad_ipc::runtime::run_service(|| real_main().context("prosthesis controller stopped"))
+    dimrad_runtime::runtime::run_service(|| real_main().context("prosthesis controller stopped"))
 }

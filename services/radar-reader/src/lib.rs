@@ -28,8 +28,8 @@ use alloc_counter::allocations_on_this_thread;
 use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
 use dimrad_ipc::payload::CapacityError;
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError};
-use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
+use dimrad_runtime::runtime::Shutdown;
 use serde::Serialize;
 use thiserror::Error;
 

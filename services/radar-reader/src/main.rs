@@ -9,10 +9,10 @@ use std::process::ExitCode;
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
-use dimrad_ipc::realtime::{set_up, RealtimeService, RealtimeSettings};
-use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::IpcSettings;
+use dimrad_runtime::realtime::{set_up, RealtimeService, RealtimeSettings};
+use dimrad_runtime::runtime::Shutdown;
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::cli::{f64_in, ConfigArg};
 use radar_reader::settings::ReplayFile;
 use radar_reader::{run, RadarReaderSettings, ResumePoint, RunOptions, SourceChoice};
@@ -140,7 +140,7 @@ fn settings(args: &Args) -> anyhow::Result<(RadarReaderSettings, IpcSettings, Re
 }
 
 fn main() -> ExitCode {
-    dimrad_ipc::runtime::run_service(real_main)
+    dimrad_runtime::runtime::run_service(real_main)
 }
 
 fn real_main() -> anyhow::Result<()> {

@@ -17,10 +17,10 @@ use dimrad_ipc::payload::{
     check_cube_capacity, check_point_capacity, CubeStreamStats, PointCloudFrame, RadarCubeFrame,
     SourceKind,
 };
-use dimrad_ipc::runtime::{Pacer, Shutdown};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::Ipc;
 use dimrad_recording::{ADC_DATA_FILE, RADAR_CFG_FILE, UART_DATA_FILE};
+use dimrad_runtime::runtime::{Pacer, Shutdown};
 
 use crate::frames::{fill_cube, fill_points, FrameMeta};
 use crate::settings::{RadarReaderSettings, ReplayFile};
@@ -65,7 +65,9 @@ impl Schedule {
             return Ok(self.pacer.wait_until(t_s, shutdown));
         };
         let mut progress = progress.borrow_mut();
-        let due = progress.wait_until_due(t_ns, UNPACED_LEAD_FRAMES * period_ns, shutdown)?;
+        let due = progress.wait_until_due(t_ns, UNPACED_LEAD_FRAMES * period_ns, &|| {
+            shutdown.is_requested()
+        })?;
         summary.backpressure_stalls = progress.stalls();
         Ok(due)
     }

@@ -11,9 +11,9 @@
 //! as pipeline latency (docs/latency.md).
 
 use dimrad_ipc::payload::{check_cube_capacity, CubeStreamStats, RadarCubeFrame, SourceKind};
-use dimrad_ipc::runtime::Pacer;
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::Ipc;
+use dimrad_runtime::runtime::Pacer;
 use dimrad_sim::live::LiveSimSettings;
 
 use crate::frames::{fill_cube_frame, FrameMeta};

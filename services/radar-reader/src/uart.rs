@@ -441,7 +441,7 @@ fn stream(
         meter.begin(summary.frames_published);
         // Poll first: serialport reports a read timeout as a freshly
         // allocated io::Error, which the per-frame path must not do.
-        match dimrad_ipc::runtime::wait_readable(data, POLL_INTERVAL) {
+        match dimrad_runtime::runtime::wait_readable(data, POLL_INTERVAL) {
             Ok(true) => {}
             Ok(false) => {
                 if last_data.elapsed() > settings.data_timeout() {

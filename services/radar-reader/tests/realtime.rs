@@ -1,4 +1,4 @@
-//! The real-time set-up at start-up (`dimrad_ipc::realtime`, the same call
+//! The real-time set-up at start-up (`dimrad_runtime::realtime`, the same call
 //! in every service), seen from outside the process: what the system
 //! refuses is exactly one warning line and the reader still publishes its
 //! frames; what it permits is in force (read from `/proc/PID`); the start-up

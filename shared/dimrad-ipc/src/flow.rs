@@ -16,13 +16,13 @@
 //! time, and a frame the worker could not take is counted as lost.
 //!
 //! ```no_run
-//! # use dimrad_ipc::{Ipc, IpcSettings, flow::WorkerProgress, runtime::Shutdown};
+//! # use dimrad_ipc::{Ipc, IpcSettings, flow::WorkerProgress};
 //! # use std::time::Duration;
-//! # fn demo(ipc: &Ipc, origin_ns: u64, shutdown: &Shutdown) -> Result<(), Box<dyn std::error::Error>> {
+//! # fn demo(ipc: &Ipc, origin_ns: u64, stop: &dyn Fn() -> bool) -> Result<(), Box<dyn std::error::Error>> {
 //! let mut progress = WorkerProgress::open(ipc, origin_ns, Duration::from_secs(2))?;
 //! // Frame at origin + 300 ms: published once the worker's events reach
 //! // origin + 100 ms (a lead of 200 ms).
-//! progress.wait_until_due(origin_ns + 300_000_000, 200_000_000, shutdown)?;
+//! progress.wait_until_due(origin_ns + 300_000_000, 200_000_000, stop)?;
 //! # Ok(()) }
 //! ```
 
@@ -33,7 +33,6 @@ use iceoryx2::prelude::*;
 use crate::events::StairEvent;
 use crate::payload::{unsafe_impl_payload, FrameHeader};
 use crate::port::{FrameSubscriber, PortError, ReceiveFrameError};
-use crate::runtime::Shutdown;
 use crate::Ipc;
 
 /// Longest single wait on the event listener, so that a shutdown request is
@@ -123,19 +122,20 @@ impl WorkerProgress {
     }
 
     /// Waits until an item taken at `t_ns` may be published: the worker's
-    /// latest event is at most `lead_ns` older. Returns false on shutdown.
+    /// latest event is at most `lead_ns` older. Returns false once `stop`
+    /// says so (a shutdown was requested).
     /// After a wait that gave up, returns at once until the worker's next
     /// event. Allocation-free.
     pub fn wait_until_due(
         &mut self,
         t_ns: u64,
         lead_ns: u64,
-        shutdown: &Shutdown,
+        stop: &dyn Fn() -> bool,
     ) -> Result<bool, ReceiveFrameError> {
         self.update()?;
         let mut last_progress = Instant::now();
         while !self.stalled && t_ns > self.processed_ns.saturating_add(lead_ns) {
-            if shutdown.is_requested() {
+            if stop() {
                 return Ok(false);
             }
             if last_progress.elapsed() >= self.stall_timeout {
@@ -154,19 +154,20 @@ impl WorkerProgress {
                 last_progress = Instant::now();
             }
         }
-        Ok(!shutdown.is_requested())
+        Ok(!stop())
     }
 
     /// Waits until the worker has published no event for `quiet`: at the
     /// end of a replay, its last items are then taken and the publisher
-    /// may go (iceoryx2 drops a departed publisher's unread samples).
+    /// may go (iceoryx2 drops a departed publisher's unread samples), or
+    /// until `stop` says so.
     pub fn wait_until_quiet(
         &mut self,
         quiet: Duration,
-        shutdown: &Shutdown,
+        stop: &dyn Fn() -> bool,
     ) -> Result<(), ReceiveFrameError> {
         let mut last_progress = Instant::now();
-        while last_progress.elapsed() < quiet && !shutdown.is_requested() {
+        while last_progress.elapsed() < quiet && !stop() {
             self.wait_for_news()?;
             if self.update()? {
                 last_progress = Instant::now();
@@ -214,17 +215,17 @@ mod tests {
     #[test]
     fn items_wait_for_the_worker_and_a_stall_is_waited_for_once() {
         let ipc = ipc("stall");
-        let shutdown = Shutdown::new();
+        let running = || false;
         let mut progress = WorkerProgress::open(&ipc, 1_000, Duration::from_millis(100)).unwrap();
         // Within the lead of the origin: at once.
-        assert!(progress.wait_until_due(1_500, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(1_500, 500, &running).unwrap());
         assert_eq!(progress.stalls(), 0);
         // Beyond it, with no worker: one wait of the stall timeout, then none.
         let start = Instant::now();
-        assert!(progress.wait_until_due(5_000, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(5_000, 500, &running).unwrap());
         assert!(start.elapsed() >= Duration::from_millis(100));
         let start = Instant::now();
-        assert!(progress.wait_until_due(9_000, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(9_000, 500, &running).unwrap());
         assert!(start.elapsed() < Duration::from_millis(100));
         assert_eq!(progress.stalls(), 1);
         // An event moves the worker's progress and waiting resumes.
@@ -235,10 +236,10 @@ mod tests {
                 event.frame_period_ns = 100;
             })
             .unwrap();
-        assert!(progress.wait_until_due(9_000, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(9_000, 500, &running).unwrap());
         assert_eq!(progress.frame_period_ns(), Some(100));
         let start = Instant::now();
-        assert!(progress.wait_until_due(20_000, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(20_000, 500, &running).unwrap());
         assert!(start.elapsed() >= Duration::from_millis(100));
         assert_eq!(progress.stalls(), 2);
     }
@@ -246,7 +247,7 @@ mod tests {
     #[test]
     fn once_a_display_reports_its_progress_items_wait_for_it_too() {
         let ipc = ipc("display");
-        let shutdown = Shutdown::new();
+        let running = || false;
         let mut progress = WorkerProgress::open(&ipc, 0, Duration::from_millis(100)).unwrap();
         let mut events = ipc.publisher::<StairEvent>(Stage::EventPublish).unwrap();
         let mut display = ipc
@@ -257,24 +258,24 @@ mod tests {
         };
         event_at(&mut events, 1_000);
         // No display yet: the worker's progress counts.
-        assert!(progress.wait_until_due(1_400, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(1_400, 500, &running).unwrap());
         display.publish(|shown| shown.header.t_ns = 200).unwrap();
         // The display is behind the worker: an item beyond its lead waits
         // (and gives up after the stall timeout).
         let start = Instant::now();
-        assert!(progress.wait_until_due(1_400, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(1_400, 500, &running).unwrap());
         assert!(start.elapsed() >= Duration::from_millis(100));
         assert_eq!(progress.stalls(), 1);
         // The display catches up: items within its lead go at once.
         display.publish(|shown| shown.header.t_ns = 1_000).unwrap();
         let start = Instant::now();
-        assert!(progress.wait_until_due(1_400, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(1_400, 500, &running).unwrap());
         assert!(start.elapsed() < Duration::from_millis(100));
         // A display ahead of the worker (it cannot be, but never wait less
         // than for the worker): the worker's progress still counts.
         display.publish(|shown| shown.header.t_ns = 9_000).unwrap();
         let start = Instant::now();
-        assert!(progress.wait_until_due(3_000, 500, &shutdown).unwrap());
+        assert!(progress.wait_until_due(3_000, 500, &running).unwrap());
         assert!(start.elapsed() >= Duration::from_millis(100));
         assert_eq!(progress.stalls(), 2);
     }

@@ -1,8 +1,8 @@
 //! DimRad's inter-process contract: the payload types every process
 //! exchanges over iceoryx2 shared memory, the service names, node creation
-//! from `config/iceoryx2.toml`, the per-frame latency trace, and the small
-//! runtime pieces every service process shares (shutdown on SIGINT/SIGTERM,
-//! reconnect backoff).
+//! from `config/iceoryx2.toml` and the per-frame latency trace. What a
+//! service process does around it (real-time set-up, signals, logging,
+//! command-line overrides) is dimrad-runtime.
 //!
 //! - [`events`]: the running system's outputs: stair events, targets,
 //!   deadline misses and reports.
@@ -13,13 +13,8 @@
 //! - [`trace`]: CLOCK_MONOTONIC stamps per pipeline [`trace::Stage`].
 //! - [`Ipc`]: one process's node; [`Ipc::publisher`] and [`Ipc::subscriber`]
 //!   open `{prefix}/{topic}` and its paired event service.
-//! - [`runtime`]: [`runtime::Shutdown`], [`runtime::Backoff`] and the
-//!   [`runtime::Pacer`] of replays and the simulator.
-//! - [`settings`]: a process's section of `config/dimrad.toml`, and `[ipc]`.
 //! - [`Transport`]: shared memory (the default), or the copying Unix-socket
 //!   transport the zero-copy design is measured against.
-//! - [`realtime`]: every service's start-up `mlockall`, SCHED_FIFO priority
-//!   and CPU affinity from `[realtime]` and `[<service>.realtime]`.
 //!
 //! ```no_run
 //! use core::time::Duration;
@@ -44,13 +39,10 @@ pub mod instance;
 mod node;
 pub mod payload;
 pub mod port;
-pub mod realtime;
-pub mod runtime;
-pub mod settings;
 mod socket;
 pub mod trace;
 
 pub use node::{
-    unique_service_prefix, Ipc, IpcOpenError, IpcSettings, Transport, DEFAULT_ICEORYX2_CONFIG,
-    DEFAULT_SERVICE_PREFIX,
+    unique_service_prefix, Ipc, IpcOpenError, IpcSettings, Transport, UnknownTransport,
+    DEFAULT_ICEORYX2_CONFIG, DEFAULT_SERVICE_PREFIX,
 };

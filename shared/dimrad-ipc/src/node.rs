@@ -20,17 +20,7 @@ pub const DEFAULT_ICEORYX2_CONFIG: &str = "config/iceoryx2.toml";
 pub const DEFAULT_SERVICE_PREFIX: &str = "dimrad";
 
 /// How frames travel between the processes.
-#[derive(
-    Debug,
-    Clone,
-    Copy,
-    Default,
-    PartialEq,
-    Eq,
-    serde::Deserialize,
-    serde::Serialize,
-    clap::ValueEnum,
-)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Transport {
     /// iceoryx2 shared memory: frames are written in place and never copied.
@@ -43,12 +33,33 @@ pub enum Transport {
 }
 
 impl Transport {
+    /// Every transport, in the order of their names in [`Transport::NAMES`].
+    pub const ALL: [Self; 2] = [Self::SharedMemory, Self::UnixSocket];
+    /// Every transport's name in settings files and on the command line.
+    pub const NAMES: [&'static str; 2] = ["shared-memory", "unix-socket"];
+
     /// The name in settings files and on the command line.
     pub fn name(self) -> &'static str {
         match self {
-            Self::SharedMemory => "shared-memory",
-            Self::UnixSocket => "unix-socket",
+            Self::SharedMemory => Self::NAMES[0],
+            Self::UnixSocket => Self::NAMES[1],
         }
+    }
+}
+
+/// A name that is no [`Transport`].
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("no transport {0:?} (expected shared-memory or unix-socket)")]
+pub struct UnknownTransport(pub String);
+
+impl core::str::FromStr for Transport {
+    type Err = UnknownTransport;
+
+    fn from_str(name: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|transport| transport.name() == name)
+            .ok_or_else(|| UnknownTransport(name.to_owned()))
     }
 }
 
@@ -150,7 +161,7 @@ pub enum IpcOpenError {
 
 /// One process's iceoryx2 node and the services of its deployment.
 ///
-/// Signal handling is left to the process ([`crate::runtime::Shutdown`]):
+/// Signal handling is left to the process (`Shutdown` of dimrad-runtime):
 /// the node installs no handler of its own.
 #[derive(Debug)]
 pub struct Ipc {

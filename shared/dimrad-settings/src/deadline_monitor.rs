@@ -6,7 +6,7 @@ use core::time::Duration;
 
 use dimrad_core::settings::{check_positive, check_range, InvalidSetting};
 use dimrad_ipc::events::HOP_COUNT;
-use dimrad_ipc::realtime::RealtimeSection;
+use dimrad_runtime::realtime::RealtimeSection;
 use serde::Deserialize;
 
 /// The budgets of one gait phase, ms: one per hop of the trace, and end to
@@ -113,7 +113,7 @@ pub struct DeadlineMonitorSettings {
     /// `[deadline_monitor.swing]`.
     pub swing: PhaseBudget,
     /// `[deadline_monitor.realtime]`: this process's overrides of
-    /// `[realtime]` (`dimrad_ipc::realtime`).
+    /// `[realtime]` (`dimrad_runtime::realtime`).
     pub realtime: RealtimeSection,
 }
 

@@ -5,7 +5,7 @@
 use std::path::PathBuf;
 
 use dimrad_core::settings::{check_positive, check_range, InvalidSetting};
-use dimrad_ipc::realtime::RealtimeSection;
+use dimrad_runtime::realtime::RealtimeSection;
 use serde::Deserialize;
 
 /// Which radar frames the worker processes.
@@ -84,7 +84,7 @@ pub struct DspWorkerSettings {
     /// How long before the next expected frame `time-triggered` wakes, µs.
     pub wake_before_us: u64,
     /// `[dsp_worker.realtime]`: this process's overrides of `[realtime]`
-    /// (`dimrad_ipc::realtime`).
+    /// (`dimrad_runtime::realtime`).
     pub realtime: RealtimeSection,
 }
 

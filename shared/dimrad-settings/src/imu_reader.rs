@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use dimrad_core::settings::{check_range, InvalidSetting};
 use dimrad_dimensioning::inclination::ImuFilterConfig;
-use dimrad_ipc::realtime::RealtimeSection;
+use dimrad_runtime::realtime::RealtimeSection;
 use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
 
@@ -59,7 +59,7 @@ pub struct ImuReaderSettings {
     /// Longest delay between attempts, ms.
     pub max_backoff_ms: u64,
     /// `[imu_reader.realtime]`: this process's overrides of `[realtime]`
-    /// (`dimrad_ipc::realtime`).
+    /// (`dimrad_runtime::realtime`).
     pub realtime: RealtimeSection,
     /// The inclination filter and gait-phase detector: the top-level
     /// `[imu_filter]` section, shared with the DSP worker and every replay.

@@ -41,9 +41,11 @@ use dimrad_core::settings::InvalidSetting;
 use dimrad_dimensioning::inclination::ImuFilterConfig;
 use dimrad_dimensioning::pipeline::DimensioningConfig;
 use dimrad_dsp::DspConfig;
-use dimrad_ipc::realtime::{RealtimeDefaults, RealtimeSection, RealtimeService, RealtimeSettings};
-use dimrad_ipc::settings::IpcSection;
 use dimrad_pipeline::{ImuHistoryConfig, PipelineConfig};
+use dimrad_runtime::realtime::{
+    RealtimeDefaults, RealtimeSection, RealtimeService, RealtimeSettings,
+};
+use dimrad_runtime::settings::IpcSection;
 use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
 use thiserror::Error;

@@ -1,7 +1,7 @@
 //! `[prosthesis_controller]` of `config/dimrad.toml`: the example
 //! controller's settings.
 
-use dimrad_ipc::realtime::RealtimeSection;
+use dimrad_runtime::realtime::RealtimeSection;
 use serde::Deserialize;
 
 /// `[prosthesis_controller]`.
@@ -9,6 +9,6 @@ use serde::Deserialize;
 #[serde(default, deny_unknown_fields)]
 pub struct ProsthesisControllerSettings {
     /// `[prosthesis_controller.realtime]`: this process's overrides of
-    /// `[realtime]` (`dimrad_ipc::realtime`).
+    /// `[realtime]` (`dimrad_runtime::realtime`).
     pub realtime: RealtimeSection,
 }

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use dimrad_core::settings::{check_range, InvalidSetting};
-use dimrad_ipc::realtime::RealtimeSection;
+use dimrad_runtime::realtime::RealtimeSection;
 use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
 
@@ -55,7 +55,7 @@ pub struct RadarReaderSettings {
     /// `[radar_reader.reconnect]`.
     pub reconnect: ReconnectSettings,
     /// `[radar_reader.realtime]`: this process's overrides of `[realtime]`
-    /// (`dimrad_ipc::realtime`).
+    /// (`dimrad_runtime::realtime`).
     pub realtime: RealtimeSection,
     /// The live simulation: the top-level `[sim]` section, shared with the
     /// IMU reader so that both simulate the same approach.
@@ -195,8 +195,8 @@ impl Default for ReconnectSettings {
 
 impl ReconnectSettings {
     /// The backoff these settings describe.
-    pub fn backoff(&self) -> dimrad_ipc::runtime::Backoff {
-        dimrad_ipc::runtime::Backoff::new(
+    pub fn backoff(&self) -> dimrad_runtime::runtime::Backoff {
+        dimrad_runtime::runtime::Backoff::new(
             Duration::from_millis(self.initial_backoff_ms),
             Duration::from_millis(self.max_backoff_ms),
         )

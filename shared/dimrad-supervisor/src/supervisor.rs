@@ -23,9 +23,9 @@ use anyhow::Context;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::housekeeping::remove_dead_nodes;
 use dimrad_ipc::port::FrameSubscriber;
-use dimrad_ipc::runtime::{Backoff, STREAM_ENDED_EXIT_CODE};
 use dimrad_ipc::trace::monotonic_ns;
 use dimrad_ipc::{Ipc, IpcSettings};
+use dimrad_runtime::runtime::{Backoff, STREAM_ENDED_EXIT_CODE};
 
 /// How long a child must have run for its restart backoff to start over.
 const STABLE_RUN: Duration = Duration::from_secs(5);

@@ -7,9 +7,9 @@ use std::time::{Duration, Instant};
 
 use anyhow::bail;
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame};
-use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::trace::monotonic_ns;
 use dimrad_ipc::{Ipc, IpcSettings};
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::LoadedSettings;
 
 use crate::binaries::{ensure_binaries, own_dir, SERVICE_BINARIES};

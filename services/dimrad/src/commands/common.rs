@@ -6,8 +6,8 @@ use std::time::{Duration, Instant};
 use anyhow::Context;
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_dimensioning::network::EnhancementNetwork;
-use dimrad_ipc::runtime::Shutdown;
 use dimrad_pipeline::PipelineConfig;
+use dimrad_runtime::runtime::Shutdown;
 use dimrad_settings::LoadedSettings;
 
 /// Reads and parses a TI mmWave `.cfg`; the error names the file (and the

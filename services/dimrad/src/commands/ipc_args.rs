@@ -3,8 +3,8 @@
 
 use std::path::PathBuf;
 
-use dimrad_ipc::settings::IpcOverrides;
 use dimrad_ipc::IpcSettings;
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::LoadedSettings;
 
 /// Where the running system is.

@@ -10,8 +10,8 @@ use dimrad_client::StairEvent;
 use dimrad_client::StairEvents;
 use dimrad_ipc::flow::DisplayProgress;
 use dimrad_ipc::port::FramePublisher;
-use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::Ipc;
+use dimrad_runtime::runtime::Shutdown;
 use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 
 use super::event_view::{event_json, table_header, table_row};

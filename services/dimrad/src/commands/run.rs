@@ -10,9 +10,9 @@ use std::time::{Duration, Instant};
 use anyhow::bail;
 use dimrad_client::StairEvents;
 use dimrad_ipc::flow::DisplayProgress;
-use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::trace::Stage;
 use dimrad_ipc::Ipc;
+use dimrad_runtime::runtime::Shutdown;
 use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 use dimrad_supervisor::{
     check_settings, claim_deployment, clean_up_after_crashes, open_after_cleanup, start_system,

@@ -17,7 +17,7 @@ use dimrad_devices::iwr1642::{CliReplies, Iwr1642Emulator, Iwr1642Options};
 use dimrad_devices::iwr1642_sim::SimulatedPointClouds;
 use dimrad_devices::wt901::{encode_sample, Wt901Emulator};
 use dimrad_dsp::DspConfig;
-use dimrad_ipc::runtime::Shutdown;
+use dimrad_runtime::runtime::Shutdown;
 use dimrad_sim::live::{LiveSimSettings, LiveSimulation};
 use dimrad_sim::params::SimParams;
 // The Table I profile, built in, as the shipped config/iwr1642_dimrad.cfg.

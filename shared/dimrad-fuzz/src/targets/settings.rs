@@ -6,7 +6,7 @@
 //! settings promise holds — or rejected with an error naming the file and,
 //! for a malformed document, a line within it.
 
-use dimrad_ipc::realtime::RealtimeService;
+use dimrad_runtime::realtime::RealtimeService;
 use dimrad_settings::{Settings, SettingsError, DEFAULT_SETTINGS};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;

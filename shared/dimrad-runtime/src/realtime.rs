@@ -12,7 +12,7 @@
 //! section and the key.
 //!
 //! ```
-//! use dimrad_ipc::realtime::{
+//! use dimrad_runtime::realtime::{
 //!     CpuSet, RealtimeDefaults, RealtimeSection, RealtimeService, RealtimeSettings,
 //! };
 //!

@@ -6,7 +6,7 @@
 //!
 //! ```
 //! use core::time::Duration;
-//! use dimrad_ipc::runtime::Backoff;
+//! use dimrad_runtime::runtime::Backoff;
 //!
 //! let mut backoff = Backoff::new(Duration::from_millis(100), Duration::from_millis(350));
 //! assert_eq!(backoff.next_delay(), Duration::from_millis(100));
@@ -23,7 +23,7 @@ use std::time::Instant;
 
 use thiserror::Error;
 
-use crate::trace::{monotonic_ns, sensor_time_ns};
+use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns};
 
 /// Why [`Shutdown::install`] failed.
 #[derive(Debug, Error)]
@@ -129,7 +129,7 @@ impl Backoff {
 /// Items already due are not waited for (a late start catches up).
 ///
 /// ```
-/// use dimrad_ipc::runtime::{Pacer, Shutdown};
+/// use dimrad_runtime::runtime::{Pacer, Shutdown};
 /// use dimrad_ipc::trace::monotonic_ns;
 ///
 /// let shutdown = Shutdown::new();

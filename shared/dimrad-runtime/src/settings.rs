@@ -3,7 +3,7 @@
 //! is `dimrad-settings`).
 //!
 //! ```
-//! use dimrad_ipc::settings::{IpcOverrides, IpcSection};
+//! use dimrad_runtime::settings::{IpcOverrides, IpcSection};
 //!
 //! let ipc: IpcSection = toml::from_str("service_prefix = \"bench\"\n")?;
 //! assert_eq!(ipc.resolve(&IpcOverrides::default()).service_prefix, "bench");
@@ -12,9 +12,11 @@
 
 use std::path::PathBuf;
 
+use clap::builder::TypedValueParser;
+
 use serde::Deserialize;
 
-use crate::{IpcSettings, Transport};
+use dimrad_ipc::{IpcSettings, Transport};
 
 /// `[ipc]`: where the iceoryx2 configuration is, the service prefix and
 /// the transport.
@@ -40,8 +42,15 @@ pub struct IpcOverrides {
     #[arg(long)]
     pub iceoryx2_config: Option<PathBuf>,
     /// How frames travel between the processes (overrides ipc.transport of the settings file).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = transport_arg())]
     pub ipc_transport: Option<Transport>,
+}
+
+/// The command-line parser of a [`Transport`]: its name, the names listed
+/// in `--help` and in the error for any other.
+pub fn transport_arg() -> impl TypedValueParser<Value = Transport> {
+    clap::builder::PossibleValuesParser::new(Transport::NAMES)
+        .map(|name| name.parse::<Transport>().expect("one of Transport::NAMES"))
 }
 
 impl IpcSection {

@@ -1,0 +1,11 @@
+//! What every DimRad process does around the inter-process contract
+//! (dimrad-ipc): its real-time set-up ([`realtime`]: `mlockall`,
+//! SCHED_FIFO priority and CPU affinity from `[realtime]` and
+//! `[<service>.realtime]`), shutdown on SIGINT/SIGTERM, the `main` of a
+//! service with its logging, reconnect backoff and pacing ([`runtime`]),
+//! and the `[ipc]` section with its command-line overrides ([`settings`]).
+//! Consumers of the running system (dimrad-client) need none of it.
+
+pub mod realtime;
+pub mod runtime;
+pub mod settings;
