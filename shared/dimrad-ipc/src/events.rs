@@ -18,6 +18,7 @@
 //! assert_eq!(TrackStatus::from_code(event.track_status), Some(TrackStatus::None));
 //! ```
 
+use crate::code::code_enum;
 use crate::payload::unsafe_impl_payload;
 use iceoryx2::prelude::*;
 
@@ -33,36 +34,24 @@ pub const END_TO_END: u32 = 255;
 /// Hops of the latency trace: stage i−1 → stage i for i = 1 … 5.
 pub const HOP_COUNT: usize = STAGE_COUNT - 1;
 
-/// What a frame says about the way ahead ([`StairEvent::status`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum StairStatus {
-    /// No corner pair in this frame and no estimate from earlier frames.
-    NoStairs = 0,
-    /// A corner pair within the standards, in a frame taken in stance.
-    Stairs = 1,
-    /// Numbers of lesser weight: a corner pair seen in swing (the static
-    /// stairs leave the zero-Doppler bin), or no pair in this frame but a
-    /// fused estimate from earlier frames of the approach.
-    LowConfidence = 2,
-    /// No inclination at the frame's time (IMU missing or stale) or an
-    /// incomplete radar frame: nothing was computed.
-    SensorFault = 3,
+code_enum! {
+    /// What a frame says about the way ahead ([`StairEvent::status`]).
+    pub enum StairStatus {
+        /// No corner pair in this frame and no estimate from earlier frames.
+        NoStairs = 0,
+        /// A corner pair within the standards, in a frame taken in stance.
+        Stairs = 1,
+        /// Numbers of lesser weight: a corner pair seen in swing (the static
+        /// stairs leave the zero-Doppler bin), or no pair in this frame but a
+        /// fused estimate from earlier frames of the approach.
+        LowConfidence = 2,
+        /// No inclination at the frame's time (IMU missing or stale) or an
+        /// incomplete radar frame: nothing was computed.
+        SensorFault = 3,
+    }
 }
 
 impl StairStatus {
-    /// The status whose code is `code`, if any.
-    pub fn from_code(code: u32) -> Option<Self> {
-        [
-            Self::NoStairs,
-            Self::Stairs,
-            Self::LowConfidence,
-            Self::SensorFault,
-        ]
-        .into_iter()
-        .find(|status| *status as u32 == code)
-    }
-
     /// A short, stable name for tables and JSON.
     pub const fn name(self) -> &'static str {
         match self {
@@ -74,28 +63,21 @@ impl StairStatus {
     }
 }
 
-/// Where the event's tracked numbers (`fused`, `distance_to_riser_m` and
-/// the σ) come from ([`StairEvent::track_status`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum TrackStatus {
-    /// No staircase is tracked: the tracked numbers are NaN.
-    None = 0,
-    /// This frame measured the staircase (its fit entered the track).
-    Measured = 1,
-    /// Tracked only: this frame did not measure it; the distance is a
-    /// prediction and its σ grows with every such frame.
-    TrackedOnly = 2,
+code_enum! {
+    /// Where the event's tracked numbers (`fused`, `distance_to_riser_m` and
+    /// the σ) come from ([`StairEvent::track_status`]).
+    pub enum TrackStatus {
+        /// No staircase is tracked: the tracked numbers are NaN.
+        None = 0,
+        /// This frame measured the staircase (its fit entered the track).
+        Measured = 1,
+        /// Tracked only: this frame did not measure it; the distance is a
+        /// prediction and its σ grows with every such frame.
+        TrackedOnly = 2,
+    }
 }
 
 impl TrackStatus {
-    /// The status whose code is `code`, if any.
-    pub fn from_code(code: u32) -> Option<Self> {
-        [Self::None, Self::Measured, Self::TrackedOnly]
-            .into_iter()
-            .find(|status| *status as u32 == code)
-    }
-
     /// A short, stable name for tables and JSON.
     pub const fn name(self) -> &'static str {
         match self {
@@ -106,51 +88,35 @@ impl TrackStatus {
     }
 }
 
-/// Why a frame had no inclination ([`StairEvent::imu_fault`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum ImuFault {
-    /// γ was found.
-    None = 0,
-    /// No IMU sample had arrived yet.
-    NoData = 1,
-    /// The newest IMU sample was too old.
-    Stale = 2,
-    /// The frame lies before the IMU history kept.
-    BeforeHistory = 3,
-}
-
-impl ImuFault {
-    /// The fault whose code is `code`, if any.
-    pub fn from_code(code: u32) -> Option<Self> {
-        [Self::None, Self::NoData, Self::Stale, Self::BeforeHistory]
-            .into_iter()
-            .find(|fault| *fault as u32 == code)
+code_enum! {
+    /// Why a frame had no inclination ([`StairEvent::imu_fault`]).
+    pub enum ImuFault {
+        /// γ was found.
+        None = 0,
+        /// No IMU sample had arrived yet.
+        NoData = 1,
+        /// The newest IMU sample was too old.
+        Stale = 2,
+        /// The frame lies before the IMU history kept.
+        BeforeHistory = 3,
     }
 }
 
-/// Why a radar frame could not enter the DSP chain ([`StairEvent::radar_fault`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum RadarFault {
-    /// The frame was whole and of the worker's profile.
-    None = 0,
-    /// Bytes of the frame never arrived (`radar_missing_bytes`).
-    Incomplete = 1,
-    /// The frame's dimensions (samples, channels, loops) are not those of
-    /// the worker's radar configuration: the sensor and the worker are
-    /// configured differently, so its samples would be misread.
-    LayoutMismatch = 2,
+code_enum! {
+    /// Why a radar frame could not enter the DSP chain ([`StairEvent::radar_fault`]).
+    pub enum RadarFault {
+        /// The frame was whole and of the worker's profile.
+        None = 0,
+        /// Bytes of the frame never arrived (`radar_missing_bytes`).
+        Incomplete = 1,
+        /// The frame's dimensions (samples, channels, loops) are not those of
+        /// the worker's radar configuration: the sensor and the worker are
+        /// configured differently, so its samples would be misread.
+        LayoutMismatch = 2,
+    }
 }
 
 impl RadarFault {
-    /// The fault whose code is `code`, if any.
-    pub fn from_code(code: u32) -> Option<Self> {
-        [Self::None, Self::Incomplete, Self::LayoutMismatch]
-            .into_iter()
-            .find(|fault| *fault as u32 == code)
-    }
-
     /// A short, stable name for tables and JSON.
     pub const fn name(self) -> &'static str {
         match self {
@@ -397,26 +363,19 @@ impl StairTargets {
 // SAFETY: repr(C), integers, floats and arrays of them only.
 unsafe_impl_payload!(StairTargets, version 1, topic "stairs/targets", buffer 4);
 
-/// What kind of deadline miss a [`DeadlineMiss`] reports.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum MissKind {
-    /// A stage or the whole chain took longer than its budget.
-    OverBudget = 1,
-    /// Radar frames are missing between two events (frame index gap).
-    SequenceGap = 2,
-    /// No event within 1.5 frame periods.
-    SilentProducer = 3,
+code_enum! {
+    /// What kind of deadline miss a [`DeadlineMiss`] reports.
+    pub enum MissKind {
+        /// A stage or the whole chain took longer than its budget.
+        OverBudget = 1,
+        /// Radar frames are missing between two events (frame index gap).
+        SequenceGap = 2,
+        /// No event within 1.5 frame periods.
+        SilentProducer = 3,
+    }
 }
 
 impl MissKind {
-    /// The kind whose code is `code`, if any.
-    pub fn from_code(code: u32) -> Option<Self> {
-        [Self::OverBudget, Self::SequenceGap, Self::SilentProducer]
-            .into_iter()
-            .find(|kind| *kind as u32 == code)
-    }
-
     /// A short, stable name for logs and JSON.
     pub const fn name(self) -> &'static str {
         match self {

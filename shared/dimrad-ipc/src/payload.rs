@@ -22,6 +22,7 @@ use dimrad_core::dca1000::RawFrameLayout;
 use iceoryx2::prelude::*;
 use thiserror::Error;
 
+use crate::code::code_enum;
 use crate::trace::LatencyTrace;
 
 /// Most complex samples a [`RadarCubeFrame`] holds: 16 chirps × 4 RX × 512
@@ -90,26 +91,17 @@ macro_rules! unsafe_impl_payload {
 }
 pub(crate) use unsafe_impl_payload;
 
-/// Which kind of source produced a frame ([`FrameHeader::source`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u32)]
-pub enum SourceKind {
-    /// The IWR1642's UART data port (radar) or a serial IMU.
-    Device = 1,
-    /// The DCA1000's raw-mode UDP stream.
-    Dca1000 = 2,
-    /// A recording replayed from files.
-    Replay = 3,
-    /// The simulator, live.
-    Sim = 4,
-}
-
-impl SourceKind {
-    /// The kind whose code is `code`, if any.
-    pub fn from_code(code: u32) -> Option<Self> {
-        [Self::Device, Self::Dca1000, Self::Replay, Self::Sim]
-            .into_iter()
-            .find(|kind| *kind as u32 == code)
+code_enum! {
+    /// Which kind of source produced a frame ([`FrameHeader::source`]).
+    pub enum SourceKind {
+        /// The IWR1642's UART data port (radar) or a serial IMU.
+        Device = 1,
+        /// The DCA1000's raw-mode UDP stream.
+        Dca1000 = 2,
+        /// A recording replayed from files.
+        Replay = 3,
+        /// The simulator, live.
+        Sim = 4,
     }
 }
 
