@@ -30,6 +30,8 @@
 //! assert!((estimate.gamma_rad - gamma).abs() < 1e-6);
 //! ```
 
+use std::collections::VecDeque;
+
 use serde::{Deserialize, Serialize};
 
 pub use dimrad_core::imu::ImuSample;
@@ -296,9 +298,9 @@ pub enum InclinationLookupError {
 /// acquisition time by linear interpolation.
 #[derive(Debug, Clone)]
 pub struct InclinationHistory {
-    /// Ring buffer; `start` is the oldest entry once full.
-    entries: Vec<InclinationEstimate>,
-    start: usize,
+    /// Oldest first, times increasing; never longer than `capacity`, which
+    /// is reserved at construction (no allocation afterwards).
+    entries: VecDeque<InclinationEstimate>,
     capacity: usize,
     stale_after_s: f64,
 }
@@ -309,14 +311,14 @@ impl InclinationHistory {
     pub fn new(capacity: usize, stale_after_s: f64) -> Self {
         let capacity = capacity.max(2);
         Self {
-            entries: Vec::with_capacity(capacity),
-            start: 0,
+            entries: VecDeque::with_capacity(capacity),
             capacity,
             stale_after_s,
         }
     }
 
-    /// Adds the newest estimate (times must increase; an older one is ignored).
+    /// Adds the newest estimate (times must increase; an older one is
+    /// ignored); when full, the oldest goes.
     pub fn push(&mut self, estimate: InclinationEstimate) {
         if self
             .newest()
@@ -324,27 +326,20 @@ impl InclinationHistory {
         {
             return;
         }
-        if self.entries.len() < self.capacity {
-            self.entries.push(estimate);
-        } else {
-            self.entries[self.start] = estimate;
-            self.start = (self.start + 1) % self.capacity;
+        if self.entries.len() == self.capacity {
+            self.entries.pop_front();
         }
+        self.entries.push_back(estimate);
     }
 
     /// Forgets everything (a new recording, a restarted sensor).
     pub fn clear(&mut self) {
         self.entries.clear();
-        self.start = 0;
-    }
-
-    fn get(&self, index: usize) -> InclinationEstimate {
-        self.entries[(self.start + index) % self.entries.len()]
     }
 
     /// The newest estimate kept.
     pub fn newest(&self) -> Option<InclinationEstimate> {
-        (!self.entries.is_empty()).then(|| self.get(self.entries.len() - 1))
+        self.entries.back().copied()
     }
 
     /// γ, rate and phase at time `t_s`: interpolated between the two
@@ -363,23 +358,16 @@ impl InclinationHistory {
                 ..newest
             });
         }
-        let oldest = self.get(0);
+        let oldest = self.entries[0];
         if t_s < oldest.t_s {
             return Err(InclinationLookupError::BeforeHistory {
                 before_s: oldest.t_s - t_s,
             });
         }
-        // Binary search for the first estimate later than t_s.
-        let (mut low, mut high) = (0, self.entries.len() - 1);
-        while low + 1 < high {
-            let middle = (low + high) / 2;
-            if self.get(middle).t_s <= t_s {
-                low = middle;
-            } else {
-                high = middle;
-            }
-        }
-        let (before, after) = (self.get(low), self.get(high));
+        // The first estimate later than t_s: oldest.t_s <= t_s < newest.t_s,
+        // so it has one before it.
+        let after_index = self.entries.partition_point(|estimate| estimate.t_s <= t_s);
+        let (before, after) = (self.entries[after_index - 1], self.entries[after_index]);
         let weight = ((t_s - before.t_s) / (after.t_s - before.t_s)) as f32;
         let lerp = |a: f32, b: f32| a + (b - a) * weight;
         Ok(InclinationEstimate {
@@ -586,5 +574,23 @@ mod tests {
         history.push(estimate(1.0, 0.1));
         history.push(estimate(0.5, 0.9));
         assert_eq!(history.newest().unwrap().t_s, 1.0);
+    }
+
+    #[test]
+    fn a_full_history_drops_its_oldest_and_still_interpolates() {
+        let mut history = InclinationHistory::new(3, 0.05);
+        for step in 0..5 {
+            history.push(estimate(f64::from(step) * 0.1, step as f32));
+        }
+        // 0.2, 0.3 and 0.4 are kept.
+        assert!(matches!(
+            history.at(0.15),
+            Err(InclinationLookupError::BeforeHistory { before_s }) if (before_s - 0.05).abs() < 1e-9
+        ));
+        for (t_s, gamma_rad) in [(0.2, 2.0), (0.25, 2.5), (0.35, 3.5)] {
+            let found = history.at(t_s).unwrap().gamma_rad;
+            assert!((found - gamma_rad).abs() < 1e-5, "{t_s}: {found}");
+        }
+        assert_eq!(history.newest().unwrap().t_s, 0.4);
     }
 }
