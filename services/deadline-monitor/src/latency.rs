@@ -1,13 +1,8 @@
-//! Latency percentiles over one report window, in HdrHistograms allocated
-//! at start-up (recording and reading them allocates nothing).
+//! Latency percentiles over one report window, in histograms allocated at
+//! start-up (recording and reading them allocates nothing).
 
 use dimrad_ipc::events::{LatencyStats, HOP_COUNT};
-use hdrhistogram::Histogram;
-
-/// Largest latency tracked, ns (longer ones saturate): 60 s.
-const MAX_TRACKED_NS: u64 = 60_000_000_000;
-/// Significant decimal digits of the histograms (0.1 % resolution).
-const SIGNIFICANT_DIGITS: u8 = 3;
+use dimrad_runtime::latency::LatencyHistogram;
 
 /// The percentiles of one window.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -20,55 +15,36 @@ pub(crate) struct WindowStats {
 
 /// One histogram per hop and one end to end.
 pub(crate) struct LatencyWindow {
-    hops: [Histogram<u64>; HOP_COUNT],
-    end_to_end: Histogram<u64>,
-}
-
-fn histogram() -> Histogram<u64> {
-    // The bounds are constants within hdrhistogram's limits.
-    Histogram::new_with_bounds(1, MAX_TRACKED_NS, SIGNIFICANT_DIGITS)
-        .expect("constant histogram bounds are valid")
-}
-
-fn stats(histogram: &Histogram<u64>) -> LatencyStats {
-    if histogram.is_empty() {
-        return LatencyStats::default();
-    }
-    LatencyStats {
-        count: histogram.len(),
-        p50_ns: histogram.value_at_quantile(0.5),
-        p99_ns: histogram.value_at_quantile(0.99),
-        p999_ns: histogram.value_at_quantile(0.999),
-        max_ns: histogram.max(),
-    }
+    hops: [LatencyHistogram; HOP_COUNT],
+    end_to_end: LatencyHistogram,
 }
 
 impl LatencyWindow {
     /// Empty histograms.
     pub(crate) fn new() -> Self {
         Self {
-            hops: core::array::from_fn(|_| histogram()),
-            end_to_end: histogram(),
+            hops: core::array::from_fn(|_| LatencyHistogram::new()),
+            end_to_end: LatencyHistogram::new(),
         }
     }
 
     /// Records hop `hop`'s latency.
     pub(crate) fn record_hop(&mut self, hop: usize, latency_ns: u64) {
-        self.hops[hop].saturating_record(latency_ns.max(1));
+        self.hops[hop].record_ns(latency_ns);
     }
 
     /// Records an end-to-end latency.
     pub(crate) fn record_end_to_end(&mut self, latency_ns: u64) {
-        self.end_to_end.saturating_record(latency_ns.max(1));
+        self.end_to_end.record_ns(latency_ns);
     }
 
     /// The window's percentiles; starts the next window.
     pub(crate) fn take(&mut self) -> WindowStats {
         let result = WindowStats {
-            hops: core::array::from_fn(|hop| stats(&self.hops[hop])),
-            end_to_end: stats(&self.end_to_end),
+            hops: core::array::from_fn(|hop| self.hops[hop].stats()),
+            end_to_end: self.end_to_end.stats(),
         };
-        self.hops.iter_mut().for_each(Histogram::reset);
+        self.hops.iter_mut().for_each(LatencyHistogram::reset);
         self.end_to_end.reset();
         result
     }

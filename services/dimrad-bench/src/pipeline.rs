@@ -15,8 +15,8 @@ use serde::Serialize;
 use crate::peer::PeerLauncher;
 use crate::reference::{PacedHops, PacedReferences, ReceiverWait};
 use crate::stall_probe::{MachineStalls, MissSpan, Span, StallProbe};
-use crate::stats::LatencyHistogram;
 use dimrad::system::IpcArgs;
+use dimrad_runtime::latency::LatencyHistogram;
 use dimrad_supervisor::{
     check_settings, clean_up_after_crashes, open_after_cleanup, start_system, RunTuning, Source,
     StartedSystem, SystemSource,

@@ -36,7 +36,7 @@ use dimrad_runtime::realtime::RealtimeService;
 use crate::hop::{HopSchedule, ReferenceHop, ReferencePayload, STAMP_BYTES};
 use crate::peer::{Peer, PeerLauncher};
 use crate::receiving_end::set_up_receiver;
-use crate::stats::LatencyHistogram;
+use dimrad_runtime::latency::LatencyHistogram;
 
 /// How a reference receiver waits for its next frame: as the pipeline's
 /// receiver of that hop does (the DSP worker's `wait_strategy` for the

@@ -12,7 +12,7 @@ use crate::hop::HopSchedule;
 use crate::pipeline::{MissCounts, PipelineMeasurement, END_TO_END_INDEX, QUANTITIES};
 use crate::reference::{HopMeasurement, PacedHops};
 use crate::stall_probe::MachineStallReport;
-use crate::stats::LatencyStatsUs;
+use crate::stats::{InMicroseconds, LatencyStatsUs};
 use dimrad_ipc::Transport;
 
 /// Points of each plotted distribution.
@@ -132,7 +132,7 @@ impl ModeReport {
         let latency = QUANTITIES
             .iter()
             .zip(&measured.latency)
-            .map(|((name, _, _), histogram)| (*name, histogram.stats()))
+            .map(|((name, _, _), histogram)| (*name, histogram.stats_us()))
             .collect();
         let paced_reference = measured
             .paced
@@ -169,7 +169,7 @@ impl ModeReport {
             rate_before_first_loss_hz: measured.rate_before_first_loss_hz(),
             deadline_misses: measured.misses,
             latency,
-            ipc_latency: measured.ipc_latency.stats(),
+            ipc_latency: measured.ipc_latency.stats_us(),
             worker_cpu_percent: measured.worker_cpu_percent,
             paced_reference,
             machine_stalls: measured
@@ -205,7 +205,7 @@ impl HopReport {
     fn new(label: &str, frame_bytes: usize, measured: &HopMeasurement) -> Self {
         Self {
             frame_bytes,
-            latency: measured.latency.stats(),
+            latency: measured.latency.stats_us(),
             frames_lost: measured.frames_lost,
             sender_pid: measured.sender_pid,
             curve: Curve {

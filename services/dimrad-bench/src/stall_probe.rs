@@ -14,7 +14,9 @@ use dimrad_ipc::trace::monotonic_ns;
 use dimrad_runtime::realtime::{current_affinity, CpuSet, Policy, RealtimeSettings, Scheduling};
 use serde::Serialize;
 
-use crate::stats::{LatencyHistogram, LatencyStatsUs};
+use dimrad_runtime::latency::LatencyHistogram;
+
+use crate::stats::{InMicroseconds, LatencyStatsUs};
 use crate::threads::StoppableThreads;
 
 /// Wake-up interval of the probe threads.
@@ -303,7 +305,7 @@ impl MachineStalls {
         MachineStallReport {
             probe,
             interval_us: PROBE_INTERVAL.as_secs_f64() * 1e6,
-            wakeup_lateness: lateness.stats(),
+            wakeup_lateness: lateness.stats_us(),
             stalls: per_cpu.iter().map(|cpu| cpu.stalls).sum(),
             stalls_over_5_ms: per_cpu.iter().map(|cpu| cpu.stalls_over_5_ms).sum(),
             longest_stall_ms: per_cpu
@@ -447,7 +449,7 @@ mod tests {
         assert!(!machine.cpus.is_empty());
         for cpu in &machine.cpus {
             // About 50 wake-ups in 50 ms; a stall swallows some.
-            let wakeups = cpu.lateness.stats().count;
+            let wakeups = cpu.lateness.stats_us().count;
             assert!((1..=60).contains(&wakeups), "CPU {}: {wakeups}", cpu.cpu);
         }
         let report = machine.report(&[]);

@@ -3,9 +3,11 @@
 //! SCHED_FIFO priority and CPU affinity from `[realtime]` and
 //! `[<service>.realtime]`), shutdown on SIGINT/SIGTERM, the `main` of a
 //! service with its logging, reconnect backoff and pacing ([`runtime`]),
-//! and the `[ipc]` section with its command-line overrides ([`settings`]).
+//! the `[ipc]` section with its command-line overrides ([`settings`]), and
+//! the latency histogram of the deadline monitor and the bench ([`latency`]).
 //! Consumers of the running system (dimrad-client) need none of it.
 
+pub mod latency;
 pub mod realtime;
 pub mod runtime;
 pub mod settings;
