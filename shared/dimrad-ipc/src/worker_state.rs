@@ -10,6 +10,7 @@
 
 use iceoryx2::prelude::*;
 
+use crate::code::code_enum;
 use crate::payload::{unsafe_impl_payload, FrameHeader};
 
 /// Bytes a snapshot's chain state may take: room for the tracker's longest
@@ -31,22 +32,13 @@ pub struct WorkerStateRequest {
 // SAFETY: repr(C), integers only.
 unsafe_impl_payload!(WorkerStateRequest, version 1, topic "worker/state-request", buffer 4);
 
-/// Whether a snapshot holds a state ([`WorkerStateSnapshot::status`]).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u32)]
-pub enum SnapshotStatus {
-    /// `state[..state_len]` is the chain's state.
-    Saved = 0,
-    /// The state did not fit in [`MAX_WORKER_STATE_BYTES`].
-    TooLarge = 1,
-}
-
-impl SnapshotStatus {
-    /// The status whose code is `code`, if any.
-    pub fn from_code(code: u32) -> Option<Self> {
-        [Self::Saved, Self::TooLarge]
-            .into_iter()
-            .find(|status| *status as u32 == code)
+code_enum! {
+    /// Whether a snapshot holds a state ([`WorkerStateSnapshot::status`]).
+    pub enum SnapshotStatus {
+        /// `state[..state_len]` is the chain's state.
+        Saved = 0,
+        /// The state did not fit in [`MAX_WORKER_STATE_BYTES`].
+        TooLarge = 1,
     }
 }
 
