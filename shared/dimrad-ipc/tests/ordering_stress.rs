@@ -9,9 +9,11 @@
 //! On an aarch64 board, where stores become visible out of order unless
 //! release/acquire pairs order them, it checks that a frame's contents are
 //! visible to the subscriber before the publisher's index says the frame is
-//! there (docs/deployment.md, "What emulation cannot show").
+//! there (docs/deployment.md, "What emulation cannot show"). The test binary
+//! carries the shipped iceoryx2 settings, so it runs on a board by itself.
 
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::path::Path;
 use std::sync::Barrier;
 use std::time::{Duration, Instant};
 
@@ -28,6 +30,21 @@ const WINDOW: u64 = PointCloudFrame::SUBSCRIBER_BUFFER as u64;
 
 /// How long the subscriber waits for the last frame before it fails.
 const RECEIVE_TIMEOUT: Duration = Duration::from_secs(120);
+
+/// The shipped iceoryx2 settings, built into the test binary.
+const ICEORYX2_CONFIG: &str = include_str!("../../../config/iceoryx2.toml");
+
+/// Settings of a run labelled `label` on shared memory, with the shipped
+/// iceoryx2 settings written into `dir`.
+fn shared_memory_settings(dir: &Path, label: &str) -> IpcSettings {
+    let iceoryx2_config = dir.join("iceoryx2.toml");
+    std::fs::write(&iceoryx2_config, ICEORYX2_CONFIG).unwrap();
+    IpcSettings {
+        iceoryx2_config,
+        transport: Transport::SharedMemory,
+        ..IpcSettings::isolated(label)
+    }
+}
 
 /// The bit pattern every field of point `point` of frame `index` carries.
 fn tag(index: u64, point: usize) -> u32 {
@@ -136,10 +153,8 @@ fn subscribe(settings: &IpcSettings, ready: &Barrier, done: &AtomicU64) -> Seen 
 
 #[test]
 fn frames_racing_through_shared_memory_arrive_whole_and_in_order() {
-    let settings = IpcSettings {
-        transport: Transport::SharedMemory,
-        ..IpcSettings::isolated("ordering-stress")
-    };
+    let dir = tempfile::tempdir().unwrap();
+    let settings = shared_memory_settings(dir.path(), "ordering-stress");
     let ready = Barrier::new(2);
     let done = AtomicU64::new(0);
     let seen = std::thread::scope(|scope| {
@@ -168,7 +183,12 @@ fn frames_racing_through_shared_memory_arrive_whole_and_in_order() {
 
 #[test]
 fn the_check_finds_a_field_of_another_frame() {
-    let ipc = Ipc::open(&IpcSettings::isolated("ordering-check"), "ordering-check").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let ipc = Ipc::open(
+        &shared_memory_settings(dir.path(), "ordering-check"),
+        "ordering-check",
+    )
+    .unwrap();
     let subscriber = ipc.subscriber::<PointCloudFrame>().unwrap();
     let mut publisher = ipc
         .publisher::<PointCloudFrame>(Stage::ReaderPublish)
