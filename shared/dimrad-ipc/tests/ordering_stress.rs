@@ -12,8 +12,8 @@
 //! there (docs/deployment.md, "What emulation cannot show"). The test binary
 //! carries the shipped iceoryx2 settings, so it runs on a board by itself.
 
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Barrier;
 use std::time::{Duration, Instant};
 
