@@ -1,8 +1,9 @@
 """A ctypes mirror of DimRad's StairEvent (shared/dimrad-ipc/src/events.rs).
 
-Layout version 2. `scripts/python/check_layout.py` compares its size and
-every field offset with what the Rust build reports (`dimrad layout`), so
-that a change of the Rust type without this file fails CI.
+Layout version 2. :func:`layout_problems` compares its size and every field
+offset with what the Rust build reports (``dimrad layout``); the package's
+tests run it in CI, so that a change of the Rust type without this file
+fails there.
 """
 
 import ctypes
@@ -61,8 +62,8 @@ class CornerMsg(ctypes.Structure):
     ]
 
 
-class StairEvent(ctypes.Structure):
-    """One radar frame's stair event."""
+class RawStairEvent(ctypes.Structure):
+    """One radar frame's stair event, byte for byte as the Rust type."""
 
     _fields_ = [
         ("header", FrameHeader),
@@ -114,3 +115,32 @@ def leaf_fields(structure, prefix="", base=0):
         else:
             leaves.append((f"{prefix}{name}", offset, descriptor.size))
     return sorted(leaves, key=lambda leaf: leaf[1])
+
+
+def layout_problems(rust: dict) -> list:
+    """What differs between this mirror and the Rust type described by
+    ``rust`` (the JSON of ``dimrad layout``); empty when they match."""
+    mirror = [
+        {"name": name, "offset": offset, "size": size}
+        for name, offset, size in leaf_fields(RawStairEvent)
+    ]
+    expected = [
+        {"name": f["name"], "offset": f["offset"], "size": f["size"]} for f in rust["fields"]
+    ]
+    problems = []
+    if rust["type_name"] != RawStairEvent.type_name():
+        problems.append(f"type name {rust['type_name']} != {RawStairEvent.type_name()}")
+    if rust["layout_version"] != LAYOUT_VERSION:
+        problems.append(f"layout version {rust['layout_version']} != {LAYOUT_VERSION}")
+    if rust["size"] != ctypes.sizeof(RawStairEvent):
+        problems.append(f"size {rust['size']} != {ctypes.sizeof(RawStairEvent)}")
+    if rust["alignment"] != ctypes.alignment(RawStairEvent):
+        problems.append(f"alignment {rust['alignment']} != {ctypes.alignment(RawStairEvent)}")
+    if mirror != expected:
+        for rust_field, mirror_field in zip(expected, mirror):
+            if rust_field != mirror_field:
+                problems.append(f"first differing field: Rust {rust_field}, Python {mirror_field}")
+                break
+        if len(mirror) != len(expected):
+            problems.append(f"{len(expected)} fields in Rust, {len(mirror)} in Python")
+    return problems

@@ -1,0 +1,16 @@
+"""DimRad for Python: the stair events of a running DimRad system.
+
+>>> from dimrad import StairEvents
+>>> events = StairEvents(prefix="dimrad", iceoryx2_config="config/iceoryx2.toml")  # doctest: +SKIP
+>>> for event in events:                                                           # doctest: +SKIP
+...     print(event.frame, event.status, event.fused, event.height_sigma_cm)
+
+:class:`StairEvents` reads them over iceoryx2 shared memory on the machine
+that runs the system; :mod:`dimrad.layout` is the ctypes mirror of the
+Rust type, checked against ``dimrad layout`` by the package's tests.
+"""
+
+from .events import Dimensions, LayoutVersionError, StairEvent, StairEvents
+from .layout import LAYOUT_VERSION
+
+__all__ = ["Dimensions", "LAYOUT_VERSION", "LayoutVersionError", "StairEvent", "StairEvents"]
