@@ -10,9 +10,9 @@ use std::process::ExitCode;
 use alloc_counter::CountingAllocator;
 use anyhow::Context;
 use clap::Parser;
-use dimrad_ipc::realtime::{set_up, RealtimeService};
-use dimrad_ipc::runtime::Shutdown;
-use dimrad_ipc::settings::IpcOverrides;
+use dimrad_runtime::realtime::{set_up, RealtimeService};
+use dimrad_runtime::runtime::Shutdown;
+use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::cli::{f32_in, ConfigArg};
 use dsp_worker::{run, RadarInput, WaitStrategy, WorkerOptions};
 
@@ -52,13 +52,16 @@ struct Args {
     /// Stop after this many frames (default: run until SIGINT/SIGTERM).
     #[arg(long, default_value_t = 0)]
     frames: u64,
+    /// Start the chain from a recording's worker_state.bin.
+    #[arg(long)]
+    restore_state: Option<PathBuf>,
     /// Overrides of [ipc].
     #[command(flatten)]
     ipc: IpcOverrides,
 }
 
 fn main() -> ExitCode {
-    dimrad_ipc::runtime::run_service(real_main)
+    dimrad_runtime::runtime::run_service(real_main)
 }
 
 fn real_main() -> anyhow::Result<()> {
@@ -93,6 +96,7 @@ fn real_main() -> anyhow::Result<()> {
         shutdown: Shutdown::install()?,
         clock_origin_ns: args.clock_origin_ns,
         max_frames: args.frames,
+        restore_state: args.restore_state,
     };
     let summary = run(&settings, &chain, &options).context("DSP worker stopped")?;
     println!("{}", serde_json::to_string(&summary)?);

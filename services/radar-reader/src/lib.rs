@@ -28,8 +28,8 @@ use alloc_counter::allocations_on_this_thread;
 use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
 use dimrad_ipc::payload::CapacityError;
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError};
-use dimrad_ipc::runtime::Shutdown;
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
+use dimrad_runtime::runtime::Shutdown;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -57,6 +57,9 @@ pub enum ReaderError {
     /// The radar configuration is invalid.
     #[error(transparent)]
     Cfg(#[from] CfgError),
+    /// A replayed recording's `worker_state.bin` is malformed.
+    #[error(transparent)]
+    WorkerState(#[from] dimrad_recording::RecordingError),
     /// The configuration has no raw frame layout (real ADC output).
     #[error("{}: {error}", path.display())]
     RawLayout {

@@ -30,6 +30,8 @@
 //! assert!((estimate.gamma_rad - gamma).abs() < 1e-6);
 //! ```
 
+use std::collections::VecDeque;
+
 use serde::{Deserialize, Serialize};
 
 pub use dimrad_core::imu::ImuSample;
@@ -91,7 +93,7 @@ impl Default for ImuFilterConfig {
 }
 
 /// The filter's state after one sample.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct InclinationEstimate {
     /// Time of the sample, s.
     pub t_s: f64,
@@ -104,8 +106,10 @@ pub struct InclinationEstimate {
 }
 
 /// Complementary filter for γ with gyro-bias estimation at rest and a
-/// hysteresis gait-phase detector.
-#[derive(Debug, Clone)]
+/// hysteresis gait-phase detector. Its whole state (estimate, gyro bias,
+/// rest interval) serialises, so that a replay can start where a running
+/// worker was.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InclinationFilter {
     config: ImuFilterConfig,
     pivot: Option<AnklePivot>,
@@ -120,7 +124,7 @@ pub struct InclinationFilter {
 
 /// Where the sensor sits relative to the ankle, about which the tibia turns
 /// in stance.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct AnklePivot {
     /// h_i: sensor height above the ankle with the tibia vertical, m.
     pub sensor_height_m: f32,
@@ -160,7 +164,7 @@ impl AnklePivot {
 }
 
 /// Running mean of gy over the current rest interval.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
 struct RestWindow {
     since_s: Option<f64>,
     gy_sum: f64,
@@ -197,6 +201,17 @@ impl InclinationFilter {
     /// How often a gap or a step back in time restarted the filter.
     pub fn restarts(&self) -> u64 {
         self.restarts
+    }
+
+    /// Takes over `saved`, the state of a filter with the same settings and
+    /// mount (serialised by a running worker); false, and nothing changes,
+    /// when they differ from this filter's.
+    pub fn continue_from(&mut self, saved: Self) -> bool {
+        if saved.config != self.config || saved.pivot != self.pivot {
+            return false;
+        }
+        *self = saved;
+        true
     }
 
     /// Takes one sample; returns the new estimate.
@@ -321,9 +336,9 @@ pub enum InclinationLookupError {
 /// acquisition time by linear interpolation.
 #[derive(Debug, Clone)]
 pub struct InclinationHistory {
-    /// Ring buffer; `start` is the oldest entry once full.
-    entries: Vec<InclinationEstimate>,
-    start: usize,
+    /// Oldest first, times increasing; never longer than `capacity`, which
+    /// is reserved at construction (no allocation afterwards).
+    entries: VecDeque<InclinationEstimate>,
     capacity: usize,
     stale_after_s: f64,
 }
@@ -334,14 +349,14 @@ impl InclinationHistory {
     pub fn new(capacity: usize, stale_after_s: f64) -> Self {
         let capacity = capacity.max(2);
         Self {
-            entries: Vec::with_capacity(capacity),
-            start: 0,
+            entries: VecDeque::with_capacity(capacity),
             capacity,
             stale_after_s,
         }
     }
 
-    /// Adds the newest estimate (times must increase; an older one is ignored).
+    /// Adds the newest estimate (times must increase; an older one is
+    /// ignored); when full, the oldest goes.
     pub fn push(&mut self, estimate: InclinationEstimate) {
         if self
             .newest()
@@ -349,27 +364,51 @@ impl InclinationHistory {
         {
             return;
         }
-        if self.entries.len() < self.capacity {
-            self.entries.push(estimate);
-        } else {
-            self.entries[self.start] = estimate;
-            self.start = (self.start + 1) % self.capacity;
+        if self.entries.len() == self.capacity {
+            self.entries.pop_front();
         }
+        self.entries.push_back(estimate);
     }
 
     /// Forgets everything (a new recording, a restarted sensor).
     pub fn clear(&mut self) {
         self.entries.clear();
-        self.start = 0;
     }
 
-    fn get(&self, index: usize) -> InclinationEstimate {
-        self.entries[(self.start + index) % self.entries.len()]
+    /// Replaces the kept estimates by `saved` (oldest first, as
+    /// [`InclinationHistory::usable_from`] gives them); the newest
+    /// `capacity` are kept.
+    pub fn continue_from(&mut self, saved: impl IntoIterator<Item = InclinationEstimate>) {
+        self.clear();
+        for estimate in saved {
+            self.push(estimate);
+        }
+    }
+
+    /// Estimates kept at most.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// How far past the newest estimate a frame may lie, s.
+    pub fn stale_after_s(&self) -> f64 {
+        self.stale_after_s
+    }
+
+    /// The estimates a lookup at `t_s` or later can still use, oldest
+    /// first: the newest one at or before `t_s` and every later one (all of
+    /// them when none is that old).
+    pub fn usable_from(&self, t_s: f64) -> impl ExactSizeIterator<Item = InclinationEstimate> + '_ {
+        let first = self
+            .entries
+            .partition_point(|estimate| estimate.t_s <= t_s)
+            .saturating_sub(1);
+        self.entries.range(first..).copied()
     }
 
     /// The newest estimate kept.
     pub fn newest(&self) -> Option<InclinationEstimate> {
-        (!self.entries.is_empty()).then(|| self.get(self.entries.len() - 1))
+        self.entries.back().copied()
     }
 
     /// γ, rate and phase at time `t_s`: interpolated between the two
@@ -388,23 +427,16 @@ impl InclinationHistory {
                 ..newest
             });
         }
-        let oldest = self.get(0);
+        let oldest = self.entries[0];
         if t_s < oldest.t_s {
             return Err(InclinationLookupError::BeforeHistory {
                 before_s: oldest.t_s - t_s,
             });
         }
-        // Binary search for the first estimate later than t_s.
-        let (mut low, mut high) = (0, self.entries.len() - 1);
-        while low + 1 < high {
-            let middle = (low + high) / 2;
-            if self.get(middle).t_s <= t_s {
-                low = middle;
-            } else {
-                high = middle;
-            }
-        }
-        let (before, after) = (self.get(low), self.get(high));
+        // The first estimate later than t_s: oldest.t_s <= t_s < newest.t_s,
+        // so it has one before it.
+        let after_index = self.entries.partition_point(|estimate| estimate.t_s <= t_s);
+        let (before, after) = (self.entries[after_index - 1], self.entries[after_index]);
         let weight = ((t_s - before.t_s) / (after.t_s - before.t_s)) as f32;
         let lerp = |a: f32, b: f32| a + (b - a) * weight;
         Ok(InclinationEstimate {
@@ -650,5 +682,23 @@ mod tests {
         history.push(estimate(1.0, 0.1));
         history.push(estimate(0.5, 0.9));
         assert_eq!(history.newest().unwrap().t_s, 1.0);
+    }
+
+    #[test]
+    fn a_full_history_drops_its_oldest_and_still_interpolates() {
+        let mut history = InclinationHistory::new(3, 0.05);
+        for step in 0..5 {
+            history.push(estimate(f64::from(step) * 0.1, step as f32));
+        }
+        // 0.2, 0.3 and 0.4 are kept.
+        assert!(matches!(
+            history.at(0.15),
+            Err(InclinationLookupError::BeforeHistory { before_s }) if (before_s - 0.05).abs() < 1e-9
+        ));
+        for (t_s, gamma_rad) in [(0.2, 2.0), (0.25, 2.5), (0.35, 3.5)] {
+            let found = history.at(t_s).unwrap().gamma_rad;
+            assert!((found - gamma_rad).abs() < 1e-5, "{t_s}: {found}");
+        }
+        assert_eq!(history.newest().unwrap().t_s, 0.4);
     }
 }

@@ -12,10 +12,10 @@ mod common;
 mod dsp;
 mod eval;
 mod event_view;
-mod ipc_args;
+pub(crate) mod ipc_args;
 mod layout;
 mod monitor;
-mod plot;
+pub(crate) mod plot;
 mod record;
 mod replay;
 mod run;
@@ -56,7 +56,8 @@ pub enum Command {
     Record(record::RecordArgs),
     /// Show the running system's stair events: a live table, or JSON lines.
     Monitor(monitor::MonitorArgs),
-    /// Benchmarks of the running system (`dimrad bench latency`).
+    /// Benchmarks of the running system (`dimrad bench latency`): launches
+    /// `dimrad-bench` with the arguments that follow.
     Bench(bench::BenchArgs),
     /// Print the memory layout of the stair event as JSON (for consumers in
     /// other languages).
@@ -79,7 +80,7 @@ impl Command {
             Self::Monitor(args) => monitor::run(args, out, err),
             Self::Record(args) => record::run(args, out, err),
             Self::Layout(args) => layout::run(args, out),
-            Self::Bench(args) => bench::run(args, out, err),
+            Self::Bench(args) => bench::run(args, out),
         }
     }
 }
