@@ -85,8 +85,9 @@ fn a_floor_or_a_wall_without_stairs_yields_no_estimate() {
         // one frame of some approaches (seeds 4 and 5 of 1–8 for the wall,
         // 2, 5 and 6 for the floor), and so does the staircase fit (seeds
         // 1, 2, 4, 5, 6 and 7 for the wall, 1 and 3 for the floor, one to
-        // three frames each): seed 8 is one without either.
-        simulate_seeded(&recording, "8", scene);
+        // three frames each). Seed 1 has a lone staircase fit in both
+        // scenes and no pair: a lone fit must not become a track.
+        simulate_seeded(&recording, "1", scene);
         let meta = std::fs::read_to_string(recording.join("meta.toml")).unwrap();
         assert!(!meta.contains("[truth]"), "nothing to measure: {meta}");
         let out = dimrad(&["replay", recording.to_str().unwrap(), "--json"]);

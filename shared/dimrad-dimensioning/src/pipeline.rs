@@ -24,6 +24,8 @@
 //! assert_eq!(estimate.enhanced, None, "no network loaded");
 //! let fit = estimate.staircase.unwrap();
 //! assert!((fit.first_riser_x_m - 1.2).abs() < 0.01 && fit.risers == 3);
+//! assert_eq!(estimate.track, None, "one frame is no track yet");
+//! let estimate = dimensioner.process(&targets, gamma_rad);
 //! let track = estimate.track.unwrap();
 //! assert!(track.measured && (track.dimensions.height_cm - 17.0).abs() < 0.1);
 //! assert_eq!(estimate.fused, Some(track.dimensions));

@@ -14,6 +14,9 @@
 //!   an offset that several frames agree on); without a measurement the
 //!   distance is predicted with the approach's mean progress per frame and
 //!   its σ grows with the gait's step per frame ("tracked only").
+//! - A track is reported once two frames have fitted the staircase; a lone
+//!   fit (clutter on a bare floor or a wall, now and then) is forgotten
+//!   after 3 frames without another.
 //! - A new track starts when `new_track_after_frames` frames in a row
 //!   disagree with the track by more than `disagreement_sigmas` of its
 //!   spread (another staircase), or after `lost_after_frames` frames
@@ -323,6 +326,11 @@ pub struct StaircaseTracker {
     last: Option<(Robust, Robust)>,
 }
 
+/// Fits a track needs before it is reported.
+const CONFIRMING_FITS: u32 = 2;
+/// Frames without a fit after which a track of a single fit is forgotten.
+const TENTATIVE_FRAMES: u32 = 3;
+
 /// Spreads below these are not believed (per-frame noise is never that
 /// small): depth, height cm.
 const MIN_SPREAD_CM: f32 = 0.3;
@@ -396,6 +404,18 @@ impl StaircaseTracker {
         }
         if !measured {
             self.predict_distance();
+        }
+        if self.frames < CONFIRMING_FITS {
+            // One fit is not yet a staircase: clutter on a bare floor or a
+            // wall gives one now and then, a staircase another within a few
+            // frames. A lone fit is forgotten.
+            if self
+                .distance
+                .is_some_and(|state| state.frames_since_measured >= TENTATIVE_FRAMES)
+            {
+                self.clear();
+            }
+            return None;
         }
         let (first_riser_x_m, distance_sigma_m) = self.predicted()?;
         let correlation = self.config.correlation_frames;
@@ -545,6 +565,44 @@ impl StaircaseTracker {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
+
+    fn fit_at(first_riser_x_m: f32) -> StaircaseFit {
+        StaircaseFit {
+            dimensions: StairDimensions {
+                depth_cm: 29.0,
+                height_cm: 17.0,
+            },
+            first_riser_x_m,
+            risers: 3,
+            depth_sigma_cm: 0.5,
+            height_sigma_cm: 1.5,
+            distance_sigma_m: 0.01,
+        }
+    }
+
+    #[test]
+    fn a_lone_fit_is_no_track_and_is_forgotten_a_second_one_makes_it() {
+        let mut tracker = StaircaseTracker::new(TrackingConfig::default());
+        assert_eq!(
+            tracker.update(Some(&fit_at(2.0))),
+            None,
+            "one fit is no track"
+        );
+        for _ in 0..TENTATIVE_FRAMES {
+            assert_eq!(tracker.update(None), None);
+        }
+        assert_eq!(
+            tracker.update(Some(&fit_at(1.9))),
+            None,
+            "the lone fit was forgotten: this one starts again"
+        );
+        assert_eq!(tracker.update(None), None);
+        let track = tracker
+            .update(Some(&fit_at(1.85)))
+            .expect("two fits: a track");
+        assert_eq!(track.frames, 2);
+        assert!(tracker.update(None).is_some(), "a track is carried on");
+    }
 
     /// The median as a selection over an unsorted copy computes it.
     fn selected_median(values: &[f32]) -> f32 {

@@ -37,7 +37,8 @@ fn per_frame_dimensioning_allocates_nothing() {
         }
     });
     assert_eq!(allocations, 0);
-    assert_eq!(estimates, 200);
+    // Every frame but the first: a track needs two fits.
+    assert_eq!(estimates, 199);
 }
 
 #[test]
