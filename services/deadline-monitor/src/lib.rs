@@ -14,6 +14,7 @@
 //! per hop and end to end (preallocated HdrHistograms), the miss counts and
 //! the frames dropped are published on `{prefix}/deadline/report` and logged.
 
+pub mod cli;
 mod latency;
 pub use dimrad_settings::deadline_monitor as settings;
 
@@ -94,6 +95,16 @@ pub struct MonitorOptions {
     pub ipc: IpcSettings,
     /// Raised by SIGINT/SIGTERM.
     pub shutdown: Shutdown,
+}
+
+impl From<dimrad_runtime::startup::Started> for MonitorOptions {
+    /// The start-up's IPC settings and shutdown flag.
+    fn from(started: dimrad_runtime::startup::Started) -> Self {
+        Self {
+            ipc: started.ipc,
+            shutdown: started.shutdown,
+        }
+    }
 }
 
 /// The monitor's state between events.

@@ -14,6 +14,7 @@
 //! or after its time has arrived, so that a sample still in flight is not
 //! missed.
 
+pub mod cli;
 mod event;
 mod imu_queue;
 mod imu_watch;

@@ -9,6 +9,8 @@
 //! IMU stream of the simulation of `[sim]`, the same approach the radar
 //! reader's `sim` source simulates, paced at the IMU rate; the default).
 
+pub mod cli;
+
 use std::io::{ErrorKind, Read};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -92,6 +94,17 @@ pub struct ImuRunSummary {
     /// any: the reader then exits with
     /// [`dimrad_runtime::runtime::STREAM_ENDED_EXIT_CODE`].
     pub csv_error: Option<String>,
+}
+
+impl ImuRunSummary {
+    /// How the run ended for the supervisor: its stream ended on bad data
+    /// (a damaged csv, already reported), or it finished.
+    pub fn service_end(&self) -> dimrad_runtime::runtime::ServiceEnd {
+        match self.csv_error {
+            Some(_) => dimrad_runtime::runtime::ServiceEnd::StreamEnded,
+            None => dimrad_runtime::runtime::ServiceEnd::Finished,
+        }
+    }
 }
 
 /// Everything [`run`] needs besides the settings.

@@ -26,6 +26,9 @@
 //! assert_eq!(switch.update(&event).map(|d| d.to), Some(Mode::StairAscent));
 //! ```
 
+pub mod cli;
+pub mod controller;
+
 use dimrad_client::{StairEvent, StairStatus};
 use serde::Serialize;
 

@@ -15,6 +15,7 @@
 //! process only stops on a signal, a configuration the device rejects, or a
 //! device that never answers.
 
+pub mod cli;
 mod dca1000;
 mod frames;
 mod replay;

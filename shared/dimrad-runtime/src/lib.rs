@@ -3,7 +3,8 @@
 //! SCHED_FIFO priority and CPU affinity from `[realtime]` and
 //! `[<service>.realtime]`), shutdown on SIGINT/SIGTERM, the `main` of a
 //! service with its logging, reconnect backoff and pacing ([`runtime`]),
-//! the `[ipc]` section with its command-line overrides ([`settings`]), and
+//! the `[ipc]` section with its command-line overrides ([`settings`]), the
+//! start-up every service `main` calls ([`startup`]), and
 //! the latency histogram of the deadline monitor and the bench ([`latency`]).
 //! Consumers of the running system (dimrad-client) need none of it.
 
@@ -11,3 +12,4 @@ pub mod latency;
 pub mod realtime;
 pub mod runtime;
 pub mod settings;
+pub mod startup;

@@ -5,6 +5,8 @@
 use std::ops::RangeInclusive;
 use std::path::PathBuf;
 
+use dimrad_sim::live::LiveSimSettings;
+
 use crate::{LoadedSettings, SettingsError};
 
 /// Longest `--duration-s` of any command: a year, s.
@@ -24,6 +26,30 @@ impl ConfigArg {
     /// The process's settings ([`LoadedSettings::load`]).
     pub fn load(&self) -> Result<LoadedSettings, SettingsError> {
         LoadedSettings::load(self.config.as_deref())
+    }
+}
+
+/// `--sim-seed` and `--sim-speed`: the options of the readers that
+/// override their `[sim]` section.
+#[derive(Debug, Clone, Default, PartialEq, clap::Args)]
+pub struct SimOverrides {
+    /// Seed of the simulation (overrides [sim] seed).
+    #[arg(long)]
+    pub sim_seed: Option<u64>,
+    /// Pacing speed of the simulation (overrides [sim] speed).
+    #[arg(long, value_parser = f64_in(0.001..=1000.0))]
+    pub sim_speed: Option<f64>,
+}
+
+impl SimOverrides {
+    /// Writes the options given over `sim`.
+    pub fn apply(&self, sim: &mut LiveSimSettings) {
+        if let Some(speed) = self.sim_speed {
+            sim.speed = speed;
+        }
+        if let Some(seed) = self.sim_seed {
+            sim.seed = seed;
+        }
     }
 }
 

@@ -231,6 +231,21 @@ impl Settings {
     }
 }
 
+impl dimrad_runtime::startup::StartupSettings for Settings {
+    type Error = InvalidSetting;
+
+    fn realtime_settings(
+        &self,
+        service: RealtimeService,
+    ) -> Result<RealtimeSettings, InvalidSetting> {
+        Settings::realtime_settings(self, service)
+    }
+
+    fn ipc_section(&self) -> &IpcSection {
+        &self.ipc
+    }
+}
+
 /// Where a process's settings came from.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Origin {

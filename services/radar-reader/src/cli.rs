@@ -1,0 +1,135 @@
+//! The command line of `dimrad-radar-reader` and how its options override
+//! `[radar_reader]`.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use clap::Parser;
+use dimrad_runtime::settings::IpcOverrides;
+use dimrad_runtime::startup::Started;
+use dimrad_settings::cli::{ConfigArg, SimOverrides};
+
+use crate::settings::ReplayFile;
+use crate::{RadarReaderSettings, ResumePoint, RunOptions, SourceChoice};
+
+/// DimRad's radar reader.
+#[derive(Debug, Parser)]
+#[command(name = "dimrad-radar-reader", version)]
+pub struct Args {
+    /// The settings file (this process uses [radar_reader], [sim], [ipc]
+    /// and [realtime]).
+    #[command(flatten)]
+    pub config: ConfigArg,
+    /// The source (overrides [radar_reader] source).
+    #[arg(long, value_enum)]
+    pub source: Option<SourceChoice>,
+    /// The radar .cfg sent to the device (overrides radar_cfg).
+    #[arg(long)]
+    pub radar_cfg: Option<PathBuf>,
+    /// The IWR1642's CLI port (overrides [radar_reader.uart] cli_port).
+    #[arg(long)]
+    pub cli_port: Option<PathBuf>,
+    /// The IWR1642's data port (overrides [radar_reader.uart] data_port).
+    #[arg(long)]
+    pub data_port: Option<PathBuf>,
+    /// CLI reply timeout in ms (overrides reply_timeout_ms).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=600_000))]
+    pub reply_timeout_ms: Option<u64>,
+    /// Data-port silence in ms that counts as device loss (overrides data_timeout_ms).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=600_000))]
+    pub data_timeout_ms: Option<u64>,
+    /// Address the DCA1000 stream arrives on (overrides [radar_reader.dca1000] bind).
+    #[arg(long)]
+    pub dca_bind: Option<SocketAddr>,
+    /// The only sender taken, port 0 for any port (overrides [radar_reader.dca1000] source).
+    #[arg(long)]
+    pub dca_source: Option<SocketAddr>,
+    /// The recording to replay (overrides [radar_reader.replay] recording).
+    #[arg(long)]
+    pub recording: Option<PathBuf>,
+    /// Which capture of the recording to replay.
+    #[arg(long, value_enum)]
+    pub replay_file: Option<ReplayFile>,
+    /// Replay or simulate as fast as possible instead of at the frame period.
+    #[arg(long)]
+    pub no_pace: bool,
+    /// Overrides of [sim].
+    #[command(flatten)]
+    pub sim: SimOverrides,
+    /// Stop after this many frames (default: run until SIGINT/SIGTERM).
+    #[arg(long, default_value_t = 0)]
+    pub frames: u64,
+    /// Sensor-clock time in ns of the replay's or simulation's t = 0 (default: now).
+    #[arg(long)]
+    pub clock_origin_ns: Option<u64>,
+    /// A restart: continue after this frame index (the latest stair event
+    /// before the restart; passed by `dimrad run`).
+    #[arg(long, requires = "resume_seen_ns")]
+    pub resume_after_frame: Option<u64>,
+    /// CLOCK_MONOTONIC ns when that event was seen.
+    #[arg(long, requires = "resume_after_frame")]
+    pub resume_seen_ns: Option<u64>,
+    /// Overrides of [ipc].
+    #[command(flatten)]
+    pub ipc: IpcOverrides,
+}
+
+impl Args {
+    /// `[radar_reader]` of the settings file with the options given
+    /// written over it.
+    pub fn reader_settings(&self, file: &RadarReaderSettings) -> RadarReaderSettings {
+        let mut reader = file.clone();
+        if let Some(source) = self.source {
+            reader.source = source;
+        }
+        if let Some(path) = &self.radar_cfg {
+            reader.radar_cfg = path.clone();
+        }
+        if let Some(path) = &self.cli_port {
+            reader.uart.cli_port = path.clone();
+        }
+        if let Some(path) = &self.data_port {
+            reader.uart.data_port = path.clone();
+        }
+        if let Some(ms) = self.reply_timeout_ms {
+            reader.uart.reply_timeout_ms = ms;
+        }
+        if let Some(ms) = self.data_timeout_ms {
+            reader.uart.data_timeout_ms = ms;
+        }
+        if let Some(bind) = self.dca_bind {
+            reader.dca1000.bind = bind;
+        }
+        if let Some(source) = self.dca_source {
+            reader.dca1000.source = source;
+        }
+        if let Some(path) = &self.recording {
+            reader.replay.recording = path.clone();
+        }
+        if let Some(file) = self.replay_file {
+            reader.replay.file = file;
+        }
+        if self.no_pace {
+            reader.replay.pace = false;
+            reader.sim.pace = false;
+        }
+        self.sim.apply(&mut reader.sim);
+        reader
+    }
+
+    /// The reader's run options: the start-up's, then these options'.
+    pub fn run_options(&self, started: Started) -> RunOptions {
+        RunOptions {
+            ipc: started.ipc,
+            shutdown: started.shutdown,
+            max_frames: self.frames,
+            clock_origin_ns: self.clock_origin_ns,
+            resume: self.resume_after_frame.zip(self.resume_seen_ns).map(
+                |(after_frame, seen_ns)| ResumePoint {
+                    after_frame,
+                    seen_ns,
+                },
+            ),
+        }
+    }
+}
