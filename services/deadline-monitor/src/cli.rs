@@ -27,7 +27,7 @@ impl Args {
     /// `[deadline_monitor]` of the settings file with the options given
     /// written over it.
     pub fn monitor_settings(&self, file: &DeadlineMonitorSettings) -> DeadlineMonitorSettings {
-        let mut settings = file.clone();
+        let mut settings = *file;
         if let Some(ms) = self.report_interval_ms {
             settings.report_interval_ms = ms;
         }
