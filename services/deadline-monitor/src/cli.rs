@@ -34,3 +34,18 @@ impl Args {
         settings
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_report_interval_option_overrides_the_file() {
+        let file = DeadlineMonitorSettings::default();
+        let args = Args::try_parse_from(["m", "--report-interval-ms", "250"]).unwrap();
+        assert_eq!(args.monitor_settings(&file).report_interval_ms, 250);
+        let none = Args::try_parse_from(["m"]).unwrap();
+        assert_eq!(none.monitor_settings(&file), file);
+        assert!(Args::try_parse_from(["m", "--report-interval-ms", "0"]).is_err());
+    }
+}

@@ -86,3 +86,35 @@ impl Args {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_given_override_the_file_and_the_rest_is_kept() {
+        let file = DspWorkerSettings::default();
+        let args = Args::try_parse_from([
+            "dimrad-dsp-worker",
+            "--model",
+            "",
+            "--mount-tilt-deg",
+            "-12.5",
+            "--frames",
+            "40",
+        ])
+        .unwrap();
+        let settings = args.worker_settings(&file);
+        assert_eq!(settings.model, PathBuf::new());
+        assert_eq!(settings.mount_tilt_deg, -12.5);
+        assert_eq!(settings.mount_height_cm, file.mount_height_cm);
+        assert_eq!(settings.wait_strategy, file.wait_strategy);
+        let options = args.worker_options(Started {
+            ipc: dimrad_ipc::IpcSettings::default(),
+            shutdown: dimrad_runtime::runtime::Shutdown::new(),
+        });
+        assert_eq!((options.max_frames, options.clock_origin_ns), (40, 0));
+        let none = Args::try_parse_from(["dimrad-dsp-worker"]).unwrap();
+        assert_eq!(none.worker_settings(&file), file);
+    }
+}

@@ -94,3 +94,34 @@ impl Args {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_given_override_the_file_and_the_rest_is_kept() {
+        let file = ImuReaderSettings::default();
+        let args = Args::try_parse_from([
+            "dimrad-imu-reader",
+            "--baud",
+            "115200",
+            "--csv",
+            "walk/imu.csv",
+            "--no-pace",
+            "--sim-seed",
+            "3",
+        ])
+        .unwrap();
+        let settings = args.reader_settings(&file);
+        assert_eq!(settings.baud, 115_200);
+        assert_eq!(settings.csv, PathBuf::from("walk/imu.csv"));
+        assert!(!settings.pace && !settings.sim.pace);
+        assert_eq!(settings.sim.seed, 3);
+        assert_eq!(settings.sim.speed, file.sim.speed);
+        assert_eq!(settings.port, file.port);
+        let none = Args::try_parse_from(["dimrad-imu-reader"]).unwrap();
+        assert_eq!(none.reader_settings(&file), file);
+        assert!(Args::try_parse_from(["dimrad-imu-reader", "--baud", "300"]).is_err());
+    }
+}

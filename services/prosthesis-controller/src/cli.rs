@@ -61,3 +61,27 @@ impl Args {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_defaults_are_the_switch_defaults_and_options_override_them() {
+        let none = Args::try_parse_from(["c"]).unwrap().controller_options();
+        assert_eq!(none.switch, SwitchSettings::default());
+        assert!(!none.json);
+        assert_eq!(none.duration_s, None);
+        let given =
+            Args::try_parse_from(["c", "--exit-frames", "4", "--json", "--duration-s", "1.5"])
+                .unwrap()
+                .controller_options();
+        assert_eq!(given.switch.exit_frames, 4);
+        assert_eq!(
+            given.switch.enter_frames,
+            SwitchSettings::default().enter_frames
+        );
+        assert!(given.json);
+        assert_eq!(given.duration_s, Some(1.5));
+    }
+}

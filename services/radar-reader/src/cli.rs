@@ -133,3 +133,59 @@ impl Args {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn options_given_override_the_file_and_the_rest_is_kept() {
+        let file = RadarReaderSettings::default();
+        let args = Args::try_parse_from([
+            "dimrad-radar-reader",
+            "--source",
+            "replay",
+            "--data-port",
+            "/dev/ttyACM1",
+            "--dca-bind",
+            "127.0.0.1:4098",
+            "--no-pace",
+            "--sim-seed",
+            "7",
+            "--sim-speed",
+            "2.5",
+        ])
+        .unwrap();
+        let reader = args.reader_settings(&file);
+        assert_eq!(reader.source, SourceChoice::Replay);
+        assert_eq!(reader.uart.data_port, PathBuf::from("/dev/ttyACM1"));
+        assert_eq!(reader.uart.cli_port, file.uart.cli_port);
+        assert_eq!(reader.dca1000.bind, "127.0.0.1:4098".parse().unwrap());
+        assert!(!reader.replay.pace && !reader.sim.pace);
+        assert_eq!((reader.sim.seed, reader.sim.speed), (7, 2.5));
+        assert_eq!(reader.radar_cfg, file.radar_cfg);
+        let none = Args::try_parse_from(["dimrad-radar-reader"]).unwrap();
+        assert_eq!(none.reader_settings(&file), file);
+    }
+
+    #[test]
+    fn a_resume_point_needs_both_options() {
+        let started = || Started {
+            ipc: dimrad_ipc::IpcSettings::default(),
+            shutdown: dimrad_runtime::runtime::Shutdown::new(),
+        };
+        assert!(Args::try_parse_from(["r", "--resume-after-frame", "5"]).is_err());
+        let args =
+            Args::try_parse_from(["r", "--resume-after-frame", "5", "--resume-seen-ns", "9"])
+                .unwrap();
+        assert_eq!(
+            args.run_options(started()).resume,
+            Some(ResumePoint {
+                after_frame: 5,
+                seen_ns: 9
+            })
+        );
+        let args = Args::try_parse_from(["r"]).unwrap();
+        assert_eq!(args.run_options(started()).resume, None);
+    }
+}
