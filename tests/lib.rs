@@ -105,6 +105,27 @@ pub fn test_ipc(prefix: &str) -> dimrad_ipc::IpcSettings {
     }
 }
 
+/// The per-frame keys `dimrad replay --json` shares with the live events
+/// of `dimrad run --json` (what live = replay = offline compares).
+pub const OFFLINE_KEYS: [&str; 16] = [
+    "frame",
+    "t_s",
+    "gamma_deg",
+    "radar_height_cm",
+    "initial",
+    "enhanced",
+    "fused",
+    "staircase",
+    "staircase_distance_m",
+    "staircase_risers",
+    "distance_to_riser_m",
+    "track_status",
+    "track_frames",
+    "depth_sigma_cm",
+    "height_sigma_cm",
+    "distance_sigma_m",
+];
+
 /// The summary line a service printed at exit (on the run's stderr): the
 /// last line that is a JSON object starting with `first_key`.
 pub fn summary(log: &str, first_key: &str) -> serde_json::Value {

@@ -12,6 +12,7 @@ use dimrad_ipc::Ipc;
 use dimrad_recording::Recording;
 use dimrad_system_tests::{
     assert_nothing_left, dimrad, repo_path, repo_root, summary, test_ipc, unique_prefix, SystemRun,
+    OFFLINE_KEYS,
 };
 use serde_json::Value;
 
@@ -105,8 +106,8 @@ fn replay_through_the_system(config: &str, recording: &str, pace: bool) -> (Vec<
     (run.events(), run.log())
 }
 
-/// The offline replay's frames (`dimrad replay --json`, summary dropped).
-fn offline_replay(config: &str, recording: &str) -> Vec<Value> {
+/// The offline replay's frames (`dimrad replay --json`) and its summary.
+fn offline_replay_with_summary(config: &str, recording: &str) -> (Vec<Value>, Value) {
     let offline = dimrad(&[
         "replay",
         recording,
@@ -117,11 +118,32 @@ fn offline_replay(config: &str, recording: &str) -> Vec<Value> {
         &model(),
     ]);
     assert_eq!(offline.code, 0, "{}", offline.stderr);
-    offline
-        .json_lines()
-        .into_iter()
-        .filter(|line| line.get("summary").is_none())
-        .collect()
+    let mut lines = offline.json_lines();
+    let summary = lines.pop().expect("a summary line");
+    assert!(summary.get("summary").is_some(), "{summary}");
+    (lines, summary["summary"].clone())
+}
+
+/// The offline replay's frames (`dimrad replay --json`, summary dropped).
+fn offline_replay(config: &str, recording: &str) -> Vec<Value> {
+    offline_replay_with_summary(config, recording).0
+}
+
+/// Waits for the live run to end, then stops the recorder; the live events.
+fn finish_live_and_recording(
+    live: &mut SystemRun,
+    recorder: &mut SystemRun,
+    prefix: &str,
+) -> Vec<Value> {
+    assert_eq!(
+        live.wait_exit(Duration::from_secs(120)),
+        Some(0),
+        "{}",
+        live.log()
+    );
+    assert_eq!(recorder.terminate(), Some(0), "{}", recorder.log());
+    assert_nothing_left(prefix);
+    live.events()
 }
 
 /// Nothing was lost between the readers and the worker.
@@ -131,26 +153,6 @@ fn assert_nothing_dropped(log: &str) {
     assert_eq!(worker["imu_samples_lost"], 0, "{log}");
     assert_eq!(summary(log, "frames_seen")["frames_dropped"], 0, "{log}");
 }
-
-/// The keys `dimrad replay --json` shares with the live events.
-const OFFLINE_KEYS: [&str; 16] = [
-    "frame",
-    "t_s",
-    "gamma_deg",
-    "radar_height_cm",
-    "initial",
-    "enhanced",
-    "fused",
-    "staircase",
-    "staircase_distance_m",
-    "staircase_risers",
-    "distance_to_riser_m",
-    "track_status",
-    "track_frames",
-    "depth_sigma_cm",
-    "height_sigma_cm",
-    "distance_sigma_m",
-];
 
 /// Starts `dimrad record --out DIR` on `prefix` and waits until it listens.
 fn start_recorder(config: &str, prefix: &str, dir: &str, extra: &[&str]) -> SystemRun {
@@ -184,15 +186,7 @@ fn a_live_recording_replays_through_the_running_system_to_the_same_events() {
     );
     let model = model();
     let mut live = SystemRun::spawn("run", &config, &prefix, &["--json", "--model", &model]);
-    assert_eq!(
-        live.wait_exit(Duration::from_secs(120)),
-        Some(0),
-        "{}",
-        live.log()
-    );
-    assert_eq!(recorder.terminate(), Some(0), "{}", recorder.log());
-    assert_nothing_left(&prefix);
-    let live_events = live.events();
+    let live_events = finish_live_and_recording(&mut live, &mut recorder, &prefix);
     assert_eq!(live_events.len(), 30, "{}", live.log());
     assert_nothing_dropped(&live.log());
 
@@ -248,15 +242,7 @@ fn a_recording_begun_in_the_middle_of_a_run_replays_to_the_live_events() {
         live.log()
     );
     let mut recorder = start_recorder(&config, &prefix, &recording, &[]);
-    assert_eq!(
-        live.wait_exit(Duration::from_secs(120)),
-        Some(0),
-        "{}",
-        live.log()
-    );
-    assert_eq!(recorder.terminate(), Some(0), "{}", recorder.log());
-    assert_nothing_left(&prefix);
-    let live_events = live.events();
+    let live_events = finish_live_and_recording(&mut live, &mut recorder, &prefix);
     assert_eq!(live_events.len(), 60, "{}", live.log());
     let worker = summary(&live.log(), "frames_processed");
     assert!(worker["state_snapshots"].as_u64() >= Some(1), "{worker}");
@@ -285,17 +271,9 @@ fn a_recording_begun_in_the_middle_of_a_run_replays_to_the_live_events() {
     assert_nothing_dropped(&paced_log);
     let (unpaced, _) = replay_through_the_system(&config, &recording, false);
     assert_same_events("unpaced replay", expected, &unpaced, &[]);
-    let offline = dimrad(&[
-        "replay", &recording, "--json", "--config", &config, "--model", &model,
-    ]);
-    assert_eq!(offline.code, 0, "{}", offline.stderr);
-    let mut lines = offline.json_lines();
-    let replayed = lines.pop().expect("a summary line");
-    assert_eq!(
-        replayed["summary"]["worker_state_restored"], true,
-        "{replayed}"
-    );
-    assert_same_events("dimrad replay", expected, &lines, &OFFLINE_KEYS);
+    let (offline, replayed) = offline_replay_with_summary(&config, &recording);
+    assert_eq!(replayed["worker_state_restored"], true, "{replayed}");
+    assert_same_events("dimrad replay", expected, &offline, &OFFLINE_KEYS);
 }
 
 #[test]

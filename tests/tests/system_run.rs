@@ -6,7 +6,7 @@ use std::time::Duration;
 use dimrad_client::StairEvents;
 use dimrad_system_tests::{
     assert_nothing_left, dimrad, repo_path, sim_recording, summary, test_ipc, unique_prefix,
-    SystemRun,
+    SystemRun, OFFLINE_KEYS,
 };
 
 /// The shipped model, which both sides use.
@@ -63,24 +63,7 @@ fn live_events_equal_the_offline_replay_field_by_field() {
     );
     let mut with_estimate = 0;
     for (live, offline) in live.iter().zip(&offline) {
-        for key in [
-            "frame",
-            "t_s",
-            "gamma_deg",
-            "radar_height_cm",
-            "initial",
-            "enhanced",
-            "fused",
-            "staircase",
-            "staircase_distance_m",
-            "staircase_risers",
-            "distance_to_riser_m",
-            "track_status",
-            "track_frames",
-            "depth_sigma_cm",
-            "height_sigma_cm",
-            "distance_sigma_m",
-        ] {
+        for key in OFFLINE_KEYS {
             assert_eq!(
                 live[key], offline[key],
                 "frame {}: {key} differs: live {} offline {}",

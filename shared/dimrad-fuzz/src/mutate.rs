@@ -72,3 +72,25 @@ pub fn noise(rng: &mut ChaCha8Rng, max_len: usize, out: &mut Vec<u8>) {
     let len = rng.random_range(0..=max_len);
     out.extend((0..len).map(|_| rng.random::<u8>()));
 }
+
+/// An unstructured input for a text parser, in 2 of 10 cases: noise (up to
+/// 400 bytes), or `seed` with up to 6 byte-level mutations around `token`;
+/// `None` in the other 8, where the target mutates the seed's structure.
+/// `bytes` is the reused buffer.
+pub fn unstructured_text(
+    rng: &mut ChaCha8Rng,
+    seed: &str,
+    token: &[u8],
+    bytes: &mut Vec<u8>,
+) -> Option<String> {
+    bytes.clear();
+    match rng.random_range(0..10) {
+        0 => noise(rng, 400, bytes),
+        1 => {
+            bytes.extend_from_slice(seed.as_bytes());
+            mutate_bytes(rng, bytes, token, 6);
+        }
+        _ => return None,
+    }
+    Some(String::from_utf8_lossy(bytes).into_owned())
+}

@@ -11,7 +11,7 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 
-use crate::mutate::{mutate_bytes, noise};
+use crate::mutate::unstructured_text;
 use crate::{Counters, FuzzTarget};
 
 const SHIPPED: &str = include_str!("../../../../config/dimrad_model.json");
@@ -138,19 +138,9 @@ impl ModelTarget {
 
 impl FuzzTarget for ModelTarget {
     fn one(&mut self, rng: &mut ChaCha8Rng, input: u64, counters: &mut Counters) -> u64 {
-        match rng.random_range(0..10) {
-            0 => {
-                self.bytes.clear();
-                noise(rng, 400, &mut self.bytes);
-                self.text = String::from_utf8_lossy(&self.bytes).into_owned();
-            }
-            1 => {
-                self.bytes.clear();
-                self.bytes.extend_from_slice(SHIPPED.as_bytes());
-                mutate_bytes(rng, &mut self.bytes, b"1e39", 6);
-                self.text = String::from_utf8_lossy(&self.bytes).into_owned();
-            }
-            _ => self.mutated_json(rng),
+        match unstructured_text(rng, SHIPPED, b"1e39", &mut self.bytes) {
+            Some(text) => self.text = text,
+            None => self.mutated_json(rng),
         }
         match EnhancementNetwork::from_json(&self.text, "fuzz.json") {
             Ok(network) => {

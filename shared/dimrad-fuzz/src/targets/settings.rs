@@ -11,7 +11,7 @@ use dimrad_settings::{Settings, SettingsError, DEFAULT_SETTINGS};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::mutate::{mutate_bytes, noise};
+use crate::mutate::unstructured_text;
 use crate::{Counters, FuzzTarget};
 
 /// Values of every TOML type, in and out of every range.
@@ -166,19 +166,9 @@ fn assert_in_range(settings: &Settings, input: u64) {
 
 impl FuzzTarget for SettingsTarget {
     fn one(&mut self, rng: &mut ChaCha8Rng, input: u64, counters: &mut Counters) -> u64 {
-        match rng.random_range(0..10) {
-            0 => {
-                self.bytes.clear();
-                noise(rng, 400, &mut self.bytes);
-                self.text = String::from_utf8_lossy(&self.bytes).into_owned();
-            }
-            1 => {
-                self.bytes.clear();
-                self.bytes.extend_from_slice(DEFAULT_SETTINGS.as_bytes());
-                mutate_bytes(rng, &mut self.bytes, b"\n[dsp]\n", 6);
-                self.text = String::from_utf8_lossy(&self.bytes).into_owned();
-            }
-            _ => self.mutated_lines(rng),
+        match unstructured_text(rng, DEFAULT_SETTINGS, b"\n[dsp]\n", &mut self.bytes) {
+            Some(text) => self.text = text,
+            None => self.mutated_lines(rng),
         }
         let lines = self.text.lines().count();
         match Settings::parse(&self.text, "fuzz.toml") {
