@@ -139,6 +139,8 @@ pub struct WorkerSummary {
     pub sensor_faults: u64,
     /// Chain-state snapshots published on request (`dimrad record`).
     pub state_snapshots: u64,
+    /// Of those, snapshots whose state did not fit (the first is logged).
+    pub state_snapshots_too_large: u64,
     /// Radar frames whose dimensions were not the worker's radar
     /// configuration's (sensor faults; the first is logged).
     pub radar_layout_mismatches: u64,

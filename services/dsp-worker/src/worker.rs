@@ -246,10 +246,15 @@ impl<R: RadarFrame> FramePath<R> {
         });
         self.summary.state_snapshots += 1;
         if status == SnapshotStatus::TooLarge {
+            self.summary.state_snapshots_too_large += 1;
+        }
+        // Logged once: a requester that keeps asking must not fill the log
+        // from the per-frame thread.
+        if status == SnapshotStatus::TooLarge && self.summary.state_snapshots_too_large == 1 {
             tracing::error!(
                 frame = header.frame_index,
                 "the chain's state does not fit in a snapshot of {MAX_WORKER_STATE_BYTES} bytes: \
-                 the requester is told so"
+                 the requester is told so (counted in state_snapshots_too_large)"
             );
         }
         if let Err(error) = published {
