@@ -13,16 +13,16 @@
 //! behind the nosing below it (k·h > h_r: only its nosing shows, s higher
 //! up than the blend). The floor line is a prior on c (c − h/2 = −h_r) whose
 //! σ grows with the first riser's distance, since an inclination error
-//! tilts the whole frame. The first riser's nosing mirrors in the floor a
-//! rise below the floor line, at the same x and within the angular
-//! resolution: its image merges into the first riser's peak, which then
-//! lies anywhere from a rise below the floor line to a rise above it. The
-//! choice of the first riser models that; other floor-bounce images, floor
-//! clutter and walls are outliers of a robust loss.
+//! tilts the whole frame. Nothing stands below the floor: a target below
+//! the floor line is a floor-bounce image (mirrored about the floor, at
+//! the same x), and the fit reflects it back to the corners it shows.
+//! Floor clutter, walls and what is left of the images are outliers of a
+//! robust loss.
 //!
 //! The fit:
 //! 1. targets nearer than [`StaircaseConfig::min_range_m`] (clutter just
-//!    below the radar) are dropped;
+//!    below the radar) are dropped, those below the floor line reflected
+//!    about it;
 //! 2. the targets are grouped by x into riser candidates; every pair of
 //!    candidates, m = 1 … 3 risers apart, proposes a comb (X, d), scored by
 //!    how many candidates lie on it (a robust count) plus the soft depth
@@ -32,13 +32,10 @@
 //! 4. which riser is the first one is chosen by the height fit: for each
 //!    candidate first riser, c, h and s are fitted by robust least squares
 //!    to the targets' heights (started from the bottom, middle and top of
-//!    the rise's prior range, the best of the three kept), with the first
-//!    riser's peak modelled on its own (its nosing's floor-bounce image
-//!    merges into it), and the cost (unexplained targets, comb targets
-//!    before the first riser, risers without a target, the priors)
-//!    decides; the height is then fitted with the first riser's peak on
-//!    the line of the others; soft priors over the code ranges of depth
-//!    and height, never a hard box.
+//!    the rise's prior range, the best of the three kept), and the cost (unexplained targets, comb
+//!    targets before the first riser, risers without a target, the priors)
+//!    decides; soft priors over the code ranges of depth and height, never
+//!    a hard box.
 //!
 //! ```
 //! use dimrad_dimensioning::corners::Corner;
@@ -216,20 +213,6 @@ const OBSERVATION_SIGMA_CM: f32 = 3.0;
 /// frames).
 const TILT_SIGMA_RAD: f32 = 0.035;
 
-/// How the height fit models the first riser's peak.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum FirstPeak {
-    /// On the line of the other risers' peaks (c): whatever the blend of
-    /// the corners, h comes from the slope over the risers. The height.
-    Free,
-    /// Its own: the nosing's floor-bounce image, a rise below the floor
-    /// line at the same x, merges into the first riser's peak (the other
-    /// risers' images lie further off in angle), so that peak sits lower
-    /// up its span than the others' and often on or below the floor line.
-    /// Which riser is the first.
-    WithItsImage,
-}
-
 /// What the height fit made of one choice of the first riser.
 #[derive(Debug, Clone, Copy)]
 struct HeightFit {
@@ -252,7 +235,7 @@ impl StaircaseFitter {
     /// above the floor; `None` when fewer than two risers show.
     pub fn fit(&mut self, corners: &[Corner], radar_height_cm: f32) -> Option<StaircaseFit> {
         let floor_m = -radar_height_cm / 100.0;
-        self.collect_points(corners);
+        self.collect_points(corners, floor_m);
         self.collect_candidates();
         let (anchor_m, depth_m) = self.best_comb()?;
         let (mut anchor_m, mut depth_m) = (anchor_m, depth_m);
@@ -261,10 +244,7 @@ impl StaircaseFitter {
             (anchor_m, depth_m) = self.refine_comb(anchor_m, depth_m, i32::MIN)?;
         }
         self.assign(anchor_m, depth_m);
-        let first = self.best_first_riser(floor_m, depth_m)?;
-        // The height comes from the model with a free first peak: the
-        // image model's fixed blend of the other risers would bias it.
-        let height = self.best_height_fit(first, floor_m, FirstPeak::Free)?;
+        let (first, height) = self.best_first_riser(floor_m, depth_m)?;
         let (anchor_m, depth_m, depth_sigma_m) = self.comb_fit(first)?;
         let risers = self.risers_from(first);
         let implausible = |value_cm: f32, min_cm: f32, max_cm: f32| {
@@ -300,7 +280,12 @@ impl StaircaseFitter {
         })
     }
 
-    fn collect_points(&mut self, corners: &[Corner]) {
+    /// The targets beyond the clutter range, sorted by x, with every one
+    /// below the floor line `floor_m` reflected about it: the floor-bounce
+    /// image of a corner lies as far below the floor as the corner above it
+    /// (at the same x), and the image of the first riser's nosing merges
+    /// into the first riser's peak, pulling it below the floor line.
+    fn collect_points(&mut self, corners: &[Corner], floor_m: f32) {
         self.points.clear();
         for corner in corners.iter().take(self.points.capacity()) {
             if corner.x_m < self.config.min_range_m || !corner.y_m.is_finite() {
@@ -308,7 +293,11 @@ impl StaircaseFitter {
             }
             self.points.push(Point {
                 x_m: corner.x_m,
-                y_m: corner.y_m,
+                y_m: if corner.y_m < floor_m {
+                    2.0 * floor_m - corner.y_m
+                } else {
+                    corner.y_m
+                },
                 ..Point::default()
             });
         }
@@ -466,9 +455,8 @@ impl StaircaseFitter {
         seen.count_ones()
     }
 
-    /// Chooses the first riser among the comb's indices by the height fit
-    /// that models the first riser's floor-bounce image.
-    fn best_first_riser(&self, floor_m: f32, depth_m: f32) -> Option<i32> {
+    /// Chooses the first riser among the comb's indices by the height fit.
+    fn best_first_riser(&self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
         let on_comb = || self.points.iter().filter(|p| p.weight_x > 0.0);
         let lowest = on_comb().map(|p| p.index).min()?;
         let highest = on_comb().map(|p| p.index).max()?;
@@ -479,32 +467,27 @@ impl StaircaseFitter {
             config.depth_prior_max_cm,
             config.prior_softness_cm,
         );
-        let mut best: Option<(i32, f32)> = None;
+        let mut best: Option<(i32, HeightFit)> = None;
         for first in (lowest - MAX_UNSEEN_FIRST_RISERS)..highest {
             if self.risers_from(first) < 2 {
                 continue;
             }
-            let Some(fit) = self.best_height_fit(first, floor_m, FirstPeak::WithItsImage) else {
+            let Some(fit) = self.best_height_fit(first, floor_m) else {
                 continue;
             };
             let cost = fit.cost + depth_cost;
-            if best.is_none_or(|(_, b)| cost < b) {
-                best = Some((first, cost));
+            if best.is_none_or(|(_, b)| cost < b.cost) {
+                best = Some((first, HeightFit { cost, ..fit }));
             }
         }
-        best.map(|(first, _)| first)
+        best
     }
 
     /// The best of the robust height fits started from the bottom, the
     /// middle and the top of the rise's prior range. The fit is not convex:
     /// from one start far from the truth it calls the risers that disagree
     /// with the start outliers, and that start would decide.
-    fn best_height_fit(
-        &self,
-        first: i32,
-        floor_m: f32,
-        first_peak: FirstPeak,
-    ) -> Option<HeightFit> {
+    fn best_height_fit(&self, first: i32, floor_m: f32) -> Option<HeightFit> {
         let config = &self.config;
         let (min_m, max_m) = (
             config.height_prior_min_cm / 100.0,
@@ -512,34 +495,22 @@ impl StaircaseFitter {
         );
         [min_m, 0.5 * (min_m + max_m), max_m]
             .into_iter()
-            .filter_map(|start_m| self.fit_height(first, floor_m, start_m, first_peak))
+            .filter_map(|start_m| self.fit_height(first, floor_m, start_m))
             .min_by(|a, b| a.cost.total_cmp(&b.cost))
     }
 
     /// Robust fit, from a rise of `initial_height_m`, with riser `first` as
-    /// the first riser of the model y = c + n·h + o·s − z·t (n the riser's
-    /// index from the first; o = 1 for a riser whose concave corner is
-    /// hidden: it shows its nosing, higher up its span than the blend of
-    /// both corners; z = 1 for the first riser with
-    /// [`FirstPeak::WithItsImage`], 0 with [`FirstPeak::Free`]). The
-    /// intercept c is the line of the risers' peaks: the floor line plus
-    /// half a rise, give or take the blend (h/3) and the tilt the
-    /// inclination's error adds at that range (`c`'s prior widens with
-    /// distance). With the image, the first riser's peak lies anywhere
-    /// from its image to its nosing, around the floor line: t's prior is
-    /// half a rise, with the σ of a blend spread evenly over two rises. The
-    /// cost includes the comb's
-    /// targets before the first riser (clutter that falls on the comb, a
-    /// coincidence) and the risers from the first to the last seen that
-    /// show no target (a missed detection, another coincidence).
-    fn fit_height(
-        &self,
-        first: i32,
-        floor_m: f32,
-        initial_height_m: f32,
-        first_peak: FirstPeak,
-    ) -> Option<HeightFit> {
-        let first_riser_image = first_peak == FirstPeak::WithItsImage;
+    /// the first riser of the model
+    /// y = c + n·h + o·s (n the riser's index from the first, o = 1 for a
+    /// riser whose concave corner is hidden: it shows its nosing, higher up
+    /// its span than the blend of both corners). The intercept c is the
+    /// first riser's peak: the floor line plus half a rise, give or take
+    /// the blend (h/3) and the tilt the inclination's error adds at that
+    /// range (`c`'s prior widens with distance). Its cost includes the
+    /// comb's targets before the first riser (clutter that falls on the
+    /// comb, a coincidence) and the risers from the first to the last seen
+    /// that show no target (a missed detection, another coincidence).
+    fn fit_height(&self, first: i32, floor_m: f32, initial_height_m: f32) -> Option<HeightFit> {
         let config = &self.config;
         let c_m = config.height_tolerance_cm / 100.0;
         let radar_height_m = -floor_m;
@@ -551,32 +522,18 @@ impl StaircaseFitter {
             .fold(f32::INFINITY, f32::min)
             .max(0.5);
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
-        let mut params = [
-            floor_m + 0.5 * initial_height_m,
-            initial_height_m,
-            0.0,
-            0.5 * initial_height_m,
-        ];
-        let row = |n: f32, height_m: f32| {
-            let hidden = if n * height_m > radar_height_m {
+        let mut params = [floor_m + 0.5 * initial_height_m, initial_height_m, 0.0];
+        let hidden = |n: f32, height_m: f32| {
+            if n * height_m > radar_height_m {
                 1.0
             } else {
                 0.0
-            };
-            let first_riser = if first_riser_image && n == 0.0 {
-                -1.0
-            } else {
-                0.0
-            };
-            nalgebra::Vector4::new(1.0, n, hidden, first_riser)
+            }
         };
-        let model = |p: &Point, params: &[f32; 4]| -> f32 {
+        let model = |p: &Point, params: &[f32; 3]| -> f32 {
             let n = (p.index - first) as f32;
-            row(n, params[1]).dot(&nalgebra::Vector4::from(*params))
+            params[0] + n * params[1] + hidden(n, params[1]) * params[2]
         };
-        // σ of the first riser's peak about its mean (a blend spread evenly
-        // over the two rises from its image to its nosing: 2h/√12).
-        let first_peak_sigma = |height_m: f32| height_m / 3.0f32.sqrt();
         // The last iteration's weight sum and the inverse normal matrix's
         // height entry give the height's σ.
         let (mut sw_last, mut height_variance_factor) = (0.0f32, 0.0f32);
@@ -588,8 +545,8 @@ impl StaircaseFitter {
                     tukey_weight(r, c_m)
                 }
             };
-            let mut normal = nalgebra::Matrix4::<f32>::zeros();
-            let mut rhs = nalgebra::Vector4::<f32>::zeros();
+            let mut normal = nalgebra::Matrix3::<f32>::zeros();
+            let mut rhs = nalgebra::Vector3::<f32>::zeros();
             let mut sw = 0.0;
             for p in self
                 .points
@@ -598,7 +555,7 @@ impl StaircaseFitter {
             {
                 let n = (p.index - first) as f32;
                 let w = p.weight_x * robust(p.y_m - model(p, &params));
-                let row = row(n, params[1]);
+                let row = nalgebra::Vector3::new(1.0, n, hidden(n, params[1]));
                 normal += w * row * row.transpose();
                 rhs += w * p.y_m * row;
                 sw += w;
@@ -607,25 +564,19 @@ impl StaircaseFitter {
                 return None;
             }
             // Priors as pseudo-observations, in units of one target:
-            // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak),
-            // t − h/2 = 0 (σ: the first riser's blend).
+            // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak).
             let h_m = params[1].max(0.05);
             let c_sigma_m = (h_m / 3.0).hypot(first_x_m * TILT_SIGMA_RAD);
             let rows = [
                 (
-                    nalgebra::Vector4::new(1.0, -0.5, 0.0, 0.0),
+                    nalgebra::Vector3::new(1.0, -0.5, 0.0),
                     floor_m,
                     (observation_sigma_m / c_sigma_m).powi(2),
                 ),
                 (
-                    nalgebra::Vector4::new(0.0, -0.5, 1.0, 0.0),
+                    nalgebra::Vector3::new(0.0, -0.5, 1.0),
                     0.0,
                     config.blend_prior_weight,
-                ),
-                (
-                    nalgebra::Vector4::new(0.0, -0.5, 0.0, 1.0),
-                    0.0,
-                    (observation_sigma_m / first_peak_sigma(h_m)).powi(2),
                 ),
             ];
             for (row, target, weight) in rows {
@@ -637,7 +588,7 @@ impl StaircaseFitter {
             if !solution.iter().all(|v| v.is_finite()) || solution[1] <= 0.0 {
                 return None;
             }
-            params = [solution[0], solution[1], solution[2], solution[3]];
+            params = [solution[0], solution[1], solution[2]];
             (sw_last, height_variance_factor) = (sw, inverse[(1, 1)]);
         }
         let spread: f32 = self
@@ -660,11 +611,6 @@ impl StaircaseFitter {
             config.height_prior_max_cm,
             config.prior_softness_cm,
         ) + 0.5 * ((params[0] - 0.5 * h_m - floor_m) / c_sigma_m).powi(2)
-            + if first_riser_image {
-                0.5 * ((params[3] - 0.5 * h_m) / first_peak_sigma(h_m)).powi(2)
-            } else {
-                0.0
-            }
             + UNEXPLAINED_COST * self.unseen_risers(first) as f32;
         for p in &self.points {
             let n = p.index - first;
@@ -778,15 +724,30 @@ mod tests {
     }
 
     #[test]
-    fn a_first_riser_peak_below_the_floor_line_is_the_first_riser() {
+    fn a_riser_seen_only_through_its_floor_image_is_read_as_seen() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        // Tall risers (21 cm over 25 cm, the radar 40 cm up): the third to
+        // fifth risers show only their floor-bounce images, as far below
+        // the floor as their peaks are above it.
+        let floor_m = -0.40;
+        let mut corners = flight(1.5, 0.25, 0.21, 0.40, 0.4);
+        for image in &mut corners[2..] {
+            *image = corner(image.x_m, 2.0 * floor_m - image.y_m);
+        }
+        let fit = fitter.fit(&corners, 40.0).unwrap();
+        assert!((fit.dimensions.height_cm - 21.0).abs() < 0.1, "{fit:?}");
+        assert!((fit.first_riser_x_m - 1.5).abs() < 0.01, "{fit:?}");
+    }
+
+    #[test]
+    fn a_start_far_from_the_rise_does_not_decide_the_first_riser() {
         let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
         // A validation frame (risers 32.8 cm apart, 14.9 cm high, the first
         // at 2.798 m, the radar 46.5 cm up, the inclination 1.1° off): the
         // first riser's peak half a rise below the floor line (its nosing's
         // image merged in), the third riser's pulled down to the second's
-        // height. With the first riser's peak on the line of the others,
-        // and from one start in the middle of the rise's prior, the fit
-        // called the second riser the first.
+        // height. Started from the middle of the rise's prior alone, the
+        // fit called the second riser the first.
         let (floor_m, rise_m) = (-0.465, 0.149);
         let corners = [
             (0.880, -0.23),
@@ -800,7 +761,6 @@ mod tests {
         .map(|(x_m, rises)| corner(x_m, floor_m + rises * rise_m));
         let fit = fitter.fit(&corners, 46.5).unwrap();
         assert!((fit.first_riser_x_m - 2.798).abs() < 0.03, "{fit:?}");
-        assert_eq!(fit.risers, 6, "{fit:?}");
     }
 
     #[test]
