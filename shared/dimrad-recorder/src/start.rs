@@ -11,7 +11,6 @@
 
 use std::time::{Duration, Instant};
 
-use anyhow::bail;
 use dimrad_ipc::port::FramePublisher;
 use dimrad_ipc::trace::Stage;
 use dimrad_ipc::worker_state::{
@@ -20,9 +19,11 @@ use dimrad_ipc::worker_state::{
 use dimrad_ipc::Ipc;
 use dimrad_recording::worker_state::WorkerStateFile;
 
+use crate::error::RecordError;
+
 /// Where the recording starts, as the writer thread needs it.
 #[derive(Debug)]
-pub(super) struct RecordingStart {
+pub(crate) struct RecordingStart {
     /// The live index of the recording's frame 0.
     pub first_frame_index: u64,
     /// Frame 0's sensor-clock time, ns: the recording's t = 0.
@@ -49,7 +50,8 @@ impl RecordingStart {
 
 /// Asks the worker for its state until it sends one the recording can
 /// start from. Allocation-free after [`StateRequester::new`].
-pub(super) struct StateRequester {
+#[derive(Debug)]
+pub(crate) struct StateRequester {
     requests: FramePublisher<WorkerStateRequest>,
     /// This process's requests: its id in the high half, a count below.
     request_id: u64,
@@ -65,7 +67,7 @@ pub(super) struct StateRequester {
 
 impl StateRequester {
     /// Opens the request service of `ipc` and reserves the state's buffer.
-    pub fn new(ipc: &Ipc) -> anyhow::Result<Self> {
+    pub fn new(ipc: &Ipc) -> Result<Self, RecordError> {
         Ok(Self {
             requests: ipc.publisher::<WorkerStateRequest>(Stage::EventPublish)?,
             request_id: u64::from(std::process::id()) << 32,
@@ -78,10 +80,12 @@ impl StateRequester {
     }
 
     /// Asks (again) for the worker's state at its next frame.
-    pub fn request(&mut self) -> anyhow::Result<()> {
+    pub fn request(&mut self) -> Result<(), RecordError> {
         self.request_id += 1;
         let request_id = self.request_id;
-        self.requests.publish(|out| out.request_id = request_id)?;
+        self.requests
+            .publish(|out| out.request_id = request_id)
+            .map_err(|source| RecordError::Request { source })?;
         self.requests_sent += 1;
         self.first_asked.get_or_insert_with(Instant::now);
         Ok(())
@@ -109,22 +113,19 @@ impl StateRequester {
     pub fn consider(
         &mut self,
         snapshot: &WorkerStateSnapshot,
-    ) -> anyhow::Result<Option<RecordingStart>> {
+    ) -> Result<Option<RecordingStart>, RecordError> {
         if self.buffer.is_none() || snapshot.request_id != self.request_id {
             return Ok(None);
         }
         let Some(chain_state) = snapshot.chain_state() else {
-            if SnapshotStatus::from_code(snapshot.status) == Some(SnapshotStatus::TooLarge) {
-                bail!(
-                    "the DSP worker's state does not fit in a snapshot of \
-                     {MAX_WORKER_STATE_BYTES} bytes (a [dimensioning.tracking] window this \
-                     long cannot be recorded)"
-                );
-            }
-            bail!(
-                "the DSP worker sent a snapshot of unknown status {}",
-                snapshot.status
-            );
+            return Err(match SnapshotStatus::from_code(snapshot.status) {
+                Some(SnapshotStatus::TooLarge) => RecordError::StateTooLarge {
+                    capacity_bytes: MAX_WORKER_STATE_BYTES,
+                },
+                _ => RecordError::UnknownSnapshotStatus {
+                    status: snapshot.status,
+                },
+            });
         };
         let frame = snapshot.header.frame_index;
         let has_frame = self
