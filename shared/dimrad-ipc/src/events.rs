@@ -19,7 +19,8 @@
 //! ```
 
 use crate::code::code_enum;
-use crate::payload::unsafe_impl_payload;
+use crate::payload::impl_payload;
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::*;
 
 use crate::payload::{FrameHeader, Payload};
@@ -129,7 +130,7 @@ impl RadarFault {
 
 /// A depth and height in cm with a validity flag.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.StairDimensionsMsg")]
 pub struct StairDimensionsMsg {
     /// Step depth (going), cm; NaN when not valid.
@@ -165,7 +166,7 @@ impl StairDimensionsMsg {
 
 /// A stair corner placed with the frame's γ (conventions §1).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.CornerMsg")]
 pub struct CornerMsg {
     /// Distance from the radar, m.
@@ -193,7 +194,7 @@ impl CornerMsg {
 
 /// One radar frame's stair event: what the DSP worker made of the frame.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.StairEvent")]
 pub struct StairEvent {
     /// `sequence`: the worker's event counter; `source`, `frame_index` and
@@ -318,14 +319,13 @@ impl StairEvent {
     }
 }
 
-// SAFETY: repr(C), integers, floats and arrays of them only.
 // Subscriber buffer: 1.6 s at 10 Hz: a consumer that stalls that long loses the oldest.
-unsafe_impl_payload!(StairEvent, version 2, topic "stairs/events", buffer 16);
+impl_payload!(StairEvent, version 2, topic "stairs/events", buffer 16);
 
 /// One target of [`StairTargets`], in the chip frame (θ before the IMU
 /// correction).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.TargetMsg")]
 pub struct TargetMsg {
     /// Range, m.
@@ -340,7 +340,7 @@ pub struct TargetMsg {
 
 /// The target list of one frame (diagnostics), strongest first.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.StairTargets")]
 pub struct StairTargets {
     /// As the frame's [`StairEvent::header`] (own sequence).
@@ -360,8 +360,7 @@ impl StairTargets {
     }
 }
 
-// SAFETY: repr(C), integers, floats and arrays of them only.
-unsafe_impl_payload!(StairTargets, version 1, topic "stairs/targets", buffer 4);
+impl_payload!(StairTargets, version 1, topic "stairs/targets", buffer 4);
 
 code_enum! {
     /// What kind of deadline miss a [`DeadlineMiss`] reports.
@@ -388,7 +387,7 @@ impl MissKind {
 
 /// One deadline miss, published by the deadline monitor.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.DeadlineMiss")]
 pub struct DeadlineMiss {
     /// `sequence`: the monitor's miss counter; `frame_index`: the radar
@@ -410,12 +409,11 @@ pub struct DeadlineMiss {
     pub budget_ns: u64,
 }
 
-// SAFETY: repr(C), integers and arrays of them only.
-unsafe_impl_payload!(DeadlineMiss, version 1, topic "deadline/misses", buffer 16);
+impl_payload!(DeadlineMiss, version 1, topic "deadline/misses", buffer 16);
 
 /// Latency percentiles of one hop over one report window, ns.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.LatencyStats")]
 pub struct LatencyStats {
     /// Frames measured.
@@ -432,7 +430,7 @@ pub struct LatencyStats {
 
 /// The deadline monitor's once-a-second report.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.DeadlineReport")]
 pub struct DeadlineReport {
     /// `sequence`: the report counter; `t_ns`: the end of the window.
@@ -455,8 +453,7 @@ pub struct DeadlineReport {
     pub end_to_end: LatencyStats,
 }
 
-// SAFETY: repr(C), integers and arrays of them only.
-unsafe_impl_payload!(DeadlineReport, version 1, topic "deadline/report", buffer 4);
+impl_payload!(DeadlineReport, version 1, topic "deadline/report", buffer 4);
 
 #[cfg(test)]
 mod tests {

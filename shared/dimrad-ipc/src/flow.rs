@@ -28,12 +28,13 @@
 
 use std::time::{Duration, Instant};
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::*;
 
 use crate::events::StairEvent;
-use crate::payload::{unsafe_impl_payload, FrameHeader};
+use crate::node::Ipc;
+use crate::payload::{impl_payload, FrameHeader};
 use crate::port::{FrameSubscriber, PortError, ReceiveFrameError};
-use crate::Ipc;
 
 /// Longest single wait on the event listener, so that a shutdown request is
 /// seen promptly.
@@ -42,15 +43,14 @@ const POLL: Duration = Duration::from_millis(50);
 /// How far a display has shown the stair events: its `header.t_ns` is the
 /// sensor-clock time of the latest event it has written out.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.DisplayProgress")]
 pub struct DisplayProgress {
     /// `t_ns`: the latest event shown; `frame_index`: its frame.
     pub header: FrameHeader,
 }
 
-// SAFETY: repr(C), integers and arrays of them only.
-unsafe_impl_payload!(DisplayProgress, version 1, topic "flow/display", buffer 16);
+impl_payload!(DisplayProgress, version 1, topic "flow/display", buffer 16);
 
 /// Where the DSP worker is, as seen through its stair events, and the
 /// run's display, once it says how far it has shown them.

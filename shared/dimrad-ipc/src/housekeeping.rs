@@ -17,8 +17,8 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::ServiceListError;
 use thiserror::Error;
 
-use crate::node::{load_config, IpcOpenError};
-use crate::IpcSettings;
+use crate::config::{load_config, IpcSettings};
+use crate::error::IpcOpenError;
 
 /// Why housekeeping failed.
 #[derive(Debug, Error)]
@@ -27,11 +27,11 @@ pub enum HousekeepingError {
     #[error(transparent)]
     Config(#[from] IpcOpenError),
     /// The nodes could not be listed.
-    #[error("the iceoryx2 nodes could not be listed: {0:?}")]
-    ListNodes(NodeListFailure),
+    #[error("the iceoryx2 nodes could not be listed: {0}")]
+    ListNodes(#[source] NodeListFailure),
     /// The services could not be listed.
-    #[error("the iceoryx2 services could not be listed: {0:?}")]
-    ListServices(ServiceListError),
+    #[error("the iceoryx2 services could not be listed: {0}")]
+    ListServices(#[source] ServiceListError),
 }
 
 /// Removes the stale resources of every dead node of this iceoryx2
@@ -59,7 +59,7 @@ pub fn remove_dead_nodes(settings: &IpcSettings) -> Result<usize, HousekeepingEr
                 removed += 1;
                 tracing::info!(node = %name, "removed the stale iceoryx2 resources of a dead node");
             }
-            Err(error) => tracing::warn!(node = %name, "stale resources not removed: {error:?}"),
+            Err(error) => tracing::warn!(node = %name, "stale resources not removed: {error}"),
         }
     }
     Ok(removed)

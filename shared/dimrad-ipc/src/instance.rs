@@ -30,41 +30,9 @@ use std::io::{Read, Seek, Write};
 use std::os::fd::AsRawFd;
 use std::path::PathBuf;
 
-use thiserror::Error;
-
-use crate::node::load_config;
-use crate::{IpcOpenError, IpcSettings};
-
-/// Why [`InstanceLock::acquire`] failed.
-#[derive(Debug, Error)]
-pub enum InstanceLockError {
-    /// Another process holds the lock: the instance is running.
-    #[error(
-        "{role} is already running with service prefix {prefix:?}{}: stop it first, or give \
-         this one another prefix (--ipc-prefix) (lock file {})",
-        holder.map(|pid| format!(" (process {pid})")).unwrap_or_default(),
-        path.display()
-    )]
-    Held {
-        /// What runs (`dimrad run`, a service's name).
-        role: String,
-        /// The service prefix.
-        prefix: String,
-        /// The holder's process id, as it wrote it.
-        holder: Option<u32>,
-        /// The lock file.
-        path: PathBuf,
-    },
-    /// The lock file could not be created or locked.
-    #[error("the instance lock {} could not be taken: {source}", path.display())]
-    Io {
-        /// The lock file.
-        path: PathBuf,
-        /// The cause.
-        #[source]
-        source: std::io::Error,
-    },
-}
+use crate::config::{load_config, IpcSettings};
+pub use crate::error::InstanceLockError;
+use crate::error::IpcOpenError;
 
 /// Held while this process is the one instance of its role in its
 /// deployment; released when dropped or when the process ends.

@@ -14,7 +14,9 @@
 //! - [`Ipc`]: one process's node; [`Ipc::publisher`] and [`Ipc::subscriber`]
 //!   open `{prefix}/{topic}` and its paired event service.
 //! - [`Transport`]: shared memory (the default), or the copying Unix-socket
-//!   transport the zero-copy design is measured against.
+//!   transport the zero-copy design is measured against (built with the
+//!   `unix-socket` feature only: the bench and the system tests enable it,
+//!   the services do not).
 //!
 //! ```no_run
 //! use core::time::Duration;
@@ -33,18 +35,27 @@
 //! ```
 
 mod code;
+mod config;
+mod error;
 pub mod events;
 pub mod flow;
 pub mod housekeeping;
 pub mod instance;
 mod node;
 pub mod payload;
+#[cfg(feature = "unix-socket")]
+mod pool;
 pub mod port;
+mod shm;
+#[cfg(feature = "unix-socket")]
 mod socket;
 pub mod trace;
+mod transport;
 pub mod worker_state;
 
-pub use node::{
-    unique_service_prefix, Ipc, IpcOpenError, IpcSettings, Transport, UnknownTransport,
-    DEFAULT_ICEORYX2_CONFIG, DEFAULT_SERVICE_PREFIX,
+pub use config::{
+    unique_service_prefix, IpcSettings, Transport, UnknownTransport, DEFAULT_ICEORYX2_CONFIG,
+    DEFAULT_SERVICE_PREFIX,
 };
+pub use error::IpcOpenError;
+pub use node::Ipc;

@@ -1,162 +1,24 @@
-//! Node creation from `config/iceoryx2.toml` and the service names of one
-//! DimRad deployment.
+//! One process's iceoryx2 node ([`Ipc`]) and the ports it opens on the
+//! transport its settings name.
 
-use std::path::{Path, PathBuf};
-
-use iceoryx2::config::ConfigCreationError;
-use iceoryx2::node::NodeCreationFailure;
 use iceoryx2::prelude::*;
-use thiserror::Error;
 
-use crate::instance::{InstanceLock, InstanceLockError};
+use crate::config::{load_config, IpcSettings, Transport};
+use crate::error::{IpcOpenError, PortError};
+use crate::instance::InstanceLock;
 use crate::payload::Payload;
-use crate::port::{Connections, FramePublisher, FrameSubscriber, PortError};
+use crate::port::{Connections, FramePublisher, FrameSubscriber};
+use crate::shm::{ShmPublisher, ShmSubscriber};
+#[cfg(feature = "unix-socket")]
+use crate::socket::{SocketPublisher, SocketSubscriber};
 use crate::trace::Stage;
 
-/// The iceoryx2 configuration the processes load unless told otherwise,
-/// relative to the working directory (the repository, or the install dir).
-pub const DEFAULT_ICEORYX2_CONFIG: &str = "config/iceoryx2.toml";
-/// The service-name prefix of a normal run.
-pub const DEFAULT_SERVICE_PREFIX: &str = "dimrad";
-
-/// How frames travel between the processes.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Transport {
-    /// iceoryx2 shared memory: frames are written in place and never copied.
-    #[default]
-    SharedMemory,
-    /// Unix domain datagram sockets: each frame is copied into the kernel
-    /// and out again, once per subscriber. The reference the zero-copy
-    /// design is measured against (`dimrad bench latency`).
-    UnixSocket,
-}
-
-impl Transport {
-    /// Every transport, in the order of their names in [`Transport::NAMES`].
-    pub const ALL: [Self; 2] = [Self::SharedMemory, Self::UnixSocket];
-    /// Every transport's name in settings files and on the command line.
-    pub const NAMES: [&'static str; 2] = ["shared-memory", "unix-socket"];
-
-    /// The name in settings files and on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::SharedMemory => Self::NAMES[0],
-            Self::UnixSocket => Self::NAMES[1],
-        }
+/// Whether this build has `transport`.
+fn built(transport: Transport) -> bool {
+    match transport {
+        Transport::SharedMemory => true,
+        Transport::UnixSocket => cfg!(feature = "unix-socket"),
     }
-}
-
-/// A name that is no [`Transport`].
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("no transport {0:?} (expected shared-memory or unix-socket)")]
-pub struct UnknownTransport(pub String);
-
-impl core::str::FromStr for Transport {
-    type Err = UnknownTransport;
-
-    fn from_str(name: &str) -> Result<Self, Self::Err> {
-        Self::ALL
-            .into_iter()
-            .find(|transport| transport.name() == name)
-            .ok_or_else(|| UnknownTransport(name.to_owned()))
-    }
-}
-
-/// Where the iceoryx2 configuration comes from, which prefix separates
-/// this deployment's services from every other run on the machine (tests
-/// give each run a unique prefix), and the transport.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct IpcSettings {
-    /// The iceoryx2 configuration file (sets iceoryx2's global prefix and
-    /// root path for DimRad).
-    pub iceoryx2_config: PathBuf,
-    /// The first component of every service name: `{prefix}/radar/cube`.
-    pub service_prefix: String,
-    /// How the frames travel (every process of a deployment uses the same).
-    pub transport: Transport,
-}
-
-impl Default for IpcSettings {
-    fn default() -> Self {
-        Self {
-            iceoryx2_config: PathBuf::from(DEFAULT_ICEORYX2_CONFIG),
-            service_prefix: DEFAULT_SERVICE_PREFIX.to_owned(),
-            transport: Transport::default(),
-        }
-    }
-}
-
-impl IpcSettings {
-    /// Settings for a test or benchmark of this repository: its
-    /// `config/iceoryx2.toml` by absolute path (any working directory works)
-    /// and a [`unique_service_prefix`], so that runs never meet.
-    pub fn isolated(label: &str) -> Self {
-        Self {
-            iceoryx2_config: PathBuf::from(concat!(
-                env!("CARGO_MANIFEST_DIR"),
-                "/../../config/iceoryx2.toml"
-            )),
-            service_prefix: unique_service_prefix(label),
-            transport: Transport::default(),
-        }
-    }
-}
-
-/// A service prefix no other test, benchmark or run on this machine uses:
-/// `{label}-{process id}-{call number}`.
-pub fn unique_service_prefix(label: &str) -> String {
-    use std::sync::atomic::{AtomicU32, Ordering};
-    static NEXT: AtomicU32 = AtomicU32::new(0);
-    format!(
-        "{label}-{}-{}",
-        std::process::id(),
-        NEXT.fetch_add(1, Ordering::Relaxed)
-    )
-}
-
-/// Why [`Ipc::open`] failed.
-#[derive(Debug, Error)]
-pub enum IpcOpenError {
-    /// Another instance of this process runs in the same deployment
-    /// ([`Ipc::open_exclusive`]).
-    #[error(transparent)]
-    AlreadyRunning(#[from] InstanceLockError),
-    /// The configuration path is not a valid iceoryx2 file path (too long,
-    /// not UTF-8, or with characters iceoryx2 refuses).
-    #[error("iceoryx2 configuration path {path:?} is not usable by iceoryx2")]
-    BadConfigPath {
-        /// The path given.
-        path: PathBuf,
-    },
-    /// The configuration file could not be read or parsed.
-    #[error("iceoryx2 configuration {path:?} could not be loaded: {error:?}")]
-    Config {
-        /// The path given.
-        path: PathBuf,
-        /// iceoryx2's reason.
-        error: ConfigCreationError,
-    },
-    /// The service prefix is empty or contains a `/`.
-    #[error("service prefix {prefix:?} must be non-empty and free of '/'")]
-    BadPrefix {
-        /// The prefix given.
-        prefix: String,
-    },
-    /// The node name is not a valid iceoryx2 node name.
-    #[error("node name {name:?} is not a valid iceoryx2 node name")]
-    BadNodeName {
-        /// The name given.
-        name: String,
-    },
-    /// iceoryx2 could not create the node.
-    #[error("iceoryx2 node {name:?} could not be created: {error:?}")]
-    Node {
-        /// The node's name.
-        name: String,
-        /// iceoryx2's reason.
-        error: NodeCreationFailure,
-    },
 }
 
 /// One process's iceoryx2 node and the services of its deployment.
@@ -176,6 +38,11 @@ impl Ipc {
     /// Loads the iceoryx2 configuration of `settings` and creates the node
     /// `node_name` (e.g. `dimrad-radar-reader`).
     pub fn open(settings: &IpcSettings, node_name: &str) -> Result<Self, IpcOpenError> {
+        if !built(settings.transport) {
+            return Err(IpcOpenError::TransportNotBuilt {
+                transport: settings.transport.name(),
+            });
+        }
         let config = load_config(&settings.iceoryx2_config)?;
         let prefix = &settings.service_prefix;
         if prefix.is_empty() || prefix.contains('/') {
@@ -191,9 +58,9 @@ impl Ipc {
             .config(&config)
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
-            .map_err(|error| IpcOpenError::Node {
+            .map_err(|source| IpcOpenError::Node {
                 name: node_name.to_owned(),
-                error,
+                source,
             })?;
         Ok(Self {
             node,
@@ -238,30 +105,45 @@ impl Ipc {
     /// A publisher of `T` that stamps `stage` in every frame's trace when it
     /// sends it (the readers stamp [`Stage::ReaderPublish`]).
     pub fn publisher<T: Payload>(&self, stage: Stage) -> Result<FramePublisher<T>, PortError> {
-        FramePublisher::create(&self.node, self.transport, &self.service_name::<T>(), stage)
+        let service = self.service_name::<T>();
+        let port: Box<dyn crate::transport::SendPort<T>> = match self.transport {
+            Transport::SharedMemory => Box::new(ShmPublisher::create(&self.node, &service)?),
+            #[cfg(feature = "unix-socket")]
+            Transport::UnixSocket => Box::new(SocketPublisher::<T>::create(&service)?),
+            #[cfg(not(feature = "unix-socket"))]
+            Transport::UnixSocket => unreachable!("Ipc::open refuses a transport not built"),
+        };
+        Ok(FramePublisher::new(port, stage))
     }
 
     /// A subscriber of `T` with its wake-up listener.
     pub fn subscriber<T: Payload>(&self) -> Result<FrameSubscriber<T>, PortError> {
-        FrameSubscriber::create(&self.node, self.transport, &self.service_name::<T>())
+        let service = self.service_name::<T>();
+        let port: Box<dyn crate::transport::ReceivePort<T>> = match self.transport {
+            Transport::SharedMemory => Box::new(ShmSubscriber::create(&self.node, &service)?),
+            #[cfg(feature = "unix-socket")]
+            Transport::UnixSocket => Box::new(SocketSubscriber::<T>::create(&service)?),
+            #[cfg(not(feature = "unix-socket"))]
+            Transport::UnixSocket => unreachable!("Ipc::open refuses a transport not built"),
+        };
+        FrameSubscriber::new(port, &service)
     }
 
     /// How many publishers and subscribers `T`'s service has now (opening
     /// or creating it): lets a supervisor start a process only once the
     /// ones it depends on are connected.
     pub fn connections<T: Payload>(&self) -> Result<Connections, PortError> {
-        crate::port::connections::<T>(&self.node, self.transport, &self.service_name::<T>())
+        let service = self.service_name::<T>();
+        let (publishers, subscribers) = match self.transport {
+            Transport::SharedMemory => crate::shm::connected_ports::<T>(&self.node, &service)?,
+            #[cfg(feature = "unix-socket")]
+            Transport::UnixSocket => crate::socket::connected_ports(&service)?,
+            #[cfg(not(feature = "unix-socket"))]
+            Transport::UnixSocket => unreachable!("Ipc::open refuses a transport not built"),
+        };
+        Ok(Connections {
+            publishers,
+            subscribers,
+        })
     }
-}
-
-pub(crate) fn load_config(path: &Path) -> Result<Config, IpcOpenError> {
-    let bad_path = || IpcOpenError::BadConfigPath {
-        path: path.to_owned(),
-    };
-    let text = path.to_str().ok_or_else(bad_path)?;
-    let file_path = FilePath::new(text.as_bytes()).map_err(|_| bad_path())?;
-    Config::from_file(&file_path).map_err(|error| IpcOpenError::Config {
-        path: path.to_owned(),
-        error,
-    })
 }

@@ -1,9 +1,10 @@
 //! Every payload type that crosses a process boundary, with its compile-time
 //! capacity and layout version.
 //!
-//! All types are `#[repr(C)]`, plain old data (integers and floats only, so
-//! any bit pattern is a valid value) and carry an explicit iceoryx2 type name,
-//! so that every process built from this crate agrees on them. Arrays have a
+//! All types are `#[repr(C)]`, plain old data (`bytemuck::Pod`: integers and
+//! floats only, without padding, so any bit pattern is a valid value) and
+//! carry an explicit iceoryx2 type name, so that every process built from
+//! this crate agrees on them. Arrays have a
 //! fixed capacity and a length field: only the first `len` entries of a frame
 //! are meaningful, and the accessors return exactly those.
 //!
@@ -18,6 +19,7 @@
 
 use num_complex::Complex;
 
+use bytemuck::{Pod, Zeroable};
 use dimrad_core::dca1000::RawFrameLayout;
 use iceoryx2::prelude::*;
 use thiserror::Error;
@@ -33,13 +35,12 @@ pub const MAX_POINTS: usize = 512;
 
 /// A type that is published on a DimRad service.
 ///
-/// # Safety
-/// Implementors must be `#[repr(C)]` types made of integers, floats and
-/// arrays of them only, without padding-dependent meaning, so that every bit
-/// pattern of their size is a valid value, and without padding bytes;
-/// [`crate::port::FramePublisher`] relies on this to write them in place
-/// into shared memory, and the copying transport to send them as bytes.
-pub unsafe trait Payload: ZeroCopySend + core::fmt::Debug + Copy + 'static {
+/// Payloads are `#[repr(C)]` and `bytemuck::Pod` (the derive checks that
+/// they are integers, floats and arrays of them only, without padding), so
+/// that every bit pattern of their size is a valid value:
+/// [`crate::port::FramePublisher`] writes every byte of a loaned frame
+/// before it hands it out, and the copying transport sends them as bytes.
+pub trait Payload: ZeroCopySend + Pod + core::fmt::Debug + 'static {
     /// Version of this type's layout; bump it with every change of the type.
     /// Services carry it as an attribute, so that processes built from
     /// different versions fail to connect with a clear error.
@@ -63,13 +64,11 @@ pub unsafe trait Payload: ZeroCopySend + core::fmt::Debug + Copy + 'static {
 }
 
 /// Implements [`Payload`] for a type whose common header is its `header`
-/// field. The caller states the safety argument in a `// SAFETY:` comment
-/// above the invocation (the type must meet the trait's contract).
-macro_rules! unsafe_impl_payload {
+/// field.
+macro_rules! impl_payload {
     ($type:ty, version $version:expr, topic $topic:expr, buffer $buffer:expr
      $(, wire_len |$frame:ident| $wire_len:expr)?) => {
-        // SAFETY: stated at the invocation.
-        unsafe impl $crate::payload::Payload for $type {
+        impl $crate::payload::Payload for $type {
             const LAYOUT_VERSION: u32 = $version;
             const TOPIC: &'static str = $topic;
             const SUBSCRIBER_BUFFER: usize = $buffer;
@@ -89,7 +88,7 @@ macro_rules! unsafe_impl_payload {
         }
     };
 }
-pub(crate) use unsafe_impl_payload;
+pub(crate) use impl_payload;
 
 code_enum! {
     /// Which kind of source produced a frame ([`FrameHeader::source`]).
@@ -107,7 +106,7 @@ code_enum! {
 
 /// The header every payload starts with.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.FrameHeader")]
 pub struct FrameHeader {
     /// The payload type's [`Payload::LAYOUT_VERSION`], written by the publisher.
@@ -131,7 +130,7 @@ pub struct FrameHeader {
 
 /// One complex ADC sample, the same layout as `num_complex::Complex<i16>`.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.IqSample")]
 pub struct IqSample {
     /// In-phase part.
@@ -140,22 +139,21 @@ pub struct IqSample {
     pub im: i16,
 }
 
-/// Views a slice of [`IqSample`] as `Complex<i16>`, for the codecs and the DSP.
+/// Views a slice of [`IqSample`] as `Complex<i16>`, for the codecs and the
+/// DSP: both are `#[repr(C)]` pairs of `i16` in the order (re, im), and
+/// both `Pod`.
 pub fn as_complex_mut(samples: &mut [IqSample]) -> &mut [Complex<i16>] {
-    // SAFETY: IqSample and Complex<i16> are both #[repr(C)] structs of two
-    // i16 in the order (re, im): same size, alignment and field offsets.
-    unsafe { core::slice::from_raw_parts_mut(samples.as_mut_ptr().cast(), samples.len()) }
+    bytemuck::cast_slice_mut(samples)
 }
 
 /// Read-only version of [`as_complex_mut`].
 pub fn as_complex(samples: &[IqSample]) -> &[Complex<i16>] {
-    // SAFETY: as in `as_complex_mut`.
-    unsafe { core::slice::from_raw_parts(samples.as_ptr().cast(), samples.len()) }
+    bytemuck::cast_slice(samples)
 }
 
 /// Counters of the DCA1000 stream up to and including this frame.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.CubeStreamStats")]
 pub struct CubeStreamStats {
     /// UDP packets received.
@@ -177,7 +175,7 @@ pub struct CubeStreamStats {
 /// One raw ADC frame (`[chirp][rx][sample]`, chirps in transmission order),
 /// from the DCA1000, a replayed `adc_data.bin` or the simulator.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.RadarCubeFrame")]
 pub struct RadarCubeFrame {
     /// Sequence, times and latency trace.
@@ -251,14 +249,13 @@ impl RadarCubeFrame {
     }
 }
 
-// SAFETY: repr(C), integers and arrays of them only.
-unsafe_impl_payload!(RadarCubeFrame, version 1, topic "radar/cube", buffer 4,
+impl_payload!(RadarCubeFrame, version 1, topic "radar/cube", buffer 4,
     wire_len |frame| RadarCubeFrame::wire_bytes(frame.sample_count()));
 
 /// One point of the chip's own point cloud (TLV type 1), in the chip frame
 /// (x along the antenna array, y along the boresight; conventions §1).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.RadarPoint")]
 pub struct RadarPoint {
     /// x in metres.
@@ -276,7 +273,7 @@ pub struct RadarPoint {
 
 /// Counters of the UART stream up to and including this frame.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.UartStreamStats")]
 pub struct UartStreamStats {
     /// Bytes read from the data port.
@@ -299,7 +296,7 @@ pub struct UartStreamStats {
 
 /// One point-cloud frame decoded from the IWR1642's UART data port.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.PointCloudFrame")]
 pub struct PointCloudFrame {
     /// Sequence, times and latency trace.
@@ -328,14 +325,13 @@ impl PointCloudFrame {
     }
 }
 
-// SAFETY: repr(C), integers, floats and arrays of them only.
-unsafe_impl_payload!(PointCloudFrame, version 2, topic "radar/points", buffer 4,
+impl_payload!(PointCloudFrame, version 2, topic "radar/points", buffer 4,
     wire_len |frame| core::mem::offset_of!(PointCloudFrame, points)
         + size_of_val(frame.points()));
 
 /// Counters of an IMU stream up to and including this sample.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.ImuStreamStats")]
 pub struct ImuStreamStats {
     /// Bytes read from the serial port.
@@ -355,7 +351,7 @@ pub const GAIT_SWING: u32 = 1;
 
 /// One IMU sample in the sensor frame (conventions §1, §3.4).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.ImuSample")]
 pub struct ImuSample {
     /// Sequence, times and latency trace (acquisition, reader publish, ...).
@@ -378,9 +374,8 @@ pub struct ImuSample {
     pub stats: ImuStreamStats,
 }
 
-// SAFETY: repr(C), integers, floats and arrays of them only.
 // Subscriber buffer: 200 Hz against a 10 Hz consumer, plus stalls of tens of milliseconds.
-unsafe_impl_payload!(ImuSample, version 1, topic "imu/samples", buffer 64);
+impl_payload!(ImuSample, version 1, topic "imu/samples", buffer 64);
 
 /// A raw frame layout checked against [`MAX_CUBE_SAMPLES`] at start-up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

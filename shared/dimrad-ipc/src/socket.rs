@@ -30,12 +30,11 @@ use std::io;
 use std::os::fd::AsRawFd;
 use std::os::linux::net::SocketAddrExt;
 use std::os::unix::net::{SocketAddr, UnixDatagram};
-use std::sync::Arc;
 
-use crossbeam_queue::ArrayQueue;
-
+use crate::error::{PortError, PublishError, ReceiveFrameError, SocketSetupError};
 use crate::payload::Payload;
-use crate::port::{PortError, PublishError, ReceiveFrameError, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
+use crate::pool::{free_frames, zeroed_frame, FreeFrames, PooledFrame};
+use crate::transport::{fill_loan, Held, ReceivePort, SendPort, MAX_PUBLISHERS, MAX_SUBSCRIBERS};
 
 /// Frames a subscriber's caller may hold at once (a worker holds the frame
 /// that waits for its IMU sample, and takes the next).
@@ -79,55 +78,61 @@ impl Role {
     }
 }
 
+/// A [`PortError::Socket`] of `service`.
+fn setup_error(service: &str, source: SocketSetupError) -> PortError {
+    PortError::Socket {
+        service: service.to_owned(),
+        source,
+    }
+}
+
+/// A [`SocketSetupError::Os`] of `service`: `action` failed.
+fn os_error<'a>(service: &'a str, action: &'static str) -> impl Fn(io::Error) -> PortError + 'a {
+    move |source| setup_error(service, SocketSetupError::Os { action, source })
+}
+
 /// The abstract name of port `index` of `role` on `service`.
 fn port_address(service: &str, role: Role, index: usize) -> Result<SocketAddr, PortError> {
     let name = format!("dimrad/{service}/{}{index}", role.letter());
     if name.len() > MAX_NAME_BYTES {
-        return Err(PortError::Socket {
-            service: service.to_owned(),
-            reason: format!(
-                "the socket name {name:?} is longer than the {MAX_NAME_BYTES} bytes Linux \
-                 accepts: use a shorter service prefix"
-            ),
-        });
+        return Err(setup_error(
+            service,
+            SocketSetupError::NameTooLong {
+                name,
+                max_bytes: MAX_NAME_BYTES,
+            },
+        ));
     }
-    SocketAddr::from_abstract_name(name.as_bytes()).map_err(|error| PortError::Socket {
-        service: service.to_owned(),
-        reason: format!("the socket name {name:?} is not usable: {error}"),
-    })
+    SocketAddr::from_abstract_name(name.as_bytes())
+        .map_err(|source| setup_error(service, SocketSetupError::BadName { name, source }))
 }
 
 /// Binds the first free port name of `role`, non-blocking.
 fn bind_first_free(service: &str, role: Role) -> Result<UnixDatagram, PortError> {
-    let socket_error = |reason: String| PortError::Socket {
-        service: service.to_owned(),
-        reason,
-    };
     for index in 0..role.count() {
         match UnixDatagram::bind_addr(&port_address(service, role, index)?) {
             Ok(socket) => {
-                socket.set_nonblocking(true).map_err(|error| {
-                    socket_error(format!("cannot make it non-blocking: {error}"))
-                })?;
+                socket
+                    .set_nonblocking(true)
+                    .map_err(os_error(service, "make a socket non-blocking"))?;
                 return Ok(socket);
             }
             Err(error) if error.kind() == io::ErrorKind::AddrInUse => continue,
-            Err(error) => return Err(socket_error(format!("cannot bind a socket: {error}"))),
+            Err(error) => return Err(os_error(service, "bind a socket")(error)),
         }
     }
-    Err(socket_error(format!(
-        "all {} {} are connected",
-        role.count(),
-        role.plural()
-    )))
+    Err(setup_error(
+        service,
+        SocketSetupError::AllConnected {
+            role: role.plural(),
+            count: role.count(),
+        },
+    ))
 }
 
 /// How many port names of `role` are bound now.
 fn bound_ports(service: &str, role: Role) -> Result<usize, PortError> {
-    let probe = UnixDatagram::unbound().map_err(|error| PortError::Socket {
-        service: service.to_owned(),
-        reason: format!("cannot create a probe socket: {error}"),
-    })?;
+    let probe = UnixDatagram::unbound().map_err(os_error(service, "create a probe socket"))?;
     let mut bound = 0;
     for index in 0..role.count() {
         // Connecting a datagram socket sends nothing; it fails when no
@@ -148,34 +153,6 @@ pub(crate) fn connected_ports(service: &str) -> Result<(usize, usize), PortError
         bound_ports(service, Role::Publisher)?,
         bound_ports(service, Role::Subscriber)?,
     ))
-}
-
-/// A zeroed frame on the heap (payloads are up to 130 KiB: never on the stack).
-fn zeroed_frame<T: Payload>() -> Box<T> {
-    let layout = std::alloc::Layout::new::<T>();
-    // SAFETY: payloads are never zero-sized (they hold a header).
-    let memory = unsafe { std::alloc::alloc_zeroed(layout) };
-    if memory.is_null() {
-        std::alloc::handle_alloc_error(layout);
-    }
-    // SAFETY: the memory was allocated with `T`'s layout by the global
-    // allocator, and `T: Payload` promises that every bit pattern, zeros
-    // included, is a valid value.
-    unsafe { Box::from_raw(memory.cast::<T>()) }
-}
-
-/// The bytes of `frame`.
-fn frame_bytes<T: Payload>(frame: &T) -> &[u8] {
-    // SAFETY: `T: Payload` is a repr(C) type of integers, floats and arrays
-    // of them; frames live in zero-initialised boxes and are written field
-    // by field, so every byte is initialised.
-    unsafe { core::slice::from_raw_parts((frame as *const T).cast::<u8>(), size_of::<T>()) }
-}
-
-/// The bytes of `frame`, writable.
-fn frame_bytes_mut<T: Payload>(frame: &mut T) -> &mut [u8] {
-    // SAFETY: as `frame_bytes`; any bytes written form a valid `T`.
-    unsafe { core::slice::from_raw_parts_mut((frame as *mut T).cast::<u8>(), size_of::<T>()) }
 }
 
 /// Frames of `T` each sending socket asks the kernel to buffer: more than
@@ -247,10 +224,7 @@ impl<T: Payload> SocketPublisher<T> {
         for index in 0..Role::Subscriber.count() {
             let socket = UnixDatagram::unbound()
                 .and_then(|socket| socket.set_nonblocking(true).map(|()| socket))
-                .map_err(|error| PortError::Socket {
-                    service: service.to_owned(),
-                    reason: format!("cannot create a sending socket: {error}"),
-                })?;
+                .map_err(os_error(service, "create a sending socket"))?;
             smallest_buffer = smallest_buffer.min(set_send_buffer(
                 &socket,
                 SEND_BUFFER_FRAMES * size_of::<T>(),
@@ -274,19 +248,14 @@ impl<T: Payload> SocketPublisher<T> {
         })
     }
 
-    /// The frame the next [`SocketPublisher::send`] sends.
-    pub(crate) fn frame_mut(&mut self) -> &mut T {
-        &mut self.frame
-    }
-
     /// Sends the frame's used bytes to every bound subscriber. A name
     /// nobody binds is passed over; a subscriber that cannot take the
     /// frame (its queue full, or any other refusal) misses it and sees a
     /// sequence gap. An error only when no subscriber got the frame and
     /// one refused it for another reason than a full queue (the raw
     /// errno). Allocation-free.
-    pub(crate) fn send(&self) -> Result<(), PublishError> {
-        let bytes = &frame_bytes(&*self.frame)[..self.frame.wire_len().min(size_of::<T>())];
+    fn send(&self) -> Result<(), PublishError> {
+        let bytes = &bytemuck::bytes_of(&*self.frame)[..self.frame.wire_len().min(size_of::<T>())];
         let mut delivered = false;
         let mut refusal = None;
         for destination in &self.destinations {
@@ -307,36 +276,15 @@ impl<T: Payload> SocketPublisher<T> {
     }
 }
 
-/// A received frame in one of a subscriber's buffers; the buffer returns
-/// to the subscriber when this is dropped.
-pub(crate) struct PooledFrame<T: Payload> {
-    frame: Option<Box<T>>,
-    free: Arc<ArrayQueue<Box<T>>>,
-}
-
-impl<T: Payload> core::ops::Deref for PooledFrame<T> {
-    type Target = T;
-
-    fn deref(&self) -> &T {
-        // Only `drop` takes the frame out.
-        self.frame.as_deref().unwrap_or_else(|| unreachable!())
+impl<T: Payload> SendPort<T> for SocketPublisher<T> {
+    fn send_with(&mut self, write: &mut dyn FnMut(&mut T)) -> Result<(), PublishError> {
+        fill_loan(&mut *self.frame);
+        write(&mut self.frame);
+        self.send()
     }
-}
 
-impl<T: Payload> Drop for PooledFrame<T> {
-    fn drop(&mut self) {
-        if let Some(frame) = self.frame.take() {
-            // The queue holds every buffer the subscriber made: never full.
-            let _ = self.free.push(frame);
-        }
-    }
-}
-
-impl<T: Payload> core::fmt::Debug for PooledFrame<T> {
-    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.debug_struct("PooledFrame")
-            .field("header", self.header())
-            .finish()
+    fn allocations_per_send(&self) -> u64 {
+        0
     }
 }
 
@@ -345,7 +293,7 @@ pub(crate) struct SocketSubscriber<T: Payload> {
     socket: UnixDatagram,
     /// Frames taken off the socket by [`SocketSubscriber::drain`], oldest first.
     queued: RefCell<VecDeque<Box<T>>>,
-    free: Arc<ArrayQueue<Box<T>>>,
+    free: FreeFrames<T>,
     /// Every buffer this subscriber made: queued, free or held by the caller.
     buffers: usize,
     rejected: Cell<u64>,
@@ -365,27 +313,15 @@ impl<T: Payload> SocketSubscriber<T> {
     /// Binds a subscriber name on `service` and allocates its buffers.
     pub(crate) fn create(service: &str) -> Result<Self, PortError> {
         let socket = bind_first_free(service, Role::Subscriber)?;
-        pass_credentials(&socket).map_err(|error| PortError::Socket {
-            service: service.to_owned(),
-            reason: format!("cannot ask for senders' credentials: {error}"),
-        })?;
+        pass_credentials(&socket).map_err(os_error(service, "ask for senders' credentials"))?;
         let buffers = T::SUBSCRIBER_BUFFER + MAX_BORROWED_FRAMES;
-        let free = Arc::new(ArrayQueue::new(buffers));
-        for _ in 0..buffers {
-            let _ = free.push(zeroed_frame::<T>());
-        }
         Ok(Self {
             socket,
             queued: RefCell::new(VecDeque::with_capacity(T::SUBSCRIBER_BUFFER)),
-            free,
+            free: free_frames(buffers),
             buffers,
             rejected: Cell::new(0),
         })
-    }
-
-    /// The socket's descriptor: readable while a frame waits in the kernel.
-    pub(crate) fn raw_fd(&self) -> i32 {
-        self.socket.as_raw_fd()
     }
 
     /// Reads one datagram into `frame`: true when it holds a whole frame.
@@ -394,7 +330,7 @@ impl<T: Payload> SocketSubscriber<T> {
     /// counted and skipped, so that they never stop the caller.
     fn read_into(&self, frame: &mut T) -> Result<bool, ReceiveFrameError> {
         loop {
-            match self.recv_datagram(frame_bytes_mut(frame)) {
+            match self.recv_datagram(bytemuck::bytes_of_mut(frame)) {
                 // A datagram shorter than the frame's counts leaves them at
                 // an older frame's values, which then claim more bytes.
                 Ok(Datagram {
@@ -450,7 +386,7 @@ impl<T: Payload> SocketSubscriber<T> {
     /// [`ReceiveFrameError::Receive`] with `ExceedsMaxBorrows` when the
     /// caller already holds [`MAX_BORROWED_FRAMES`] (iceoryx2's default
     /// limit on shared memory too).
-    pub(crate) fn take(&self) -> Result<Option<PooledFrame<T>>, ReceiveFrameError> {
+    fn take(&self) -> Result<Option<PooledFrame<T>>, ReceiveFrameError> {
         self.drain()?;
         let mut queued = self.queued.borrow_mut();
         let held = self.buffers.saturating_sub(self.free.len() + queued.len());
@@ -459,21 +395,16 @@ impl<T: Payload> SocketSubscriber<T> {
                 iceoryx2::port::ReceiveError::ExceedsMaxBorrows,
             ));
         }
-        Ok(queued.pop_front().map(|frame| self.pooled(frame)))
-    }
-
-    fn pooled(&self, frame: Box<T>) -> PooledFrame<T> {
-        PooledFrame {
-            frame: Some(frame),
-            free: Arc::clone(&self.free),
-        }
+        Ok(queued
+            .pop_front()
+            .map(|frame| PooledFrame::new(frame, &self.free)))
     }
 
     /// Moves every frame waiting on the socket into the queue, dropping
     /// the oldest queued one when the queue is full (as shared memory's
     /// safe overflow does), so that the socket stops being readable and a
     /// WaitSet does not wake again for the same frames. Allocation-free.
-    pub(crate) fn drain(&self) -> Result<(), ReceiveFrameError> {
+    fn drain(&self) -> Result<(), ReceiveFrameError> {
         let mut queued = self.queued.borrow_mut();
         loop {
             let buffer = match self.free.pop() {
@@ -505,22 +436,6 @@ impl<T: Payload> SocketSubscriber<T> {
         }
     }
 
-    /// Whether a frame is queued or waits on the socket. Allocation-free.
-    pub(crate) fn has_frames(&self) -> Result<bool, ReceiveFrameError> {
-        if !self.queued.borrow().is_empty() {
-            return Ok(true);
-        }
-        self.poll(Duration::ZERO)
-    }
-
-    /// Waits up to `timeout` for a frame; false on timeout or a signal.
-    pub(crate) fn wait(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
-        if !self.queued.borrow().is_empty() {
-            return Ok(true);
-        }
-        self.poll(timeout)
-    }
-
     fn poll(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
         let mut fds = [libc::pollfd {
             fd: self.socket.as_raw_fd(),
@@ -542,10 +457,43 @@ impl<T: Payload> SocketSubscriber<T> {
             _ => Err(ReceiveFrameError::Socket(errno_of(&error))),
         }
     }
+}
+
+impl<T: Payload> ReceivePort<T> for SocketSubscriber<T> {
+    /// The oldest frame ([`SocketSubscriber::take`]).
+    fn receive(&self) -> Result<Option<Held<T>>, ReceiveFrameError> {
+        Ok(self.take()?.map(Held::Pooled))
+    }
+
+    /// Whether a frame is queued or waits on the socket.
+    fn has_frames(&self) -> Result<bool, ReceiveFrameError> {
+        if !self.queued.borrow().is_empty() {
+            return Ok(true);
+        }
+        self.poll(Duration::ZERO)
+    }
+
+    /// Waits up to `timeout` for a frame; false on timeout or a signal.
+    fn wait(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
+        if !self.queued.borrow().is_empty() {
+            return Ok(true);
+        }
+        self.poll(timeout)
+    }
+
+    /// Moves the frames off the socket into the queue ([`SocketSubscriber::drain`]).
+    fn clear_wakeups(&self) -> Result<(), ReceiveFrameError> {
+        self.drain()
+    }
+
+    /// The socket's descriptor: readable while a frame waits in the kernel.
+    fn wake_fd(&self) -> i32 {
+        self.socket.as_raw_fd()
+    }
 
     /// Datagrams skipped: not a whole frame of this build, or sent by
     /// another user.
-    pub(crate) fn datagrams_rejected(&self) -> u64 {
+    fn datagrams_rejected(&self) -> u64 {
         self.rejected.get()
     }
 }

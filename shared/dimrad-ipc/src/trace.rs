@@ -12,6 +12,7 @@
 //! assert_eq!(trace.get_ns(Stage::ConsumerReceive), None);
 //! ```
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::*;
 
 /// Number of stages a [`LatencyTrace`] has room for.
@@ -65,7 +66,7 @@ impl Stage {
 /// CLOCK_MONOTONIC stamps of one frame, one slot per [`Stage`]; 0 means the
 /// stage has not stamped the frame (the clock never reads 0 after boot).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.LatencyTrace")]
 pub struct LatencyTrace {
     /// Nanoseconds of CLOCK_MONOTONIC, indexed by `Stage as usize`.

@@ -8,10 +8,11 @@
 //! The worker answers on its per-frame thread without allocating: the
 //! snapshot is written into a loaned sample of fixed size.
 
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::*;
 
 use crate::code::code_enum;
-use crate::payload::{unsafe_impl_payload, FrameHeader};
+use crate::payload::{impl_payload, FrameHeader};
 
 /// Bytes a snapshot's chain state may take: room for the tracker's longest
 /// window (2 × 2 × 10,000 values) and the IMU estimates a later frame can
@@ -20,7 +21,7 @@ pub const MAX_WORKER_STATE_BYTES: usize = 256 * 1024;
 
 /// A request for the worker's state at the next frame it dimensions.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.WorkerStateRequest")]
 pub struct WorkerStateRequest {
     /// The common header (`frame_index`, `t_ns` unused).
@@ -29,8 +30,7 @@ pub struct WorkerStateRequest {
     pub request_id: u64,
 }
 
-// SAFETY: repr(C), integers only.
-unsafe_impl_payload!(WorkerStateRequest, version 1, topic "worker/state-request", buffer 4);
+impl_payload!(WorkerStateRequest, version 1, topic "worker/state-request", buffer 4);
 
 code_enum! {
     /// Whether a snapshot holds a state ([`WorkerStateSnapshot::status`]).
@@ -44,7 +44,7 @@ code_enum! {
 
 /// The worker's chain state before it dimensioned one frame.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Pod, Zeroable)]
 #[type_name("dimrad.WorkerStateSnapshot")]
 pub struct WorkerStateSnapshot {
     /// `frame_index` and `t_ns`: the frame whose state this is (the
@@ -70,9 +70,7 @@ pub struct WorkerStateSnapshot {
     pub state: [u8; MAX_WORKER_STATE_BYTES],
 }
 
-// SAFETY: repr(C), integers and arrays of them only, no padding (every
-// field is 8-byte aligned and sized, or a pair of u32).
-unsafe_impl_payload!(WorkerStateSnapshot, version 1, topic "worker/state", buffer 2,
+impl_payload!(WorkerStateSnapshot, version 1, topic "worker/state", buffer 2,
 wire_len |snapshot| {
     core::mem::offset_of!(WorkerStateSnapshot, state)
         + (snapshot.state_len as usize).min(MAX_WORKER_STATE_BYTES)

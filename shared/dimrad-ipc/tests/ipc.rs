@@ -1,6 +1,8 @@
 //! Publish-subscribe through real iceoryx2 shared memory, and through the
-//! copying Unix-socket transport: frames arrive intact, overflows are
-//! counted, versions are checked, and the per-frame paths allocate nothing.
+//! copying Unix-socket transport (with the `unix-socket` feature): frames
+//! arrive intact, every byte of a loaned frame is written before the
+//! publisher's code sees it, overflows are counted, versions are checked,
+//! and the per-frame paths allocate nothing.
 
 use core::time::Duration;
 use std::path::PathBuf;
@@ -8,7 +10,7 @@ use std::path::PathBuf;
 use alloc_counter::{allocations_during, CountingAllocator};
 use dimrad_ipc::payload::{ImuSample, Payload, PointCloudFrame, RadarCubeFrame, SourceKind};
 use dimrad_ipc::port::{
-    version_value, PortError, ICEORYX2_ALLOCATIONS_PER_LOAN, LAYOUT_VERSION_KEY,
+    version_value, PortError, ICEORYX2_ALLOCATIONS_PER_LOAN, LAYOUT_VERSION_KEY, LOAN_FILL_BYTE,
 };
 use dimrad_ipc::trace::Stage;
 use dimrad_ipc::{Ipc, IpcSettings, Transport};
@@ -22,12 +24,79 @@ fn settings() -> IpcSettings {
     IpcSettings::isolated("ipc-test")
 }
 
-/// Both transports, each with its own prefix.
-fn each_transport() -> [IpcSettings; 2] {
-    [Transport::SharedMemory, Transport::UnixSocket].map(|transport| IpcSettings {
-        transport,
+/// Every transport of this build, each with its own prefix.
+fn each_transport() -> Vec<IpcSettings> {
+    let mut transports = vec![Transport::SharedMemory];
+    if cfg!(feature = "unix-socket") {
+        transports.push(Transport::UnixSocket);
+    }
+    transports
+        .into_iter()
+        .map(|transport| IpcSettings {
+            transport,
+            ..settings()
+        })
+        .collect()
+}
+
+#[test]
+fn a_field_the_publisher_leaves_unwritten_reads_as_the_fill_pattern_not_an_older_frame() {
+    for settings in each_transport() {
+        unwritten_field(&settings);
+    }
+}
+
+fn unwritten_field(settings: &IpcSettings) {
+    let ipc = Ipc::open(settings, "ipc-test").unwrap();
+    let subscriber = ipc.subscriber::<PointCloudFrame>().unwrap();
+    let mut publisher = ipc
+        .publisher::<PointCloudFrame>(Stage::ReaderPublish)
+        .unwrap();
+    // Enough frames that shared memory hands out a chunk of an earlier one.
+    let fill = u32::from_ne_bytes([LOAN_FILL_BYTE; 4]);
+    for frame in 0..8u32 {
+        publisher
+            .publish(|payload| {
+                payload.point_count = 1;
+                if frame == 0 {
+                    payload.points_dropped = 7;
+                    payload.stats.reconnects = 3;
+                }
+            })
+            .unwrap();
+        let received = subscriber.receive().unwrap().unwrap();
+        assert_eq!(received.point_count, 1);
+        if frame > 0 {
+            // In debug builds 0xA5A5A5A5, a value no publisher means; in
+            // release builds zero: never the earlier frame's 7.
+            assert_eq!(received.points_dropped, fill, "{settings:?}");
+            assert_eq!(
+                received.stats.reconnects,
+                u64::from_ne_bytes([LOAN_FILL_BYTE; 8]),
+                "{settings:?}"
+            );
+        }
+    }
+    assert_eq!(
+        LOAN_FILL_BYTE,
+        if cfg!(debug_assertions) { 0xA5 } else { 0 }
+    );
+}
+
+#[cfg(not(feature = "unix-socket"))]
+#[test]
+fn a_transport_this_build_lacks_is_a_clear_error() {
+    let settings = IpcSettings {
+        transport: Transport::UnixSocket,
         ..settings()
-    })
+    };
+    let error = Ipc::open(&settings, "ipc-test").unwrap_err();
+    assert!(
+        error
+            .to_string()
+            .starts_with("the unix-socket transport is not part of this build"),
+        "{error}"
+    );
 }
 
 #[test]
