@@ -53,34 +53,37 @@ pub enum WorkerError {
     #[error("dsp_worker.{0}")]
     Setting(#[from] InvalidSetting),
     /// The radar configuration could not be read.
-    #[error("[dsp_worker] radar_cfg = {}: {error}", path.display())]
+    #[error("[dsp_worker] radar_cfg = {}: {source}", path.display())]
     ReadCfg {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        error: std::io::Error,
+        #[source]
+        source: std::io::Error,
     },
     /// The radar configuration is invalid.
     #[error(transparent)]
     Cfg(#[from] CfgError),
     /// The radar configuration has no raw frame layout (cube input).
-    #[error("[dsp_worker] radar_cfg = {}: {error}", path.display())]
+    #[error("[dsp_worker] radar_cfg = {}: {source}", path.display())]
     RawLayout {
         /// The file.
         path: PathBuf,
         /// Why.
-        error: RawLayoutError,
+        #[source]
+        source: RawLayoutError,
     },
     /// The configured model file could not be read.
     #[error(
-        "[dsp_worker] model = {}: {error} (set model = \"\" to run without the network)",
+        "[dsp_worker] model = {}: {source} (set model = \"\" to run without the network)",
         path.display()
     )]
     ReadModel {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        error: std::io::Error,
+        #[source]
+        source: std::io::Error,
     },
     /// The model file is malformed.
     #[error(transparent)]
@@ -101,14 +104,14 @@ pub enum WorkerError {
     #[error(transparent)]
     Receive(#[from] ReceiveFrameError),
     /// The WaitSet could not be created.
-    #[error("the WaitSet could not be created: {0:?}")]
-    WaitSetCreate(WaitSetCreateError),
+    #[error("the WaitSet could not be created: {0}")]
+    WaitSetCreate(#[source] WaitSetCreateError),
     /// A listener could not be attached to the WaitSet.
-    #[error("a listener could not be attached to the WaitSet: {0:?}")]
-    WaitSetAttach(WaitSetAttachmentError),
+    #[error("a listener could not be attached to the WaitSet: {0}")]
+    WaitSetAttach(#[source] WaitSetAttachmentError),
     /// Waiting failed.
-    #[error("waiting on the WaitSet failed: {0:?}")]
-    WaitSetRun(WaitSetRunError),
+    #[error("waiting on the WaitSet failed: {0}")]
+    WaitSetRun(#[source] WaitSetRunError),
 }
 
 /// Counters of one run, printed as one JSON line when the worker stops.
@@ -177,7 +180,7 @@ fn read_radar_config(settings: &DspWorkerSettings) -> Result<RadarConfig, Worker
     let path = &settings.radar_cfg;
     let text = std::fs::read_to_string(path).map_err(|error| WorkerError::ReadCfg {
         path: path.clone(),
-        error,
+        source: error,
     })?;
     Ok(RadarConfig::parse(&text, &path.display().to_string())?)
 }
@@ -192,7 +195,7 @@ pub fn load_network(
     }
     let text = std::fs::read_to_string(path).map_err(|error| WorkerError::ReadModel {
         path: path.clone(),
-        error,
+        source: error,
     })?;
     Ok(Some(EnhancementNetwork::from_json(
         &text,

@@ -328,7 +328,7 @@ pub(crate) fn run<R: RadarFrame>(
 ) -> Result<WorkerSummary, WorkerError> {
     let scratch = R::scratch(radar_config).map_err(|error| WorkerError::RawLayout {
         path: settings.radar_cfg.clone(),
-        error,
+        source: error,
     })?;
     let frame_period_s = radar_config.derived().frame_period_s;
     // Subscribers first: a supervisor starts the readers once they exist.

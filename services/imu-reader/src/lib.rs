@@ -51,12 +51,13 @@ pub enum ImuReaderError {
     #[error("source csv needs a file ([imu_reader] csv or --csv)")]
     NoCsv,
     /// The csv could not be opened.
-    #[error("{}: {error}", path.display())]
+    #[error("{}: {source}", path.display())]
     OpenCsv {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        error: std::io::Error,
+        #[source]
+        source: std::io::Error,
     },
     /// An unpaced csv replay could not follow the worker's events.
     #[error("following the DSP worker's stair events: {0}")]
@@ -184,7 +185,7 @@ impl SamplePath {
             Ok(_) => self.summary.samples_published += 1,
             Err(PublishError::Notify(error)) => {
                 self.summary.samples_published += 1;
-                tracing::warn!("sample sent, but the wake-up event failed: {error:?}");
+                tracing::warn!("sample sent, but the wake-up event failed: {error}");
             }
             Err(error) => {
                 self.summary.publish_errors += 1;
@@ -388,7 +389,7 @@ fn run_csv(
     }
     let file = std::fs::File::open(&settings.csv).map_err(|error| ImuReaderError::OpenCsv {
         path: settings.csv.clone(),
-        error,
+        source: error,
     })?;
     let name = settings.csv.display().to_string();
     let samples = dimrad_recording::imu_csv::read_imu_csv(std::io::BufReader::new(file), &name);

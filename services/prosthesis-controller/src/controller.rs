@@ -87,10 +87,10 @@ pub fn run(options: &ControllerOptions, started: Started) -> anyhow::Result<Summ
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
-        .map_err(|e| anyhow::anyhow!("WaitSet: {e:?}"))?;
+        .map_err(|e| anyhow::anyhow!("creating the WaitSet: {e}"))?;
     let _guard = waitset
         .attach_notification(events.wake_source())
-        .map_err(|e| anyhow::anyhow!("WaitSet attach: {e:?}"))?;
+        .map_err(|e| anyhow::anyhow!("attaching to the WaitSet: {e}"))?;
     // Creates stdout and its buffer now, not at the first decision.
     std::io::stdout().flush()?;
     let start = Instant::now();
@@ -107,7 +107,7 @@ pub fn run(options: &ControllerOptions, started: Started) -> anyhow::Result<Summ
                 |_| CallbackProgression::Continue,
                 Duration::from_millis(100),
             )
-            .map_err(|e| anyhow::anyhow!("WaitSet wait: {e:?}"))?;
+            .map_err(|e| anyhow::anyhow!("waiting on the WaitSet: {e}"))?;
         let turn_start = allocations_on_this_thread();
         while let Some(event) = events.try_receive()? {
             summary.events_received += 1;

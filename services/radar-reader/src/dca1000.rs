@@ -47,7 +47,7 @@ pub(crate) fn run(
     let mut assembler =
         FrameAssembler::new(layout, dca.frame_slots).map_err(|error| ReaderError::Recording {
             path: "[radar_reader.dca1000] frame_slots".into(),
-            error: std::io::Error::new(ErrorKind::InvalidInput, error),
+            source: std::io::Error::new(ErrorKind::InvalidInput, error),
         })?;
     let mut publisher = ipc.publisher::<RadarCubeFrame>(Stage::ReaderPublish)?;
     let mut datagram = vec![0u8; MAX_DATAGRAM_BYTES].into_boxed_slice();

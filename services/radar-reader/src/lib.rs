@@ -48,12 +48,13 @@ pub const WARMUP_FRAMES: u64 = 2;
 #[derive(Debug, Error)]
 pub enum ReaderError {
     /// The radar configuration could not be read.
-    #[error("{}: {error}", path.display())]
+    #[error("{}: {source}", path.display())]
     ReadCfg {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        error: std::io::Error,
+        #[source]
+        source: std::io::Error,
     },
     /// The radar configuration is invalid.
     #[error(transparent)]
@@ -62,12 +63,13 @@ pub enum ReaderError {
     #[error(transparent)]
     WorkerState(#[from] dimrad_recording::RecordingError),
     /// The configuration has no raw frame layout (real ADC output).
-    #[error("{}: {error}", path.display())]
+    #[error("{}: {source}", path.display())]
     RawLayout {
         /// The configuration file.
         path: PathBuf,
         /// Why.
-        error: RawLayoutError,
+        #[source]
+        source: RawLayoutError,
     },
     /// The frames do not fit the payload capacities.
     #[error(transparent)]
@@ -82,12 +84,13 @@ pub enum ReaderError {
     #[error(transparent)]
     Handshake(#[from] HandshakeError),
     /// A recording could not be read.
-    #[error("{}: {error}", path.display())]
+    #[error("{}: {source}", path.display())]
     Recording {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        error: std::io::Error,
+        #[source]
+        source: std::io::Error,
     },
     /// The simulation of `[sim]` could not be set up.
     #[error("[sim]: {0}")]
@@ -207,7 +210,7 @@ pub(crate) fn count_publish(summary: &mut RunSummary, result: Result<u64, Publis
         Ok(_) => summary.frames_published += 1,
         Err(PublishError::Notify(error)) => {
             summary.frames_published += 1;
-            tracing::warn!("frame sent, but the wake-up event failed: {error:?}");
+            tracing::warn!("frame sent, but the wake-up event failed: {error}");
         }
         Err(error) => {
             summary.publish_errors += 1;
@@ -259,7 +262,7 @@ impl ResumePoint {
 fn read_cfg(path: &Path) -> Result<RadarConfig, ReaderError> {
     let text = std::fs::read_to_string(path).map_err(|error| ReaderError::ReadCfg {
         path: path.to_owned(),
-        error,
+        source: error,
     })?;
     let config = RadarConfig::parse(&text, &path.display().to_string())?;
     Ok(config)
@@ -283,7 +286,7 @@ pub fn run(
                 .raw_frame_layout()
                 .map_err(|error| ReaderError::RawLayout {
                     path: settings.radar_cfg.clone(),
-                    error,
+                    source: error,
                 })?;
             dca1000::run(&ipc, &radar, layout, settings, options, &mut summary)?;
         }

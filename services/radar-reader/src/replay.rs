@@ -94,7 +94,7 @@ fn first_index(options: &RunOptions, pace: bool, period_ns: u64) -> u64 {
 fn open(path: &Path) -> Result<File, ReaderError> {
     File::open(path).map_err(|error| ReaderError::Recording {
         path: path.to_owned(),
-        error,
+        source: error,
     })
 }
 
@@ -182,7 +182,7 @@ fn replay_adc(
         .raw_frame_layout()
         .map_err(|error| ReaderError::RawLayout {
             path: cfg_path.to_owned(),
-            error,
+            source: error,
         })?;
     let capacity = check_cube_capacity(layout)?;
     let period_s = radar.derived().frame_period_s;
@@ -196,7 +196,7 @@ fn replay_adc(
         meter.begin(summary.frames_published);
         let filled = read_full(&mut file, &mut bytes).map_err(|error| ReaderError::Recording {
             path: path.clone(),
-            error,
+            source: error,
         })?;
         if filled < bytes.len() {
             if filled > 0 {
@@ -283,7 +283,7 @@ fn replay_uart(
             Err(error) => {
                 return Err(ReaderError::Recording {
                     path: path.clone(),
-                    error,
+                    source: error,
                 })
             }
         };

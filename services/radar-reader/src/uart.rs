@@ -77,13 +77,18 @@ pub enum HandshakeError {
 /// A connection failure that a reconnect may cure.
 #[derive(Debug, Error)]
 enum DeviceLost {
-    #[error("cannot open {port}: {error}")]
+    #[error("cannot open {port}: {source}")]
     Open {
         port: String,
-        error: serialport::Error,
+        #[source]
+        source: serialport::Error,
     },
-    #[error("{port}: {error}")]
-    Io { port: String, error: std::io::Error },
+    #[error("{port}: {source}")]
+    Io {
+        port: String,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("{port}: the device closed the port")]
     Eof { port: String },
     #[error("{port}: no data for {silent_ms} ms")]
@@ -101,14 +106,14 @@ fn open(path: &Path, baud: u32) -> Result<TTYPort, DeviceLost> {
         .open_native()
         .map_err(|error| DeviceLost::Open {
             port: path.display().to_string(),
-            error,
+            source: error,
         })
 }
 
 fn io_lost(path: &Path, error: std::io::Error) -> DeviceLost {
     DeviceLost::Io {
         port: path.display().to_string(),
-        error,
+        source: error,
     }
 }
 

@@ -106,7 +106,7 @@ pub enum SettingsError {
         path: PathBuf,
         /// The I/O error.
         #[source]
-        error: std::io::Error,
+        source: std::io::Error,
     },
     /// The file is no TOML, or a section, key or value is not one of the
     /// document's.
@@ -164,7 +164,7 @@ impl Settings {
     pub fn read(path: &Path) -> Result<Self, SettingsError> {
         let text = std::fs::read_to_string(path).map_err(|error| SettingsError::Read {
             path: path.to_owned(),
-            error,
+            source: error,
         })?;
         Self::parse(&text, &path.display().to_string())
     }

@@ -134,7 +134,7 @@ impl LiveSimSettings {
 fn read(path: &Path) -> Result<String, LiveSimError> {
     std::fs::read_to_string(path).map_err(|error| LiveSimError::Read {
         path: path.to_owned(),
-        error,
+        source: error,
     })
 }
 
@@ -142,12 +142,13 @@ fn read(path: &Path) -> Result<String, LiveSimError> {
 #[derive(Debug, Error)]
 pub enum LiveSimError {
     /// The radar profile or the parameter file could not be read.
-    #[error("{}: {error}", path.display())]
+    #[error("{}: {source}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
         /// The I/O error.
-        error: std::io::Error,
+        #[source]
+        source: std::io::Error,
     },
     /// The parameter file is not a valid [`SimParams`] document.
     #[error("{}: {message}", path.display())]
