@@ -29,6 +29,11 @@ pub struct Curve {
     pub cdf_us: Vec<(f64, f64)>,
 }
 
+/// A transport as its name in settings and on the command line.
+fn transport_name<S: serde::Serializer>(transport: &Transport, out: S) -> Result<S::Ok, S::Error> {
+    out.serialize_str(transport.name())
+}
+
 /// One mode's results.
 #[derive(Debug, Clone, Serialize)]
 pub struct ModeReport {
@@ -37,6 +42,7 @@ pub struct ModeReport {
     /// The DSP worker's wait strategy.
     pub wait_strategy: &'static str,
     /// How the frames travelled (`shared-memory` or `unix-socket` in JSON).
+    #[serde(serialize_with = "transport_name")]
     pub transport: Transport,
     /// Pacing speed of the simulated sensors (1: real rate).
     pub speed: f64,

@@ -14,8 +14,10 @@ pub const DEFAULT_ICEORYX2_CONFIG: &str = "config/iceoryx2.toml";
 pub const DEFAULT_SERVICE_PREFIX: &str = "dimrad";
 
 /// How frames travel between the processes.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
-#[serde(rename_all = "kebab-case")]
+///
+/// Settings files and command lines name it ([`Transport::NAMES`],
+/// [`core::str::FromStr`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum Transport {
     /// iceoryx2 shared memory: frames are written in place and never copied.
     #[default]

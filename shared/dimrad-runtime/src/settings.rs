@@ -28,7 +28,16 @@ pub struct IpcSection {
     /// The service-name prefix (default `dimrad`).
     pub service_prefix: Option<String>,
     /// `"shared-memory"` (default) or `"unix-socket"`.
+    #[serde(deserialize_with = "transport_by_name")]
     pub transport: Option<Transport>,
+}
+
+/// A transport given by its name ([`Transport::NAMES`]).
+fn transport_by_name<'de, D: serde::Deserializer<'de>>(
+    input: D,
+) -> Result<Option<Transport>, D::Error> {
+    let name = String::deserialize(input)?;
+    name.parse().map(Some).map_err(serde::de::Error::custom)
 }
 
 /// The command-line options of every process that override `[ipc]`
@@ -104,5 +113,12 @@ mod tests {
         assert_eq!(overridden.iceoryx2_config, PathBuf::from("other.toml"));
         assert_eq!(overridden.transport, Transport::SharedMemory);
         assert!(toml::from_str::<IpcSection>("prefix = 1\n").is_err());
+        let error = toml::from_str::<IpcSection>("transport = \"pigeon\"\n").unwrap_err();
+        assert!(
+            error
+                .to_string()
+                .contains("no transport \"pigeon\" (expected shared-memory or unix-socket)"),
+            "{error}"
+        );
     }
 }
