@@ -10,8 +10,10 @@
 //!   error δγ tilts the whole flight, so the rise, measured over a going d,
 //!   is off by d·δγ and the going, over a rise h, by h·δγ.
 //! - Distance: a frame's first riser is re-identified against the
-//!   prediction (a whole number of risers off it; the track follows only
-//!   an offset that several frames agree on); without a measurement the
+//!   prediction (a whole number of risers off it); each hypothesis of
+//!   which riser is the first gains the likelihood of the fit's error
+//!   (late four times as often as early), the track follows the likeliest
+//!   and reports the distance once that is 0.8 probable; without a measurement the
 //!   distance is predicted with the approach's mean progress per frame and
 //!   its σ grows with the gait's step per frame ("tracked only").
 //! - A track is reported once two frames have fitted the staircase; a lone
@@ -290,26 +292,63 @@ struct DistanceState {
     sigma_m: f32,
     progress_m_per_frame: f32,
     frames_since_measured: u32,
-    /// Decaying votes for the offset (in risers) between the frames' first
-    /// riser and the track's, index `OFFSET_ZERO` for none.
-    votes: [f32; OFFSETS],
+    /// Decaying log-likelihood of each hypothesis "the first riser lies j
+    /// risers from the track's", index j + `OFFSET_ZERO`.
+    log_likelihood: [f32; OFFSETS],
+}
+
+impl DistanceState {
+    /// Probability that the track's own riser is the first riser.
+    fn probability_of_own_riser(&self) -> f32 {
+        let best = self
+            .log_likelihood
+            .iter()
+            .copied()
+            .fold(f32::NEG_INFINITY, f32::max);
+        let total: f32 = self.log_likelihood.iter().map(|l| (l - best).exp()).sum();
+        (self.log_likelihood[OFFSET_ZERO] - best).exp() / total
+    }
+}
+
+/// The log-likelihoods after one frame whose first riser is `error`
+/// risers from the truth, for each hypothesis j: ln P(error = offset − j).
+fn first_riser_log_likelihood(offset: i32) -> [f32; OFFSETS] {
+    let mut log_likelihood = [0.0; OFFSETS];
+    for (slot, value) in log_likelihood.iter_mut().enumerate() {
+        let error = offset - (slot as i32 - OFFSET_ZERO as i32);
+        let rate = usize::try_from(error + OFFSET_ZERO as i32)
+            .ok()
+            .and_then(|index| FIRST_RISER_ERROR_RATES.get(index))
+            .copied()
+            .unwrap_or(FIRST_RISER_ERROR_RATE_BEYOND);
+        *value = rate.ln();
+    }
+    log_likelihood
 }
 
 /// Frames without a measurement after which the first riser is
 /// re-acquired from the next frame alone.
 const REACQUIRE_AFTER_FRAMES: u32 = 2;
-/// Votes for the track's riser that make its distance confirmed (two
-/// frames in a row that agree).
-const CONFIRMED_VOTES: f32 = 1.5;
+/// Probability of the track's riser at which its distance is confirmed
+/// (two frames in a row that agree give 0.92, one alone 0.69).
+const CONFIRMED_PROBABILITY: f32 = 0.8;
 
-/// Offsets −2 … 2 risers are voted on.
+/// Offsets −2 … 2 risers are weighed.
 const OFFSETS: usize = 5;
 /// The slot of offset 0.
 const OFFSET_ZERO: usize = 2;
-/// Votes keep this share of their weight per measured frame.
-const OFFSET_VOTE_DECAY: f32 = 0.8;
-/// By how many votes another offset must lead before the track moves.
-const OFFSET_VOTE_MARGIN: f32 = 0.5;
+/// How often a frame's fit takes the first riser 2, 1 risers early, right,
+/// 1, 2 risers late (validation split: right 68.8 %, late 20.5 %, early
+/// 5.3 %). Late is four times as likely as early: the nearest risers leave
+/// the zero-Doppler slice first and the first riser's peak sinks to the
+/// floor line, while floor clutter must fall on the comb to be taken for
+/// a riser.
+const FIRST_RISER_ERROR_RATES: [f32; OFFSETS] = [0.013, 0.053, 0.69, 0.205, 0.026];
+/// The rate of any larger error.
+const FIRST_RISER_ERROR_RATE_BEYOND: f32 = 0.003;
+/// Log-likelihoods keep this share per measured frame: the frames of one
+/// stance phase err alike, so they are not independent evidence.
+const LOG_LIKELIHOOD_DECAY: f32 = 0.8;
 
 /// The tracker; allocation-free after construction. Its whole state
 /// serialises, so that a replay can start where a running worker was.
@@ -399,7 +438,8 @@ impl StaircaseTracker {
                 self.depth.push(fit.dimensions.depth_cm);
                 self.height.push(fit.dimensions.height_cm);
                 self.frames += 1;
-                measured = self.measure_distance(fit);
+                self.measure_distance(fit);
+                measured = true;
             }
         }
         if !measured {
@@ -439,7 +479,7 @@ impl StaircaseTracker {
             distance_confirmed: measured
                 && self
                     .distance
-                    .is_some_and(|d| d.votes[OFFSET_ZERO] >= CONFIRMED_VOTES),
+                    .is_some_and(|d| d.probability_of_own_riser() >= CONFIRMED_PROBABILITY),
             measured,
             frames: self.frames,
         })
@@ -459,73 +499,68 @@ impl StaircaseTracker {
         off(depth, fit.dimensions.depth_cm) || off(height, fit.dimensions.height_cm)
     }
 
-    /// Re-identifies the frame's first riser against the prediction: the
-    /// frame's first riser lies a whole number j of risers from it (j = 0
-    /// when both agree). Every frame votes for its j (votes decay by
-    /// `OFFSET_VOTE_DECAY` per frame); the track follows a j ≠ 0 only once
-    /// it out-votes j = 0 by `OFFSET_VOTE_MARGIN`, so one frame that took
-    /// the wrong riser for the first is snapped back to the track's riser,
-    /// and a track that started on the wrong riser is corrected by the
-    /// frames that follow. Always measures (returns true).
-    fn measure_distance(&mut self, fit: &StaircaseFit) -> bool {
+    /// Re-identifies the frame's first riser against the prediction: it
+    /// lies a whole number of risers (its offset) from the track's. Each
+    /// hypothesis "the first riser is j risers from the track's" gains the
+    /// log-likelihood that the fit erred by offset − j (its measured error
+    /// rates; earlier frames' evidence decays by `LOG_LIKELIHOOD_DECAY`),
+    /// and the track moves to the likeliest. One frame that took a later
+    /// riser for the first does not move a track that earlier frames
+    /// confirmed; a track that started on the wrong riser is corrected by
+    /// the frames that follow. Returns nothing: every fit measures.
+    fn measure_distance(&mut self, fit: &StaircaseFit) {
         let config = self.config;
         let sigma_m = fit.distance_sigma_m.hypot(config.distance_floor_sigma_m);
+        let fresh = DistanceState {
+            x_m: fit.first_riser_x_m,
+            sigma_m,
+            progress_m_per_frame: 0.0,
+            frames_since_measured: 0,
+            log_likelihood: first_riser_log_likelihood(0),
+        };
         let Some(state) = self.distance.as_mut() else {
-            let mut votes = [0.0; OFFSETS];
-            votes[OFFSET_ZERO] = 1.0;
-            self.distance = Some(DistanceState {
-                x_m: fit.first_riser_x_m,
-                sigma_m,
-                progress_m_per_frame: 0.0,
-                frames_since_measured: 0,
-                votes,
-            });
-            return true;
+            self.distance = Some(fresh);
+            return;
         };
         if state.frames_since_measured >= REACQUIRE_AFTER_FRAMES {
             // After a gap (a swing) the prediction is too coarse to tell
-            // risers apart: the frame's own first riser starts the votes
-            // afresh and later frames confirm or correct it.
-            let mut votes = [0.0; OFFSETS];
-            votes[OFFSET_ZERO] = 1.0;
+            // risers apart: the frame's own first riser starts afresh and
+            // later frames confirm or correct it.
             *state = DistanceState {
-                x_m: fit.first_riser_x_m,
-                sigma_m,
-                votes,
-                frames_since_measured: 0,
-                ..*state
+                progress_m_per_frame: state.progress_m_per_frame,
+                ..fresh
             };
-            return true;
+            return;
         }
         let frames = (state.frames_since_measured + 1) as f32;
         let mut predicted_m = state.x_m + state.progress_m_per_frame * frames;
         let depth_m = fit.dimensions.depth_cm / 100.0;
         let offset = ((fit.first_riser_x_m - predicted_m) / depth_m).round() as i32;
-        let slot = (offset + OFFSET_ZERO as i32).clamp(0, OFFSETS as i32 - 1) as usize;
-        for vote in &mut state.votes {
-            *vote *= OFFSET_VOTE_DECAY;
+        let evidence = first_riser_log_likelihood(offset);
+        for (log_likelihood, frame) in state.log_likelihood.iter_mut().zip(evidence) {
+            *log_likelihood = *log_likelihood * LOG_LIKELIHOOD_DECAY + frame;
         }
-        state.votes[slot] += 1.0;
-        let (leader, lead) = state
-            .votes
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .map(|(slot, votes)| (slot, *votes))
-            .unwrap_or((OFFSET_ZERO, 0.0));
-        let mut track_offset = 0;
-        if leader != OFFSET_ZERO && lead > state.votes[OFFSET_ZERO] + OFFSET_VOTE_MARGIN {
-            // The frames agree on another riser: the track moves there.
-            track_offset = leader as i32 - OFFSET_ZERO as i32;
+        let likeliest = (0..OFFSETS)
+            .max_by(|&a, &b| state.log_likelihood[a].total_cmp(&state.log_likelihood[b]))
+            .unwrap_or(OFFSET_ZERO);
+        let track_offset = likeliest as i32 - OFFSET_ZERO as i32;
+        if track_offset != 0 {
+            // The track moves to the likeliest riser; hypotheses beyond the
+            // weighed ones come in as unlikely as an unexpected error.
             predicted_m += track_offset as f32 * depth_m;
-            let mut shifted = [0.0; OFFSETS];
-            for (slot, votes) in state.votes.iter().enumerate() {
+            let least = state
+                .log_likelihood
+                .iter()
+                .copied()
+                .fold(f32::INFINITY, f32::min);
+            let mut shifted = [least + FIRST_RISER_ERROR_RATE_BEYOND.ln(); OFFSETS];
+            for (slot, log_likelihood) in state.log_likelihood.iter().enumerate() {
                 let moved = slot as i32 - track_offset;
                 if (0..OFFSETS as i32).contains(&moved) {
-                    shifted[moved as usize] = *votes;
+                    shifted[moved as usize] = *log_likelihood;
                 }
             }
-            state.votes = shifted;
+            state.log_likelihood = shifted;
         }
         let measured_m = fit.first_riser_x_m - (offset - track_offset) as f32 * depth_m;
         if state.frames_since_measured == 0 || track_offset == 0 {
@@ -535,7 +570,6 @@ impl StaircaseTracker {
         state.x_m = measured_m;
         state.sigma_m = sigma_m;
         state.frames_since_measured = 0;
-        true
     }
 
     /// The distance the track reports after a frame without measurement.
@@ -602,6 +636,38 @@ mod tests {
             .expect("two fits: a track");
         assert_eq!(track.frames, 2);
         assert!(tracker.update(None).is_some(), "a track is carried on");
+    }
+
+    #[test]
+    fn the_first_riser_follows_the_likelier_error_of_the_fits() {
+        // Riser 0 at 2.0 m, approached 5 cm per frame; depth 29 cm.
+        let truth = |frame: u32| 2.0 - 0.05 * frame as f32;
+        let mut tracker = StaircaseTracker::new(TrackingConfig::default());
+        tracker.update(Some(&fit_at(truth(0))));
+        let track = tracker.update(Some(&fit_at(truth(1)))).unwrap();
+        assert!(
+            track.distance_confirmed,
+            "two frames on one riser: {track:?}"
+        );
+        // Two frames that take riser 1 for the first (the nearest riser
+        // left the zero-Doppler slice) do not move a confirmed track: a
+        // late fit is common, and the evidence for riser 0 is older but
+        // stronger.
+        for frame in 2..4 {
+            let track = tracker.update(Some(&fit_at(truth(frame) + 0.29))).unwrap();
+            assert!(
+                (track.first_riser_x_m - truth(frame)).abs() < 0.05,
+                "{track:?}"
+            );
+        }
+        // A track that started on riser 1 moves to riser 0 after two frames
+        // that see riser 0: an early fit (clutter on the comb) is rare.
+        let mut late = StaircaseTracker::new(TrackingConfig::default());
+        late.update(Some(&fit_at(truth(0) + 0.29)));
+        late.update(Some(&fit_at(truth(1))));
+        let track = late.update(Some(&fit_at(truth(2)))).unwrap();
+        assert!((track.first_riser_x_m - truth(2)).abs() < 0.05, "{track:?}");
+        assert!(track.distance_confirmed, "{track:?}");
     }
 
     /// The median as a selection over an unsorted copy computes it.
