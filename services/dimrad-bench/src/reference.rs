@@ -45,11 +45,6 @@ use dimrad_runtime::latency::LatencyHistogram;
 pub enum ReceiverWait {
     /// Block on the listener until the publisher's event.
     Event,
-    /// After each frame poll for up to `spin`, then block.
-    SpinThenBlock {
-        /// The longest poll.
-        spin: Duration,
-    },
     /// Block until `wake_before` before the next frame is due, poll until
     /// `spin` after it, then block.
     TimeTriggered {
@@ -63,14 +58,11 @@ pub enum ReceiverWait {
 impl ReceiverWait {
     /// The wait of the DSP worker with `settings`.
     pub fn of_worker(settings: &dsp_worker::DspWorkerSettings) -> Self {
-        let spin = Duration::from_micros(settings.spin_us);
         match settings.wait_strategy {
-            // A reference receiver waits on its listener alone anyway.
-            dsp_worker::WaitStrategy::Event | dsp_worker::WaitStrategy::RadarEvent => Self::Event,
-            dsp_worker::WaitStrategy::SpinThenBlock => Self::SpinThenBlock { spin },
+            dsp_worker::WaitStrategy::Event => Self::Event,
             dsp_worker::WaitStrategy::TimeTriggered => Self::TimeTriggered {
                 wake_before: Duration::from_micros(settings.wake_before_us),
-                spin,
+                spin: Duration::from_micros(settings.spin_us),
             },
         }
     }
@@ -101,11 +93,6 @@ fn wait_for_frame<T: Payload>(
 ) -> anyhow::Result<()> {
     match wait {
         ReceiverWait::Event => {}
-        ReceiverWait::SpinThenBlock { spin } => {
-            if poll_until(subscriber, monotonic_ns() + spin.as_nanos() as u64)? {
-                return Ok(());
-            }
-        }
         ReceiverWait::TimeTriggered { wake_before, spin } => {
             let due_ns = schedule.due_ns(next);
             let wake_at_ns = due_ns.saturating_sub(wake_before.as_nanos() as u64);

@@ -10,6 +10,19 @@ use std::collections::VecDeque;
 use dimrad_core::imu::ImuSample;
 use dimrad_pipeline::FramePipeline;
 
+/// Where queued samples go once their frame may see them: the chain (a
+/// recorder in tests).
+pub(crate) trait ImuSink {
+    /// Takes the next IMU sample, in time order.
+    fn take_imu(&mut self, sample: &ImuSample);
+}
+
+impl ImuSink for FramePipeline {
+    fn take_imu(&mut self, sample: &ImuSample) {
+        self.push_imu(sample);
+    }
+}
+
 /// An IMU sample as it arrived: the chain's sample, and the reader's
 /// index and sensor-clock time of it.
 #[derive(Debug, Clone, Copy)]
@@ -44,30 +57,30 @@ impl ImuQueue {
         }
     }
 
-    /// Queues `sample`; when full, the oldest goes to the chain first.
-    pub(crate) fn push(&mut self, sample: QueuedSample, pipeline: &mut FramePipeline) {
+    /// Queues `sample`; when full, the oldest goes to `sink` first.
+    pub(crate) fn push(&mut self, sample: QueuedSample, sink: &mut impl ImuSink) {
         if self.samples.len() == self.samples.capacity() {
             if let Some(oldest) = self.samples.pop_front() {
-                self.feed(&oldest, pipeline);
+                self.feed(&oldest, sink);
                 self.fed_early += 1;
             }
         }
         self.samples.push_back(sample);
     }
 
-    /// Hands the chain every sample taken at or before `t_s`.
-    pub(crate) fn feed_until(&mut self, t_s: f64, pipeline: &mut FramePipeline) {
+    /// Hands `sink` every sample taken at or before `t_s`.
+    pub(crate) fn feed_until(&mut self, t_s: f64, sink: &mut impl ImuSink) {
         while let Some(&queued) = self.samples.front() {
             if queued.sample.t_s > t_s {
                 return;
             }
-            self.feed(&queued, pipeline);
+            self.feed(&queued, sink);
             self.samples.pop_front();
         }
     }
 
-    fn feed(&mut self, queued: &QueuedSample, pipeline: &mut FramePipeline) {
-        pipeline.push_imu(&queued.sample);
+    fn feed(&mut self, queued: &QueuedSample, sink: &mut impl ImuSink) {
+        sink.take_imu(&queued.sample);
         self.last_fed = Some((queued.index, queued.t_ns));
     }
 

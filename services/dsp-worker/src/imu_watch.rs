@@ -15,7 +15,8 @@
 //!   lags behind the radar).
 
 use core::time::Duration;
-use std::time::Instant;
+
+use crate::clock::MonoTime;
 
 /// What to do with the pending frame now.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -36,7 +37,7 @@ pub(crate) struct ImuWatch {
     imu_timeout: Duration,
     max_hold: Duration,
     /// When the last IMU sample arrived (the worker's start before any).
-    last_sample_at: Instant,
+    last_sample_at: MonoTime,
     /// Some sample has arrived since the start.
     heard: bool,
     /// No sample arrived for `imu_timeout`: frames run without waiting.
@@ -45,7 +46,7 @@ pub(crate) struct ImuWatch {
 
 impl ImuWatch {
     /// A watch started at `now` (the worker's start-up).
-    pub(crate) fn new(imu_timeout: Duration, max_hold: Duration, now: Instant) -> Self {
+    pub(crate) fn new(imu_timeout: Duration, max_hold: Duration, now: MonoTime) -> Self {
         Self {
             imu_timeout,
             max_hold,
@@ -61,7 +62,7 @@ impl ImuWatch {
     }
 
     /// An IMU sample arrived at `now`; true if it ended a silence.
-    pub(crate) fn on_sample(&mut self, now: Instant) -> bool {
+    pub(crate) fn on_sample(&mut self, now: MonoTime) -> bool {
         self.last_sample_at = now;
         self.heard = true;
         core::mem::replace(&mut self.silent, false)
@@ -69,7 +70,7 @@ impl ImuWatch {
 
     /// Since when the frame pending since `pending_since` has gone without
     /// a sample.
-    fn silence_start(&self, pending_since: Instant) -> Instant {
+    fn silence_start(&self, pending_since: MonoTime) -> MonoTime {
         // Counting from the frame's arrival too gives every frame the
         // timeout to get its sample: a reader that paces its samples by the
         // worker's own events (an unpaced replay) sends them only after the
@@ -94,8 +95,8 @@ impl ImuWatch {
     pub(crate) fn decide(
         &mut self,
         imu_reached: bool,
-        pending_since: Instant,
-        now: Instant,
+        pending_since: MonoTime,
+        now: MonoTime,
     ) -> ImuDecision {
         if imu_reached {
             return ImuDecision::Run {
@@ -120,7 +121,7 @@ impl ImuWatch {
 
     /// How long a frame pending since `pending_since` may still wait at
     /// `now` before [`ImuWatch::decide`] runs it.
-    pub(crate) fn wait_left(&self, pending_since: Instant, now: Instant) -> Duration {
+    pub(crate) fn wait_left(&self, pending_since: MonoTime, now: MonoTime) -> Duration {
         if self.silent {
             return Duration::ZERO;
         }
@@ -140,6 +141,8 @@ mod tests {
 
     use super::*;
 
+    /// The worker's start in these tests.
+    const START: MonoTime = MonoTime::from_ns(1_000_000_000);
     const TIMEOUT: Duration = Duration::from_millis(50);
     const HOLD: Duration = Duration::from_millis(300);
     const RUN_WITHOUT_IMU: ImuDecision = ImuDecision::Run {
@@ -152,7 +155,7 @@ mod tests {
 
     #[test]
     fn a_frame_runs_once_its_imu_sample_is_there() {
-        let start = Instant::now();
+        let start = START;
         let mut watch = ImuWatch::new(TIMEOUT, HOLD, start);
         assert_eq!(
             watch.decide(true, start, start),
@@ -165,7 +168,7 @@ mod tests {
 
     #[test]
     fn an_imu_that_never_sent_holds_only_the_first_frame_for_the_hold_limit() {
-        let start = Instant::now();
+        let start = START;
         let mut watch = ImuWatch::new(TIMEOUT, HOLD, start);
         // The first frame arrives 1 s after start-up, and waits the hold
         // limit for an IMU reader that may still be starting.
@@ -187,7 +190,7 @@ mod tests {
 
     #[test]
     fn a_stalled_imu_costs_one_timeout_and_a_resumed_one_is_waited_for_again() {
-        let start = Instant::now();
+        let start = START;
         let mut watch = ImuWatch::new(TIMEOUT, HOLD, start);
         assert!(!watch.on_sample(start + ms(10)));
         // The IMU stops; the next frame waits the timeout, the others none.
@@ -211,7 +214,7 @@ mod tests {
 
     #[test]
     fn an_imu_that_sends_but_lags_holds_a_frame_at_most_the_hold_limit() {
-        let start = Instant::now();
+        let start = START;
         let mut watch = ImuWatch::new(TIMEOUT, HOLD, start);
         let frame = start;
         let mut now = frame;
@@ -238,7 +241,7 @@ mod tests {
             look_at_ms in 0u64..400,
             reached in any::<bool>(),
         ) {
-            let start = Instant::now();
+            let start = START;
             let mut watch = ImuWatch::new(TIMEOUT, HOLD, start);
             let mut t = start;
             let mut heard = false;

@@ -15,10 +15,12 @@
 //! missed.
 
 pub mod cli;
+mod clock;
 mod event;
 mod imu_queue;
 mod imu_watch;
 mod input;
+mod schedule;
 pub use dimrad_settings::dsp_worker as settings;
 mod worker;
 

@@ -1,8 +1,8 @@
-//! The event-driven loop: wake on radar frames and IMU samples, queue the
-//! IMU, run each frame once the IMU has passed it, publish its event.
+//! The loop's I/O: wake on radar frames and IMU samples, hand them to the
+//! schedule (`crate::schedule`, which decides what runs and how long to
+//! wait), run each frame it releases and publish its event.
 
 use core::time::Duration;
-use std::time::Instant;
 
 use alloc_counter::allocations_on_this_thread;
 use dimrad_core::clock::{seconds, to_ns};
@@ -11,7 +11,7 @@ use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::{StairEvent, StairStatus, StairTargets};
 use dimrad_ipc::payload::{FrameHeader, ImuSample};
 use dimrad_ipc::port::{FramePublisher, FrameSubscriber, PublishError, Received};
-use dimrad_ipc::trace::{monotonic_ns, Stage};
+use dimrad_ipc::trace::Stage;
 use dimrad_ipc::worker_state::{
     SnapshotStatus, WorkerStateRequest, WorkerStateSnapshot, MAX_WORKER_STATE_BYTES,
 };
@@ -19,16 +19,13 @@ use dimrad_ipc::Ipc;
 use dimrad_pipeline::FramePipeline;
 use iceoryx2::prelude::*;
 
+use crate::clock::{Clock, MonoTime, SystemClock};
 use crate::event::{fill_event, fill_targets, FrameFacts};
-use crate::imu_queue::{ImuQueue, QueuedSample};
-use crate::imu_watch::{ImuDecision, ImuWatch};
+use crate::imu_queue::QueuedSample;
 use crate::input::{FrameFault, RadarFrame};
-use crate::{
-    DspWorkerSettings, WaitStrategy, WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES,
-};
+use crate::schedule::{ImuSilence, ReadyFrame, Schedule, ScheduleSettings, TurnReport};
+use crate::{DspWorkerSettings, WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES};
 
-/// The longest a wait blocks, so that a shutdown request is seen.
-const POLL_INTERVAL: Duration = Duration::from_millis(100);
 /// Loans per processed frame: the event and the target list.
 const LOANS_PER_FRAME: u64 = 2;
 
@@ -41,40 +38,25 @@ struct FramePath<R: RadarFrame> {
     state_requested: Option<u64>,
     pipeline: FramePipeline,
     scratch: R::Scratch,
-    queue: ImuQueue,
-    pending: Option<Received<R>>,
-    pending_since: Instant,
-    imu_watch: ImuWatch,
+    schedule: Schedule<Received<R>>,
     /// The IMU's silence limit, ms (for the log line).
     imu_timeout_ms: u64,
     origin_ns: u64,
     frame_period_ns: u64,
     summary: WorkerSummary,
-    /// When the last frame processed was published by its reader
-    /// (CLOCK_MONOTONIC ns): the next is expected one period later.
-    last_published_ns: Option<u64>,
-    /// The IMU's silence began or ended in this turn of the loop (logged
-    /// after it).
-    imu_silence_changed: bool,
 }
 
 impl<R: RadarFrame> FramePath<R> {
-    /// When the next frame of the periodic radar should arrive
-    /// (CLOCK_MONOTONIC ns), if a frame has been seen and none is pending.
-    fn next_frame_due_ns(&self) -> Option<u64> {
-        if self.pending.is_some() {
-            return None;
-        }
-        self.last_published_ns
-            .map(|published_ns| published_ns.saturating_add(self.frame_period_ns))
-    }
-
     fn t_s(&self, t_ns: u64) -> f64 {
         seconds(t_ns.saturating_sub(self.origin_ns))
     }
 
-    /// Takes every queued IMU sample into the queue.
-    fn take_imu(&mut self, imu: &FrameSubscriber<ImuSample>) -> Result<(), WorkerError> {
+    /// Hands every IMU sample received to the schedule.
+    fn take_imu(
+        &mut self,
+        imu: &FrameSubscriber<ImuSample>,
+        now: MonoTime,
+    ) -> Result<(), WorkerError> {
         while let Some(sample) = imu.receive()? {
             let queued = QueuedSample {
                 sample: CoreSample {
@@ -85,63 +67,41 @@ impl<R: RadarFrame> FramePath<R> {
                 index: sample.header.frame_index,
                 t_ns: sample.header.t_ns,
             };
-            self.queue.push(queued, &mut self.pipeline);
+            self.schedule.on_imu_sample(queued, now, &mut self.pipeline);
             self.summary.imu_samples += 1;
-            if self.imu_watch.on_sample(Instant::now()) {
-                self.imu_silence_changed = true;
-            }
         }
         Ok(())
     }
 
-    /// How long the loop may sleep before the pending frame must run.
-    fn sleep_limit(&self, now: Instant) -> Duration {
-        if self.pending.is_none() {
-            return POLL_INTERVAL;
-        }
-        self.imu_watch
-            .wait_left(self.pending_since, now)
-            .clamp(Duration::from_millis(1), POLL_INTERVAL)
-    }
-
-    /// Runs every frame that is ready, in order.
-    fn run_ready_frames(&mut self, radar: &FrameSubscriber<R>) -> Result<(), WorkerError> {
+    /// Runs every frame the schedule releases, in order.
+    fn run_ready_frames(
+        &mut self,
+        radar: &FrameSubscriber<R>,
+        clock: &impl Clock,
+    ) -> Result<(), WorkerError> {
         loop {
-            let now = Instant::now();
-            if self.pending.is_none() {
-                self.pending = radar.receive()?;
-                self.pending_since = now;
+            let now = clock.now();
+            if self.schedule.wants_frame() {
+                if let Some(frame) = radar.receive()? {
+                    let t_s = self.t_s(frame.header().t_ns);
+                    self.schedule.on_frame(frame, t_s, now);
+                }
             }
-            let Some(frame) = &self.pending else {
+            let Some(ready) = self.schedule.next_frame(now, &mut self.pipeline) else {
                 return Ok(());
             };
-            let imu_reached = self.queue.has_reached(self.t_s(frame.header().t_ns));
-            let was_silent = self.imu_watch.is_silent();
-            let ImuDecision::Run { waited_for_imu } =
-                self.imu_watch.decide(imu_reached, self.pending_since, now)
-            else {
-                return Ok(());
-            };
-            if !waited_for_imu {
-                self.summary.frames_not_waited_for_imu += 1;
-            }
-            if self.imu_watch.is_silent() != was_silent {
-                self.imu_silence_changed = true;
-            }
-            if let Some(frame) = self.pending.take() {
-                self.process(&frame);
-            }
+            self.process(ready);
         }
     }
 
-    /// One frame through the chain, then its event and target list.
-    fn process(&mut self, frame: &Received<R>) {
+    /// One frame through the chain (its IMU samples already in it), then
+    /// its event and target list.
+    fn process(&mut self, ready: ReadyFrame<Received<R>>) {
+        let ReadyFrame { frame, t_s, .. } = ready;
         let mut header = *frame.header();
         header
             .trace
             .stamp(Stage::WorkerReceive, frame.received_ns());
-        let t_s = self.t_s(header.t_ns);
-        self.queue.feed_until(t_s, &mut self.pipeline);
         if let Some(request_id) = self.state_requested.take() {
             self.publish_state(request_id, &header, t_s);
         }
@@ -162,7 +122,8 @@ impl<R: RadarFrame> FramePath<R> {
             .then(|| frame.process(&mut self.scratch, &mut self.pipeline, t_s));
         header.trace.stamp_now(Stage::DspDone);
         if let Some(published_ns) = header.trace.get_ns(Stage::ReaderPublish) {
-            self.last_published_ns = Some(published_ns);
+            self.schedule
+                .on_reader_published(MonoTime::from_ns(published_ns));
         }
         let facts = FrameFacts {
             header,
@@ -223,7 +184,7 @@ impl<R: RadarFrame> FramePath<R> {
     /// allocation.
     fn publish_state(&mut self, request_id: u64, header: &FrameHeader, t_s: f64) {
         let pipeline = &self.pipeline;
-        let last_fed = self.queue.last_fed();
+        let last_fed = self.schedule.last_imu_fed();
         let origin_ns = self.origin_ns;
         let mut status = SnapshotStatus::Saved;
         let published = self.snapshots.publish(|out| {
@@ -266,17 +227,26 @@ impl<R: RadarFrame> FramePath<R> {
     }
 }
 
-/// Logs an IMU that went silent (frames are then flagged as sensor faults,
-/// never given a stale γ) or came back.
-fn report_imu_silence<R: RadarFrame>(path: &FramePath<R>) {
-    if path.imu_watch.is_silent() {
+/// Logs what a turn brought: a radar past its deadline, an IMU that went
+/// silent (frames are then flagged as sensor faults, never given a stale
+/// γ) or came back.
+fn report_turn(report: TurnReport, radar_deadline: Duration, imu_timeout_ms: u64) {
+    if report.radar_deadline_missed {
         tracing::warn!(
-            timeout_ms = path.imu_timeout_ms,
+            deadline_ms = radar_deadline.as_millis() as u64,
+            "no radar frame within the deadline"
+        );
+    }
+    match report.imu_silence {
+        Some(ImuSilence::Began) => tracing::warn!(
+            timeout_ms = imu_timeout_ms,
             "the IMU is silent: frames run without γ and their events are flagged as \
              sensor faults until it resumes"
-        );
-    } else {
-        tracing::info!("the IMU resumed: frames wait for its samples again");
+        ),
+        Some(ImuSilence::Ended) => {
+            tracing::info!("the IMU resumed: frames wait for its samples again")
+        }
+        None => {}
     }
 }
 
@@ -300,18 +270,19 @@ fn account_allocations(
     summary.iceoryx2_waitset_allocations += waitset_allocations;
 }
 
-/// Polls both subscribers until one has a frame (true) or CLOCK_MONOTONIC
-/// reaches `until_ns` (false).
+/// Polls both subscribers until one has a frame (true) or `clock`
+/// reaches `until` (false).
 fn poll_for_input<R: RadarFrame>(
     radar: &FrameSubscriber<R>,
     imu: &FrameSubscriber<ImuSample>,
-    until_ns: u64,
+    clock: &impl Clock,
+    until: MonoTime,
 ) -> Result<bool, WorkerError> {
     loop {
         if radar.has_frames()? || imu.has_frames()? {
             return Ok(true);
         }
-        if monotonic_ns() >= until_ns {
+        if clock.now() >= until {
             return Ok(false);
         }
         core::hint::spin_loop();
@@ -326,11 +297,22 @@ pub(crate) fn run<R: RadarFrame>(
     settings: &DspWorkerSettings,
     options: &WorkerOptions,
 ) -> Result<WorkerSummary, WorkerError> {
+    let clock = SystemClock;
     let scratch = R::scratch(radar_config).map_err(|error| WorkerError::RawLayout {
         path: settings.radar_cfg.clone(),
         error,
     })?;
     let frame_period_s = radar_config.derived().frame_period_s;
+    let schedule_settings = ScheduleSettings {
+        strategy: settings.wait_strategy,
+        spin: Duration::from_micros(settings.spin_us),
+        wake_before: Duration::from_micros(settings.wake_before_us),
+        frame_period: Duration::from_nanos(to_ns(frame_period_s)),
+        imu_timeout: Duration::from_millis(settings.imu_timeout_ms),
+        max_hold: Duration::from_millis(settings.max_frame_hold_ms),
+        imu_queue_capacity: settings.imu_queue_capacity,
+    };
+    let radar_deadline = schedule_settings.radar_deadline();
     // Subscribers first: a supervisor starts the readers once they exist.
     let state_requests = ipc.subscriber::<WorkerStateRequest>()?;
     let imu = ipc.subscriber::<ImuSample>()?;
@@ -342,32 +324,21 @@ pub(crate) fn run<R: RadarFrame>(
         state_requested: None,
         pipeline,
         scratch,
-        queue: ImuQueue::new(settings.imu_queue_capacity),
-        pending: None,
-        pending_since: Instant::now(),
-        imu_watch: ImuWatch::new(
-            Duration::from_millis(settings.imu_timeout_ms),
-            Duration::from_millis(settings.max_frame_hold_ms),
-            Instant::now(),
-        ),
+        schedule: Schedule::new(schedule_settings, clock.now()),
         imu_timeout_ms: settings.imu_timeout_ms,
         origin_ns: options.clock_origin_ns,
         frame_period_ns: to_ns(frame_period_s),
         summary: WorkerSummary::default(),
-        last_published_ns: None,
-        imu_silence_changed: false,
     };
-    let spin_ns = settings.spin_us * 1_000;
-    let wake_before_ns = settings.wake_before_us * 1_000;
-    let radar_deadline = Duration::from_secs_f64(frame_period_s * 1.5);
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<ipc::Service>()
         .map_err(WorkerError::WaitSetCreate)?;
-    // The radar deadline is kept here, from the frames processed, not
-    // with a WaitSet deadline: a frame taken by polling, or whose wake-up
-    // was cleared in a turn woken by the IMU, never reaches the WaitSet,
-    // whose deadline would then fire although frames keep coming.
+    // The radar deadline is kept by the schedule, from the frames
+    // processed, not with a WaitSet deadline: a frame taken by polling, or
+    // whose wake-up was cleared in a turn woken by the IMU, never reaches
+    // the WaitSet, whose deadline would then fire although frames keep
+    // coming.
     let _radar_guard = waitset
         .attach_notification(radar.wake_source())
         .map_err(WorkerError::WaitSetAttach)?;
@@ -379,65 +350,26 @@ pub(crate) fn run<R: RadarFrame>(
         deadline_ms = radar_deadline.as_millis() as u64,
         "DSP worker ready"
     );
-    let mut radar_silent = false;
-    let mut last_frame_at = Instant::now();
     while !options.shutdown.is_requested()
         && (options.max_frames == 0 || path.summary.frames_processed < options.max_frames)
     {
         let before_wait = allocations_on_this_thread();
-        let now_ns = monotonic_ns();
-        let radar_event = settings.wait_strategy == WaitStrategy::RadarEvent;
-        let polled = radar_event
-            || (settings.wait_strategy == WaitStrategy::SpinThenBlock
-                && poll_for_input(&radar, &imu, now_ns + spin_ns)?);
-        // Wake at the radar deadline at the latest (once per silence).
-        let deadline_left = if radar_silent {
-            POLL_INTERVAL
-        } else {
-            radar_deadline
-                .saturating_sub(last_frame_at.elapsed())
-                .max(Duration::from_millis(1))
-        };
-        if radar_event {
-            let timeout = path.sleep_limit(Instant::now()).min(deadline_left);
-            if path.pending.is_some() {
-                imu.wait(timeout)?;
-            } else {
-                radar.wait(timeout)?;
-            }
-        }
-        // Time-triggered: block at most until shortly before the next
-        // frame is due, then poll for it.
-        let wake_ns = match (settings.wait_strategy, path.next_frame_due_ns()) {
-            (WaitStrategy::TimeTriggered, Some(due_ns))
-                if due_ns.saturating_add(spin_ns) > now_ns =>
-            {
-                Some((
-                    due_ns.saturating_sub(wake_before_ns),
-                    due_ns.saturating_add(spin_ns),
-                ))
-            }
-            _ => None,
-        };
-        if !polled {
-            let mut timeout = path.sleep_limit(Instant::now()).min(deadline_left);
-            if let Some((wake_at_ns, _)) = wake_ns {
-                timeout = timeout.min(Duration::from_nanos(wake_at_ns.saturating_sub(now_ns)));
-            }
-            let mut woke = false;
-            waitset
-                .wait_and_process_once_with_timeout(
-                    |_| {
-                        woke = true;
-                        CallbackProgression::Continue
-                    },
-                    timeout,
-                )
-                .map_err(WorkerError::WaitSetRun)?;
-            if let (false, Some((wake_at_ns, poll_until_ns))) = (woke, wake_ns) {
-                if monotonic_ns() >= wake_at_ns {
-                    poll_for_input(&radar, &imu, poll_until_ns)?;
-                }
+        let plan = path.schedule.plan_wait(clock.now());
+        let mut woke = false;
+        waitset
+            .wait_and_process_once_with_timeout(
+                |_| {
+                    woke = true;
+                    CallbackProgression::Continue
+                },
+                plan.block_for,
+            )
+            .map_err(WorkerError::WaitSetRun)?;
+        // Time-triggered: woken by the timeout shortly before the next
+        // frame is due, poll for it.
+        if let (false, Some(window)) = (woke, plan.poll) {
+            if clock.now() >= window.from {
+                poll_for_input(&radar, &imu, &clock, window.until)?;
             }
         }
         let waitset_allocations = allocations_on_this_thread() - before_wait;
@@ -447,24 +379,9 @@ pub(crate) fn run<R: RadarFrame>(
         radar.clear_wakeups()?;
         imu.clear_wakeups()?;
         path.take_state_requests(&state_requests)?;
-        path.take_imu(&imu)?;
-        path.run_ready_frames(&radar)?;
-        if path.summary.frames_processed > frames_before || path.pending.is_some() {
-            last_frame_at = Instant::now();
-        }
-        let missed_deadline = last_frame_at.elapsed() >= radar_deadline;
-        if missed_deadline && path.summary.frames_processed == frames_before {
-            if !radar_silent {
-                path.summary.radar_deadline_misses += 1;
-                tracing::warn!(
-                    deadline_ms = radar_deadline.as_millis() as u64,
-                    "no radar frame within the deadline"
-                );
-            }
-            radar_silent = true;
-        } else if path.summary.frames_processed > frames_before {
-            radar_silent = false;
-        }
+        path.take_imu(&imu, clock.now())?;
+        path.run_ready_frames(&radar, &clock)?;
+        let report = path.schedule.end_turn(clock.now());
         let turn_allocations = allocations_on_this_thread() - turn_start;
         account_allocations(
             &mut path.summary,
@@ -473,14 +390,15 @@ pub(crate) fn run<R: RadarFrame>(
             turn_allocations,
             waitset_allocations,
         );
-        if path.imu_silence_changed {
-            path.imu_silence_changed = false;
-            report_imu_silence(&path);
-        }
+        // Logged after the turn's allocations are counted.
+        report_turn(report, radar_deadline, path.imu_timeout_ms);
     }
+    let schedule = &path.schedule;
+    path.summary.frames_not_waited_for_imu = schedule.frames_not_waited_for_imu();
+    path.summary.radar_deadline_misses = schedule.radar_deadline_misses();
+    path.summary.imu_fed_early = schedule.imu_fed_early();
     path.summary.radar_frames_lost = radar.frames_lost();
     path.summary.imu_samples_lost = imu.frames_lost();
     path.summary.datagrams_rejected = radar.datagrams_rejected() + imu.datagrams_rejected();
-    path.summary.imu_fed_early = path.queue.fed_early();
     Ok(path.summary)
 }

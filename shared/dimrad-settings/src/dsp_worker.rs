@@ -22,35 +22,50 @@ pub enum RadarInput {
 /// How the worker waits for its next radar frame (docs/latency.md has
 /// the measurements behind the default).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
+#[serde(try_from = "String")]
 pub enum WaitStrategy {
     /// Block in the WaitSet until a frame or an IMU sample is signalled.
     Event,
-    /// After each turn poll the radar and IMU subscribers for up to
-    /// `spin_us`, then block as `event`.
-    SpinThenBlock,
     /// Block until `wake_before_us` before the next expected frame (the
     /// last frame's publication by its reader plus the frame period; an earlier frame
     /// still wakes the worker), then poll until it has arrived, at most
     /// `wake_before_us + spin_us`, then block as `event`.
     TimeTriggered,
-    /// Block on the radar's event alone, without a WaitSet: the IMU
-    /// samples wait in their subscriber's buffer and are taken when a
-    /// frame arrives (and at least every 100 ms); only while a frame waits
-    /// for its IMU sample does the worker block on the IMU's event. The
-    /// worker wakes once per frame instead of once per IMU sample.
-    RadarEvent,
 }
 
+/// Strategies the worker does not offer, because they measured no better
+/// than the two it has (docs/latency.md compares them).
+const WAIT_STRATEGIES_NOT_OFFERED: [&str; 2] = ["spin-then-block", "radar-event"];
+
 impl WaitStrategy {
+    /// Every strategy the worker offers.
+    pub const ALL: [Self; 2] = [Self::Event, Self::TimeTriggered];
+
     /// The name in the settings file and on the command line.
     pub const fn name(self) -> &'static str {
         match self {
             Self::Event => "event",
-            Self::SpinThenBlock => "spin-then-block",
             Self::TimeTriggered => "time-triggered",
-            Self::RadarEvent => "radar-event",
         }
+    }
+}
+
+impl TryFrom<String> for WaitStrategy {
+    type Error = String;
+
+    fn try_from(name: String) -> Result<Self, String> {
+        if let Some(strategy) = Self::ALL.into_iter().find(|s| s.name() == name) {
+            return Ok(strategy);
+        }
+        let expected = "expected \"event\" or \"time-triggered\"";
+        Err(if WAIT_STRATEGIES_NOT_OFFERED.contains(&name.as_str()) {
+            format!(
+                "wait_strategy \"{name}\" is not offered, it measured no better than these \
+                 (docs/latency.md): {expected}"
+            )
+        } else {
+            format!("unknown wait_strategy \"{name}\": {expected}")
+        })
     }
 }
 
@@ -79,7 +94,7 @@ pub struct DspWorkerSettings {
     pub max_frame_hold_ms: u64,
     /// How the worker waits for the next frame.
     pub wait_strategy: WaitStrategy,
-    /// The longest poll of `spin-then-block` and `time-triggered`, µs.
+    /// The longest poll of `time-triggered` past the frame's due time, µs.
     pub spin_us: u64,
     /// How long before the next expected frame `time-triggered` wakes, µs.
     pub wake_before_us: u64,
@@ -167,6 +182,32 @@ mod tests {
         assert_eq!(
             settings.validate().unwrap_err().to_string(),
             "imu_timeout_ms = 0: expected 1 to 10000"
+        );
+    }
+
+    #[test]
+    fn a_wait_strategy_not_offered_is_named_with_the_one_to_use() {
+        for strategy in WaitStrategy::ALL {
+            assert_eq!(
+                WaitStrategy::try_from(strategy.name().to_owned()),
+                Ok(strategy)
+            );
+        }
+        let error = WaitStrategy::try_from("radar-event".to_owned()).unwrap_err();
+        assert!(error.contains("\"radar-event\" is not offered"), "{error}");
+        assert!(
+            error.ends_with("expected \"event\" or \"time-triggered\""),
+            "{error}"
+        );
+        let error = WaitStrategy::try_from("spin-then-block".to_owned()).unwrap_err();
+        assert!(
+            error.contains("\"spin-then-block\" is not offered"),
+            "{error}"
+        );
+        let error = WaitStrategy::try_from("busy".to_owned()).unwrap_err();
+        assert_eq!(
+            error,
+            "unknown wait_strategy \"busy\": expected \"event\" or \"time-triggered\""
         );
     }
 }

@@ -74,6 +74,19 @@ fn a_value_of_the_wrong_type_keeps_its_line() {
 }
 
 #[test]
+fn a_wait_strategy_not_offered_is_refused_with_its_line_and_the_ones_offered() {
+    let error = error_of("[dsp_worker]\nwait_strategy = \"radar-event\"\n");
+    assert!(
+        error.starts_with("x.toml:2: dsp_worker.wait_strategy = \"radar-event\": "),
+        "{error}"
+    );
+    assert!(
+        error.contains("is not offered") && error.contains("\"event\" or \"time-triggered\""),
+        "{error}"
+    );
+}
+
+#[test]
 fn a_toml_syntax_error_keeps_its_line() {
     let error = error_of("[dsp]\nmax_targets = = 3\n");
     assert!(error.starts_with("x.toml:2: "), "{error}");
