@@ -38,6 +38,8 @@ fn cubes_of_another_profile_than_the_workers_are_counted_sensor_faults() {
         .args(["--radar-input", "cube", "--model", "", "--frames", "6"])
         .arg("--radar-cfg")
         .arg(repo_path("config/bench/iwr1642_max_cube.cfg"))
+        // Plain log lines, so that a field reads `held_back=5`.
+        .env("NO_COLOR", "1")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -106,10 +108,23 @@ fn cubes_of_another_profile_than_the_workers_are_counted_sensor_faults() {
         "{worker_summary}"
     );
     assert_eq!(worker_summary["sensor_faults"], 6, "{worker_summary}");
+    // Rate-limited: the first is logged, the other five are held back,
+    // counted, and reported when the worker stops.
     assert_eq!(
         log.matches("a radar frame of another layout").count(),
         1,
         "logged once: {log}"
+    );
+    assert_eq!(
+        worker_summary["log_messages_held_back"], 5,
+        "{worker_summary}"
+    );
+    assert!(
+        log.lines()
+            .any(|line| line.contains("radar_layout_mismatch")
+                && line.contains("held_back=5")
+                && line.contains("held back since the last one logged")),
+        "{log}"
     );
 }
 

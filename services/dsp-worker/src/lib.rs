@@ -20,6 +20,7 @@ mod event;
 mod imu_queue;
 mod imu_watch;
 mod input;
+mod log_limit;
 mod schedule;
 pub use dimrad_settings::dsp_worker as settings;
 mod worker;
@@ -141,13 +142,19 @@ pub struct WorkerSummary {
     pub sensor_faults: u64,
     /// Chain-state snapshots published on request (`dimrad record`).
     pub state_snapshots: u64,
-    /// Of those, snapshots whose state did not fit (the first is logged).
+    /// Of those, snapshots whose state did not fit (logged rate-limited:
+    /// the first, then one per 10 s).
     pub state_snapshots_too_large: u64,
     /// Radar frames whose dimensions were not the worker's radar
-    /// configuration's (sensor faults; the first is logged).
+    /// configuration's (sensor faults; logged rate-limited: the first,
+    /// then one per 10 s).
     pub radar_layout_mismatches: u64,
     /// Silences of the radar longer than the deadline (1.5 frame periods).
     pub radar_deadline_misses: u64,
+    /// Messages of the per-frame thread held back by its rate limit (one
+    /// message of a kind per 10 s; each logged one says how many of its
+    /// kind were held back before it).
+    pub log_messages_held_back: u64,
     /// Heap allocations of the per-frame path after [`WARMUP_FRAMES`],
     /// iceoryx2's loan allocations excluded.
     pub steady_state_allocations: u64,

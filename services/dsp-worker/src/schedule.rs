@@ -122,7 +122,6 @@ pub(crate) struct Schedule<F> {
     released_in_turn: bool,
     /// The IMU's silence began or ended in this turn.
     imu_silence_changed: bool,
-    frames_not_waited_for_imu: u64,
     radar_deadline_misses: u64,
 }
 
@@ -140,7 +139,6 @@ impl<F> Schedule<F> {
             radar_silent: false,
             released_in_turn: false,
             imu_silence_changed: false,
-            frames_not_waited_for_imu: 0,
             radar_deadline_misses: 0,
         }
     }
@@ -192,9 +190,6 @@ impl<F> Schedule<F> {
         };
         if self.imu_watch.is_silent() != was_silent {
             self.imu_silence_changed = true;
-        }
-        if !waited_for_imu {
-            self.frames_not_waited_for_imu += 1;
         }
         let Pending { frame, t_s, .. } = self.pending.take()?;
         self.queue.feed_until(t_s, sink);
@@ -297,11 +292,6 @@ impl<F> Schedule<F> {
     /// IMU samples handed over before their frame (queue full).
     pub(crate) fn imu_fed_early(&self) -> u64 {
         self.queue.fed_early()
-    }
-
-    /// Frames released without an IMU sample of their time or later.
-    pub(crate) fn frames_not_waited_for_imu(&self) -> u64 {
-        self.frames_not_waited_for_imu
     }
 
     /// Silences of the radar longer than its deadline.

@@ -23,6 +23,7 @@ use crate::clock::{Clock, MonoTime, SystemClock};
 use crate::event::{fill_event, fill_targets, FrameFacts};
 use crate::imu_queue::QueuedSample;
 use crate::input::{FrameFault, RadarFrame};
+use crate::log_limit::LogRateLimit;
 use crate::schedule::{ImuSilence, ReadyFrame, Schedule, ScheduleSettings, TurnReport};
 use crate::{DspWorkerSettings, WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES};
 
@@ -44,6 +45,61 @@ struct FramePath<R: RadarFrame> {
     origin_ns: u64,
     frame_period_ns: u64,
     summary: WorkerSummary,
+    logs: FrameLogs,
+}
+
+/// The messages of the per-frame thread, each kind rate-limited on its
+/// own (`crate::log_limit`).
+#[derive(Debug, Default)]
+struct FrameLogs {
+    layout_mismatch: LogRateLimit,
+    event_dropped: LogRateLimit,
+    targets_dropped: LogRateLimit,
+    snapshot_dropped: LogRateLimit,
+    snapshot_too_large: LogRateLimit,
+    radar_deadline: LogRateLimit,
+    /// Apart from `imu_resumed`: the end of a silence is told even when
+    /// it follows its start within the interval.
+    imu_silent: LogRateLimit,
+    imu_resumed: LogRateLimit,
+}
+
+impl FrameLogs {
+    /// Every kind, named as in the stop report.
+    fn kinds(&self) -> [(&'static str, &LogRateLimit); 8] {
+        [
+            ("radar_layout_mismatch", &self.layout_mismatch),
+            ("stair_event_dropped", &self.event_dropped),
+            ("target_list_dropped", &self.targets_dropped),
+            ("state_snapshot_dropped", &self.snapshot_dropped),
+            ("state_snapshot_too_large", &self.snapshot_too_large),
+            ("radar_deadline_missed", &self.radar_deadline),
+            ("imu_silent", &self.imu_silent),
+            ("imu_resumed", &self.imu_resumed),
+        ]
+    }
+
+    /// Messages held back since the start, all kinds.
+    fn held_back_total(&self) -> u64 {
+        self.kinds()
+            .iter()
+            .map(|(_, limit)| limit.held_back_total())
+            .sum()
+    }
+
+    /// Logs, when the worker stops, the messages held back since the last
+    /// one of each kind.
+    fn report_held_back(&self) {
+        for (kind, limit) in self.kinds() {
+            if limit.held_back() > 0 {
+                tracing::warn!(
+                    kind,
+                    held_back = limit.held_back(),
+                    "messages of this kind were held back since the last one logged"
+                );
+            }
+        }
+    }
 }
 
 impl<R: RadarFrame> FramePath<R> {
@@ -97,7 +153,14 @@ impl<R: RadarFrame> FramePath<R> {
     /// One frame through the chain (its IMU samples already in it), then
     /// its event and target list.
     fn process(&mut self, ready: ReadyFrame<Received<R>>) {
-        let ReadyFrame { frame, t_s, .. } = ready;
+        let ReadyFrame {
+            frame,
+            t_s,
+            waited_for_imu,
+        } = ready;
+        if !waited_for_imu {
+            self.summary.frames_not_waited_for_imu += 1;
+        }
         let mut header = *frame.header();
         header
             .trace
@@ -108,9 +171,10 @@ impl<R: RadarFrame> FramePath<R> {
         let fault = frame.fault(&self.scratch);
         if let Some(mismatch @ FrameFault::LayoutMismatch { .. }) = fault {
             self.summary.radar_layout_mismatches += 1;
-            if self.summary.radar_layout_mismatches == 1 {
+            if let Some(held_back) = self.logs.layout_mismatch.admit(SystemClock.now()) {
                 tracing::error!(
                     frame = header.frame_index,
+                    held_back,
                     "a radar frame of another layout than the worker's ({mismatch}): the sensor \
                      and the worker are configured differently; such frames give sensor-fault \
                      events (counted in radar_layout_mismatches)"
@@ -145,7 +209,9 @@ impl<R: RadarFrame> FramePath<R> {
             Ok(_) | Err(PublishError::Notify(_)) => summary.events_published += 1,
             Err(error) => {
                 summary.publish_errors += 1;
-                tracing::error!("stair event dropped: {error}");
+                if let Some(held_back) = self.logs.event_dropped.admit(SystemClock.now()) {
+                    tracing::error!(held_back, "stair event dropped: {error}");
+                }
             }
         }
         if let Err(error) = self
@@ -154,7 +220,9 @@ impl<R: RadarFrame> FramePath<R> {
         {
             if !matches!(error, PublishError::Notify(_)) {
                 summary.publish_errors += 1;
-                tracing::error!("target list dropped: {error}");
+                if let Some(held_back) = self.logs.targets_dropped.admit(SystemClock.now()) {
+                    tracing::error!(held_back, "target list dropped: {error}");
+                }
             }
         }
         tracing::debug!(
@@ -209,11 +277,13 @@ impl<R: RadarFrame> FramePath<R> {
         if status == SnapshotStatus::TooLarge {
             self.summary.state_snapshots_too_large += 1;
         }
-        // Logged once: a requester that keeps asking must not fill the log
-        // from the per-frame thread.
-        if status == SnapshotStatus::TooLarge && self.summary.state_snapshots_too_large == 1 {
+        let too_large_logged = (status == SnapshotStatus::TooLarge)
+            .then(|| self.logs.snapshot_too_large.admit(SystemClock.now()))
+            .flatten();
+        if let Some(held_back) = too_large_logged {
             tracing::error!(
                 frame = header.frame_index,
+                held_back,
                 "the chain's state does not fit in a snapshot of {MAX_WORKER_STATE_BYTES} bytes: \
                  the requester is told so (counted in state_snapshots_too_large)"
             );
@@ -221,7 +291,9 @@ impl<R: RadarFrame> FramePath<R> {
         if let Err(error) = published {
             if !matches!(error, PublishError::Notify(_)) {
                 self.summary.publish_errors += 1;
-                tracing::error!("worker state snapshot dropped: {error}");
+                if let Some(held_back) = self.logs.snapshot_dropped.admit(SystemClock.now()) {
+                    tracing::error!(held_back, "worker state snapshot dropped: {error}");
+                }
             }
         }
     }
@@ -229,22 +301,41 @@ impl<R: RadarFrame> FramePath<R> {
 
 /// Logs what a turn brought: a radar past its deadline, an IMU that went
 /// silent (frames are then flagged as sensor faults, never given a stale
-/// γ) or came back.
-fn report_turn(report: TurnReport, radar_deadline: Duration, imu_timeout_ms: u64) {
+/// γ) or came back; rate-limited, as everything the per-frame thread logs.
+fn report_turn(
+    report: TurnReport,
+    logs: &mut FrameLogs,
+    now: MonoTime,
+    radar_deadline: Duration,
+    imu_timeout_ms: u64,
+) {
     if report.radar_deadline_missed {
-        tracing::warn!(
-            deadline_ms = radar_deadline.as_millis() as u64,
-            "no radar frame within the deadline"
-        );
+        if let Some(held_back) = logs.radar_deadline.admit(now) {
+            tracing::warn!(
+                deadline_ms = radar_deadline.as_millis() as u64,
+                held_back,
+                "no radar frame within the deadline"
+            );
+        }
     }
     match report.imu_silence {
-        Some(ImuSilence::Began) => tracing::warn!(
-            timeout_ms = imu_timeout_ms,
-            "the IMU is silent: frames run without γ and their events are flagged as \
-             sensor faults until it resumes"
-        ),
+        Some(ImuSilence::Began) => {
+            if let Some(held_back) = logs.imu_silent.admit(now) {
+                tracing::warn!(
+                    timeout_ms = imu_timeout_ms,
+                    held_back,
+                    "the IMU is silent: frames run without γ and their events are flagged as \
+                     sensor faults until it resumes"
+                );
+            }
+        }
         Some(ImuSilence::Ended) => {
-            tracing::info!("the IMU resumed: frames wait for its samples again")
+            if let Some(held_back) = logs.imu_resumed.admit(now) {
+                tracing::info!(
+                    held_back,
+                    "the IMU resumed: frames wait for its samples again"
+                );
+            }
         }
         None => {}
     }
@@ -329,6 +420,7 @@ pub(crate) fn run<R: RadarFrame>(
         origin_ns: options.clock_origin_ns,
         frame_period_ns: to_ns(frame_period_s),
         summary: WorkerSummary::default(),
+        logs: FrameLogs::default(),
     };
     let waitset = WaitSetBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
@@ -391,10 +483,17 @@ pub(crate) fn run<R: RadarFrame>(
             waitset_allocations,
         );
         // Logged after the turn's allocations are counted.
-        report_turn(report, radar_deadline, path.imu_timeout_ms);
+        report_turn(
+            report,
+            &mut path.logs,
+            clock.now(),
+            radar_deadline,
+            path.imu_timeout_ms,
+        );
     }
+    path.logs.report_held_back();
+    path.summary.log_messages_held_back = path.logs.held_back_total();
     let schedule = &path.schedule;
-    path.summary.frames_not_waited_for_imu = schedule.frames_not_waited_for_imu();
     path.summary.radar_deadline_misses = schedule.radar_deadline_misses();
     path.summary.imu_fed_early = schedule.imu_fed_early();
     path.summary.radar_frames_lost = radar.frames_lost();

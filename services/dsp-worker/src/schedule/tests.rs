@@ -550,7 +550,6 @@ fn a_frame_waiting_for_its_imu_is_woken_when_its_timeout_ends() {
         .expect("the timeout has passed");
     assert!(!ready.waited_for_imu);
     assert_eq!(chain.t_s, [seconds(5_000)]);
-    assert_eq!(schedule.frames_not_waited_for_imu(), 1);
     assert_eq!(
         schedule.end_turn(now + TIMEOUT).imu_silence,
         Some(ImuSilence::Began)
