@@ -432,6 +432,41 @@ fn the_install_script_stages_every_file_and_its_dry_run_changes_nothing() {
 }
 
 #[test]
+fn the_install_script_builds_the_readers_without_their_simulator_unless_asked() {
+    let stage = tempfile::tempdir().unwrap();
+    let root = stage.path().to_str().unwrap();
+    let builds = |extra: &[&str]| -> Vec<String> {
+        let mut args = vec!["--dry-run", "--root", root];
+        args.extend_from_slice(extra);
+        let out = install(&args, &[]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .filter(|line| line.starts_with("cargo build"))
+            .map(str::to_owned)
+            .collect()
+    };
+    let deployed = builds(&[]);
+    assert_eq!(deployed.len(), 2, "{deployed:?}");
+    assert!(
+        deployed[1].contains("-p radar-reader -p imu-reader --no-default-features")
+            && deployed[1].contains("--bin dimrad-radar-reader --bin dimrad-imu-reader"),
+        "{deployed:?}"
+    );
+    assert!(!deployed[0].contains("reader"), "{deployed:?}");
+    let with_sim = builds(&["--with-sim"]);
+    assert!(
+        with_sim[1].contains("-p radar-reader -p imu-reader")
+            && !with_sim[1].contains("--no-default-features"),
+        "{with_sim:?}"
+    );
+}
+
+#[test]
 fn the_install_script_fails_clearly() {
     let stage = tempfile::tempdir().unwrap();
     let root = stage.path().to_str().unwrap();

@@ -7,7 +7,8 @@
 //! that disappears is reopened with backoff), `csv` (a recording's
 //! `imu.csv`, paced at its own times or as fast as possible), `sim` (the
 //! IMU stream of the simulation of `[sim]`, the same approach the radar
-//! reader's `sim` source simulates, paced at the IMU rate; the default).
+//! reader's `sim` source simulates, paced at the IMU rate; the default;
+//! only in a build with the cargo feature `sim`, on by default).
 
 pub mod cli;
 
@@ -25,6 +26,7 @@ use dimrad_ipc::port::{FramePublisher, PortError, PublishError};
 use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::{Ipc, IpcOpenError, IpcSettings};
 use dimrad_runtime::runtime::{Backoff, Pacer, Shutdown};
+#[cfg(feature = "sim")]
 use dimrad_sim::live::{LiveSimError, LiveSimSettings};
 use serde::Serialize;
 use thiserror::Error;
@@ -62,8 +64,16 @@ pub enum ImuReaderError {
     #[error("following the DSP worker's stair events: {0}")]
     Progress(#[from] dimrad_ipc::port::ReceiveFrameError),
     /// The simulation of `[sim]` could not be set up.
+    #[cfg(feature = "sim")]
     #[error("[sim]: {0}")]
     Sim(#[from] LiveSimError),
+    /// The simulator was asked for in a build without it.
+    #[error(
+        "[imu_reader] source = \"sim\": this dimrad-imu-reader was built without its \
+         simulator (cargo feature `sim`; build it with `--features sim`), use source serial \
+         or csv"
+    )]
+    SimNotBuilt,
 }
 
 /// Counters of one run, printed as one JSON line when the reader stops.
@@ -215,7 +225,10 @@ pub fn run(
     match settings.source {
         ImuSourceChoice::Serial => run_serial(settings, options, &mut path),
         ImuSourceChoice::Csv => run_csv(&ipc, settings, options, &mut path)?,
+        #[cfg(feature = "sim")]
         ImuSourceChoice::Sim => run_sim(&settings.sim, options, &mut path)?,
+        #[cfg(not(feature = "sim"))]
+        ImuSourceChoice::Sim => return Err(ImuReaderError::SimNotBuilt),
     }
     Ok(path.summary)
 }
@@ -448,6 +461,7 @@ fn run_csv(
 /// The simulation's IMU stream, each sample published when it is due on
 /// CLOCK_MONOTONIC (the clock origin plus its time), like the radar
 /// reader's `sim` frames.
+#[cfg(feature = "sim")]
 fn run_sim(
     settings: &LiveSimSettings,
     options: &ImuRunOptions,

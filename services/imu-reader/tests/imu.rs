@@ -6,13 +6,10 @@
 use std::time::{Duration, Instant};
 
 use dimrad_core::wt901::{encode_wt901_packet, Wt901PacketKind};
-use dimrad_devices::harness::repo_path;
 use dimrad_devices::harness::{receive, subscribe, unique_ipc, ServiceProcess};
 use dimrad_devices::wt901::Wt901Emulator;
 use dimrad_ipc::payload::{ImuSample, SourceKind, GAIT_STANCE};
-use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
 use dimrad_ipc::IpcSettings;
-use dimrad_sim::live::LiveSimSettings;
 
 fn start(ipc: &IpcSettings, args: &[&str]) -> ServiceProcess {
     ServiceProcess::start(env!("CARGO_BIN_EXE_dimrad-imu-reader"), ipc, args)
@@ -148,73 +145,97 @@ fn imu_csv_is_replayed_at_its_sample_times() {
     assert_eq!(finished.summary()["samples_published"], 40);
 }
 
-#[test]
-fn simulated_samples_are_the_simulations_imu_stream_at_the_imu_rate() {
-    let dir = tempfile::tempdir().unwrap();
-    let config = dir.path().join("dimrad.toml");
-    let cfg = repo_path("config/iwr1642_dimrad.cfg");
-    // Two frames per approach: 40 samples, so the 60 below cross into the
-    // next approach.
-    std::fs::write(
-        &config,
-        format!(
-            "[sim]\nradar_cfg = {:?}\nseed = 5\nframes = 2\n",
-            cfg.display().to_string()
-        ),
-    )
-    .unwrap();
-    let settings = LiveSimSettings {
-        radar_cfg: cfg,
-        seed: 5,
-        frames: 2,
-        ..LiveSimSettings::default()
-    };
-    let mut expected = settings.open().unwrap();
-    let ipc = unique_ipc("imu-sim");
-    let (_node, mut subscriber) = subscribe::<ImuSample>(&ipc);
-    let origin_ns = monotonic_ns() + 300_000_000;
-    let mut reader = ServiceProcess::start_with_config(
-        env!("CARGO_BIN_EXE_dimrad-imu-reader"),
-        &config,
-        &ipc,
-        &[
-            "--source",
-            "sim",
-            "--samples",
-            "60",
-            "--clock-origin-ns",
-            &origin_ns.to_string(),
-        ],
-    );
-    let mut next = 0u64;
-    let received = receive(&mut subscriber, 60, Duration::from_secs(10), |sample| {
-        let want = expected.next_imu_sample().unwrap();
-        assert_eq!(sample.header.source, SourceKind::Sim as u32);
-        assert_eq!(sample.header.frame_index, next);
-        assert_eq!(sample.header.t_ns, sensor_time_ns(origin_ns, want.t_s));
-        assert_eq!(sample.accel_mps2, want.accel_mps2, "sample {next}");
-        assert_eq!(sample.gyro_radps, want.gyro_radps, "sample {next}");
-        assert!(sample.gamma_rad.is_finite());
-        let due_ns = sample
-            .header
-            .trace
-            .get_ns(Stage::AcquisitionComplete)
-            .unwrap();
-        assert!(due_ns >= sample.header.t_ns, "sample {next} early");
-        assert!(
-            due_ns - sample.header.t_ns < 20_000_000,
-            "sample {next} late"
+/// The live simulator's IMU stream (a build with the cargo feature `sim`).
+#[cfg(feature = "sim")]
+mod simulated {
+    use super::*;
+    use dimrad_devices::harness::repo_path;
+    use dimrad_ipc::trace::{monotonic_ns, sensor_time_ns, Stage};
+    use dimrad_sim::live::LiveSimSettings;
+
+    #[test]
+    fn simulated_samples_are_the_simulations_imu_stream_at_the_imu_rate() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = dir.path().join("dimrad.toml");
+        let cfg = repo_path("config/iwr1642_dimrad.cfg");
+        // Two frames per approach: 40 samples, so the 60 below cross into the
+        // next approach.
+        std::fs::write(
+            &config,
+            format!(
+                "[sim]\nradar_cfg = {:?}\nseed = 5\nframes = 2\n",
+                cfg.display().to_string()
+            ),
+        )
+        .unwrap();
+        let settings = LiveSimSettings {
+            radar_cfg: cfg,
+            seed: 5,
+            frames: 2,
+            ..LiveSimSettings::default()
+        };
+        let mut expected = settings.open().unwrap();
+        let ipc = unique_ipc("imu-sim");
+        let (_node, mut subscriber) = subscribe::<ImuSample>(&ipc);
+        let origin_ns = monotonic_ns() + 300_000_000;
+        let mut reader = ServiceProcess::start_with_config(
+            env!("CARGO_BIN_EXE_dimrad-imu-reader"),
+            &config,
+            &ipc,
+            &[
+                "--source",
+                "sim",
+                "--samples",
+                "60",
+                "--clock-origin-ns",
+                &origin_ns.to_string(),
+            ],
         );
-        next += 1;
-    });
-    assert_eq!(received, 60);
-    // 200 Hz: sample 59 is due 295 ms after the origin.
-    assert!(monotonic_ns() >= origin_ns + 295_000_000);
-    let finished = reader.wait_exit(Duration::from_secs(5));
-    assert_eq!(finished.code, Some(0), "{}", finished.stderr);
-    let summary = finished.summary();
-    assert_eq!(summary["samples_published"], 60, "{summary}");
-    assert_eq!(summary["steady_state_allocations"], 0, "{summary}");
+        let mut next = 0u64;
+        let received = receive(&mut subscriber, 60, Duration::from_secs(10), |sample| {
+            let want = expected.next_imu_sample().unwrap();
+            assert_eq!(sample.header.source, SourceKind::Sim as u32);
+            assert_eq!(sample.header.frame_index, next);
+            assert_eq!(sample.header.t_ns, sensor_time_ns(origin_ns, want.t_s));
+            assert_eq!(sample.accel_mps2, want.accel_mps2, "sample {next}");
+            assert_eq!(sample.gyro_radps, want.gyro_radps, "sample {next}");
+            assert!(sample.gamma_rad.is_finite());
+            let due_ns = sample
+                .header
+                .trace
+                .get_ns(Stage::AcquisitionComplete)
+                .unwrap();
+            assert!(due_ns >= sample.header.t_ns, "sample {next} early");
+            assert!(
+                due_ns - sample.header.t_ns < 20_000_000,
+                "sample {next} late"
+            );
+            next += 1;
+        });
+        assert_eq!(received, 60);
+        // 200 Hz: sample 59 is due 295 ms after the origin.
+        assert!(monotonic_ns() >= origin_ns + 295_000_000);
+        let finished = reader.wait_exit(Duration::from_secs(5));
+        assert_eq!(finished.code, Some(0), "{}", finished.stderr);
+        let summary = finished.summary();
+        assert_eq!(summary["samples_published"], 60, "{summary}");
+        assert_eq!(summary["steady_state_allocations"], 0, "{summary}");
+    }
+}
+
+#[cfg(not(feature = "sim"))]
+#[test]
+fn without_the_sim_feature_the_sim_source_is_refused_naming_the_feature() {
+    let mut reader = start(&unique_ipc("imu-no-sim"), &["--source", "sim"]);
+    let finished = reader.wait_exit(Duration::from_secs(20));
+    assert_ne!(finished.code, Some(0), "{}", finished.stderr);
+    assert!(
+        finished
+            .stderr
+            .contains("built without its simulator (cargo feature `sim`"),
+        "{}",
+        finished.stderr
+    );
 }
 
 #[test]

@@ -10,7 +10,8 @@
 //! `adc_data.bin` or `uart.dat`, paced at the frame period), `sim` (the
 //! simulator of `[sim]`, live: raw cubes synthesized into shared memory at
 //! the frame period, the default, so that a machine without a radar runs
-//! the whole system). A live device
+//! the whole system; only in a build with the cargo feature `sim`, on by
+//! default). A live device
 //! that disappears is reconnected with backoff and configured again; the
 //! process only stops on a signal, a configuration the device rejects, or a
 //! device that never answers.
@@ -20,6 +21,7 @@ mod dca1000;
 mod frames;
 mod replay;
 pub use dimrad_settings::radar_reader as settings;
+#[cfg(feature = "sim")]
 mod sim;
 mod uart;
 
@@ -90,8 +92,16 @@ pub enum ReaderError {
         error: std::io::Error,
     },
     /// The simulation of `[sim]` could not be set up.
+    #[cfg(feature = "sim")]
     #[error("[sim]: {0}")]
     Sim(#[from] dimrad_sim::live::LiveSimError),
+    /// The simulator was asked for in a build without it.
+    #[error(
+        "[radar_reader] source = \"sim\": this dimrad-radar-reader was built without its \
+         simulator (cargo feature `sim`; build it with `--features sim`), use source uart, \
+         dca1000 or replay"
+    )]
+    SimNotBuilt,
     /// An unpaced replay could not follow the worker's events.
     #[error("following the DSP worker's stair events: {0}")]
     Progress(#[from] dimrad_ipc::port::ReceiveFrameError),
@@ -290,10 +300,13 @@ pub fn run(
         SourceChoice::Replay => {
             replay::run(&ipc, settings, options, &mut summary)?;
         }
+        #[cfg(feature = "sim")]
         SourceChoice::Sim => {
             let linger_for = std::time::Duration::from_millis(settings.replay.linger_ms);
             sim::run(&ipc, &settings.sim, linger_for, options, &mut summary)?;
         }
+        #[cfg(not(feature = "sim"))]
+        SourceChoice::Sim => return Err(ReaderError::SimNotBuilt),
     }
     Ok(summary)
 }
