@@ -32,7 +32,11 @@ fn dsp_chain(c: &mut Criterion) {
         Scatterer::at(2.60, 15.0).moving(1.2),
     ];
     let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 15.0), 1);
-    let mut chain = DspChain::new(&radar, &DspConfig::default()).unwrap();
+    let config = DspConfig {
+        diagnostics: true,
+        ..DspConfig::default()
+    };
+    let mut chain = DspChain::new(&radar, &config).unwrap();
     let found = chain.process(cube.view(), None).len();
     assert!(found >= 3, "only {found} targets in the bench scene");
 
@@ -44,7 +48,13 @@ fn dsp_chain(c: &mut Criterion) {
         b.iter(|| black_box(chain.process(black_box(cube.view()), Some(-0.6)).len()))
     });
     group.bench_function("full_3d_fft", |b| {
-        b.iter(|| black_box(chain.process_full(black_box(cube.view()), None).len()))
+        b.iter(|| {
+            black_box(
+                chain
+                    .process_full(black_box(cube.view()), None)
+                    .map(|t| t.len()),
+            )
+        })
     });
     group.finish();
 }

@@ -77,6 +77,27 @@ pub enum DspBuildError {
     RangeCfar(#[from] CfarConfigError),
 }
 
+/// A diagnostic output was asked of a chain built without its buffers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Error)]
+#[error(
+    "the DSP chain was built without diagnostics: the full 3D-FFT path and the range–angle \
+     map need [dsp] diagnostics = true"
+)]
+pub struct DiagnosticsOff;
+
+/// The buffers that serve only the diagnostic outputs (the full 3D-FFT
+/// path and the range–angle heat map; over 1 MiB for the shipped
+/// profile): made with the chain when [`DspConfig::diagnostics`] asks.
+#[derive(Debug)]
+struct Diagnostics {
+    range_doppler: RangeDoppler,
+    /// Full path: `[Doppler bin][range bin][angle bin]`.
+    range_doppler_angle: Box<[Complex<f32>]>,
+    /// Heat map spectra `[range bin][angle bin]` and powers `[range bin][column]`.
+    heat_spectra: Box<[Complex<f32>]>,
+    heat_power_db: Box<[f32]>,
+}
+
 /// Raw ADC cube → stationary target list (the paper's DSP subsystem,
 /// Sec. II-B), with every plan, window and buffer made in
 /// [`DspChain::new`].
@@ -85,7 +106,9 @@ pub enum DspBuildError {
 /// zero-Doppler bin, by linearity), runs one range FFT per virtual channel
 /// and detects on that slice. [`DspChain::process_full`] computes the full
 /// range–Doppler–angle cube and detects on its zero-Doppler slice: the
-/// same targets, at the cost of the whole 3D FFT. Neither allocates.
+/// same targets, at the cost of the whole 3D FFT; it and the other
+/// diagnostic outputs need a chain built with [`DspConfig::diagnostics`].
+/// Neither path allocates.
 ///
 /// ```
 /// use dimrad_core::radar_config::RadarConfig;
@@ -110,18 +133,15 @@ pub struct DspChain {
     loop_sum: Box<[Complex<f32>]>,
     /// Stationary slice, `[array position][range bin]`.
     slice: Box<[Complex<f32>]>,
-    range_doppler: RangeDoppler,
-    /// Full path: `[Doppler bin][range bin][angle bin]`.
-    range_doppler_angle: Box<[Complex<f32>]>,
-    /// Heat map spectra `[range bin][angle bin]` and powers `[range bin][column]`.
-    heat_spectra: Box<[Complex<f32>]>,
-    heat_power_db: Box<[f32]>,
+    /// Only with [`DspConfig::diagnostics`].
+    diagnostics: Option<Box<Diagnostics>>,
     detector: Detector,
 }
 
 impl DspChain {
     /// Builds the chain for frames of `radar` with the parameters `config`
-    /// (allocates everything the chain will use).
+    /// (allocates everything the chain will use: the diagnostic outputs'
+    /// buffers only if `config.diagnostics`).
     pub fn new(radar: &RadarConfig, config: &DspConfig) -> Result<Self, DspBuildError> {
         let layout = radar.raw_frame_layout()?;
         let derived = radar.derived();
@@ -176,10 +196,14 @@ impl DspChain {
             ),
             loop_sum: zeros(layout.tx_channels() * layout.rx_channels() * samples),
             slice: zeros(channels * range_bins),
-            range_doppler: RangeDoppler::new(&mut planner, layout, range_bins),
-            range_doppler_angle: zeros(layout.loops() * range_bins * angle_bins),
-            heat_spectra: zeros(range_bins * angle_bins),
-            heat_power_db: vec![0.0; range_bins * angle_bins].into_boxed_slice(),
+            diagnostics: config.diagnostics.then(|| {
+                Box::new(Diagnostics {
+                    range_doppler: RangeDoppler::new(&mut planner, layout, range_bins),
+                    range_doppler_angle: zeros(layout.loops() * range_bins * angle_bins),
+                    heat_spectra: zeros(range_bins * angle_bins),
+                    heat_power_db: vec![0.0; range_bins * angle_bins].into_boxed_slice(),
+                })
+            }),
             detector,
         })
     }
@@ -223,7 +247,8 @@ impl DspChain {
     /// The full path: range FFT of every chirp, Doppler FFT over the loops,
     /// angle FFT at every range and Doppler bin; then the same detection on
     /// the zero-Doppler slice as [`DspChain::process`]. For diagnostics and
-    /// to check the fast path. Allocates nothing.
+    /// to check the fast path (a chain built with
+    /// [`DspConfig::diagnostics`]). Allocates nothing.
     ///
     /// # Panics
     /// If `cube` has another layout than the configuration's.
@@ -231,22 +256,30 @@ impl DspChain {
         &mut self,
         cube: RawCubeView<'_>,
         host_radial_velocity_mps: Option<f32>,
-    ) -> &TargetList {
+    ) -> Result<&TargetList, DiagnosticsOff> {
         self.check_layout(cube);
+        let diagnostics = self.diagnostics.as_deref_mut().ok_or(DiagnosticsOff)?;
         let compensation = self.compensation.phasors(host_radial_velocity_mps);
-        self.range_doppler
+        diagnostics
+            .range_doppler
             .compute(cube, compensation, &mut self.range_fft, &self.position);
-        let map = self.range_doppler.map();
+        let map = diagnostics.range_doppler.map();
         let (bins, loops) = (self.range_fft.size(), self.layout.loops());
-        self.detector
-            .angle_fft
-            .transform_into(&mut self.range_doppler_angle, |index, channel| {
+        self.detector.angle_fft.transform_into(
+            &mut diagnostics.range_doppler_angle,
+            |index, channel| {
                 let (doppler, bin) = (index / bins, index % bins);
                 map[(channel * bins + bin) * loops + doppler]
-            });
-        self.range_doppler.zero_doppler_into(&mut self.slice);
+            },
+        );
+        diagnostics.range_doppler.zero_doppler_into(&mut self.slice);
         self.detector.run(&self.slice);
-        &self.detector.targets
+        Ok(&self.detector.targets)
+    }
+
+    /// Whether the chain was built with the diagnostic outputs' buffers.
+    pub fn has_diagnostics(&self) -> bool {
+        self.diagnostics.is_some()
     }
 
     /// The targets of the last processed frame, strongest first.
@@ -290,41 +323,44 @@ impl DspChain {
 
     /// Diagnostics of [`DspChain::process_full`]: the range–Doppler map,
     /// `[virtual channel][range bin][Doppler bin]`, Doppler bins in FFT order.
-    pub fn range_doppler_map(&self) -> &[Complex<f32>] {
-        self.range_doppler.map()
+    pub fn range_doppler_map(&self) -> Result<&[Complex<f32>], DiagnosticsOff> {
+        let diagnostics = self.diagnostics.as_deref().ok_or(DiagnosticsOff)?;
+        Ok(diagnostics.range_doppler.map())
     }
 
     /// Diagnostics of [`DspChain::process_full`]: the range–Doppler–angle
     /// cube, `[Doppler bin][range bin][angle bin]`, both in FFT order.
-    pub fn range_doppler_angle(&self) -> &[Complex<f32>] {
-        &self.range_doppler_angle
+    pub fn range_doppler_angle(&self) -> Result<&[Complex<f32>], DiagnosticsOff> {
+        let diagnostics = self.diagnostics.as_deref().ok_or(DiagnosticsOff)?;
+        Ok(&diagnostics.range_doppler_angle)
     }
 
     /// Diagnostics: the range–angle heat map of the last frame's stationary
     /// slice (an angle FFT at every range bin). Allocates nothing.
-    pub fn range_angle_map(&mut self) -> RangeAngleMap<'_> {
+    pub fn range_angle_map(&mut self) -> Result<RangeAngleMap<'_>, DiagnosticsOff> {
+        let diagnostics = self.diagnostics.as_deref_mut().ok_or(DiagnosticsOff)?;
         let bins = self.range_fft.size();
         let slice = &self.slice;
         let angle_fft = &mut self.detector.angle_fft;
-        angle_fft.transform_into(&mut self.heat_spectra, |bin, channel| {
+        angle_fft.transform_into(&mut diagnostics.heat_spectra, |bin, channel| {
             slice[channel * bins + bin]
         });
         let angle_bins = angle_fft.size();
-        for (powers, spectrum) in self
+        for (powers, spectrum) in diagnostics
             .heat_power_db
             .chunks_exact_mut(angle_bins)
-            .zip(self.heat_spectra.chunks_exact(angle_bins))
+            .zip(diagnostics.heat_spectra.chunks_exact(angle_bins))
         {
             for (column, power_db) in powers.iter_mut().enumerate() {
                 let power = spectrum[angle_fft.bin_of_column(column)].norm_sqr();
                 *power_db = to_db(power);
             }
         }
-        RangeAngleMap {
-            power_db: &self.heat_power_db,
+        Ok(RangeAngleMap {
+            power_db: &diagnostics.heat_power_db,
             angle_fft: &self.detector.angle_fft,
             axis: self.detector.axis,
-        }
+        })
     }
 
     fn check_layout(&self, cube: RawCubeView<'_>) {

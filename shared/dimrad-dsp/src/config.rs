@@ -55,6 +55,13 @@ pub struct DspConfig {
     /// Capacity of the target list; targets beyond it are counted, not kept.
     /// Default 32.
     pub max_targets: usize,
+    /// Whether the chain keeps the buffers of its diagnostic outputs (the
+    /// full 3D-FFT path and the range–angle heat map,
+    /// `crate::DspChain::process_full` and `range_angle_map`). Default
+    /// false: the live and replayed chains use neither, and the buffers
+    /// (over 1 MiB for the shipped profile, all of it locked where memory
+    /// is locked) are not made.
+    pub diagnostics: bool,
 }
 
 impl Default for DspConfig {
@@ -70,6 +77,7 @@ impl Default for DspConfig {
             angle_threshold_db: 10.0,
             angle_dynamic_range_db: 10.0,
             max_targets: 32,
+            diagnostics: false,
         }
     }
 }

@@ -30,6 +30,6 @@ pub mod stationary;
 pub mod targets;
 pub mod window;
 
-pub use chain::{DspBuildError, DspChain, RangeAngleMap};
+pub use chain::{DiagnosticsOff, DspBuildError, DspChain, RangeAngleMap};
 pub use config::DspConfig;
 pub use targets::{RadarTarget, TargetList};

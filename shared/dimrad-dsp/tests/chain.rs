@@ -5,11 +5,20 @@ mod common;
 
 use common::{noise_rms_for, synthesize, table_i, Scatterer};
 use dimrad_core::dca1000::RawCube;
-use dimrad_dsp::{DspChain, DspConfig, RadarTarget};
+use dimrad_dsp::{DiagnosticsOff, DspChain, DspConfig, RadarTarget};
 use num_complex::Complex;
 
 fn chain() -> DspChain {
     DspChain::new(&table_i(), &DspConfig::default()).unwrap()
+}
+
+/// A chain with the buffers of its diagnostic outputs.
+fn diagnostic_chain() -> DspChain {
+    let config = DspConfig {
+        diagnostics: true,
+        ..DspConfig::default()
+    };
+    DspChain::new(&table_i(), &config).unwrap()
 }
 
 fn range_resolution_m() -> f64 {
@@ -167,11 +176,11 @@ fn the_fast_zero_doppler_path_equals_the_full_fft_path() {
         Scatterer::at(3.9, 30.0).moving(-1.5),
     ];
     let cube = synthesize(&radar, &scene, noise_rms_for(1000.0, 10.0), 31);
-    let mut chain = chain();
+    let mut chain = diagnostic_chain();
     for velocity in [None, Some(0.4), Some(-1.5)] {
         let fast_targets = chain.process(cube.view(), velocity).clone();
         let fast = chain.stationary_slice().to_vec();
-        let full_targets = chain.process_full(cube.view(), velocity).clone();
+        let full_targets = chain.process_full(cube.view(), velocity).unwrap().clone();
         let full = chain.stationary_slice();
         let peak = fast.iter().map(|x| x.norm()).fold(0.0, f32::max);
         for (a, b) in fast.iter().zip(full) {
@@ -192,20 +201,48 @@ fn the_full_path_puts_a_moving_target_in_its_doppler_bin() {
     let radar = table_i();
     let v_res = radar.derived().velocity_resolution_tdm_mps;
     let cube = synthesize(&radar, &[Scatterer::at(2.0, 0.0).moving(v_res)], 0.0, 0);
-    let mut chain = chain();
-    chain.process_full(cube.view(), None);
+    let mut chain = diagnostic_chain();
+    chain.process_full(cube.view(), None).unwrap();
     let bins = chain.range_bins();
     let loops = 8;
     let range_bin = (2.0 / chain.range_of_bin_m(1.0)).round() as usize;
-    let doppler = &chain.range_doppler_map()[range_bin * loops..(range_bin + 1) * loops];
+    let doppler = &chain.range_doppler_map().unwrap()[range_bin * loops..(range_bin + 1) * loops];
     let strongest = (0..loops)
         .max_by(|&a, &b| doppler[a].norm().total_cmp(&doppler[b].norm()))
         .unwrap();
     assert_eq!(strongest, 1);
     assert_eq!(
-        chain.range_doppler_angle().len(),
+        chain.range_doppler_angle().unwrap().len(),
         loops * bins * chain.angle_bins()
     );
+}
+
+#[test]
+fn a_chain_without_diagnostics_has_none_of_their_outputs_and_the_same_targets() {
+    let radar = table_i();
+    let cube = synthesize(
+        &radar,
+        &[Scatterer::at(1.5, 10.0), Scatterer::at(2.5, -15.0)],
+        noise_rms_for(1000.0, 15.0),
+        43,
+    );
+    let mut plain = chain();
+    let mut diagnostic = diagnostic_chain();
+    assert!(!plain.has_diagnostics() && diagnostic.has_diagnostics());
+    assert_eq!(
+        plain.process(cube.view(), None).as_slice(),
+        diagnostic.process(cube.view(), None).as_slice()
+    );
+    assert!(!plain.targets().is_empty());
+    assert_eq!(
+        plain.process_full(cube.view(), None).unwrap_err(),
+        DiagnosticsOff
+    );
+    assert!(plain.range_angle_map().is_err());
+    assert!(plain.range_doppler_map().is_err() && plain.range_doppler_angle().is_err());
+    assert!(DiagnosticsOff
+        .to_string()
+        .contains("[dsp] diagnostics = true"));
 }
 
 #[test]
@@ -217,12 +254,12 @@ fn the_range_angle_map_peaks_at_the_target() {
         noise_rms_for(1000.0, 20.0),
         41,
     );
-    let mut chain = chain();
+    let mut chain = diagnostic_chain();
     chain.process(cube.view(), None);
     let profile_peak = (0..chain.range_bins())
         .max_by(|&a, &b| chain.range_profile()[a].total_cmp(&chain.range_profile()[b]))
         .unwrap();
-    let map = chain.range_angle_map();
+    let map = chain.range_angle_map().unwrap();
     let (mut best, mut best_db) = ((0, 0), f32::NEG_INFINITY);
     for row in 0..map.range_bins() {
         for column in 0..map.angle_bins() {
