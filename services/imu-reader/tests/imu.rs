@@ -226,15 +226,11 @@ mod simulated {
 #[cfg(not(feature = "sim"))]
 #[test]
 fn without_the_sim_feature_the_sim_source_is_refused_naming_the_feature() {
-    let mut reader = start(&unique_ipc("imu-no-sim"), &["--source", "sim"]);
-    let finished = reader.wait_exit(Duration::from_secs(20));
-    assert_ne!(finished.code, Some(0), "{}", finished.stderr);
-    assert!(
-        finished
-            .stderr
-            .contains("built without its simulator (cargo feature `sim`"),
-        "{}",
-        finished.stderr
+    dimrad_devices::harness::assert_refused_at_start(
+        env!("CARGO_BIN_EXE_dimrad-imu-reader"),
+        &unique_ipc("imu-no-sim"),
+        &["--source", "sim"],
+        "built without its simulator (cargo feature `sim`",
     );
 }
 

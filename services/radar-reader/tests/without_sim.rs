@@ -3,24 +3,14 @@
 //! build only: `cargo test -p radar-reader --no-default-features`).
 #![cfg(not(feature = "sim"))]
 
-use std::time::Duration;
-
-use dimrad_devices::harness::{unique_ipc, ServiceProcess};
+use dimrad_devices::harness::{assert_refused_at_start, unique_ipc};
 
 #[test]
 fn the_sim_source_is_refused_naming_the_feature() {
-    let mut reader = ServiceProcess::start(
+    assert_refused_at_start(
         env!("CARGO_BIN_EXE_dimrad-radar-reader"),
         &unique_ipc("radar-no-sim"),
         &["--source", "sim"],
-    );
-    let finished = reader.wait_exit(Duration::from_secs(20));
-    assert_ne!(finished.code, Some(0), "{}", finished.stderr);
-    assert!(
-        finished
-            .stderr
-            .contains("built without its simulator (cargo feature `sim`"),
-        "{}",
-        finished.stderr
+        "built without its simulator (cargo feature `sim`",
     );
 }

@@ -190,6 +190,14 @@ impl Finished {
     }
 }
 
+/// Runs `exe` with `args`, which must refuse to start: it exits within
+/// 20 s, not with 0, and its log contains `message`.
+pub fn assert_refused_at_start(exe: &str, ipc: &IpcSettings, args: &[&str], message: &str) {
+    let finished = ServiceProcess::start(exe, ipc, args).wait_exit(Duration::from_secs(20));
+    assert_ne!(finished.code, Some(0), "{}", finished.stderr);
+    assert!(finished.stderr.contains(message), "{}", finished.stderr);
+}
+
 /// Receives until `count` frames arrived or `timeout` passed; hands each
 /// frame to `check`.
 pub fn receive<T: Payload>(
