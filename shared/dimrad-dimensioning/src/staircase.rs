@@ -472,6 +472,19 @@ impl StaircaseFitter {
             if self.risers_from(first) < 2 {
                 continue;
             }
+            // What this choice costs whatever the height fit makes of it:
+            // its unseen risers and the targets it leaves unexplained
+            // outright. A choice that cannot beat the best is not fitted.
+            let unexplained = self
+                .points
+                .iter()
+                .filter(|p| p.weight_x <= 0.0 || p.index < first)
+                .count() as u32;
+            let least_cost =
+                UNEXPLAINED_COST * (self.unseen_risers(first) + unexplained) as f32 + depth_cost;
+            if best.is_some_and(|(_, b)| least_cost >= b.cost) {
+                continue;
+            }
             let Some(fit) = self.best_height_fit(first, floor_m) else {
                 continue;
             };
@@ -588,8 +601,16 @@ impl StaircaseFitter {
             if !solution.iter().all(|v| v.is_finite()) || solution[1] <= 0.0 {
                 return None;
             }
+            let change_m = (0..3)
+                .map(|i| (solution[i] - params[i]).abs())
+                .fold(0.0, f32::max);
             params = [solution[0], solution[1], solution[2]];
             (sw_last, height_variance_factor) = (sw, inverse[(1, 1)]);
+            // Converged (well below a micrometre): more iterations change
+            // nothing the estimate keeps.
+            if iteration > 0 && change_m < 1e-6 {
+                break;
+            }
         }
         let spread: f32 = self
             .points

@@ -66,7 +66,7 @@ pub struct TrackingConfig {
     /// tracked σ (a rise measured over a going d is off by d·δγ, a going
     /// over a rise h by h·δγ).
     pub inclination_sigma_deg: f32,
-    /// Systematic σ of a measured distance, m.
+    /// σ of a measured distance beyond the comb fit's own, m.
     pub distance_floor_sigma_m: f32,
     /// How far the walker may move in one frame beyond the prediction (σ
     /// of the distance's prediction per frame), m.
@@ -84,13 +84,14 @@ impl Default for TrackingConfig {
     /// 128 frames, 4 frames per independent error, an inclination σ of
     /// 1.25° (the IMU filter's 1.0° mean absolute error after its first
     /// second, as a Gaussian σ: docs/dimensioning.md) and a distance floor
-    /// of 2 cm.
+    /// of 1 cm (the RMS error of the distances on the right riser on the
+    /// validation split, 1.05 cm).
     fn default() -> Self {
         Self {
             window: 128,
             correlation_frames: 4.0,
             inclination_sigma_deg: 1.25,
-            distance_floor_sigma_m: 0.02,
+            distance_floor_sigma_m: 0.01,
             step_sigma_m: 0.15,
             disagreement_sigmas: 5.0,
             new_track_after_frames: 5,
