@@ -368,6 +368,10 @@ pub struct StaircaseTracker {
 
 /// Fits a track needs before it is reported.
 const CONFIRMING_FITS: u32 = 2;
+/// How far a second fit's depth may lie from the first for the two to be
+/// one staircase, cm (three times the per-frame depth error on the
+/// validation split, 0.96 cm MAE).
+const CONFIRMING_DEPTH_CM: f32 = 3.0;
 /// Frames without a fit after which a track of a single fit is forgotten.
 const TENTATIVE_FRAMES: u32 = 3;
 
@@ -426,6 +430,11 @@ impl StaircaseTracker {
     pub fn update(&mut self, fit: Option<&StaircaseFit>) -> Option<TrackedStaircase> {
         let mut measured = false;
         if let Some(fit) = fit {
+            if self.frames == 1 && !self.confirms(fit) {
+                // A second fit of another depth is not the same staircase:
+                // the lone fit is forgotten and this one is the new one.
+                self.clear();
+            }
             let mut disagrees = self.disagrees(fit);
             if disagrees {
                 self.disagreeing_in_a_row += 1;
@@ -484,6 +493,16 @@ impl StaircaseTracker {
             measured,
             frames: self.frames,
         })
+    }
+
+    /// Whether `fit` confirms the track's lone first fit: the same depth,
+    /// the most precise dimension of a fit (its comb spacing, within about
+    /// a centimetre per frame), within `CONFIRMING_DEPTH_CM`. Floor
+    /// clutter and a wall that line up once rarely line up again at the
+    /// same spacing.
+    fn confirms(&self, fit: &StaircaseFit) -> bool {
+        let first_depth_cm = self.depth.values.last().copied().unwrap_or(f32::NAN);
+        (fit.dimensions.depth_cm - first_depth_cm).abs() <= CONFIRMING_DEPTH_CM
     }
 
     /// Whether `fit` lies too far from an established track (as the last
@@ -669,6 +688,25 @@ mod tests {
         let track = late.update(Some(&fit_at(truth(2)))).unwrap();
         assert!((track.first_riser_x_m - truth(2)).abs() < 0.05, "{track:?}");
         assert!(track.distance_confirmed, "{track:?}");
+    }
+
+    #[test]
+    fn a_second_fit_of_another_depth_does_not_confirm_a_lone_fit() {
+        let mut tracker = StaircaseTracker::new(TrackingConfig::default());
+        let with_depth = |depth_cm| StaircaseFit {
+            dimensions: StairDimensions {
+                depth_cm,
+                height_cm: 7.0,
+            },
+            ..fit_at(2.5)
+        };
+        // Floor clutter and a wall that line up at 34.7 cm, then at 30.5 cm:
+        // two lone fits, no staircase.
+        assert_eq!(tracker.update(Some(&with_depth(34.7))), None);
+        assert_eq!(tracker.update(Some(&with_depth(30.5))), None);
+        // Within the confirming depth, the second fit makes the track.
+        let track = tracker.update(Some(&with_depth(31.0))).expect("a track");
+        assert_eq!(track.frames, 2);
     }
 
     /// The median as a selection over an unsorted copy computes it.
