@@ -468,7 +468,17 @@ impl StaircaseFitter {
             config.prior_softness_cm,
         );
         let mut best: Option<(i32, HeightFit)> = None;
-        for first in (lowest - MAX_UNSEEN_FIRST_RISERS)..highest {
+        // The nearest riser seen first, then outwards from it, so that the
+        // likeliest choices set the bound that spares fitting the others.
+        let span = highest - lowest;
+        let choices = (0..=span.max(MAX_UNSEEN_FIRST_RISERS)).flat_map(|away| {
+            let before = (1..=MAX_UNSEEN_FIRST_RISERS)
+                .contains(&away)
+                .then_some(lowest - away);
+            let after = (away < span).then_some(lowest + away);
+            before.into_iter().chain(after)
+        });
+        for first in choices {
             if self.risers_from(first) < 2 {
                 continue;
             }
@@ -606,9 +616,9 @@ impl StaircaseFitter {
                 .fold(0.0, f32::max);
             params = [solution[0], solution[1], solution[2]];
             (sw_last, height_variance_factor) = (sw, inverse[(1, 1)]);
-            // Converged (well below a micrometre): more iterations change
-            // nothing the estimate keeps.
-            if iteration > 0 && change_m < 1e-6 {
+            // Converged (to a tenth of a millimetre, a hundredth of the
+            // per-frame error): more iterations change nothing that shows.
+            if iteration > 0 && change_m < 1e-4 {
                 break;
             }
         }
