@@ -331,3 +331,58 @@ pub fn child_pids(parent: u32, comm: &str) -> Vec<u32> {
         })
         .collect()
 }
+
+/// A bridge set up for one test: a copy of the shipped settings whose
+/// `[bridge]` names a leg of its own and a zenoh configuration that listens
+/// on a free loopback port, without scouting, so that tests running in
+/// parallel never meet and no packet leaves the machine.
+#[derive(Debug, Clone)]
+pub struct BridgeSetup {
+    /// The settings file, for `--config`.
+    pub config: String,
+    /// Where the bridge listens: `tcp/127.0.0.1:<port>`.
+    pub endpoint: String,
+    /// The leg id in its keys.
+    pub leg_id: String,
+}
+
+/// Writes the settings and the zenoh configuration of a bridge with
+/// `encoding` (`raw` or `json`) into `dir`.
+pub fn bridge_setup(dir: &Path, test: &str, encoding: &str) -> BridgeSetup {
+    // A port the kernel just gave out and took back: free for the bridge.
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|listener| listener.local_addr())
+        .expect("a free loopback port")
+        .port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let zenoh = dir.join("zenoh-bridge.json5");
+    std::fs::write(
+        &zenoh,
+        format!(
+            "{{ mode: \"peer\", listen: {{ endpoints: [\"{endpoint}\"] }}, \
+             scouting: {{ multicast: {{ enabled: false }}, gossip: {{ enabled: false }} }} }}\n"
+        ),
+    )
+    .expect("writing the zenoh configuration");
+    let leg_id = format!("{test}-{}", std::process::id());
+    let shipped = std::fs::read_to_string(repo_root().join("config/dimrad.toml"))
+        .expect("the shipped settings");
+    let replaced = shipped
+        .replace("leg_id = \"leg\"", &format!("leg_id = \"{leg_id}\""))
+        .replace(
+            "zenoh_config = \"config/zenoh-bridge.json5\"",
+            &format!("zenoh_config = \"{}\"", zenoh.display()),
+        )
+        .replace("encoding = \"raw\"", &format!("encoding = \"{encoding}\""));
+    assert!(
+        replaced.contains(&leg_id) && replaced.contains(&zenoh.display().to_string()),
+        "the shipped settings' [bridge] section changed: update bridge_setup"
+    );
+    let config = dir.join("dimrad.toml");
+    std::fs::write(&config, replaced).expect("writing the settings");
+    BridgeSetup {
+        config: config.display().to_string(),
+        endpoint,
+        leg_id,
+    }
+}

@@ -280,6 +280,33 @@ fn the_target_starts_the_system_in_order() {
     assert_eq!(input, expected_input);
 }
 
+#[test]
+fn the_bridge_unit_runs_at_normal_priority_and_is_not_started_by_default() {
+    let units = service_units();
+    let bridge = &units["dimrad-bridge.service"];
+    let exec = bridge.one("Service", "ExecStart");
+    assert!(
+        exec.starts_with("/usr/local/bin/dimrad-bridge --config /etc/dimrad/dimrad.toml"),
+        "{exec}"
+    );
+    assert!(bridge.values("Service", "CPUSchedulingPolicy").is_empty());
+    assert!(bridge.values("Service", "CPUSchedulingPriority").is_empty());
+    assert_eq!(bridge.one("Unit", "PartOf"), "dimrad.target");
+    assert_eq!(bridge.one("Install", "WantedBy"), "dimrad.target");
+    assert_eq!(bridge.one("Service", "User"), "dimrad");
+    // Enabled by hand only: the target does not want it.
+    let target = Unit::read(&systemd_dir().join("dimrad.target"));
+    assert!(!target
+        .words("Unit", "Wants")
+        .iter()
+        .any(|unit| unit.contains("bridge")));
+    // Its settings keep normal scheduling whatever [realtime] says.
+    let settings = Settings::parse("[realtime]\nfifo_priority = 50\n", "x.toml").unwrap();
+    let bridge_rt = settings.realtime_settings(RealtimeService::Bridge).unwrap();
+    assert_eq!(bridge_rt.fifo_priority, 0);
+    assert!(!bridge_rt.lock_memory);
+}
+
 fn install(args: &[&str], env: &[(&str, &Path)]) -> std::process::Output {
     let mut command = Command::new(repo_root().join("scripts/install"));
     command.args(args).env_remove("DESTDIR");
@@ -315,7 +342,12 @@ fn expected_files(prefix: &str) -> BTreeSet<String> {
     for bin in workspace_bins() {
         files.insert(format!("{prefix}/bin/{bin}"));
     }
-    for data in ["iwr1642_dimrad.cfg", "dimrad_model.json", "iceoryx2.toml"] {
+    for data in [
+        "iwr1642_dimrad.cfg",
+        "dimrad_model.json",
+        "iceoryx2.toml",
+        "zenoh-bridge.json5",
+    ] {
         files.insert(format!("{prefix}/share/dimrad/config/{data}"));
     }
     files.insert(format!("{prefix}/share/doc/dimrad/deployment.md"));

@@ -208,6 +208,7 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
             radar_frames: *frames,
             worker_args: vec!["--wait-strategy".into(), strategy.name().into()],
             sim_speed: *speed,
+            ..RunTuning::default()
         };
         // The raw iceoryx2 hops paced like the pipeline run alongside the
         // real rate on shared memory (target (a) compares the two).

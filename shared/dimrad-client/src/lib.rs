@@ -31,8 +31,16 @@
 //! takes `&self`, so the attachment can stay), and on each wake-up call
 //! [`StairEvents::try_receive`] until it returns `None` (it also takes the
 //! wake-ups, so the WaitSet does not fire again for them).
+//!
+//! On another machine, through `dimrad-bridge`: `remote::RemoteStairEvents`
+//! (the `remote` cargo feature) offers the same calls over zenoh; [`wire`]
+//! is what the bridge publishes, [`view`] how events are shown.
 
 pub mod layout;
+#[cfg(feature = "remote")]
+pub mod remote;
+pub mod view;
+pub mod wire;
 
 use core::time::Duration;
 use std::time::Instant;

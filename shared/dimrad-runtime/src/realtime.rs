@@ -62,10 +62,15 @@ pub enum RealtimeService {
     DeadlineMonitor,
     /// `dimrad-prosthesis-controller`, `[prosthesis_controller]`.
     ProsthesisController,
+    /// `dimrad-bridge`, `[bridge]`: runs at normal priority, so it is not
+    /// among [`RealtimeService::ALL`] and its set-up is always
+    /// [`RealtimeSettings::NORMAL`].
+    Bridge,
 }
 
 impl RealtimeService {
-    /// Every service, in start-up order of a deployment.
+    /// Every service with a real-time set-up, in start-up order of a
+    /// deployment.
     pub const ALL: [Self; 5] = [
         Self::DeadlineMonitor,
         Self::DspWorker,
@@ -82,6 +87,7 @@ impl RealtimeService {
             Self::DspWorker => "dimrad-dsp-worker",
             Self::DeadlineMonitor => "dimrad-deadline-monitor",
             Self::ProsthesisController => "dimrad-prosthesis-controller",
+            Self::Bridge => "dimrad-bridge",
         }
     }
 
@@ -94,6 +100,7 @@ impl RealtimeService {
             Self::DspWorker => "dsp_worker",
             Self::DeadlineMonitor => "deadline_monitor",
             Self::ProsthesisController => "prosthesis_controller",
+            Self::Bridge => "bridge",
         }
     }
 }
@@ -315,6 +322,15 @@ pub struct InvalidRealtimeSetting {
 }
 
 impl RealtimeSettings {
+    /// Normal scheduling, no memory lock, the affinity as started: the
+    /// set-up of a process that must never compete with the pipeline (the
+    /// bridge).
+    pub const NORMAL: Self = Self {
+        lock_memory: false,
+        fifo_priority: 0,
+        cpus: CpuSet::new(),
+    };
+
     /// The settings of `service`: its own section's keys first, then
     /// `[realtime]`'s, then the defaults (memory locked, the scheduling and
     /// the affinity as started).

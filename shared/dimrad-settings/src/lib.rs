@@ -27,6 +27,7 @@
 //! # Ok::<(), dimrad_settings::SettingsError>(())
 //! ```
 
+pub mod bridge;
 pub mod cli;
 pub mod deadline_monitor;
 pub mod dsp_worker;
@@ -50,6 +51,7 @@ use dimrad_sim::live::LiveSimSettings;
 use serde::Deserialize;
 use thiserror::Error;
 
+use crate::bridge::BridgeSettings;
 use crate::deadline_monitor::DeadlineMonitorSettings;
 use crate::dsp_worker::DspWorkerSettings;
 use crate::imu_reader::ImuReaderSettings;
@@ -94,6 +96,8 @@ pub struct Settings {
     pub deadline_monitor: DeadlineMonitorSettings,
     /// `[prosthesis_controller]`.
     pub prosthesis_controller: ProsthesisControllerSettings,
+    /// `[bridge]`: what `dimrad-bridge` republishes on zenoh.
+    pub bridge: BridgeSettings,
 }
 
 /// Why the settings could not be used.
@@ -186,6 +190,7 @@ impl Settings {
         self.deadline_monitor
             .validate()
             .map_err(|e| e.within("deadline_monitor"))?;
+        self.bridge.validate().map_err(|e| e.within("bridge"))?;
         for service in RealtimeService::ALL {
             self.realtime_settings(service)?;
         }
@@ -202,32 +207,35 @@ impl Settings {
         }
     }
 
-    /// `service`'s own `[<service>.realtime]`.
-    pub fn realtime_section(&self, service: RealtimeService) -> &RealtimeSection {
+    /// `service`'s own `[<service>.realtime]` (none for the bridge, which
+    /// runs at normal priority).
+    pub fn realtime_section(&self, service: RealtimeService) -> Option<&RealtimeSection> {
         match service {
-            RealtimeService::RadarReader => &self.radar_reader.realtime,
-            RealtimeService::ImuReader => &self.imu_reader.realtime,
-            RealtimeService::DspWorker => &self.dsp_worker.realtime,
-            RealtimeService::DeadlineMonitor => &self.deadline_monitor.realtime,
-            RealtimeService::ProsthesisController => &self.prosthesis_controller.realtime,
+            RealtimeService::RadarReader => Some(&self.radar_reader.realtime),
+            RealtimeService::ImuReader => Some(&self.imu_reader.realtime),
+            RealtimeService::DspWorker => Some(&self.dsp_worker.realtime),
+            RealtimeService::DeadlineMonitor => Some(&self.deadline_monitor.realtime),
+            RealtimeService::ProsthesisController => Some(&self.prosthesis_controller.realtime),
+            RealtimeService::Bridge => None,
         }
     }
 
     /// `service`'s real-time set-up: its own section over `[realtime]`,
-    /// range-checked.
+    /// range-checked; [`RealtimeSettings::NORMAL`] for the bridge.
     pub fn realtime_settings(
         &self,
         service: RealtimeService,
     ) -> Result<RealtimeSettings, InvalidSetting> {
-        RealtimeSettings::resolve(service, &self.realtime, self.realtime_section(service)).map_err(
-            |error| {
-                InvalidSetting::new(
-                    &format!("{}.{}", error.section, error.key),
-                    &error.value,
-                    error.reason,
-                )
-            },
-        )
+        let Some(own) = self.realtime_section(service) else {
+            return Ok(RealtimeSettings::NORMAL);
+        };
+        RealtimeSettings::resolve(service, &self.realtime, own).map_err(|error| {
+            InvalidSetting::new(
+                &format!("{}.{}", error.section, error.key),
+                &error.value,
+                error.reason,
+            )
+        })
     }
 }
 

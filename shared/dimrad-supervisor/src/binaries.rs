@@ -21,6 +21,9 @@ pub const SERVICE_BINARIES: [&str; 4] = [
     "dimrad-deadline-monitor",
 ];
 
+/// The bridge `dimrad run --bridge` starts too.
+pub const BRIDGE_BINARY: &str = "dimrad-bridge";
+
 /// The directory of the running executable.
 pub fn own_dir() -> anyhow::Result<PathBuf> {
     let exe = std::env::current_exe().context("cannot find the dimrad executable")?;

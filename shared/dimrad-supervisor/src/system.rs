@@ -12,7 +12,7 @@ use dimrad_ipc::{Ipc, IpcSettings};
 use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::LoadedSettings;
 
-use crate::binaries::{ensure_binaries, own_dir, SERVICE_BINARIES};
+use crate::binaries::{ensure_binaries, own_dir, BRIDGE_BINARY, SERVICE_BINARIES};
 use crate::plan::{arg, common_args, live_plan, replay_plan, sim_plan, STARTUP_MARGIN};
 use crate::supervisor::{ChildSpec, OnSuccess, Supervisor};
 
@@ -106,10 +106,13 @@ fn wait_until(
     Ok(())
 }
 
-/// What a caller other than `dimrad run` (the latency bench) changes in
-/// the processes it starts.
+/// What a caller changes in the processes it starts: the bridge of
+/// `dimrad run --bridge`, and the latency bench's tuning.
 #[derive(Debug, Clone, Default)]
 pub struct RunTuning {
+    /// Also start `dimrad-bridge` (zenoh, `[bridge]`), supervised as the
+    /// other services.
+    pub bridge: bool,
     /// The radar reader stops after this many frames (0: never).
     pub radar_frames: u64,
     /// Further options of the DSP worker.
@@ -126,8 +129,8 @@ pub struct StartedSystem {
     pub readers_finish: bool,
 }
 
-/// Starts the four processes in order (monitor, worker, then the readers
-/// once the worker listens) on `source`, with the settings `checked` and
+/// Starts the four processes in order (monitor, the bridge when asked,
+/// worker, then the readers once the worker listens) on `source`, with the settings `checked` and
 /// the IPC settings `ipc_settings` in force. Subscribe to the outputs
 /// through `ipc` before calling it, so that no event is missed.
 pub fn start_system(
@@ -139,6 +142,9 @@ pub fn start_system(
 ) -> anyhow::Result<StartedSystem> {
     let dir = own_dir()?;
     ensure_binaries(&dir, &SERVICE_BINARIES)?;
+    if tuning.bridge {
+        ensure_binaries(&dir, &[BRIDGE_BINARY])?;
+    }
     let mut plan = match source.source {
         Source::Replay => {
             let Some(recording) = &source.recording else {
@@ -164,6 +170,15 @@ pub fn start_system(
         common.clone(),
         OnSuccess::Restart,
     ))?;
+    if tuning.bridge {
+        // At normal priority, after the monitor: it sees the first reports.
+        supervisor.start(spec(
+            &dir,
+            BRIDGE_BINARY,
+            common.clone(),
+            OnSuccess::Restart,
+        ))?;
+    }
     if plan.shared_clock {
         let origin_ns = monotonic_ns() + STARTUP_MARGIN.as_nanos() as u64;
         let readers_origin = (origin_ns + plan.reader_clock_shift_ns).to_string();

@@ -11,7 +11,6 @@ mod cfg;
 mod common;
 mod dsp;
 mod eval;
-mod event_view;
 pub(crate) mod ipc_args;
 mod layout;
 mod monitor;

@@ -1,5 +1,6 @@
-//! `dimrad monitor [--json]`: the running system's stair events as a live
-//! table, or as JSON lines.
+//! `dimrad monitor [--json] [--remote ENDPOINT]`: the running system's
+//! stair events as a live table, or as JSON lines; from this machine's
+//! iceoryx2, or with `--remote` from a leg's bridge over zenoh.
 
 use core::time::Duration;
 use std::io::Write;
@@ -14,8 +15,8 @@ use dimrad_ipc::Ipc;
 use dimrad_runtime::runtime::Shutdown;
 use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 
-use super::event_view::{event_json, table_header, table_row};
 use super::ipc_args::IpcArgs;
+use dimrad_client::view::{event_json, table_header, table_row};
 
 /// Arguments of `dimrad monitor`.
 #[derive(Debug, clap::Args)]
@@ -35,6 +36,46 @@ pub struct MonitorArgs {
     /// How long to wait for a running system to publish stair events, s.
     #[arg(long, default_value_t = 10.0, value_parser = super::common::wait_seconds)]
     pub wait_s: f64,
+    /// Show the events of a leg on another machine, from its bridge at
+    /// this zenoh endpoint (e.g. tcp/192.168.7.2:7447), instead of this
+    /// machine's.
+    #[cfg(feature = "remote")]
+    #[arg(long, value_name = "ENDPOINT")]
+    pub remote: Option<String>,
+    /// The leg's id in the bridge's keys (default: [bridge] leg_id).
+    #[cfg(feature = "remote")]
+    #[arg(long, requires = "remote")]
+    pub leg_id: Option<String>,
+}
+
+/// Where [`show_events`] takes the events from: this machine's iceoryx2
+/// or a leg's bridge.
+pub trait EventSource {
+    /// The next event, waiting up to `timeout`.
+    fn next_event(&self, timeout: Duration) -> anyhow::Result<Option<StairEvent>>;
+    /// Events the display missed (read too slowly).
+    fn events_lost(&self) -> u64;
+}
+
+impl EventSource for StairEvents {
+    fn next_event(&self, timeout: Duration) -> anyhow::Result<Option<StairEvent>> {
+        Ok(self.receive_timeout(timeout)?)
+    }
+
+    fn events_lost(&self) -> u64 {
+        StairEvents::events_lost(self)
+    }
+}
+
+#[cfg(feature = "remote")]
+impl EventSource for dimrad_client::remote::RemoteStairEvents {
+    fn next_event(&self, timeout: Duration) -> anyhow::Result<Option<StairEvent>> {
+        Ok(self.receive_timeout(timeout)?)
+    }
+
+    fn events_lost(&self) -> u64 {
+        dimrad_client::remote::RemoteStairEvents::events_lost(self)
+    }
 }
 
 /// How the events are shown.
@@ -50,7 +91,7 @@ pub enum EventFormat {
 /// With `progress`, says after each event how far the display has got, so
 /// that unpaced readers wait for it ([`dimrad_ipc::flow`]).
 pub fn show_events(
-    events: &StairEvents,
+    events: &dyn EventSource,
     format: EventFormat,
     out: &mut dyn Write,
     mut progress: Option<&mut FramePublisher<DisplayProgress>>,
@@ -61,7 +102,7 @@ pub fn show_events(
     }
     let mut shown = 0;
     while !stop(shown) {
-        let Some(event) = events.receive_timeout(Duration::from_millis(100))? else {
+        let Some(event) = events.next_event(Duration::from_millis(100))? else {
             continue;
         };
         let line = match format {
@@ -83,6 +124,10 @@ pub fn show_events(
 
 /// Runs `dimrad monitor`.
 pub fn run(args: &MonitorArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
+    #[cfg(feature = "remote")]
+    if let Some(endpoint) = &args.remote {
+        return run_remote(args, endpoint, out, err);
+    }
     let settings = args.ipc.settings()?;
     let shutdown = Shutdown::install()?;
     let ipc = Ipc::open(&settings, &format!("dimrad-monitor-{}", std::process::id()))?;
@@ -100,13 +145,25 @@ pub fn run(args: &MonitorArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
             settings.service_prefix
         );
     }
+    display(args, &events, &shutdown, out, err)
+}
+
+/// Shows the events of `events` as `args` say, until the count, the
+/// duration or a signal ends it.
+fn display(
+    args: &MonitorArgs,
+    events: &dyn EventSource,
+    shutdown: &Shutdown,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> anyhow::Result<()> {
     let format = if args.json {
         EventFormat::Json
     } else {
         EventFormat::Table
     };
     let start = Instant::now();
-    let shown = show_events(&events, format, out, None, |shown| {
+    let shown = show_events(events, format, out, None, |shown| {
         shutdown.is_requested()
             || args.count.is_some_and(|count| shown >= count)
             || args
@@ -119,4 +176,25 @@ pub fn run(args: &MonitorArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
         events.events_lost()
     )?;
     Ok(())
+}
+
+/// `dimrad monitor --remote ENDPOINT`: the events of the leg whose bridge
+/// listens at `endpoint`.
+#[cfg(feature = "remote")]
+fn run_remote(
+    args: &MonitorArgs,
+    endpoint: &str,
+    out: &mut dyn Write,
+    err: &mut dyn Write,
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let leg_id = match &args.leg_id {
+        Some(leg_id) => leg_id.clone(),
+        None => args.ipc.load()?.settings.bridge.leg_id,
+    };
+    let shutdown = Shutdown::install()?;
+    let events = dimrad_client::remote::RemoteStairEvents::connect(endpoint, &leg_id)
+        .with_context(|| format!("connecting to the bridge at {endpoint}"))?;
+    tracing::info!(key = %events.key(), %endpoint, "showing a remote leg's events");
+    display(args, &events, &shutdown, out, err)
 }

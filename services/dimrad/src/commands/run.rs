@@ -1,6 +1,7 @@
 //! `dimrad run [--source sim|uart|dca1000|replay] [--recording DIR]
-//! [--no-pace] [--json]`: starts the whole system — radar reader, IMU
-//! reader, DSP worker, deadline monitor — supervises it, and shows the
+//! [--no-pace] [--json] [--bridge]`: starts the whole system — radar
+//! reader, IMU reader, DSP worker, deadline monitor, and with `--bridge`
+//! the bridge to other machines — supervises it, and shows the
 //! stair events live until SIGINT/SIGTERM (or the end of a replay).
 
 use std::io::Write;
@@ -49,6 +50,10 @@ pub struct RunArgs {
     /// Seed of the simulation (--source sim; overrides [sim] seed).
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Also start the bridge to other machines (dimrad-bridge: [bridge],
+    /// zenoh), supervised as the other services.
+    #[arg(long)]
+    pub bridge: bool,
 }
 
 impl RunArgs {
@@ -80,7 +85,10 @@ pub fn run(args: &RunArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
         &checked,
         &ipc_settings,
         &ipc,
-        &RunTuning::default(),
+        &RunTuning {
+            bridge: args.bridge,
+            ..RunTuning::default()
+        },
     )?;
     let format = if args.json {
         EventFormat::Json

@@ -6,11 +6,27 @@
 ...     print(event.frame, event.status, event.fused, event.height_sigma_cm)
 
 :class:`StairEvents` reads them over iceoryx2 shared memory on the machine
-that runs the system; :mod:`dimrad.layout` is the ctypes mirror of the
+that runs the system; :class:`RemoteStairEvents` from another machine over
+zenoh, through the leg's bridge (the ``remote`` extra:
+``pip install ./shared/dimrad-python[remote]``):
+
+>>> from dimrad import RemoteStairEvents
+>>> for event in RemoteStairEvents(endpoint="tcp/192.168.7.2:7447", leg_id="leg"):  # doctest: +SKIP
+...     print(event.frame, event.status, event.fused)
+
+ :mod:`dimrad.layout` is the ctypes mirror of the
 Rust type, checked against ``dimrad layout`` by the package's tests.
 """
 
 from .events import Dimensions, LayoutVersionError, StairEvent, StairEvents
 from .layout import LAYOUT_VERSION
+from .remote import RemoteStairEvents
 
-__all__ = ["Dimensions", "LAYOUT_VERSION", "LayoutVersionError", "StairEvent", "StairEvents"]
+__all__ = [
+    "Dimensions",
+    "LAYOUT_VERSION",
+    "LayoutVersionError",
+    "RemoteStairEvents",
+    "StairEvent",
+    "StairEvents",
+]

@@ -41,8 +41,8 @@ use iceoryx2::prelude::{ipc, CallbackProgression, SignalHandlingMode, WaitSetBui
 use serde::Serialize;
 
 use super::common::read_radar_config;
-use super::event_view::event_json;
 use super::ipc_args::IpcArgs;
+use dimrad_client::view::event_json;
 use start::{RecordingStart, StateRequester};
 
 /// File the recorder's counters go to when it stops.

@@ -1,7 +1,10 @@
-//! How `dimrad monitor` and `dimrad run` show stair events: a table row or
-//! one JSON line per event (docs/running.md, "Event JSON").
+//! How `dimrad monitor`, `dimrad run` and the bridge's JSON encoding show
+//! stair events: a table row or one JSON line per event (docs/running.md,
+//! "Event JSON").
 
-use dimrad_client::{
+use dimrad_ipc::events::{DeadlineReport, LatencyStats, StairTargets};
+
+use crate::{
     CornerMsg, ImuFault, RadarFault, Stage, StairDimensionsMsg, StairEvent, StairStatus,
     TrackStatus, GAIT_STANCE, GAIT_SWING,
 };
@@ -234,4 +237,107 @@ pub fn table_row(event: &StairEvent) -> String {
             2
         ),
     )
+}
+
+#[derive(Serialize)]
+struct LatencyStatsJson {
+    count: u64,
+    p50_us: f64,
+    p99_us: f64,
+    p999_us: f64,
+    max_us: f64,
+}
+
+impl From<&LatencyStats> for LatencyStatsJson {
+    fn from(stats: &LatencyStats) -> Self {
+        let us = |ns: u64| ns as f64 / 1e3;
+        Self {
+            count: stats.count,
+            p50_us: us(stats.p50_ns),
+            p99_us: us(stats.p99_ns),
+            p999_us: us(stats.p999_ns),
+            max_us: us(stats.max_ns),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct HopJson {
+    from: &'static str,
+    to: &'static str,
+    #[serde(flatten)]
+    stats: LatencyStatsJson,
+}
+
+#[derive(Serialize)]
+struct DeadlineReportJson {
+    report: u64,
+    window_s: f64,
+    frames_seen: u64,
+    frames_dropped: u64,
+    misses_over_budget: u64,
+    misses_gap: u64,
+    misses_silent: u64,
+    hops: Vec<HopJson>,
+    end_to_end: LatencyStatsJson,
+}
+
+/// The deadline monitor's report as one JSON line (the bridge's `json`
+/// encoding).
+pub fn deadline_report_json(report: &DeadlineReport) -> String {
+    let hops = Stage::ALL
+        .windows(2)
+        .zip(&report.hops)
+        .map(|(stages, stats)| HopJson {
+            from: stages[0].name(),
+            to: stages[1].name(),
+            stats: LatencyStatsJson::from(stats),
+        })
+        .collect();
+    let json = DeadlineReportJson {
+        report: report.header.sequence,
+        window_s: report.window_ns as f64 / 1e9,
+        frames_seen: report.frames_seen,
+        frames_dropped: report.frames_dropped,
+        misses_over_budget: report.misses_over_budget,
+        misses_gap: report.misses_gap,
+        misses_silent: report.misses_silent,
+        hops,
+        end_to_end: LatencyStatsJson::from(&report.end_to_end),
+    };
+    serde_json::to_string(&json).unwrap_or_default()
+}
+
+#[derive(Serialize)]
+struct TargetJson {
+    range_m: f32,
+    angle_deg: f32,
+    power_db: f32,
+    snr_db: f32,
+}
+
+#[derive(Serialize)]
+struct TargetsJson {
+    frame: u64,
+    targets: Vec<TargetJson>,
+    targets_dropped: u32,
+}
+
+/// A frame's target list as one JSON line (the bridge's `json` encoding).
+pub fn targets_json(targets: &StairTargets) -> String {
+    let json = TargetsJson {
+        frame: targets.header.frame_index,
+        targets: targets
+            .targets()
+            .iter()
+            .map(|target| TargetJson {
+                range_m: target.range_m,
+                angle_deg: target.angle_rad.to_degrees(),
+                power_db: target.power_db,
+                snr_db: target.snr_db,
+            })
+            .collect(),
+        targets_dropped: targets.targets_dropped,
+    };
+    serde_json::to_string(&json).unwrap_or_default()
 }
