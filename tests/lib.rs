@@ -335,7 +335,10 @@ pub fn child_pids(parent: u32, comm: &str) -> Vec<u32> {
 /// A bridge set up for one test: a copy of the shipped settings whose
 /// `[bridge]` names a leg of its own and a zenoh configuration that listens
 /// on a free loopback port, without scouting, so that tests running in
-/// parallel never meet and no packet leaves the machine.
+/// parallel never meet and no packet leaves the machine. The leg's services
+/// run at SCHED_FIFO 50 as on the SoM (`[realtime] fifo_priority`), the
+/// bridge and the remote subscribers at normal priority: what the tests
+/// show is that those never delay the leg.
 #[derive(Debug, Clone)]
 pub struct BridgeSetup {
     /// The settings file, for `--config`.
@@ -373,10 +376,13 @@ pub fn bridge_setup(dir: &Path, test: &str, encoding: &str) -> BridgeSetup {
             "zenoh_config = \"config/zenoh-bridge.json5\"",
             &format!("zenoh_config = \"{}\"", zenoh.display()),
         )
-        .replace("encoding = \"raw\"", &format!("encoding = \"{encoding}\""));
+        .replace("encoding = \"raw\"", &format!("encoding = \"{encoding}\""))
+        .replace("fifo_priority = 0", "fifo_priority = 50");
     assert!(
-        replaced.contains(&leg_id) && replaced.contains(&zenoh.display().to_string()),
-        "the shipped settings' [bridge] section changed: update bridge_setup"
+        replaced.contains(&leg_id)
+            && replaced.contains(&zenoh.display().to_string())
+            && replaced.contains("fifo_priority = 50"),
+        "the shipped settings' [bridge] or [realtime] section changed: update bridge_setup"
     );
     let config = dir.join("dimrad.toml");
     std::fs::write(&config, replaced).expect("writing the settings");

@@ -68,6 +68,10 @@ fn assert_leg_undisturbed(log: &str) {
         assert_eq!(worker[key], 0, "worker {key}: {worker}");
     }
     let monitor = summary(log, "frames_seen");
+    let misses: Vec<&str> = log
+        .lines()
+        .filter(|line| line.contains("deadline misses in this report window"))
+        .collect();
     for key in [
         "frames_dropped",
         "events_lost",
@@ -75,7 +79,12 @@ fn assert_leg_undisturbed(log: &str) {
         "misses_gap",
         "misses_silent",
     ] {
-        assert_eq!(monitor[key], 0, "deadline monitor {key}: {monitor}");
+        assert_eq!(
+            monitor[key],
+            0,
+            "deadline monitor {key}: {monitor}\n{}",
+            misses.join("\n")
+        );
     }
     let bridge = summary(log, "stair_events_forwarded");
     assert_eq!(bridge["publish_errors"], 0, "{bridge}");
