@@ -2,7 +2,11 @@
 package (pip install ./shared/dimrad-python).
 
 Usage: python consumer.py [--prefix dimrad] [--iceoryx2-config config/iceoryx2.toml]
+                          [--remote ENDPOINT [--leg-id LEG]]
                           [--count N] [--timeout-s S] [--json]
+
+With --remote, the events of a leg on another machine, from its bridge at
+the zenoh ENDPOINT (e.g. tcp/192.168.7.2:7447; the package's "remote" extra).
 
 Prints one line per event; with --count, exits 0 once N events arrived and
 1 if they did not within --timeout-s.
@@ -14,7 +18,7 @@ import json
 import sys
 import time
 
-from dimrad import StairEvents
+from dimrad import RemoteStairEvents, StairEvents
 
 
 def main() -> int:
@@ -24,8 +28,13 @@ def main() -> int:
     parser.add_argument("--count", type=int, default=0)
     parser.add_argument("--timeout-s", type=float, default=0.0)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--remote", metavar="ENDPOINT")
+    parser.add_argument("--leg-id", default="leg")
     args = parser.parse_args()
-    events = StairEvents(args.prefix, args.iceoryx2_config, wait_s=args.timeout_s or 10.0)
+    if args.remote:
+        events = RemoteStairEvents(endpoint=args.remote, leg_id=args.leg_id)
+    else:
+        events = StairEvents(args.prefix, args.iceoryx2_config, wait_s=args.timeout_s or 10.0)
     deadline = time.monotonic() + args.timeout_s if args.timeout_s else None
     received = 0
     while args.count == 0 or received < args.count:
