@@ -86,6 +86,24 @@ mod tests {
     use super::*;
 
     #[test]
+    fn errors_in_bridge_name_the_file_line_and_key() {
+        let error = crate::Settings::parse("[bridge]\nleg_id = \"a/b\"\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.starts_with("x.toml:2: bridge.leg_id = \"a/b\": expected 1 to 64"),
+            "{error}"
+        );
+        let error = crate::Settings::parse("[bridge]\nencoding = \"xml\"\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(error.starts_with("x.toml:2:"), "{error}");
+        assert!(error.contains("raw") && error.contains("json"), "{error}");
+        let shipped = crate::Settings::parse(crate::DEFAULT_SETTINGS, "dimrad.toml").unwrap();
+        assert_eq!(shipped.bridge, BridgeSettings::default());
+    }
+
+    #[test]
     fn a_leg_id_must_be_one_key_chunk() {
         assert!(check_leg_id("leg-7_left.2").is_ok());
         for bad in ["", "a/b", "leg*", "$x", "with space", &"x".repeat(65)] {
