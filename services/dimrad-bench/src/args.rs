@@ -62,4 +62,13 @@ pub struct LatencyArgs {
     /// stalls"), e.g. to see that the probe does not change the figures.
     #[arg(long)]
     pub no_stall_probe: bool,
+    /// Also run the first real-rate run again with the bridge and one
+    /// remote subscriber (`dimrad monitor --remote`, another process),
+    /// side by side with the run without, and measure the bridge hop
+    /// (event publication → that subscriber).
+    #[arg(long)]
+    pub bridge: bool,
+    /// Where the bridge of the settings' `[bridge] zenoh_config` listens.
+    #[arg(long, default_value = "tcp/127.0.0.1:7447", requires = "bridge")]
+    pub bridge_endpoint: String,
 }

@@ -18,6 +18,7 @@ use dimrad_sim::live::LiveSimSettings;
 use dimrad_supervisor::RunTuning;
 
 use crate::args::{LatencyArgs, ModeArg};
+use crate::bridge_hop::RemoteProbe;
 use crate::hop::HopSchedule;
 use crate::peer::PeerLauncher;
 use crate::pipeline::{measure_pipeline, PacedSpec};
@@ -34,6 +35,7 @@ const REFERENCE_INTERVAL: Duration = Duration::from_millis(1);
 const FLAT_OUT_SPEEDS: [f64; 6] = [4.0, 8.0, 16.0, 32.0, 64.0, 128.0];
 
 /// One pipeline run of the bench.
+#[derive(Clone)]
 struct Step {
     /// The mode's name in the table and the JSON.
     name: String,
@@ -42,6 +44,8 @@ struct Step {
     /// Pacing speed of the simulated sensors (None: the real rate).
     speed: Option<f64>,
     frames: u64,
+    /// With the bridge and a remote subscriber (`--bridge`).
+    bridge: bool,
 }
 
 /// The real-rate runs: each wait strategy on each transport, in the order
@@ -75,8 +79,23 @@ fn real_rate_steps(
                 transport,
                 speed: None,
                 frames,
+                bridge: false,
             });
         }
+    }
+    steps
+}
+
+/// With `--bridge`: the first run again, with the bridge and a remote
+/// subscriber, right after it (side by side in the table).
+fn with_bridge_step(mut steps: Vec<Step>) -> Vec<Step> {
+    if let Some(first) = steps.first() {
+        let bridged = Step {
+            name: format!("{}_bridge", first.name),
+            bridge: true,
+            ..first.clone()
+        };
+        steps.insert(1, bridged);
     }
     steps
 }
@@ -175,11 +194,15 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     } else {
         args.transport.clone()
     };
-    let steps = if real_rate {
+    let mut steps = if real_rate {
         real_rate_steps(&strategies, &transports, args.frames)
     } else {
         Vec::new()
     };
+    if args.bridge {
+        steps = with_bridge_step(steps);
+    }
+    let mut bridge_hop = None;
     let mut mode_reports = Vec::new();
     let mut run_step = |step: &Step| -> anyhow::Result<ModeReport> {
         let Step {
@@ -188,6 +211,7 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
             transport,
             speed,
             frames,
+            bridge,
         } = step;
         let ipc_args = IpcArgs {
             overrides: IpcOverrides {
@@ -208,12 +232,22 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
             radar_frames: *frames,
             worker_args: vec!["--wait-strategy".into(), strategy.name().into()],
             sim_speed: *speed,
-            ..RunTuning::default()
+            bridge: *bridge,
         };
         // The raw iceoryx2 hops paced like the pipeline run alongside the
         // real rate on shared memory (target (a) compares the two).
         let paced = (speed.is_none() && *transport == Transport::SharedMemory)
             .then(|| paced_spec(*strategy));
+        let remote = if *bridge {
+            let dir = dimrad_supervisor::binaries::own_dir()?;
+            Some(RemoteProbe::start(
+                &dir,
+                loaded.path(),
+                &args.bridge_endpoint,
+            )?)
+        } else {
+            None
+        };
         // The bench is the pipeline's consumer: the controller's set-up.
         let measured = on_receiving_thread(
             RealtimeService::ProsthesisController,
@@ -229,6 +263,9 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
                 )
             },
         )?;
+        if let Some(remote) = remote {
+            bridge_hop = Some(remote.finish()?);
+        }
         Ok(ModeReport::new(
             name,
             *strategy,
@@ -250,6 +287,7 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
                 transport: transports[0],
                 speed: Some(speed),
                 frames,
+                bridge: false,
             })?;
             let lost = report.frames_lost > 0;
             mode_reports.push(report);
@@ -275,6 +313,14 @@ pub fn run(args: &LatencyArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyh
     dimrad_ipc::housekeeping::remove_dead_nodes(&paced_settings)?;
     let report = BenchReport::new(args, frame_period, mode_reports, reference);
     report.write_table(out)?;
+    if let Some(hop) = &bridge_hop {
+        writeln!(
+            out,
+            "\nbridge hop (event publish → remote subscriber over zenoh, another process): \
+             {} events, p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs",
+            hop.events, hop.p50_us, hop.p99_us, hop.max_us
+        )?;
+    }
     if let Some(path) = &args.json {
         std::fs::write(path, serde_json::to_string_pretty(&report)? + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;

@@ -10,6 +10,7 @@ use std::io::Write;
 use clap::Parser;
 
 mod args;
+mod bridge_hop;
 mod hop;
 mod hop_sender;
 mod latency;

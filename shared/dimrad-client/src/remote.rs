@@ -27,6 +27,7 @@ use core::time::Duration;
 
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::Payload;
+use dimrad_ipc::trace::{monotonic_ns, Stage};
 use thiserror::Error;
 use zenoh::bytes::Encoding;
 use zenoh::handlers::{RingChannel, RingChannelHandler};
@@ -119,6 +120,7 @@ pub struct RemoteSubscriber<T: Payload> {
     encoding: Encoding,
     next_sequence: Cell<Option<u64>>,
     lost: Cell<u64>,
+    stamp_receive: bool,
     // Declared last: dropped after the subscriber.
     _session: Session,
     _type: core::marker::PhantomData<fn() -> T>,
@@ -190,9 +192,20 @@ impl<T: Payload> RemoteSubscriber<T> {
             encoding: Encoding::from(wire::raw_encoding::<T>()),
             next_sequence: Cell::new(None),
             lost: Cell::new(0),
+            stamp_receive: false,
             _session: session,
             _type: core::marker::PhantomData,
         })
+    }
+
+    /// Stamps `ConsumerReceive` of each sample with this machine's
+    /// CLOCK_MONOTONIC: meaningful only on the leg's own machine, where
+    /// the clock is the leg's (the loopback bench of the bridge hop).
+    pub fn stamping_receive(self) -> Self {
+        Self {
+            stamp_receive: true,
+            ..self
+        }
     }
 
     /// The key this subscriber reads.
@@ -221,7 +234,13 @@ impl<T: Payload> RemoteSubscriber<T> {
                 ),
             });
         }
-        let frame = wire::from_bytes::<T>(&sample.payload().to_bytes())?;
+        let mut frame = wire::from_bytes::<T>(&sample.payload().to_bytes())?;
+        if self.stamp_receive {
+            frame
+                .header_mut()
+                .trace
+                .stamp(Stage::ConsumerReceive, monotonic_ns());
+        }
         let sequence = frame.header().sequence;
         if let Some(expected) = self.next_sequence.get() {
             // A restarted publisher counts from 0 again: not a loss.

@@ -46,6 +46,11 @@ pub struct MonitorArgs {
     #[cfg(feature = "remote")]
     #[arg(long, requires = "remote")]
     pub leg_id: Option<String>,
+    /// Stamp each remote event's receipt with this machine's clock (only
+    /// meaningful on the leg's own machine: the bench of the bridge hop).
+    #[cfg(feature = "remote")]
+    #[arg(long, requires = "remote")]
+    pub stamp_receive: bool,
 }
 
 /// Where [`show_events`] takes the events from: this machine's iceoryx2
@@ -193,8 +198,11 @@ fn run_remote(
         None => args.ipc.load()?.settings.bridge.leg_id,
     };
     let shutdown = Shutdown::install()?;
-    let events = dimrad_client::remote::RemoteStairEvents::connect(endpoint, &leg_id)
+    let mut events = dimrad_client::remote::RemoteStairEvents::connect(endpoint, &leg_id)
         .with_context(|| format!("connecting to the bridge at {endpoint}"))?;
+    if args.stamp_receive {
+        events = events.stamping_receive();
+    }
     tracing::info!(key = %events.key(), %endpoint, "showing a remote leg's events");
     display(args, &events, &shutdown, out, err)
 }
