@@ -35,7 +35,9 @@ impl RemoteProbe {
     /// with the settings file `config` (its `[bridge] leg_id`).
     pub fn start(dir: &Path, config: Option<&Path>, endpoint: &str) -> anyhow::Result<Self> {
         let mut command = Command::new(dir.join("dimrad"));
+        // It waits for the bridge, which the pipeline's start brings up.
         command.args(["monitor", "--remote", endpoint, "--json", "--stamp-receive"]);
+        command.args(["--wait-s", "60"]);
         if let Some(config) = config {
             command.arg("--config").arg(config);
         }

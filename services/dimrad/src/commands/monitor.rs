@@ -33,7 +33,8 @@ pub struct MonitorArgs {
     /// Stop after this many seconds.
     #[arg(long, value_parser = f64_in(0.0..=MAX_DURATION_S))]
     pub duration_s: Option<f64>,
-    /// How long to wait for a running system to publish stair events, s.
+    /// How long to wait for a running system to publish stair events (with
+    /// --remote: for its bridge to accept the connection), s.
     #[arg(long, default_value_t = 10.0, value_parser = super::common::wait_seconds)]
     pub wait_s: f64,
     /// Show the events of a leg on another machine, from its bridge at
@@ -198,8 +199,24 @@ fn run_remote(
         None => args.ipc.load()?.settings.bridge.leg_id,
     };
     let shutdown = Shutdown::install()?;
-    let mut events = dimrad_client::remote::RemoteStairEvents::connect(endpoint, &leg_id)
-        .with_context(|| format!("connecting to the bridge at {endpoint}"))?;
+    // As for a local system, wait up to --wait-s for the bridge to listen.
+    let deadline = Instant::now() + Duration::from_secs_f64(args.wait_s);
+    let mut events = loop {
+        match dimrad_client::remote::RemoteStairEvents::connect(endpoint, &leg_id) {
+            Ok(events) => break events,
+            Err(_) if Instant::now() < deadline && !shutdown.is_requested() => {
+                shutdown.sleep(Duration::from_millis(200));
+            }
+            Err(error) => {
+                return Err(error).with_context(|| {
+                    format!(
+                        "connecting to the bridge at {endpoint} (waited {} s)",
+                        args.wait_s
+                    )
+                })
+            }
+        }
+    };
     if args.stamp_receive {
         events = events.stamping_receive();
     }
