@@ -370,3 +370,44 @@ fn every_bench_settings_file_resolves_for_every_service_and_downstream_first_ris
     let consumer = priority(file, RealtimeService::ProsthesisController);
     assert!(0 < reader && reader < worker && worker < consumer);
 }
+
+#[test]
+fn the_bench_with_the_bridge_runs_beside_the_run_without_and_measures_the_bridge_hop() {
+    let dir = tempfile::tempdir().unwrap();
+    let setup = dimrad_system_tests::bridge_setup(dir.path(), "bench-bridge", "raw");
+    let output = Command::new(workspace_binary("dimrad"))
+        .current_dir(repo_root())
+        .args(["bench", "latency", "--frames", "50", "--mode", "real-rate"])
+        .args(["--transport", "shared-memory", "--bridge"])
+        .args([
+            "--bridge-endpoint",
+            &setup.endpoint,
+            "--config",
+            &setup.config,
+        ])
+        .args(["--iceoryx2-config", &repo_path("config/iceoryx2.toml")])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let table = String::from_utf8_lossy(&output.stdout);
+    for run in ["\nreal_rate (", "\nreal_rate_bridge ("] {
+        assert!(table.contains(run), "{run}\n{table}");
+    }
+    let hop = table
+        .lines()
+        .find(|line| line.starts_with("bridge hop (event publish"))
+        .unwrap_or_else(|| panic!("no bridge hop line:\n{table}"));
+    let events: usize = hop
+        .split(": ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{hop}"));
+    assert!((25..=50).contains(&events), "{hop}");
+    // The bridge's summary: every event of its run forwarded.
+    assert!(
+        stderr.contains("{\"stair_events_forwarded\":50,"),
+        "{stderr}"
+    );
+}
