@@ -37,12 +37,6 @@ use zenoh::{Session, Wait};
 
 use crate::wire::{self, WireError};
 
-/// Samples a remote subscriber queues before it drops the oldest: as many
-/// as a local subscriber's buffer.
-fn queue_capacity<T: Payload>() -> usize {
-    T::SUBSCRIBER_BUFFER
-}
-
 /// The remote subscription to a leg's stair events.
 pub type RemoteStairEvents = RemoteSubscriber<StairEvent>;
 
@@ -139,7 +133,7 @@ impl<T: Payload> core::fmt::Debug for RemoteSubscriber<T> {
 /// scouting): e.g. `tcp/192.168.7.2:7447`.
 pub fn client_config(endpoint: &str) -> Result<zenoh::Config, RemoteConnectError> {
     let mut config = zenoh::Config::default();
-    let endpoints = serde_json_array(endpoint);
+    let endpoints = json5_list(endpoint);
     for (key, value) in [
         ("mode", "\"client\"".to_owned()),
         ("connect/endpoints", endpoints),
@@ -156,7 +150,7 @@ pub fn client_config(endpoint: &str) -> Result<zenoh::Config, RemoteConnectError
 }
 
 /// `["<endpoint>"]` with the endpoint's quotes and backslashes escaped.
-fn serde_json_array(endpoint: &str) -> String {
+fn json5_list(endpoint: &str) -> String {
     let escaped = endpoint.replace('\\', "\\\\").replace('"', "\\\"");
     format!("[\"{escaped}\"]")
 }
@@ -180,7 +174,8 @@ impl<T: Payload> RemoteSubscriber<T> {
         let key = wire::key::<T>(leg_id);
         let subscriber = session
             .declare_subscriber(&key)
-            .with(RingChannel::new(queue_capacity::<T>()))
+            // As many as a local subscriber's buffer; the oldest go first.
+            .with(RingChannel::new(T::SUBSCRIBER_BUFFER))
             .wait()
             .map_err(|error| RemoteConnectError::Subscribe {
                 key: key.clone(),

@@ -10,6 +10,7 @@ header this package's layout version. It needs the ``remote`` extra
 """
 
 import collections
+import ctypes
 import json
 import threading
 import time
@@ -57,7 +58,6 @@ class RemoteStairEvents:
         self.key = f"dimrad/{leg_id}/stairs/events"
         self._queue = collections.deque(maxlen=QUEUE_CAPACITY)
         self._arrived = threading.Condition()
-        self._dropped = 0
         self._next_sequence = None
         self._lost = 0
         self._session = zenoh.open(config)
@@ -85,10 +85,11 @@ class RemoteStairEvents:
                 f"a sample of layout version {found} arrived on {self.key}, this package "
                 f"reads {expected.decode()}"
             )
-        if len(payload) != len(bytes(RawStairEvent())):
+        size = ctypes.sizeof(RawStairEvent)
+        if len(payload) != size:
             raise LayoutVersionError(
                 f"{len(payload)} bytes arrived on {self.key}, a stair event of this package "
-                f"has {len(bytes(RawStairEvent()))}"
+                f"has {size}"
             )
         raw = RawStairEvent.from_buffer_copy(payload)
         if raw.header.layout_version != LAYOUT_VERSION:
