@@ -276,3 +276,73 @@ fn remote_subscribers_that_come_late_stall_or_vanish_change_nothing_on_the_leg()
     drop(late);
     assert_nothing_left(&prefix);
 }
+
+#[test]
+fn with_json_encoding_dashboards_get_the_display_s_json_and_raw_readers_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let setup = bridge_setup(dir.path(), "bridge-json", "json");
+    let prefix = unique_prefix("bridge-json");
+    let mut run = run_with_bridge(&setup, &prefix, &[]);
+    let session = zenoh::open(dimrad_client::remote::client_config(&setup.endpoint).unwrap())
+        .wait()
+        .unwrap();
+    let events = session
+        .declare_subscriber(wire::key::<StairEvent>(&setup.leg_id))
+        .wait()
+        .unwrap();
+    let reports = session
+        .declare_subscriber(wire::key::<DeadlineReport>(&setup.leg_id))
+        .wait()
+        .unwrap();
+    let raw_reader = RemoteStairEvents::connect(&setup.endpoint, &setup.leg_id).unwrap();
+    let mut received = Vec::new();
+    while received.len() < 10 {
+        let sample = events
+            .recv_timeout(Duration::from_secs(20))
+            .unwrap()
+            .expect("a JSON event");
+        assert_eq!(
+            sample.encoding().to_string(),
+            "application/json;dimrad.StairEvent"
+        );
+        let attachment = sample.attachment().unwrap().to_bytes();
+        assert_eq!(&attachment[..], b"dimrad.layout-version=2");
+        received.push(serde_json::from_slice::<Value>(&sample.payload().to_bytes()).unwrap());
+    }
+    let report = reports
+        .recv_timeout(Duration::from_secs(20))
+        .unwrap()
+        .expect("a JSON report");
+    let report: Value = serde_json::from_slice(&report.payload().to_bytes()).unwrap();
+    assert!(report["frames_seen"].as_u64().unwrap() > 0, "{report}");
+    assert_eq!(report["hops"].as_array().unwrap().len(), 5, "{report}");
+    let error = raw_reader
+        .receive_timeout(Duration::from_secs(20))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("encoding application/json;dimrad.StairEvent")
+            && error.contains("expected application/octet-stream;dimrad.StairEvent"),
+        "{error}"
+    );
+    drop((events, reports, session, raw_reader));
+    assert_eq!(run.terminate(), Some(0), "{}", run.log());
+    let shown = run.events();
+    assert_consecutive(&frames(&received), "the JSON samples");
+    for sample in &received {
+        let frame = sample["frame"].as_u64().unwrap();
+        let mut local = shown[usize::try_from(frame).unwrap()].clone();
+        let mut sample = sample.clone();
+        // The display stamps its own receipt; the bridge publishes the
+        // event as published.
+        assert!(sample["latency"]["delivery_us"].is_null(), "{sample}");
+        for latency in [&mut local["latency"], &mut sample["latency"]] {
+            let latency = latency.as_object_mut().unwrap();
+            latency.remove("delivery_us");
+            latency.remove("end_to_end_us");
+        }
+        assert_eq!(sample, local, "frame {frame}");
+    }
+    assert_leg_undisturbed(&run.log());
+    assert_nothing_left(&prefix);
+}
