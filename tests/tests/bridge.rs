@@ -281,6 +281,14 @@ fn remote_subscribers_that_come_late_stall_or_vanish_change_nothing_on_the_leg()
 fn with_json_encoding_dashboards_get_the_display_s_json_and_raw_readers_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let setup = bridge_setup(dir.path(), "bridge-json", "json");
+    // With the target lists too.
+    let settings = std::fs::read_to_string(&setup.config).unwrap();
+    assert!(settings.contains("targets = false"));
+    std::fs::write(
+        &setup.config,
+        settings.replace("targets = false", "targets = true"),
+    )
+    .unwrap();
     let prefix = unique_prefix("bridge-json");
     let mut run = run_with_bridge(&setup, &prefix, &[]);
     let session = zenoh::open(dimrad_client::remote::client_config(&setup.endpoint).unwrap())
@@ -292,6 +300,10 @@ fn with_json_encoding_dashboards_get_the_display_s_json_and_raw_readers_a_clear_
         .unwrap();
     let reports = session
         .declare_subscriber(wire::key::<DeadlineReport>(&setup.leg_id))
+        .wait()
+        .unwrap();
+    let targets = session
+        .declare_subscriber(wire::key::<dimrad_ipc::events::StairTargets>(&setup.leg_id))
         .wait()
         .unwrap();
     let raw_reader = RemoteStairEvents::connect(&setup.endpoint, &setup.leg_id).unwrap();
@@ -316,6 +328,16 @@ fn with_json_encoding_dashboards_get_the_display_s_json_and_raw_readers_a_clear_
     let report: Value = serde_json::from_slice(&report.payload().to_bytes()).unwrap();
     assert!(report["frames_seen"].as_u64().unwrap() > 0, "{report}");
     assert_eq!(report["hops"].as_array().unwrap().len(), 5, "{report}");
+    let target_list = targets
+        .recv_timeout(Duration::from_secs(20))
+        .unwrap()
+        .expect("a JSON target list");
+    assert_eq!(
+        target_list.encoding().to_string(),
+        "application/json;dimrad.StairTargets"
+    );
+    let target_list: Value = serde_json::from_slice(&target_list.payload().to_bytes()).unwrap();
+    assert!(target_list["targets"].is_array(), "{target_list}");
     let error = raw_reader
         .receive_timeout(Duration::from_secs(20))
         .unwrap_err()
@@ -325,7 +347,7 @@ fn with_json_encoding_dashboards_get_the_display_s_json_and_raw_readers_a_clear_
             && error.contains("expected application/octet-stream;dimrad.StairEvent"),
         "{error}"
     );
-    drop((events, reports, session, raw_reader));
+    drop((events, reports, targets, session, raw_reader));
     assert_eq!(run.terminate(), Some(0), "{}", run.log());
     let shown = run.events();
     assert_consecutive(&frames(&received), "the JSON samples");
@@ -344,5 +366,7 @@ fn with_json_encoding_dashboards_get_the_display_s_json_and_raw_readers_a_clear_
         assert_eq!(sample, local, "frame {frame}");
     }
     assert_leg_undisturbed(&run.log());
+    let bridge = summary(&run.log(), "stair_events_forwarded");
+    assert!(bridge["targets_forwarded"].as_u64() > Some(0), "{bridge}");
     assert_nothing_left(&prefix);
 }
