@@ -19,7 +19,7 @@ use dimrad_runtime::runtime::Shutdown;
 use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 
 use super::common::read_radar_config;
-use super::event_view::event_json;
+use dimrad_client::view::event_json;
 use super::ipc_args::IpcArgs;
 
 /// File the recorder's counters go to when it stops.
