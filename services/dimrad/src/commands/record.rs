@@ -19,8 +19,8 @@ use dimrad_runtime::runtime::Shutdown;
 use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 
 use super::common::read_radar_config;
-use dimrad_client::view::event_json;
 use super::ipc_args::IpcArgs;
+use dimrad_client::view::event_json;
 
 /// File the recorder's counters go to when it stops.
 pub const RECORDER_SUMMARY_FILE: &str = "recorder.json";
