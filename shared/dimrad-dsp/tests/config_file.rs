@@ -31,7 +31,7 @@ fn the_shipped_section_lists_every_key() {
             keys += 1;
         }
     }
-    assert_eq!(keys, 9 + 5, "9 [dsp] keys and 5 [dsp.range_cfar] keys");
+    assert_eq!(keys, 10 + 5, "10 [dsp] keys and 5 [dsp.range_cfar] keys");
 }
 
 #[test]
