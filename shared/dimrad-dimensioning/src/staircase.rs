@@ -32,10 +32,10 @@
 //! 4. which riser is the first one is chosen by the height fit: for each
 //!    candidate first riser, c, h and s are fitted by robust least squares
 //!    to the targets' heights (started from the bottom, middle and top of
-//!    the rise's prior range, the best of the three kept), and the cost (unexplained targets, comb
-//!    targets before the first riser, risers without a target, the priors)
-//!    decides; soft priors over the code ranges of depth and height, never
-//!    a hard box.
+//!    the rise's prior range, the best of the three kept), and the cost
+//!    (unexplained targets, comb targets before the first riser, risers
+//!    without a target, the priors) decides; soft priors over the code
+//!    ranges of depth and height, never a hard box.
 //!
 //! ```
 //! use dimrad_dimensioning::corners::Corner;
