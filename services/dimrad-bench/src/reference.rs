@@ -207,6 +207,26 @@ pub struct PacedReferences {
     streams: Vec<std::thread::JoinHandle<anyhow::Result<HopMeasurement>>>,
 }
 
+/// Starts the thread `name` that measures one paced hop of `T`, set up as
+/// `service`'s receiver and waiting as it does.
+fn spawn_paced_hop<T: ReferencePayload>(
+    name: &str,
+    service: RealtimeService,
+    peers: &PeerLauncher,
+    schedule: HopSchedule,
+    wait: ReceiverWait,
+) -> anyhow::Result<std::thread::JoinHandle<anyhow::Result<HopMeasurement>>> {
+    let peers = peers.clone();
+    let thread_name = name.to_owned();
+    std::thread::Builder::new()
+        .name(name.into())
+        .spawn(move || {
+            set_up_receiver(service, &thread_name, peers.document())?;
+            iceoryx2_hop::<T>(&peers, schedule, wait)
+        })
+        .with_context(|| format!("cannot start the {name} thread"))
+}
+
 /// What [`PacedReferences`] measured.
 #[derive(Debug, Clone)]
 pub struct PacedHops {
@@ -241,51 +261,30 @@ impl PacedReferences {
                 start_ns: Some(first_frame_ns + offset.as_nanos() as u64),
             }
         };
-        let spawn = |name: &str,
-                     run: Box<dyn FnOnce() -> anyhow::Result<HopMeasurement> + Send>|
-         -> anyhow::Result<_> {
-            std::thread::Builder::new()
-                .name(name.into())
-                .spawn(run)
-                .with_context(|| format!("cannot start the {name} thread"))
-        };
         // Each receiver makes the set-up of the pipeline's receiver of its
         // stream: the worker the cubes and IMU samples, the consumer the
         // events.
-        let cube = {
-            let (peers, schedule) = (peers.clone(), schedule(0));
-            spawn(
-                "paced-cube",
-                Box::new(move || {
-                    set_up_receiver(RealtimeService::DspWorker, "paced-cube", peers.document())?;
-                    iceoryx2_hop::<RadarCubeFrame>(&peers, schedule, worker_wait)
-                }),
-            )?
-        };
-        let imu = {
-            let (peers, schedule) = (peers.clone(), schedule(1));
-            spawn(
-                "paced-imu",
-                Box::new(move || {
-                    set_up_receiver(RealtimeService::DspWorker, "paced-imu", peers.document())?;
-                    iceoryx2_hop::<ImuSample>(&peers, schedule, worker_wait)
-                }),
-            )?
-        };
-        let event = {
-            let (peers, schedule) = (peers.clone(), schedule(2));
-            spawn(
-                "paced-event",
-                Box::new(move || {
-                    set_up_receiver(
-                        RealtimeService::ProsthesisController,
-                        "paced-event",
-                        peers.document(),
-                    )?;
-                    iceoryx2_hop::<StairEvent>(&peers, schedule, ReceiverWait::Event)
-                }),
-            )?
-        };
+        let cube = spawn_paced_hop::<RadarCubeFrame>(
+            "paced-cube",
+            RealtimeService::DspWorker,
+            peers,
+            schedule(0),
+            worker_wait,
+        )?;
+        let imu = spawn_paced_hop::<ImuSample>(
+            "paced-imu",
+            RealtimeService::DspWorker,
+            peers,
+            schedule(1),
+            worker_wait,
+        )?;
+        let event = spawn_paced_hop::<StairEvent>(
+            "paced-event",
+            RealtimeService::ProsthesisController,
+            peers,
+            schedule(2),
+            ReceiverWait::Event,
+        )?;
         Ok(Self {
             streams: vec![cube, imu, event],
         })

@@ -2,9 +2,8 @@
 //! plot (the histograms are dimrad-runtime's, allocated before a
 //! measurement starts).
 
-use dimrad_ipc::events::LatencyStats;
+pub use dimrad_client::view::LatencyStatsUs;
 use dimrad_runtime::latency::LatencyHistogram;
-use serde::Serialize;
 
 /// A histogram's figures in µs, for the table, the JSON and the plot.
 pub trait InMicroseconds {
@@ -18,7 +17,7 @@ pub trait InMicroseconds {
 
 impl InMicroseconds for LatencyHistogram {
     fn stats_us(&self) -> LatencyStatsUs {
-        LatencyStatsUs::from(self.stats())
+        LatencyStatsUs::from(&self.stats())
     }
 
     fn cdf_us(&self, points: usize) -> Vec<(f64, f64)> {
@@ -31,34 +30,6 @@ impl InMicroseconds for LatencyHistogram {
                 (self.quantile_ns(quantile).max(1) as f64 / 1e3, quantile)
             })
             .collect()
-    }
-}
-
-/// Percentiles of one quantity, µs.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
-pub struct LatencyStatsUs {
-    /// Samples recorded.
-    pub count: u64,
-    /// Median.
-    pub p50_us: f64,
-    /// 99th percentile.
-    pub p99_us: f64,
-    /// 99.9th percentile.
-    pub p999_us: f64,
-    /// Largest.
-    pub max_us: f64,
-}
-
-impl From<LatencyStats> for LatencyStatsUs {
-    fn from(stats: LatencyStats) -> Self {
-        let us = |ns: u64| ns as f64 / 1e3;
-        Self {
-            count: stats.count,
-            p50_us: us(stats.p50_ns),
-            p99_us: us(stats.p99_ns),
-            p999_us: us(stats.p999_ns),
-            max_us: us(stats.max_ns),
-        }
     }
 }
 

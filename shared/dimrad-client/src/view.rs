@@ -239,16 +239,23 @@ pub fn table_row(event: &StairEvent) -> String {
     )
 }
 
-#[derive(Serialize)]
-struct LatencyStatsJson {
-    count: u64,
-    p50_us: f64,
-    p99_us: f64,
-    p999_us: f64,
-    max_us: f64,
+/// Percentiles of one latency, µs: the JSON of a deadline report's
+/// statistics and of the bench's.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct LatencyStatsUs {
+    /// Samples recorded.
+    pub count: u64,
+    /// Median.
+    pub p50_us: f64,
+    /// 99th percentile.
+    pub p99_us: f64,
+    /// 99.9th percentile.
+    pub p999_us: f64,
+    /// Largest.
+    pub max_us: f64,
 }
 
-impl From<&LatencyStats> for LatencyStatsJson {
+impl From<&LatencyStats> for LatencyStatsUs {
     fn from(stats: &LatencyStats) -> Self {
         let us = |ns: u64| ns as f64 / 1e3;
         Self {
@@ -266,7 +273,7 @@ struct HopJson {
     from: &'static str,
     to: &'static str,
     #[serde(flatten)]
-    stats: LatencyStatsJson,
+    stats: LatencyStatsUs,
 }
 
 #[derive(Serialize)]
@@ -279,7 +286,7 @@ struct DeadlineReportJson {
     misses_gap: u64,
     misses_silent: u64,
     hops: Vec<HopJson>,
-    end_to_end: LatencyStatsJson,
+    end_to_end: LatencyStatsUs,
 }
 
 /// The deadline monitor's report as one JSON line (the bridge's `json`
@@ -291,7 +298,7 @@ pub fn deadline_report_json(report: &DeadlineReport) -> String {
         .map(|(stages, stats)| HopJson {
             from: stages[0].name(),
             to: stages[1].name(),
-            stats: LatencyStatsJson::from(stats),
+            stats: LatencyStatsUs::from(stats),
         })
         .collect();
     let json = DeadlineReportJson {
@@ -303,17 +310,35 @@ pub fn deadline_report_json(report: &DeadlineReport) -> String {
         misses_gap: report.misses_gap,
         misses_silent: report.misses_silent,
         hops,
-        end_to_end: LatencyStatsJson::from(&report.end_to_end),
+        end_to_end: LatencyStatsUs::from(&report.end_to_end),
     };
     serde_json::to_string(&json).unwrap_or_default()
 }
 
-#[derive(Serialize)]
-struct TargetJson {
-    range_m: f32,
-    angle_deg: f32,
-    power_db: f32,
-    snr_db: f32,
+/// One target as JSON (conventions §4.4): metres, degrees (chip frame
+/// θ), dB; shared by the bridge's target lists and `dimrad dsp`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TargetJson {
+    /// Range, m.
+    pub range_m: f32,
+    /// Angle in the chip's frame, degrees.
+    pub angle_deg: f32,
+    /// Peak power, dB.
+    pub power_db: f32,
+    /// Signal-to-noise ratio, dB.
+    pub snr_db: f32,
+}
+
+impl TargetJson {
+    /// From a target's range, angle in radians, power and SNR.
+    pub fn new(range_m: f32, angle_rad: f32, power_db: f32, snr_db: f32) -> Self {
+        Self {
+            range_m,
+            angle_deg: angle_rad.to_degrees(),
+            power_db,
+            snr_db,
+        }
+    }
 }
 
 #[derive(Serialize)]
@@ -330,11 +355,13 @@ pub fn targets_json(targets: &StairTargets) -> String {
         targets: targets
             .targets()
             .iter()
-            .map(|target| TargetJson {
-                range_m: target.range_m,
-                angle_deg: target.angle_rad.to_degrees(),
-                power_db: target.power_db,
-                snr_db: target.snr_db,
+            .map(|target| {
+                TargetJson::new(
+                    target.range_m,
+                    target.angle_rad,
+                    target.power_db,
+                    target.snr_db,
+                )
             })
             .collect(),
         targets_dropped: targets.targets_dropped,

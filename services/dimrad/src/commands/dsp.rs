@@ -7,6 +7,7 @@ use std::io::{BufReader, Write};
 use std::path::PathBuf;
 
 use anyhow::Context;
+use dimrad_client::view::TargetJson;
 use dimrad_core::dca1000::{AdcFileReader, RawCube};
 use dimrad_core::radar_config::RadarConfig;
 use dimrad_dsp::{DspChain, TargetList};
@@ -78,15 +79,6 @@ struct FrameJson {
     targets: Vec<TargetJson>,
 }
 
-/// One target of [`FrameJson`]: metres, degrees (chip frame θ), dB.
-#[derive(Serialize)]
-struct TargetJson {
-    range_m: f32,
-    angle_deg: f32,
-    power_db: f32,
-    snr_db: f32,
-}
-
 /// `{"frame": 0, "targets": [{"range_m", "angle_deg", "power_db",
 /// "snr_db"}]}`, strongest first.
 fn frame_json(index: u64, targets: &TargetList) -> serde_json::Result<String> {
@@ -94,11 +86,13 @@ fn frame_json(index: u64, targets: &TargetList) -> serde_json::Result<String> {
         frame: index,
         targets: targets
             .iter()
-            .map(|target| TargetJson {
-                range_m: target.range_m,
-                angle_deg: target.angle_rad.to_degrees(),
-                power_db: target.power_db,
-                snr_db: target.snr_db,
+            .map(|target| {
+                TargetJson::new(
+                    target.range_m,
+                    target.angle_rad,
+                    target.power_db,
+                    target.snr_db,
+                )
             })
             .collect(),
     })
