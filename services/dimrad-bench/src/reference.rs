@@ -124,6 +124,20 @@ pub struct HopMeasurement {
     pub sender_pid: u32,
 }
 
+impl HopMeasurement {
+    /// The stream's figures once `peer`, its sender, has ended: what it
+    /// sent and `received` did not see is lost.
+    fn after(peer: Peer, latency: LatencyHistogram, received: u64) -> anyhow::Result<Self> {
+        let sender_pid = peer.pid();
+        let sent = peer.finish(PEER_END_MARGIN)?;
+        Ok(Self {
+            latency,
+            frames_lost: sent.saturating_sub(received),
+            sender_pid,
+        })
+    }
+}
+
 /// How long the receiver waits for stragglers after the sender ended.
 const DRAIN_TIMEOUT: Duration = Duration::from_secs(1);
 /// How long a peer may take to start and say it is ready.
@@ -185,13 +199,7 @@ pub fn iceoryx2_hop<T: ReferencePayload>(
             }
         }
     }
-    let sender_pid = peer.pid();
-    let sent = peer.finish(PEER_END_MARGIN)?;
-    Ok(HopMeasurement {
-        latency,
-        frames_lost: sent.saturating_sub(received),
-        sender_pid,
-    })
+    HopMeasurement::after(peer, latency, received)
 }
 
 /// The pipeline's three iceoryx2 hops alone (the radar cube to the
@@ -446,13 +454,7 @@ pub fn unix_socket_hop(
         Ok(received) => received,
         Err(error) => return Err(peer.failure(&format!("{error:#}"))),
     };
-    let sender_pid = peer.pid();
-    let sent = peer.finish(PEER_END_MARGIN)?;
-    Ok(HopMeasurement {
-        latency,
-        frames_lost: sent.saturating_sub(received),
-        sender_pid,
-    })
+    HopMeasurement::after(peer, latency, received)
 }
 
 #[cfg(test)]
