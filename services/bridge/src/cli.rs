@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Parser;
 use dimrad_runtime::settings::IpcOverrides;
 use dimrad_settings::bridge::{BridgeEncoding, BridgeSettings};
-use dimrad_settings::cli::ConfigArg;
+use dimrad_settings::cli::{given_over, ConfigArg};
 
 /// DimRad's bridge to other machines (zenoh).
 #[derive(Debug, Parser)]
@@ -43,12 +43,8 @@ impl Args {
     /// it, checked again (a `--leg-id` must be a key chunk too).
     pub fn bridge_settings(&self, file: &BridgeSettings) -> anyhow::Result<BridgeSettings> {
         let mut settings = file.clone();
-        if let Some(path) = &self.zenoh_config {
-            settings.zenoh_config = path.clone();
-        }
-        if let Some(leg_id) = &self.leg_id {
-            settings.leg_id = leg_id.clone();
-        }
+        given_over(&mut settings.zenoh_config, &self.zenoh_config);
+        given_over(&mut settings.leg_id, &self.leg_id);
         if let Some(encoding) = self.encoding {
             settings.encoding = match encoding {
                 EncodingArg::Raw => BridgeEncoding::Raw,

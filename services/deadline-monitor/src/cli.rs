@@ -3,7 +3,7 @@
 
 use clap::Parser;
 use dimrad_runtime::settings::IpcOverrides;
-use dimrad_settings::cli::ConfigArg;
+use dimrad_settings::cli::{given_over, ConfigArg};
 
 use crate::DeadlineMonitorSettings;
 
@@ -28,9 +28,7 @@ impl Args {
     /// written over it.
     pub fn monitor_settings(&self, file: &DeadlineMonitorSettings) -> DeadlineMonitorSettings {
         let mut settings = *file;
-        if let Some(ms) = self.report_interval_ms {
-            settings.report_interval_ms = ms;
-        }
+        given_over(&mut settings.report_interval_ms, &self.report_interval_ms);
         settings
     }
 }

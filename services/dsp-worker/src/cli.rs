@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Parser;
 use dimrad_runtime::settings::IpcOverrides;
 use dimrad_runtime::startup::Started;
-use dimrad_settings::cli::{f32_in, ConfigArg};
+use dimrad_settings::cli::{f32_in, given_over, ConfigArg};
 
 use crate::{DspWorkerSettings, RadarInput, WaitStrategy, WorkerOptions};
 
@@ -54,24 +54,14 @@ impl Args {
     /// over it.
     pub fn worker_settings(&self, file: &DspWorkerSettings) -> DspWorkerSettings {
         let mut settings = file.clone();
-        if let Some(input) = self.radar_input {
-            settings.radar_input = input;
-        }
-        if let Some(path) = &self.radar_cfg {
-            settings.radar_cfg = path.clone();
-        }
+        given_over(&mut settings.radar_input, &self.radar_input);
+        given_over(&mut settings.radar_cfg, &self.radar_cfg);
         if let Some(path) = &self.model {
             settings.model = PathBuf::from(path);
         }
-        if let Some(height) = self.mount_height_cm {
-            settings.mount_height_cm = height;
-        }
-        if let Some(strategy) = self.wait_strategy {
-            settings.wait_strategy = strategy;
-        }
-        if let Some(tilt) = self.mount_tilt_deg {
-            settings.mount_tilt_deg = tilt;
-        }
+        given_over(&mut settings.mount_height_cm, &self.mount_height_cm);
+        given_over(&mut settings.wait_strategy, &self.wait_strategy);
+        given_over(&mut settings.mount_tilt_deg, &self.mount_tilt_deg);
         settings
     }
 

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Parser;
 use dimrad_runtime::settings::IpcOverrides;
 use dimrad_runtime::startup::Started;
-use dimrad_settings::cli::{ConfigArg, SimOverrides};
+use dimrad_settings::cli::{given_over, ConfigArg, SimOverrides};
 
 use crate::{ImuReaderSettings, ImuRunOptions, ImuSourceChoice, MountChoice};
 
@@ -58,24 +58,12 @@ impl Args {
     /// over it.
     pub fn reader_settings(&self, file: &ImuReaderSettings) -> ImuReaderSettings {
         let mut settings = file.clone();
-        if let Some(source) = self.source {
-            settings.source = source;
-        }
-        if let Some(port) = &self.port {
-            settings.port = port.clone();
-        }
-        if let Some(baud) = self.baud {
-            settings.baud = baud;
-        }
-        if let Some(mount) = self.mount {
-            settings.mount = mount;
-        }
-        if let Some(ms) = self.data_timeout_ms {
-            settings.data_timeout_ms = ms;
-        }
-        if let Some(csv) = &self.csv {
-            settings.csv = csv.clone();
-        }
+        given_over(&mut settings.source, &self.source);
+        given_over(&mut settings.port, &self.port);
+        given_over(&mut settings.baud, &self.baud);
+        given_over(&mut settings.mount, &self.mount);
+        given_over(&mut settings.data_timeout_ms, &self.data_timeout_ms);
+        given_over(&mut settings.csv, &self.csv);
         if self.no_pace {
             settings.pace = false;
             settings.sim.pace = false;

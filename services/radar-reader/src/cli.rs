@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use clap::Parser;
 use dimrad_runtime::settings::IpcOverrides;
 use dimrad_runtime::startup::Started;
-use dimrad_settings::cli::{ConfigArg, SimOverrides};
+use dimrad_settings::cli::{given_over, ConfigArg, SimOverrides};
 
 use crate::settings::ReplayFile;
 use crate::{RadarReaderSettings, ResumePoint, RunOptions, SourceChoice};
@@ -79,36 +79,16 @@ impl Args {
     /// written over it.
     pub fn reader_settings(&self, file: &RadarReaderSettings) -> RadarReaderSettings {
         let mut reader = file.clone();
-        if let Some(source) = self.source {
-            reader.source = source;
-        }
-        if let Some(path) = &self.radar_cfg {
-            reader.radar_cfg = path.clone();
-        }
-        if let Some(path) = &self.cli_port {
-            reader.uart.cli_port = path.clone();
-        }
-        if let Some(path) = &self.data_port {
-            reader.uart.data_port = path.clone();
-        }
-        if let Some(ms) = self.reply_timeout_ms {
-            reader.uart.reply_timeout_ms = ms;
-        }
-        if let Some(ms) = self.data_timeout_ms {
-            reader.uart.data_timeout_ms = ms;
-        }
-        if let Some(bind) = self.dca_bind {
-            reader.dca1000.bind = bind;
-        }
-        if let Some(source) = self.dca_source {
-            reader.dca1000.source = source;
-        }
-        if let Some(path) = &self.recording {
-            reader.replay.recording = path.clone();
-        }
-        if let Some(file) = self.replay_file {
-            reader.replay.file = file;
-        }
+        given_over(&mut reader.source, &self.source);
+        given_over(&mut reader.radar_cfg, &self.radar_cfg);
+        given_over(&mut reader.uart.cli_port, &self.cli_port);
+        given_over(&mut reader.uart.data_port, &self.data_port);
+        given_over(&mut reader.uart.reply_timeout_ms, &self.reply_timeout_ms);
+        given_over(&mut reader.uart.data_timeout_ms, &self.data_timeout_ms);
+        given_over(&mut reader.dca1000.bind, &self.dca_bind);
+        given_over(&mut reader.dca1000.source, &self.dca_source);
+        given_over(&mut reader.replay.recording, &self.recording);
+        given_over(&mut reader.replay.file, &self.replay_file);
         if self.no_pace {
             reader.replay.pace = false;
             reader.sim.pace = false;

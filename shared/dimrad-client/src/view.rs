@@ -147,9 +147,7 @@ pub fn event_json(event: &StairEvent) -> String {
         targets: event.target_count,
         imu_fault: match ImuFault::from_code(event.imu_fault) {
             Some(ImuFault::None) => None,
-            Some(ImuFault::NoData) => Some("no_data"),
-            Some(ImuFault::Stale) => Some("stale"),
-            Some(ImuFault::BeforeHistory) => Some("before_history"),
+            Some(fault) => Some(fault.name()),
             None => Some("unknown"),
         },
         radar_missing_bytes: event.radar_missing_bytes,

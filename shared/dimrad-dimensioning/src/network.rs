@@ -330,30 +330,14 @@ impl Normalisation {
     /// Every mean within [`MAX_PARAMETER`], every std within
     /// [`MIN_STD`]..=[`MAX_STD`]; the error names the field.
     fn check(&self, invalid: &dyn Fn(String) -> ModelLoadError) -> Result<(), ModelLoadError> {
-        let means = self
-            .input_mean
-            .iter()
-            .enumerate()
-            .map(|(i, v)| ("input_mean", i, *v));
-        let output_means = self
-            .output_mean
-            .iter()
-            .enumerate()
-            .map(|(i, v)| ("output_mean", i, *v));
-        for (name, i, value) in means.chain(output_means) {
+        let means = indexed("input_mean", &self.input_mean)
+            .chain(indexed("output_mean", &self.output_mean));
+        for (name, i, value) in means {
             check_parameter(&format!("normalisation: {name}[{i}]"), value, invalid)?;
         }
-        let stds = self
-            .input_std
-            .iter()
-            .enumerate()
-            .map(|(i, v)| ("input_std", i, *v));
-        let output_stds = self
-            .output_std
-            .iter()
-            .enumerate()
-            .map(|(i, v)| ("output_std", i, *v));
-        for (name, i, value) in stds.chain(output_stds) {
+        let stds =
+            indexed("input_std", &self.input_std).chain(indexed("output_std", &self.output_std));
+        for (name, i, value) in stds {
             if !(MIN_STD..=MAX_STD).contains(&value) {
                 return Err(invalid(format!(
                     "normalisation: {name}[{i}] = {value}: expected {MIN_STD} to {MAX_STD}"
@@ -362,6 +346,14 @@ impl Normalisation {
         }
         Ok(())
     }
+}
+
+/// Every value of the field `name` with its index, for errors that name it.
+fn indexed<'a>(
+    name: &'static str,
+    values: &'a [f32],
+) -> impl Iterator<Item = (&'static str, usize, f32)> + 'a {
+    values.iter().enumerate().map(move |(i, v)| (name, i, *v))
 }
 
 /// The `format` field of a model file.

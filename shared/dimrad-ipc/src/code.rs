@@ -1,14 +1,16 @@
 //! The enums a payload carries as `u32` codes (a status, a fault, a kind):
-//! [`code_enum!`] declares one with its codes and `from_code`, so that no
-//! conversion is written by hand and none can miss a variant.
+//! [`code_enum!`] declares one with its codes, `from_code` and the names
+//! tables and JSON show, so that no conversion is written by hand and none
+//! can miss a variant.
 
-/// Declares a `#[repr(u32)]` enum whose variants have the codes given,
-/// with `from_code(u32) -> Option<Self>` (`None` for any other code).
+/// Declares a `#[repr(u32)]` enum whose variants have the codes and names
+/// given (`Variant = code => "name",`), with `from_code(u32) ->
+/// Option<Self>` (`None` for any other code) and `name()`.
 macro_rules! code_enum {
     (
         $(#[$meta:meta])*
         pub enum $name:ident {
-            $($(#[$variant_meta:meta])* $variant:ident = $code:literal,)+
+            $($(#[$variant_meta:meta])* $variant:ident = $code:literal => $text:literal,)+
         }
     ) => {
         $(#[$meta])*
@@ -26,6 +28,13 @@ macro_rules! code_enum {
                     _ => None,
                 }
             }
+
+            /// A short, stable name for tables and JSON.
+            pub const fn name(self) -> &'static str {
+                match self {
+                    $(Self::$variant => $text,)+
+                }
+            }
         }
     };
 }
@@ -37,9 +46,9 @@ mod tests {
         /// A test enum with a gap in its codes.
         pub enum Sample {
             /// Code 1.
-            One = 1,
+            One = 1 => "one",
             /// Code 3.
-            Three = 3,
+            Three = 3 => "three",
         }
     }
 
@@ -51,5 +60,7 @@ mod tests {
         for code in [0, 2, 4, u32::MAX] {
             assert_eq!(Sample::from_code(code), None);
         }
+        assert_eq!(Sample::One.name(), "one");
+        assert_eq!(Sample::Three.name(), "three");
     }
 }

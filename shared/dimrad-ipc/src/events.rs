@@ -39,28 +39,16 @@ code_enum! {
     /// What a frame says about the way ahead ([`StairEvent::status`]).
     pub enum StairStatus {
         /// No corner pair in this frame and no estimate from earlier frames.
-        NoStairs = 0,
+        NoStairs = 0 => "no_stairs",
         /// A corner pair within the standards, in a frame taken in stance.
-        Stairs = 1,
+        Stairs = 1 => "stairs",
         /// Numbers of lesser weight: a corner pair seen in swing (the static
         /// stairs leave the zero-Doppler bin), or no pair in this frame but a
         /// fused estimate from earlier frames of the approach.
-        LowConfidence = 2,
+        LowConfidence = 2 => "low_confidence",
         /// No inclination at the frame's time (IMU missing or stale) or an
         /// incomplete radar frame: nothing was computed.
-        SensorFault = 3,
-    }
-}
-
-impl StairStatus {
-    /// A short, stable name for tables and JSON.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::NoStairs => "no_stairs",
-            Self::Stairs => "stairs",
-            Self::LowConfidence => "low_confidence",
-            Self::SensorFault => "sensor_fault",
-        }
+        SensorFault = 3 => "sensor_fault",
     }
 }
 
@@ -69,23 +57,12 @@ code_enum! {
     /// the σ) come from ([`StairEvent::track_status`]).
     pub enum TrackStatus {
         /// No staircase is tracked: the tracked numbers are NaN.
-        None = 0,
+        None = 0 => "none",
         /// This frame measured the staircase (its fit entered the track).
-        Measured = 1,
+        Measured = 1 => "measured",
         /// Tracked only: this frame did not measure it; the distance is a
         /// prediction and its σ grows with every such frame.
-        TrackedOnly = 2,
-    }
-}
-
-impl TrackStatus {
-    /// A short, stable name for tables and JSON.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::None => "none",
-            Self::Measured => "measured",
-            Self::TrackedOnly => "tracked_only",
-        }
+        TrackedOnly = 2 => "tracked_only",
     }
 }
 
@@ -93,13 +70,13 @@ code_enum! {
     /// Why a frame had no inclination ([`StairEvent::imu_fault`]).
     pub enum ImuFault {
         /// γ was found.
-        None = 0,
+        None = 0 => "none",
         /// No IMU sample had arrived yet.
-        NoData = 1,
+        NoData = 1 => "no_data",
         /// The newest IMU sample was too old.
-        Stale = 2,
+        Stale = 2 => "stale",
         /// The frame lies before the IMU history kept.
-        BeforeHistory = 3,
+        BeforeHistory = 3 => "before_history",
     }
 }
 
@@ -107,24 +84,13 @@ code_enum! {
     /// Why a radar frame could not enter the DSP chain ([`StairEvent::radar_fault`]).
     pub enum RadarFault {
         /// The frame was whole and of the worker's profile.
-        None = 0,
+        None = 0 => "none",
         /// Bytes of the frame never arrived (`radar_missing_bytes`).
-        Incomplete = 1,
+        Incomplete = 1 => "incomplete",
         /// The frame's dimensions (samples, channels, loops) are not those of
         /// the worker's radar configuration: the sensor and the worker are
         /// configured differently, so its samples would be misread.
-        LayoutMismatch = 2,
-    }
-}
-
-impl RadarFault {
-    /// A short, stable name for tables and JSON.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::None => "none",
-            Self::Incomplete => "incomplete",
-            Self::LayoutMismatch => "layout_mismatch",
-        }
+        LayoutMismatch = 2 => "layout_mismatch",
     }
 }
 
@@ -366,22 +332,11 @@ code_enum! {
     /// What kind of deadline miss a [`DeadlineMiss`] reports.
     pub enum MissKind {
         /// A stage or the whole chain took longer than its budget.
-        OverBudget = 1,
+        OverBudget = 1 => "over_budget",
         /// Radar frames are missing between two events (frame index gap).
-        SequenceGap = 2,
+        SequenceGap = 2 => "sequence_gap",
         /// No event within 1.5 frame periods.
-        SilentProducer = 3,
-    }
-}
-
-impl MissKind {
-    /// A short, stable name for logs and JSON.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Self::OverBudget => "over_budget",
-            Self::SequenceGap => "sequence_gap",
-            Self::SilentProducer => "silent_producer",
-        }
+        SilentProducer = 3 => "silent_producer",
     }
 }
 

@@ -94,13 +94,13 @@ code_enum! {
     /// Which kind of source produced a frame ([`FrameHeader::source`]).
     pub enum SourceKind {
         /// The IWR1642's UART data port (radar) or a serial IMU.
-        Device = 1,
+        Device = 1 => "device",
         /// The DCA1000's raw-mode UDP stream.
-        Dca1000 = 2,
+        Dca1000 = 2 => "dca1000",
         /// A recording replayed from files.
-        Replay = 3,
+        Replay = 3 => "replay",
         /// The simulator, live.
-        Sim = 4,
+        Sim = 4 => "sim",
     }
 }
 

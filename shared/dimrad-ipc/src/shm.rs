@@ -186,49 +186,83 @@ fn init_loan<T: Payload>(
     }
 }
 
-/// The sending side of the shared-memory transport.
+/// One end of the shared-memory transport on one service: the payload's
+/// port (a publisher or a subscriber) and its wake-up's (a notifier or a
+/// listener) on the event service, with the factories of both services,
+/// which must live as long as the ports.
 #[derive(Debug)]
-pub(crate) struct ShmPublisher<T: Payload> {
-    publisher: Publisher<ipc::Service, T, ()>,
-    notifier: Notifier<ipc::Service>,
+pub(crate) struct ShmPort<T: Payload, Data, Wake> {
+    data: Data,
+    wake: Wake,
     _services: (PubSubFactory<T>, EventFactory),
 }
 
-impl<T: Payload> ShmPublisher<T> {
-    /// Opens or creates `service` and its event service, with a publisher
-    /// and a notifier.
-    pub(crate) fn create(node: &Node<ipc::Service>, service: &str) -> Result<Self, PortError> {
+/// The sending side of the shared-memory transport.
+pub(crate) type ShmPublisher<T> =
+    ShmPort<T, Publisher<ipc::Service, T, ()>, Notifier<ipc::Service>>;
+
+/// The receiving side of the shared-memory transport.
+pub(crate) type ShmSubscriber<T> =
+    ShmPort<T, Subscriber<ipc::Service, T, ()>, Listener<ipc::Service>>;
+
+impl<T: Payload, Data, Wake> ShmPort<T, Data, Wake> {
+    /// Opens or creates `service` and its event service and makes the two
+    /// ports; their errors name the service they failed on.
+    fn open<DataError, WakeError>(
+        node: &Node<ipc::Service>,
+        service: &str,
+        data_port: impl FnOnce(&PubSubFactory<T>) -> Result<Data, DataError>,
+        data_error: impl FnOnce(String, DataError) -> PortError,
+        wake_port: impl FnOnce(&EventFactory) -> Result<Wake, WakeError>,
+        wake_error: impl FnOnce(String, WakeError) -> PortError,
+    ) -> Result<Self, PortError> {
         let (pubsub, event) = open_services::<T>(node, service)?;
-        let publisher =
-            pubsub
-                .publisher_builder()
-                .create()
-                .map_err(|source| PortError::Publisher {
-                    service: service.to_owned(),
-                    source,
-                })?;
-        let notifier = event
-            .notifier_builder()
-            .create()
-            .map_err(|source| PortError::Notifier {
-                service: format!("{service}/event"),
-                source,
-            })?;
+        let data = data_port(&pubsub).map_err(|source| data_error(service.to_owned(), source))?;
+        let wake =
+            wake_port(&event).map_err(|source| wake_error(format!("{service}/event"), source))?;
         Ok(Self {
-            publisher,
-            notifier,
+            data,
+            wake,
             _services: (pubsub, event),
         })
     }
 }
 
+impl<T: Payload> ShmPublisher<T> {
+    /// A publisher and a notifier on `service`.
+    pub(crate) fn create(node: &Node<ipc::Service>, service: &str) -> Result<Self, PortError> {
+        Self::open(
+            node,
+            service,
+            |pubsub| pubsub.publisher_builder().create(),
+            |service, source| PortError::Publisher { service, source },
+            |event| event.notifier_builder().create(),
+            |service, source| PortError::Notifier { service, source },
+        )
+    }
+}
+
+impl<T: Payload> ShmSubscriber<T> {
+    /// A subscriber and a listener on `service`.
+    pub(crate) fn create(node: &Node<ipc::Service>, service: &str) -> Result<Self, PortError> {
+        Self::open(
+            node,
+            service,
+            |pubsub| pubsub.subscriber_builder().create(),
+            |service, source| PortError::Subscriber { service, source },
+            |event| event.listener_builder().create(),
+            |service, source| PortError::Listener { service, source },
+        )
+    }
+}
+
 impl<T: Payload> SendPort<T> for ShmPublisher<T> {
     fn send_with(&mut self, write: &mut dyn FnMut(&mut T)) -> Result<(), PublishError> {
-        let uninit = self.publisher.loan_uninit().map_err(PublishError::Loan)?;
+        let uninit = self.data.loan_uninit().map_err(PublishError::Loan)?;
         let mut sample = init_loan(uninit);
         write(sample.payload_mut());
         sample.send().map_err(PublishError::Send)?;
-        self.notifier
+        self.wake
             .notify_with_custom_event_id(FRAME_PUBLISHED)
             .map_err(PublishError::Notify)?;
         Ok(())
@@ -239,59 +273,23 @@ impl<T: Payload> SendPort<T> for ShmPublisher<T> {
     }
 }
 
-/// The receiving side of the shared-memory transport.
-#[derive(Debug)]
-pub(crate) struct ShmSubscriber<T: Payload> {
-    subscriber: Subscriber<ipc::Service, T, ()>,
-    listener: Listener<ipc::Service>,
-    _services: (PubSubFactory<T>, EventFactory),
-}
-
-impl<T: Payload> ShmSubscriber<T> {
-    /// Opens or creates `service` and its event service, with a subscriber
-    /// and a listener.
-    pub(crate) fn create(node: &Node<ipc::Service>, service: &str) -> Result<Self, PortError> {
-        let (pubsub, event) = open_services::<T>(node, service)?;
-        let subscriber =
-            pubsub
-                .subscriber_builder()
-                .create()
-                .map_err(|source| PortError::Subscriber {
-                    service: service.to_owned(),
-                    source,
-                })?;
-        let listener = event
-            .listener_builder()
-            .create()
-            .map_err(|source| PortError::Listener {
-                service: format!("{service}/event"),
-                source,
-            })?;
-        Ok(Self {
-            subscriber,
-            listener,
-            _services: (pubsub, event),
-        })
-    }
-}
-
 impl<T: Payload> ReceivePort<T> for ShmSubscriber<T> {
     fn receive(&self) -> Result<Option<Held<T>>, ReceiveFrameError> {
         Ok(self
-            .subscriber
+            .data
             .receive()
             .map_err(ReceiveFrameError::Receive)?
             .map(Held::SharedMemory))
     }
 
     fn has_frames(&self) -> Result<bool, ReceiveFrameError> {
-        self.subscriber
+        self.data
             .has_samples()
             .map_err(|error| ReceiveFrameError::Receive(ReceiveError::ConnectionFailure(error)))
     }
 
     fn wait(&self, timeout: Duration) -> Result<bool, ReceiveFrameError> {
-        match self.listener.timed_wait(|_| {}, timeout) {
+        match self.wake.timed_wait(|_| {}, timeout) {
             Ok(events) => Ok(events > 0),
             Err(ListenerWaitError::InterruptSignal) => Ok(false),
             Err(error) => Err(ReceiveFrameError::Wait(error)),
@@ -299,7 +297,7 @@ impl<T: Payload> ReceivePort<T> for ShmSubscriber<T> {
     }
 
     fn clear_wakeups(&self) -> Result<(), ReceiveFrameError> {
-        self.listener
+        self.wake
             .try_wait(|_| {})
             .map(|_| ())
             .map_err(ReceiveFrameError::Wait)
@@ -308,6 +306,6 @@ impl<T: Payload> ReceivePort<T> for ShmSubscriber<T> {
     fn wake_fd(&self) -> i32 {
         // SAFETY: only reads the number; the listener keeps the descriptor
         // open as long as this subscriber lives.
-        unsafe { self.listener.file_descriptor().native_handle() }
+        unsafe { self.wake.file_descriptor().native_handle() }
     }
 }

@@ -36,9 +36,9 @@ code_enum! {
     /// Whether a snapshot holds a state ([`WorkerStateSnapshot::status`]).
     pub enum SnapshotStatus {
         /// `state[..state_len]` is the chain's state.
-        Saved = 0,
+        Saved = 0 => "saved",
         /// The state did not fit in [`MAX_WORKER_STATE_BYTES`].
-        TooLarge = 1,
+        TooLarge = 1 => "too_large",
     }
 }
 

@@ -44,12 +44,17 @@ pub struct SimOverrides {
 impl SimOverrides {
     /// Writes the options given over `sim`.
     pub fn apply(&self, sim: &mut LiveSimSettings) {
-        if let Some(speed) = self.sim_speed {
-            sim.speed = speed;
-        }
-        if let Some(seed) = self.sim_seed {
-            sim.seed = seed;
-        }
+        given_over(&mut sim.speed, &self.sim_speed);
+        given_over(&mut sim.seed, &self.sim_seed);
+    }
+}
+
+/// Writes an option's value over the setting it overrides, if the option
+/// was given: how every process lays its command line over its settings
+/// file.
+pub fn given_over<T: Clone>(setting: &mut T, option: &Option<T>) {
+    if let Some(value) = option {
+        setting.clone_from(value);
     }
 }
 

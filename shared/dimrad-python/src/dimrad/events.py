@@ -97,7 +97,33 @@ class StairEvent:
         )
 
 
-class StairEvents:
+class EventStream:
+    """What every source of stair events offers: ``receive``, iteration
+    (blocking, event by event) and ``with`` (closed on leaving)."""
+
+    def receive(self, timeout_s: Optional[float] = None) -> Optional[StairEvent]:
+        """The next event, or ``None`` after ``timeout_s`` (``None``: wait)."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Releases what the stream holds."""
+        raise NotImplementedError
+
+    def __iter__(self) -> Iterator[StairEvent]:
+        """Every event, as it arrives (blocking)."""
+        while True:
+            event = self.receive()
+            if event is not None:
+                yield event
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
+
+
+class StairEvents(EventStream):
     """The stair events of the system running with ``prefix``.
 
     ``iceoryx2_config`` is the system's iceoryx2 settings file
@@ -180,19 +206,6 @@ class StairEvents:
                 return None
             self._listener.timed_wait(iox.Duration.from_millis(max(1, int(left_s * 1000))))
 
-    def __iter__(self) -> Iterator[StairEvent]:
-        """Every event, as it arrives (blocking)."""
-        while True:
-            event = self.receive()
-            if event is not None:
-                yield event
-
-    def __enter__(self) -> "StairEvents":
-        return self
-
-    def __exit__(self, *_exc) -> None:
-        self.close()
-
     def close(self) -> None:
         """Releases the subscriber and the node."""
         for name in ("_listener", "_event_service", "_subscriber", "_service", "_node"):
@@ -200,4 +213,4 @@ class StairEvents:
                 delattr(self, name)
 
 
-__all__ = ["Dimensions", "LayoutVersionError", "StairEvent", "StairEvents"]
+__all__ = ["Dimensions", "EventStream", "LayoutVersionError", "StairEvent", "StairEvents"]

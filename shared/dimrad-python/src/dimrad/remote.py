@@ -14,9 +14,9 @@ import ctypes
 import json
 import threading
 import time
-from typing import Iterator, Optional
+from typing import Optional
 
-from .events import LayoutVersionError, StairEvent
+from .events import EventStream, LayoutVersionError, StairEvent
 from .layout import LAYOUT_VERSION, LAYOUT_VERSION_KEY, RawStairEvent
 
 #: The encoding of a stair event's own bytes.
@@ -26,7 +26,7 @@ RAW_ENCODING = f"application/octet-stream;{RawStairEvent.type_name()}"
 QUEUE_CAPACITY = 16
 
 
-class RemoteStairEvents:
+class RemoteStairEvents(EventStream):
     """The stair events of the leg ``leg_id`` whose bridge listens at
     ``endpoint`` (a zenoh endpoint, e.g. ``tcp/192.168.7.2:7447``).
 
@@ -126,19 +126,6 @@ class RemoteStairEvents:
                 self._arrived.wait(left_s)
             item = self._queue.popleft()
         return self._decode(item)
-
-    def __iter__(self) -> Iterator[StairEvent]:
-        """Every event, as it arrives (blocking)."""
-        while True:
-            event = self.receive()
-            if event is not None:
-                yield event
-
-    def __enter__(self) -> "RemoteStairEvents":
-        return self
-
-    def __exit__(self, *_exc) -> None:
-        self.close()
 
     def close(self) -> None:
         """Undeclares the subscriber and closes the session."""
