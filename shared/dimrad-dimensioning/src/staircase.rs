@@ -144,6 +144,17 @@ struct Point {
     weight_x: f32,
 }
 
+/// A target on the comb (x weight above 0), for the height fit.
+#[derive(Debug, Clone, Copy, Default)]
+struct OnComb {
+    x_m: f32,
+    y_m: f32,
+    /// Index on the comb (relative to the comb's anchor).
+    index: i32,
+    /// Tukey weight in x.
+    weight_x: f32,
+}
+
 #[derive(Debug, Clone, Copy, Default)]
 struct Candidate {
     x_m: f32,
@@ -154,29 +165,51 @@ struct Candidate {
 pub struct StaircaseFitter {
     config: StaircaseConfig,
     points: Vec<Point>,
+    on_comb: Vec<OnComb>,
     candidates: Vec<Candidate>,
+}
+
+/// 1 − (r/c)² inside Tukey's cut-off `c`, 0 outside (without a branch:
+/// half the targets of a frame can be outliers).
+fn tukey_inside(r: f32, c: f32) -> f32 {
+    let q = r / c;
+    (1.0 - q * q).max(0.0)
 }
 
 /// Tukey's biweight: the weight of a residual `r` with cut-off `c`.
 fn tukey_weight(r: f32, c: f32) -> f32 {
-    let q = r / c;
-    if q.abs() >= 1.0 {
-        0.0
-    } else {
-        let t = 1.0 - q * q;
-        t * t
-    }
+    let t = tukey_inside(r, c);
+    t * t
 }
 
 /// Tukey's loss normalised to 1 for an outlier.
 fn tukey_loss(r: f32, c: f32) -> f32 {
-    let q = r / c;
-    if q.abs() >= 1.0 {
-        1.0
-    } else {
-        let t = 1.0 - q * q;
-        1.0 - t * t * t
+    let t = tukey_inside(r, c);
+    1.0 - t * t * t
+}
+
+/// `x.round()` (half away from zero) without its library call.
+fn round(x: f32) -> f32 {
+    // Beyond 2²³ every f32 is an integer (and NaN stays NaN).
+    if !(x.abs() < 8_388_608.0) {
+        return x;
     }
+    let truncated = x as i32 as f32;
+    let fraction = x - truncated;
+    if fraction >= 0.5 {
+        truncated + 1.0
+    } else if fraction <= -0.5 {
+        truncated - 1.0
+    } else {
+        truncated
+    }
+}
+
+/// √(a² + b²), computed in f64: as exact as `f32::hypot` for the
+/// magnitudes of a frame, without its library call.
+fn hypot(a: f32, b: f32) -> f32 {
+    let (a, b) = (f64::from(a), f64::from(b));
+    (a * a + b * b).sqrt() as f32
 }
 
 /// Cost of `value` outside `[min, max]` with softness `soft` (0 inside).
@@ -200,6 +233,10 @@ const UNEXPLAINED_COST: f32 = 1.0;
 /// range is no staircase (a 40 cm "rise" is a wall and a floor), and gives
 /// no estimate; within, the soft prior decides.
 const IMPLAUSIBLE_SOFTNESSES: f32 = 2.0;
+
+/// More than the rounding error of a sum of a few dozen costs of order 1:
+/// a lower bound above the best cost by this much cannot win.
+const COST_ROUNDING: f32 = 1e-3;
 
 /// Most risers before the nearest one seen that may show no target (in
 /// swing the nearest risers leave the zero-Doppler bin first).
@@ -227,6 +264,7 @@ impl StaircaseFitter {
         Self {
             config,
             points: Vec::with_capacity(max_targets),
+            on_comb: Vec::with_capacity(max_targets),
             candidates: Vec::with_capacity(max_targets),
         }
     }
@@ -344,7 +382,7 @@ impl StaircaseFitter {
                         .iter()
                         .map(|c| {
                             let offset = (c.x_m - low.x_m) / depth_m;
-                            let residual_m = (offset - offset.round()) * depth_m;
+                            let residual_m = (offset - round(offset)) * depth_m;
                             let q = residual_m / tolerance_m;
                             (1.0 - q * q).max(0.0)
                         })
@@ -370,7 +408,7 @@ impl StaircaseFitter {
         let tolerance_m = self.config.riser_tolerance_cm / 100.0;
         for point in &mut self.points {
             let offset = (point.x_m - anchor_m) / depth_m;
-            let index = offset.round();
+            let index = round(offset);
             point.index = index as i32;
             point.weight_x = tukey_weight((offset - index) * depth_m, tolerance_m);
         }
@@ -456,10 +494,10 @@ impl StaircaseFitter {
     }
 
     /// Chooses the first riser among the comb's indices by the height fit.
-    fn best_first_riser(&self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
-        let on_comb = || self.points.iter().filter(|p| p.weight_x > 0.0);
-        let lowest = on_comb().map(|p| p.index).min()?;
-        let highest = on_comb().map(|p| p.index).max()?;
+    fn best_first_riser(&mut self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
+        self.collect_on_comb();
+        let lowest = self.on_comb.first()?.index;
+        let highest = self.on_comb.last()?.index;
         let config = &self.config;
         let depth_cost = soft_prior(
             depth_m * 100.0,
@@ -483,19 +521,26 @@ impl StaircaseFitter {
                 continue;
             }
             // What this choice costs whatever the height fit makes of it:
-            // its unseen risers and the targets it leaves unexplained
-            // outright. A choice that cannot beat the best is not fitted.
+            // its unseen risers, the targets it leaves unexplained outright,
+            // and on each riser the targets too far apart in height for one
+            // peak to explain. A choice that cannot beat the best is not
+            // fitted.
+            let unseen = self.unseen_risers(first);
             let unexplained = self
                 .points
                 .iter()
                 .filter(|p| p.weight_x <= 0.0 || p.index < first)
                 .count() as u32;
-            let least_cost =
-                UNEXPLAINED_COST * (self.unseen_risers(first) + unexplained) as f32 + depth_cost;
-            if best.is_some_and(|(_, b)| least_cost >= b.cost) {
+            let least_cost = UNEXPLAINED_COST * (unseen + unexplained) as f32 + depth_cost;
+            let on_first = &self.on_comb[self.on_comb.partition_point(|p| p.index < first)..];
+            if best.is_some_and(|(_, b)| {
+                least_cost >= b.cost
+                    || least_cost + UNEXPLAINED_COST * self.height_outliers(on_first) as f32
+                        > b.cost + COST_ROUNDING
+            }) {
                 continue;
             }
-            let Some(fit) = self.best_height_fit(first, floor_m) else {
+            let Some(fit) = self.best_height_fit(first, floor_m, unseen, on_first) else {
                 continue;
             };
             let cost = fit.cost + depth_cost;
@@ -506,19 +551,79 @@ impl StaircaseFitter {
         best
     }
 
+    /// The comb's targets (those with an x weight), in order of their
+    /// riser index (the points are sorted by x).
+    fn collect_on_comb(&mut self) {
+        self.on_comb.clear();
+        self.on_comb.extend(
+            self.points
+                .iter()
+                .filter(|p| p.weight_x > 0.0)
+                .map(|p| OnComb {
+                    x_m: p.x_m,
+                    y_m: p.y_m,
+                    index: p.index,
+                    weight_x: p.weight_x,
+                }),
+        );
+    }
+
+    /// Targets of `on_comb` (sorted by riser index) that no model can
+    /// explain: the model puts one height on each riser, so of a riser's
+    /// targets only those within one window of twice the height tolerance
+    /// can be inliers.
+    fn height_outliers(&self, on_comb: &[OnComb]) -> u32 {
+        // Wider than twice the tolerance by far more than the rounding of
+        // a residual, so that the count is a bound.
+        let window_m = 2.0 * self.config.height_tolerance_cm / 100.0 + 1e-5;
+        let mut outliers = 0;
+        for riser in on_comb.chunk_by(|a, b| a.index == b.index) {
+            let most_in_window = riser
+                .iter()
+                .map(|low| {
+                    riser
+                        .iter()
+                        .filter(|p| p.y_m >= low.y_m && p.y_m - low.y_m < window_m)
+                        .count()
+                })
+                .max()
+                .unwrap_or(0);
+            outliers += (riser.len() - most_in_window) as u32;
+        }
+        outliers
+    }
+
     /// The best of the robust height fits started from the bottom, the
     /// middle and the top of the rise's prior range. The fit is not convex:
     /// from one start far from the truth it calls the risers that disagree
     /// with the start outliers, and that start would decide.
-    fn best_height_fit(&self, first: i32, floor_m: f32) -> Option<HeightFit> {
+    fn best_height_fit(
+        &self,
+        first: i32,
+        floor_m: f32,
+        unseen: u32,
+        on_first: &[OnComb],
+    ) -> Option<HeightFit> {
         let config = &self.config;
         let (min_m, max_m) = (
             config.height_prior_min_cm / 100.0,
             config.height_prior_max_cm / 100.0,
         );
+        let first_x_m = on_first
+            .iter()
+            .map(|p| p.x_m - (p.index - first) as f32 * 0.3)
+            .fold(f32::INFINITY, f32::min)
+            .max(0.5);
+        let problem = HeightProblem {
+            first,
+            floor_m,
+            tilt_m: first_x_m * TILT_SIGMA_RAD,
+            unseen,
+            on_first,
+        };
         [min_m, 0.5 * (min_m + max_m), max_m]
             .into_iter()
-            .filter_map(|start_m| self.fit_height(first, floor_m, start_m))
+            .filter_map(|start_m| self.fit_height(&problem, start_m))
             .min_by(|a, b| a.cost.total_cmp(&b.cost))
     }
 
@@ -533,17 +638,17 @@ impl StaircaseFitter {
     /// comb's targets before the first riser (clutter that falls on the
     /// comb, a coincidence) and the risers from the first to the last seen
     /// that show no target (a missed detection, another coincidence).
-    fn fit_height(&self, first: i32, floor_m: f32, initial_height_m: f32) -> Option<HeightFit> {
+    fn fit_height(&self, problem: &HeightProblem, initial_height_m: f32) -> Option<HeightFit> {
         let config = &self.config;
+        let HeightProblem {
+            first,
+            floor_m,
+            tilt_m,
+            unseen,
+            on_first,
+        } = *problem;
         let c_m = config.height_tolerance_cm / 100.0;
         let radar_height_m = -floor_m;
-        let first_x_m = self
-            .points
-            .iter()
-            .filter(|p| p.weight_x > 0.0 && p.index >= first)
-            .map(|p| p.x_m - (p.index - first) as f32 * 0.3)
-            .fold(f32::INFINITY, f32::min)
-            .max(0.5);
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
         let mut params = [floor_m + 0.5 * initial_height_m, initial_height_m, 0.0];
         let hidden = |n: f32, height_m: f32| {
@@ -553,43 +658,54 @@ impl StaircaseFitter {
                 0.0
             }
         };
-        let model = |p: &Point, params: &[f32; 3]| -> f32 {
-            let n = (p.index - first) as f32;
+        let model = |index: i32, params: &[f32; 3]| -> f32 {
+            let n = (index - first) as f32;
             params[0] + n * params[1] + hidden(n, params[1]) * params[2]
         };
         // The last iteration's weight sum and the inverse normal matrix's
         // height entry give the height's σ.
         let (mut sw_last, mut height_variance_factor) = (0.0f32, 0.0f32);
         for iteration in 0..6 {
-            let robust = |r: f32| {
-                if iteration == 0 {
-                    1.0
-                } else {
-                    tukey_weight(r, c_m)
-                }
-            };
-            let mut normal = nalgebra::Matrix3::<f32>::zeros();
-            let mut rhs = nalgebra::Vector3::<f32>::zeros();
-            let mut sw = 0.0;
-            for p in self
-                .points
-                .iter()
-                .filter(|p| p.weight_x > 0.0 && p.index >= first)
-            {
+            // The normal equations of the rows (1, n, o), summed by hand:
+            // N = Σ w·rowᵀrow, b = Σ w·y·row.
+            // o is 0 or 1, so o² = o; the hidden risers are the furthest.
+            let [c, h, s] = params;
+            let (mut sw, mut swn, mut swnn, mut swy, mut swyn) = (0.0f32, 0.0, 0.0, 0.0, 0.0);
+            let (mut swo, mut swno, mut swyo) = (0.0f32, 0.0, 0.0);
+            for p in on_first {
                 let n = (p.index - first) as f32;
-                let w = p.weight_x * robust(p.y_m - model(p, &params));
-                let row = nalgebra::Vector3::new(1.0, n, hidden(n, params[1]));
-                normal += w * row * row.transpose();
-                rhs += w * p.y_m * row;
+                let shown = n * h <= radar_height_m;
+                let w = if iteration == 0 {
+                    p.weight_x
+                } else {
+                    let model_m = if shown { c + n * h } else { c + n * h + s };
+                    p.weight_x * tukey_weight(p.y_m - model_m, c_m)
+                };
+                let (wn, wy) = (w * n, w * p.y_m);
                 sw += w;
+                swn += wn;
+                swnn += wn * n;
+                swy += wy;
+                swyn += wy * n;
+                if !shown {
+                    swo += w;
+                    swno += wn;
+                    swyo += wy;
+                }
             }
             if sw <= 0.0 {
                 return None;
             }
+            let mut normal = nalgebra::Matrix3::new(
+                sw, swn, swo, //
+                swn, swnn, swno, //
+                swo, swno, swo,
+            );
+            let mut rhs = nalgebra::Vector3::new(swy, swyn, swyo);
             // Priors as pseudo-observations, in units of one target:
             // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak).
-            let h_m = params[1].max(0.05);
-            let c_sigma_m = (h_m / 3.0).hypot(first_x_m * TILT_SIGMA_RAD);
+            let h_m = h.max(0.05);
+            let c_sigma_m = hypot(h_m / 3.0, tilt_m);
             let rows = [
                 (
                     nalgebra::Vector3::new(1.0, -0.5, 0.0),
@@ -622,12 +738,10 @@ impl StaircaseFitter {
                 break;
             }
         }
-        let spread: f32 = self
-            .points
+        let spread: f32 = on_first
             .iter()
-            .filter(|p| p.weight_x > 0.0 && p.index >= first)
             .map(|p| {
-                let r = p.y_m - model(p, &params);
+                let r = p.y_m - model(p.index, &params);
                 p.weight_x * tukey_weight(r, c_m) * r * r
             })
             .sum();
@@ -635,18 +749,18 @@ impl StaircaseFitter {
         let sigma_m = (variance * height_variance_factor).sqrt();
         let height_m = params[1];
         let h_m = height_m.max(0.05);
-        let c_sigma_m = (h_m / 3.0).hypot(first_x_m * TILT_SIGMA_RAD);
+        let c_sigma_m = hypot(h_m / 3.0, tilt_m);
         let mut cost = soft_prior(
             height_m * 100.0,
             config.height_prior_min_cm,
             config.height_prior_max_cm,
             config.prior_softness_cm,
         ) + 0.5 * ((params[0] - 0.5 * h_m - floor_m) / c_sigma_m).powi(2)
-            + UNEXPLAINED_COST * self.unseen_risers(first) as f32;
+            + UNEXPLAINED_COST * unseen as f32;
         for p in &self.points {
             let n = p.index - first;
             cost += if p.weight_x > 0.0 && n >= 0 {
-                UNEXPLAINED_COST * tukey_loss(p.y_m - model(p, &params), c_m)
+                UNEXPLAINED_COST * tukey_loss(p.y_m - model(p.index, &params), c_m)
             } else {
                 UNEXPLAINED_COST
             };
@@ -657,6 +771,21 @@ impl StaircaseFitter {
             sigma_m,
         })
     }
+}
+
+/// What the height fits of one choice of the first riser share.
+#[derive(Debug, Clone, Copy)]
+struct HeightProblem<'a> {
+    /// The first riser's index on the comb.
+    first: i32,
+    /// The floor line, m.
+    floor_m: f32,
+    /// How far the inclination's error tilts the first riser, m.
+    tilt_m: f32,
+    /// Risers from the first to the furthest seen without a target.
+    unseen: u32,
+    /// The comb's targets from the first riser on.
+    on_first: &'a [OnComb],
 }
 
 #[cfg(test)]
