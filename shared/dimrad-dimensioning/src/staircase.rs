@@ -621,14 +621,17 @@ impl StaircaseFitter {
             unseen,
             on_first,
         };
-        [min_m, 0.5 * (min_m + max_m), max_m]
-            .into_iter()
-            .filter_map(|start_m| self.fit_height(&problem, start_m))
+        // The fourth lane repeats the third start; its fit is not used.
+        let starts = [min_m, 0.5 * (min_m + max_m), max_m, max_m];
+        self.fit_heights(&problem, starts)[..STARTS]
+            .iter()
+            .flatten()
+            .copied()
             .min_by(|a, b| a.cost.total_cmp(&b.cost))
     }
 
-    /// Robust fit, from a rise of `initial_height_m`, with riser `first` as
-    /// the first riser of the model
+    /// Robust fits, one per lane from a rise of `initial_height_m`, with
+    /// riser `first` as the first riser of the model
     /// y = c + n·h + o·s (n the riser's index from the first, o = 1 for a
     /// riser whose concave corner is hidden: it shows its nosing, higher up
     /// its span than the blend of both corners). The intercept c is the
@@ -638,7 +641,16 @@ impl StaircaseFitter {
     /// comb's targets before the first riser (clutter that falls on the
     /// comb, a coincidence) and the risers from the first to the last seen
     /// that show no target (a missed detection, another coincidence).
-    fn fit_height(&self, problem: &HeightProblem, initial_height_m: f32) -> Option<HeightFit> {
+    ///
+    /// The lanes run in lockstep, each with the arithmetic of a fit of its
+    /// own (the compiler turns the lanes into vector instructions); a lane
+    /// that has converged or failed keeps its result while the others go
+    /// on.
+    fn fit_heights(
+        &self,
+        problem: &HeightProblem,
+        initial_height_m: Lanes,
+    ) -> [Option<HeightFit>; LANES] {
         let config = &self.config;
         let HeightProblem {
             first,
@@ -650,7 +662,7 @@ impl StaircaseFitter {
         let c_m = config.height_tolerance_cm / 100.0;
         let radar_height_m = -floor_m;
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
-        let mut params = [floor_m + 0.5 * initial_height_m, initial_height_m, 0.0];
+        let blend_weight = config.blend_prior_weight;
         let hidden = |n: f32, height_m: f32| {
             if n * height_m > radar_height_m {
                 1.0
@@ -658,117 +670,146 @@ impl StaircaseFitter {
                 0.0
             }
         };
-        let model = |index: i32, params: &[f32; 3]| -> f32 {
-            let n = (index - first) as f32;
-            params[0] + n * params[1] + hidden(n, params[1]) * params[2]
-        };
+        let mut state = [LaneState::Running; LANES];
+        let mut c = lanes(|l| floor_m + 0.5 * initial_height_m[l]);
+        let mut h = initial_height_m;
+        let mut s = [0.0f32; LANES];
         // The last iteration's weight sum and the inverse normal matrix's
         // height entry give the height's σ.
-        let (mut sw_last, mut height_variance_factor) = (0.0f32, 0.0f32);
+        let mut sw_last = [0.0f32; LANES];
+        let mut height_variance_factor = [0.0f32; LANES];
         for iteration in 0..6 {
             // The normal equations of the rows (1, n, o), summed by hand:
-            // N = Σ w·rowᵀrow, b = Σ w·y·row.
-            // o is 0 or 1, so o² = o; the hidden risers are the furthest.
-            let [c, h, s] = params;
-            let (mut sw, mut swn, mut swnn, mut swy, mut swyn) = (0.0f32, 0.0, 0.0, 0.0, 0.0);
-            let (mut swo, mut swno, mut swyo) = (0.0f32, 0.0, 0.0);
+            // N = Σ w·rowᵀrow, b = Σ w·y·row; o is 0 or 1, so o² = o.
+            let mut sw = [0.0f32; LANES];
+            let (mut swn, mut swnn, mut swy, mut swyn) = (sw, sw, sw, sw);
+            let (mut swo, mut swno, mut swyo) = (sw, sw, sw);
             for p in on_first {
                 let n = (p.index - first) as f32;
-                let shown = n * h <= radar_height_m;
-                let w = if iteration == 0 {
-                    p.weight_x
-                } else {
-                    let model_m = if shown { c + n * h } else { c + n * h + s };
-                    p.weight_x * tukey_weight(p.y_m - model_m, c_m)
-                };
-                let (wn, wy) = (w * n, w * p.y_m);
-                sw += w;
-                swn += wn;
-                swnn += wn * n;
-                swy += wy;
-                swyn += wy * n;
-                if !shown {
-                    swo += w;
-                    swno += wn;
-                    swyo += wy;
+                let mut w = [p.weight_x; LANES];
+                let mut o = [0.0f32; LANES];
+                for l in 0..LANES {
+                    o[l] = hidden(n, h[l]);
+                    let model_m = c[l] + n * h[l] + o[l] * s[l];
+                    let robust = tukey_weight(p.y_m - model_m, c_m);
+                    if iteration > 0 {
+                        w[l] *= robust;
+                    }
+                }
+                for l in 0..LANES {
+                    let (wn, wo, wy) = (w[l] * n, w[l] * o[l], w[l] * p.y_m);
+                    sw[l] += w[l];
+                    swn[l] += wn;
+                    swnn[l] += wn * n;
+                    swy[l] += wy;
+                    swyn[l] += wy * n;
+                    swo[l] += wo;
+                    swno[l] += wn * o[l];
+                    swyo[l] += wy * o[l];
                 }
             }
-            if sw <= 0.0 {
-                return None;
-            }
-            let mut normal = nalgebra::Matrix3::new(
-                sw, swn, swo, //
-                swn, swnn, swno, //
-                swo, swno, swo,
-            );
-            let mut rhs = nalgebra::Vector3::new(swy, swyn, swyo);
             // Priors as pseudo-observations, in units of one target:
             // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak).
-            let h_m = h.max(0.05);
-            let c_sigma_m = hypot(h_m / 3.0, tilt_m);
-            let rows = [
-                (
-                    nalgebra::Vector3::new(1.0, -0.5, 0.0),
-                    floor_m,
-                    (observation_sigma_m / c_sigma_m).powi(2),
-                ),
-                (
-                    nalgebra::Vector3::new(0.0, -0.5, 1.0),
-                    0.0,
-                    config.blend_prior_weight,
-                ),
+            let floor_weight = lanes(|l| {
+                let q = observation_sigma_m / hypot(h[l].max(0.05) / 3.0, tilt_m);
+                q * q
+            });
+            let normal = Symmetric3 {
+                m11: lanes(|l| sw[l] + floor_weight[l]),
+                m12: lanes(|l| swn[l] + floor_weight[l] * -0.5),
+                m13: swo,
+                m22: lanes(|l| {
+                    swnn[l] + floor_weight[l] * -0.5 * -0.5 + blend_weight * -0.5 * -0.5
+                }),
+                m23: lanes(|l| swno[l] + blend_weight * -0.5),
+                m33: lanes(|l| swo[l] + blend_weight),
+            };
+            let rhs = [
+                lanes(|l| swy[l] + floor_weight[l] * floor_m),
+                lanes(|l| swyn[l] + floor_weight[l] * floor_m * -0.5),
+                swyo,
             ];
-            for (row, target, weight) in rows {
-                normal += weight * row * row.transpose();
-                rhs += weight * target * row;
+            let (inverse, determinant) = normal.inverse();
+            let solution = inverse.map(|row| {
+                lanes(|l| row[0][l] * rhs[0][l] + row[1][l] * rhs[1][l] + row[2][l] * rhs[2][l])
+            });
+            for l in 0..LANES {
+                if state[l] != LaneState::Running {
+                    continue;
+                }
+                let new = solution.map(|parameter| parameter[l]);
+                if sw[l] <= 0.0
+                    || determinant[l] == 0.0
+                    || !new.iter().all(|v| v.is_finite())
+                    || new[1] <= 0.0
+                {
+                    state[l] = LaneState::Failed;
+                    continue;
+                }
+                let change_m = [c[l], h[l], s[l]]
+                    .iter()
+                    .zip(new)
+                    .map(|(old, new)| (new - old).abs())
+                    .fold(0.0, f32::max);
+                [c[l], h[l], s[l]] = new;
+                (sw_last[l], height_variance_factor[l]) = (sw[l], inverse[1][1][l]);
+                // Converged (to a tenth of a millimetre, a hundredth of the
+                // per-frame error): more iterations change nothing that
+                // shows.
+                if iteration > 0 && change_m < 1e-4 {
+                    state[l] = LaneState::Converged;
+                }
             }
-            let inverse = normal.try_inverse()?;
-            let solution = inverse * rhs;
-            if !solution.iter().all(|v| v.is_finite()) || solution[1] <= 0.0 {
-                return None;
-            }
-            let change_m = (0..3)
-                .map(|i| (solution[i] - params[i]).abs())
-                .fold(0.0, f32::max);
-            params = [solution[0], solution[1], solution[2]];
-            (sw_last, height_variance_factor) = (sw, inverse[(1, 1)]);
-            // Converged (to a tenth of a millimetre, a hundredth of the
-            // per-frame error): more iterations change nothing that shows.
-            if iteration > 0 && change_m < 1e-4 {
+            if !state.contains(&LaneState::Running) {
                 break;
             }
         }
-        let spread: f32 = on_first
-            .iter()
-            .map(|p| {
-                let r = p.y_m - model(p.index, &params);
-                p.weight_x * tukey_weight(r, c_m) * r * r
-            })
-            .sum();
-        let variance = (spread / (sw_last - 2.0).max(1.0)).max(1e-4);
-        let sigma_m = (variance * height_variance_factor).sqrt();
-        let height_m = params[1];
-        let h_m = height_m.max(0.05);
-        let c_sigma_m = hypot(h_m / 3.0, tilt_m);
-        let mut cost = soft_prior(
-            height_m * 100.0,
-            config.height_prior_min_cm,
-            config.height_prior_max_cm,
-            config.prior_softness_cm,
-        ) + 0.5 * ((params[0] - 0.5 * h_m - floor_m) / c_sigma_m).powi(2)
-            + UNEXPLAINED_COST * unseen as f32;
+        // The targets the fits leave unexplained: off the model, off the
+        // comb or before the first riser.
+        let mut spread = [0.0f32; LANES];
+        let mut unexplained = [0.0f32; LANES];
+        for p in on_first {
+            let n = (p.index - first) as f32;
+            for l in 0..LANES {
+                let r = p.y_m - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
+                spread[l] += p.weight_x * tukey_weight(r, c_m) * r * r;
+            }
+        }
+        let h_m = lanes(|l| h[l].max(0.05));
+        let mut cost = lanes(|l| {
+            soft_prior(
+                h[l] * 100.0,
+                config.height_prior_min_cm,
+                config.height_prior_max_cm,
+                config.prior_softness_cm,
+            ) + 0.5 * ((c[l] - 0.5 * h_m[l] - floor_m) / hypot(h_m[l] / 3.0, tilt_m)).powi(2)
+                + UNEXPLAINED_COST * unseen as f32
+        });
         for p in &self.points {
             let n = p.index - first;
-            cost += if p.weight_x > 0.0 && n >= 0 {
-                UNEXPLAINED_COST * tukey_loss(p.y_m - model(p.index, &params), c_m)
-            } else {
-                UNEXPLAINED_COST
-            };
+            let on_model = p.weight_x > 0.0 && n >= 0;
+            let n = n as f32;
+            for l in 0..LANES {
+                let r = p.y_m - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
+                unexplained[l] = if on_model {
+                    UNEXPLAINED_COST * tukey_loss(r, c_m)
+                } else {
+                    UNEXPLAINED_COST
+                };
+            }
+            for l in 0..LANES {
+                cost[l] += unexplained[l];
+            }
         }
-        Some(HeightFit {
-            height_m,
-            cost,
-            sigma_m,
+        std::array::from_fn(|l| {
+            (state[l] != LaneState::Failed).then(|| {
+                let variance = (spread[l] / (sw_last[l] - 2.0).max(1.0)).max(1e-4);
+                HeightFit {
+                    height_m: h[l],
+                    cost: cost[l],
+                    sigma_m: (variance * height_variance_factor[l]).sqrt(),
+                }
+            })
         })
     }
 }
@@ -786,6 +827,81 @@ struct HeightProblem<'a> {
     unseen: u32,
     /// The comb's targets from the first riser on.
     on_first: &'a [OnComb],
+}
+
+/// The starts of the height fit.
+const STARTS: usize = 3;
+
+/// The height fits run side by side, as many as a vector register holds.
+const LANES: usize = 4;
+
+/// One value per height fit.
+type Lanes = [f32; LANES];
+
+/// Lanes from a function of the lane's index.
+fn lanes(value: impl Fn(usize) -> f32) -> Lanes {
+    std::array::from_fn(value)
+}
+
+/// Where one lane's height fit stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LaneState {
+    Running,
+    Converged,
+    Failed,
+}
+
+/// Symmetric 3 × 3 matrices, one per lane (the normal equations of the
+/// height fits).
+#[derive(Debug, Clone, Copy)]
+struct Symmetric3 {
+    m11: Lanes,
+    m12: Lanes,
+    m13: Lanes,
+    m22: Lanes,
+    m23: Lanes,
+    m33: Lanes,
+}
+
+impl Symmetric3 {
+    /// The inverses by cofactors (rows of lanes) and the determinants; a
+    /// lane whose determinant is 0 has no inverse.
+    fn inverse(&self) -> ([[Lanes; 3]; 3], Lanes) {
+        let Self {
+            m11,
+            m12,
+            m13,
+            m22,
+            m23,
+            m33,
+        } = *self;
+        let (m21, m31, m32) = (m12, m13, m23);
+        let minor_m12_m23 = lanes(|l| m22[l] * m33[l] - m32[l] * m23[l]);
+        let minor_m11_m23 = lanes(|l| m21[l] * m33[l] - m31[l] * m23[l]);
+        let minor_m11_m22 = lanes(|l| m21[l] * m32[l] - m31[l] * m22[l]);
+        let determinant = lanes(|l| {
+            m11[l] * minor_m12_m23[l] - m12[l] * minor_m11_m23[l] + m13[l] * minor_m11_m22[l]
+        });
+        let entry = |cofactor: Lanes| lanes(|l| cofactor[l] / determinant[l]);
+        let inverse = [
+            [
+                entry(minor_m12_m23),
+                entry(lanes(|l| m13[l] * m32[l] - m33[l] * m12[l])),
+                entry(lanes(|l| m12[l] * m23[l] - m22[l] * m13[l])),
+            ],
+            [
+                entry(lanes(|l| -minor_m11_m23[l])),
+                entry(lanes(|l| m11[l] * m33[l] - m31[l] * m13[l])),
+                entry(lanes(|l| m13[l] * m21[l] - m23[l] * m11[l])),
+            ],
+            [
+                entry(minor_m11_m22),
+                entry(lanes(|l| m12[l] * m31[l] - m32[l] * m11[l])),
+                entry(lanes(|l| m11[l] * m22[l] - m21[l] * m12[l])),
+            ],
+        ];
+        (inverse, determinant)
+    }
 }
 
 #[cfg(test)]
