@@ -166,6 +166,9 @@ pub struct StaircaseFitter {
     config: StaircaseConfig,
     points: Vec<Point>,
     on_comb: Vec<OnComb>,
+    /// Per target of `on_comb`: the height outliers of its riser and the
+    /// risers beyond.
+    height_outliers_from: Vec<u32>,
     candidates: Vec<Candidate>,
 }
 
@@ -265,6 +268,7 @@ impl StaircaseFitter {
             config,
             points: Vec::with_capacity(max_targets),
             on_comb: Vec::with_capacity(max_targets),
+            height_outliers_from: Vec::with_capacity(max_targets),
             candidates: Vec::with_capacity(max_targets),
         }
     }
@@ -282,6 +286,7 @@ impl StaircaseFitter {
             (anchor_m, depth_m) = self.refine_comb(anchor_m, depth_m, i32::MIN)?;
         }
         self.assign(anchor_m, depth_m);
+        self.collect_on_comb();
         let (first, height) = self.best_first_riser(floor_m, depth_m)?;
         let (anchor_m, depth_m, depth_sigma_m) = self.comb_fit(first)?;
         let risers = self.risers_from(first);
@@ -470,13 +475,7 @@ impl StaircaseFitter {
 
     /// Risers from `first` to the furthest seen without a target on them.
     fn unseen_risers(&self, first: i32) -> u32 {
-        let highest = self
-            .points
-            .iter()
-            .filter(|p| p.weight_x > 0.0)
-            .map(|p| p.index)
-            .max()
-            .unwrap_or(first);
+        let highest = self.on_comb.last().map_or(first, |p| p.index);
         let span = (highest - first + 1).clamp(0, 64) as u32;
         span - self.risers_from(first)
     }
@@ -484,9 +483,9 @@ impl StaircaseFitter {
     /// Distinct risers with a target on them, from riser `first` on.
     fn risers_from(&self, first: i32) -> u32 {
         let mut seen = 0u64;
-        for p in &self.points {
+        for p in &self.on_comb {
             let n = p.index - first;
-            if p.weight_x > 0.0 && (0..64).contains(&n) {
+            if (0..64).contains(&n) {
                 seen |= 1 << n;
             }
         }
@@ -494,8 +493,7 @@ impl StaircaseFitter {
     }
 
     /// Chooses the first riser among the comb's indices by the height fit.
-    fn best_first_riser(&mut self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
-        self.collect_on_comb();
+    fn best_first_riser(&self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
         let lowest = self.on_comb.first()?.index;
         let highest = self.on_comb.last()?.index;
         let config = &self.config;
@@ -532,10 +530,12 @@ impl StaircaseFitter {
                 .filter(|p| p.weight_x <= 0.0 || p.index < first)
                 .count() as u32;
             let least_cost = UNEXPLAINED_COST * (unseen + unexplained) as f32 + depth_cost;
-            let on_first = &self.on_comb[self.on_comb.partition_point(|p| p.index < first)..];
+            let start = self.on_comb.partition_point(|p| p.index < first);
+            let on_first = &self.on_comb[start..];
+            let height_outliers = self.height_outliers_from.get(start).copied().unwrap_or(0);
             if best.is_some_and(|(_, b)| {
                 least_cost >= b.cost
-                    || least_cost + UNEXPLAINED_COST * self.height_outliers(on_first) as f32
+                    || least_cost + UNEXPLAINED_COST * height_outliers as f32
                         > b.cost + COST_ROUNDING
             }) {
                 continue;
@@ -552,7 +552,9 @@ impl StaircaseFitter {
     }
 
     /// The comb's targets (those with an x weight), in order of their
-    /// riser index (the points are sorted by x).
+    /// riser index (the points are sorted by x), for the riser counts and
+    /// the height fit on the comb of the last `assign`; and for each of
+    /// them the height outliers of its riser and those beyond.
     fn collect_on_comb(&mut self) {
         self.on_comb.clear();
         self.on_comb.extend(
@@ -566,31 +568,18 @@ impl StaircaseFitter {
                     weight_x: p.weight_x,
                 }),
         );
-    }
-
-    /// Targets of `on_comb` (sorted by riser index) that no model can
-    /// explain: the model puts one height on each riser, so of a riser's
-    /// targets only those within one window of twice the height tolerance
-    /// can be inliers.
-    fn height_outliers(&self, on_comb: &[OnComb]) -> u32 {
         // Wider than twice the tolerance by far more than the rounding of
         // a residual, so that the count is a bound.
         let window_m = 2.0 * self.config.height_tolerance_cm / 100.0 + 1e-5;
-        let mut outliers = 0;
-        for riser in on_comb.chunk_by(|a, b| a.index == b.index) {
-            let most_in_window = riser
-                .iter()
-                .map(|low| {
-                    riser
-                        .iter()
-                        .filter(|p| p.y_m >= low.y_m && p.y_m - low.y_m < window_m)
-                        .count()
-                })
-                .max()
-                .unwrap_or(0);
-            outliers += (riser.len() - most_in_window) as u32;
+        self.height_outliers_from.clear();
+        self.height_outliers_from.resize(self.on_comb.len(), 0);
+        let (mut end, mut beyond) = (self.on_comb.len(), 0);
+        for riser in self.on_comb.chunk_by(|a, b| a.index == b.index).rev() {
+            beyond += height_outliers(riser, window_m);
+            let start = end - riser.len();
+            self.height_outliers_from[start..end].fill(beyond);
+            end = start;
         }
-        outliers
     }
 
     /// The best of the robust height fits started from the bottom, the
@@ -730,7 +719,8 @@ impl StaircaseFitter {
                 swyo,
             ];
             let (inverse, determinant) = normal.inverse();
-            let solution = inverse.map(|row| {
+            let solution: [Lanes; 3] = std::array::from_fn(|i| {
+                let row = &inverse[i];
                 lanes(|l| row[0][l] * rhs[0][l] + row[1][l] * rhs[1][l] + row[2][l] * rhs[2][l])
             });
             for l in 0..LANES {
@@ -827,6 +817,23 @@ struct HeightProblem<'a> {
     unseen: u32,
     /// The comb's targets from the first riser on.
     on_first: &'a [OnComb],
+}
+
+/// Targets of one riser that no model can explain: the model puts one
+/// height on each riser, so only those within one window of `window_m`
+/// (twice the height tolerance) can be inliers.
+fn height_outliers(riser: &[OnComb], window_m: f32) -> u32 {
+    let most_in_window = riser
+        .iter()
+        .map(|low| {
+            riser
+                .iter()
+                .filter(|p| p.y_m >= low.y_m && p.y_m - low.y_m < window_m)
+                .count()
+        })
+        .max()
+        .unwrap_or(0);
+    (riser.len() - most_in_window) as u32
 }
 
 /// The starts of the height fit.
