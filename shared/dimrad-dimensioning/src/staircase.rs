@@ -382,23 +382,33 @@ impl StaircaseFitter {
                     if !(search_min_m..=search_max_m).contains(&depth_m) {
                         continue;
                     }
-                    let support: f32 = self
-                        .candidates
-                        .iter()
-                        .map(|c| {
-                            let offset = (c.x_m - low.x_m) / depth_m;
-                            let residual_m = (offset - round(offset)) * depth_m;
-                            let q = residual_m / tolerance_m;
-                            (1.0 - q * q).max(0.0)
-                        })
-                        .sum();
-                    let score = support
-                        - soft_prior(
-                            depth_m * 100.0,
-                            config.depth_prior_min_cm,
-                            config.depth_prior_max_cm,
-                            config.prior_softness_cm,
-                        );
+                    let prior = soft_prior(
+                        depth_m * 100.0,
+                        config.depth_prior_min_cm,
+                        config.depth_prior_max_cm,
+                        config.prior_softness_cm,
+                    );
+                    // Each candidate adds at most 1: a comb that cannot beat
+                    // the best even if every candidate left lay on it is
+                    // given up.
+                    let best_score = best.map_or(f32::NEG_INFINITY, |(s, _, _)| s);
+                    let mut support = 0.0f32;
+                    let mut hopeless = false;
+                    for (k, c) in self.candidates.iter().enumerate() {
+                        let offset = (c.x_m - low.x_m) / depth_m;
+                        let residual_m = (offset - round(offset)) * depth_m;
+                        let q = residual_m / tolerance_m;
+                        support += (1.0 - q * q).max(0.0);
+                        let left = (self.candidates.len() - k - 1) as f32;
+                        if support + left - prior < best_score - COST_ROUNDING {
+                            hopeless = true;
+                            break;
+                        }
+                    }
+                    if hopeless {
+                        continue;
+                    }
+                    let score = support - prior;
                     if best.is_none_or(|(s, _, _)| score > s) {
                         best = Some((score, low.x_m, depth_m));
                     }
@@ -524,13 +534,10 @@ impl StaircaseFitter {
             // peak to explain. A choice that cannot beat the best is not
             // fitted.
             let unseen = self.unseen_risers(first);
-            let unexplained = self
-                .points
-                .iter()
-                .filter(|p| p.weight_x <= 0.0 || p.index < first)
-                .count() as u32;
-            let least_cost = UNEXPLAINED_COST * (unseen + unexplained) as f32 + depth_cost;
             let start = self.on_comb.partition_point(|p| p.index < first);
+            // Off the comb, or on it before the first riser.
+            let unexplained = (self.points.len() - self.on_comb.len() + start) as u32;
+            let least_cost = UNEXPLAINED_COST * (unseen + unexplained) as f32 + depth_cost;
             let on_first = &self.on_comb[start..];
             let height_outliers = self.height_outliers_from.get(start).copied().unwrap_or(0);
             if best.is_some_and(|(_, b)| {
