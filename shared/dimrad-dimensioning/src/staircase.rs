@@ -677,33 +677,37 @@ impl StaircaseFitter {
         for iteration in 0..6 {
             // The normal equations of the rows (1, n, o), summed by hand:
             // N = Σ w·rowᵀrow, b = Σ w·y·row; o is 0 or 1, so o² = o.
-            let mut sw = [0.0f32; LANES];
-            let (mut swn, mut swnn, mut swy, mut swyn) = (sw, sw, sw, sw);
-            let (mut swo, mut swno, mut swyo) = (sw, sw, sw);
-            for p in on_first {
-                let n = (p.index - first) as f32;
-                let mut w = [p.weight_x; LANES];
-                let mut o = [0.0f32; LANES];
-                for l in 0..LANES {
-                    o[l] = hidden(n, h[l]);
-                    let model_m = c[l] + n * h[l] + o[l] * s[l];
-                    let robust = tukey_weight(p.y_m - model_m, c_m);
-                    if iteration > 0 {
-                        w[l] *= robust;
-                    }
-                }
-                for l in 0..LANES {
-                    let (wn, wo, wy) = (w[l] * n, w[l] * o[l], w[l] * p.y_m);
-                    sw[l] += w[l];
-                    swn[l] += wn;
-                    swnn[l] += wn * n;
-                    swy[l] += wy;
-                    swyn[l] += wy * n;
-                    swo[l] += wo;
-                    swno[l] += wn * o[l];
-                    swyo[l] += wy * o[l];
-                }
-            }
+            // Before the first target that any lane models as a hidden
+            // riser, o = 0 in every lane: its terms are left out.
+            let all_shown = on_first
+                .iter()
+                .position(|p| {
+                    let n = (p.index - first) as f32;
+                    h.iter().any(|&h| hidden(n, h) > 0.0)
+                })
+                .unwrap_or(on_first.len());
+            let lanes_now = LaneFits {
+                c,
+                h,
+                s,
+                first,
+                radar_height_m,
+                cut_off_m: c_m,
+                robust: iteration > 0,
+            };
+            let mut sums = NormalSums::default();
+            sums.add::<false>(&on_first[..all_shown], &lanes_now);
+            sums.add::<true>(&on_first[all_shown..], &lanes_now);
+            let NormalSums {
+                sw,
+                swn,
+                swnn,
+                swy,
+                swyn,
+                swo,
+                swno,
+                swyo,
+            } = sums;
             // Priors as pseudo-observations, in units of one target:
             // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak).
             let floor_weight = lanes(|l| {
@@ -863,6 +867,72 @@ enum LaneState {
     Running,
     Converged,
     Failed,
+}
+
+/// The lanes' parameters and what their weights depend on, for one
+/// iteration of the height fits.
+#[derive(Debug, Clone, Copy)]
+struct LaneFits {
+    c: Lanes,
+    h: Lanes,
+    s: Lanes,
+    first: i32,
+    radar_height_m: f32,
+    /// Tukey's cut-off in height, m.
+    cut_off_m: f32,
+    /// Tukey weights (false: the first iteration, every weight 1).
+    robust: bool,
+}
+
+/// The sums of the height fits' normal equations over the targets, per
+/// lane, with weights w (x weight × Tukey weight), riser index n from the
+/// first riser and o (1 for a hidden riser): N = Σ w·rowᵀrow and
+/// b = Σ w·y·row for the rows (1, n, o); o is 0 or 1, so o² = o.
+#[derive(Debug, Clone, Copy, Default)]
+struct NormalSums {
+    sw: Lanes,
+    swn: Lanes,
+    swnn: Lanes,
+    swy: Lanes,
+    swyn: Lanes,
+    swo: Lanes,
+    swno: Lanes,
+    swyo: Lanes,
+}
+
+impl NormalSums {
+    /// Adds `targets` in order; without `HIDDEN`, o = 0 in every lane for
+    /// all of them, and their o terms (all 0) are left out.
+    fn add<const HIDDEN: bool>(&mut self, targets: &[OnComb], fits: &LaneFits) {
+        for p in targets {
+            let n = (p.index - fits.first) as f32;
+            let mut w = [p.weight_x; LANES];
+            let mut o = [0.0f32; LANES];
+            for l in 0..LANES {
+                if HIDDEN && n * fits.h[l] > fits.radar_height_m {
+                    o[l] = 1.0;
+                }
+                let model_m = fits.c[l] + n * fits.h[l] + o[l] * fits.s[l];
+                let robust = tukey_weight(p.y_m - model_m, fits.cut_off_m);
+                if fits.robust {
+                    w[l] *= robust;
+                }
+            }
+            for l in 0..LANES {
+                let (wn, wy) = (w[l] * n, w[l] * p.y_m);
+                self.sw[l] += w[l];
+                self.swn[l] += wn;
+                self.swnn[l] += wn * n;
+                self.swy[l] += wy;
+                self.swyn[l] += wy * n;
+                if HIDDEN {
+                    self.swo[l] += w[l] * o[l];
+                    self.swno[l] += wn * o[l];
+                    self.swyo[l] += wy * o[l];
+                }
+            }
+        }
+    }
 }
 
 /// Symmetric 3 × 3 matrices, one per lane (the normal equations of the
