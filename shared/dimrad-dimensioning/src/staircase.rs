@@ -26,16 +26,20 @@
 //! 2. the targets are grouped by x into riser candidates; every pair of
 //!    candidates, m = 1 … 3 risers apart, proposes a comb (X, d), scored by
 //!    how many candidates lie on it (a robust count) plus the soft depth
-//!    prior, so the search cannot get stuck in a local optimum;
+//!    prior, so the search cannot get stuck in a local optimum (a comb is
+//!    given up once the candidates left cannot lift it above the best);
 //! 3. the best comb is refined by iteratively reweighted least squares of
 //!    x on the riser index (Tukey weights: outliers count for nothing);
 //! 4. which riser is the first one is chosen by the height fit: for each
 //!    candidate first riser, c, h and s are fitted by robust least squares
 //!    to the targets' heights (started from the bottom, middle and top of
-//!    the rise's prior range, the best of the three kept), and the cost
-//!    (unexplained targets, comb targets before the first riser, risers
-//!    without a target, the priors) decides; soft priors over the code
-//!    ranges of depth and height, never a hard box.
+//!    the rise's prior range, the three side by side as lanes of one
+//!    vector, the best kept), and the cost (unexplained targets, comb
+//!    targets before the first riser, risers without a target, the priors)
+//!    decides; soft priors over the code ranges of depth and height, never
+//!    a hard box. A choice whose cost bound (what it leaves unexplained
+//!    whatever the fit, with the targets of one riser too far apart in
+//!    height for one peak) reaches the best so far is not fitted.
 //!
 //! ```
 //! use dimrad_dimensioning::corners::Corner;
