@@ -198,7 +198,7 @@ fn tukey_loss(r: f32, c: f32) -> f32 {
 /// `x.round()` (half away from zero) without its library call.
 fn round(x: f32) -> f32 {
     // Beyond 2²³ every f32 is an integer (and NaN stays NaN).
-    if !(x.abs() < 8_388_608.0) {
+    if x.is_nan() || x.abs() >= 8_388_608.0 {
         return x;
     }
     let truncated = x as i32 as f32;
@@ -916,10 +916,9 @@ impl NormalSums {
                 if HIDDEN && n * fits.h[l] > fits.radar_height_m {
                     o[l] = 1.0;
                 }
-                let model_m = fits.c[l] + n * fits.h[l] + o[l] * fits.s[l];
-                let robust = tukey_weight(p.y_m - model_m, fits.cut_off_m);
                 if fits.robust {
-                    w[l] *= robust;
+                    let model_m = fits.c[l] + n * fits.h[l] + o[l] * fits.s[l];
+                    w[l] *= tukey_weight(p.y_m - model_m, fits.cut_off_m);
                 }
             }
             for l in 0..LANES {
