@@ -304,7 +304,7 @@ impl StaircaseFitter {
         // must show: a few targets that happen to fall on a comb with more
         // gaps than teeth are no staircase.
         if risers < 2
-            || self.unseen_risers(first) >= risers
+            || self.unseen_risers(first, risers) >= risers
             || implausible(
                 height.height_m * 100.0,
                 config.height_prior_min_cm,
@@ -487,11 +487,12 @@ impl StaircaseFitter {
         (variance_m2 * skk / det).sqrt()
     }
 
-    /// Risers from `first` to the furthest seen without a target on them.
-    fn unseen_risers(&self, first: i32) -> u32 {
+    /// Risers from `first` to the furthest seen without a target on them,
+    /// given the `risers_from_first` that have one.
+    fn unseen_risers(&self, first: i32, risers_from_first: u32) -> u32 {
         let highest = self.on_comb.last().map_or(first, |p| p.index);
         let span = (highest - first + 1).clamp(0, 64) as u32;
-        span - self.risers_from(first)
+        span - risers_from_first
     }
 
     /// Distinct risers with a target on them, from riser `first` on.
@@ -529,7 +530,8 @@ impl StaircaseFitter {
             before.into_iter().chain(after)
         });
         for first in choices {
-            if self.risers_from(first) < 2 {
+            let risers = self.risers_from(first);
+            if risers < 2 {
                 continue;
             }
             // What this choice costs whatever the height fit makes of it:
@@ -537,7 +539,7 @@ impl StaircaseFitter {
             // and on each riser the targets too far apart in height for one
             // peak to explain. A choice that cannot beat the best is not
             // fitted.
-            let unseen = self.unseen_risers(first);
+            let unseen = self.unseen_risers(first, risers);
             let start = self.on_comb.partition_point(|p| p.index < first);
             // Off the comb, or on it before the first riser.
             let unexplained = (self.points.len() - self.on_comb.len() + start) as u32;
