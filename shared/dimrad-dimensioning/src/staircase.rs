@@ -26,16 +26,20 @@
 //! 2. the targets are grouped by x into riser candidates; every pair of
 //!    candidates, m = 1 … 3 risers apart, proposes a comb (X, d), scored by
 //!    how many candidates lie on it (a robust count) plus the soft depth
-//!    prior, so the search cannot get stuck in a local optimum;
+//!    prior, so the search cannot get stuck in a local optimum (a comb is
+//!    given up once the candidates left cannot lift it above the best);
 //! 3. the best comb is refined by iteratively reweighted least squares of
 //!    x on the riser index (Tukey weights: outliers count for nothing);
 //! 4. which riser is the first one is chosen by the height fit: for each
 //!    candidate first riser, c, h and s are fitted by robust least squares
 //!    to the targets' heights (started from the bottom, middle and top of
-//!    the rise's prior range, the best of the three kept), and the cost
-//!    (unexplained targets, comb targets before the first riser, risers
-//!    without a target, the priors) decides; soft priors over the code
-//!    ranges of depth and height, never a hard box.
+//!    the rise's prior range, the three side by side as lanes of one
+//!    vector, the best kept), and the cost (unexplained targets, comb
+//!    targets before the first riser, risers without a target, the priors)
+//!    decides; soft priors over the code ranges of depth and height, never
+//!    a hard box. A choice whose cost bound (what it leaves unexplained
+//!    whatever the fit, with the targets of one riser too far apart in
+//!    height for one peak) reaches the best so far is not fitted.
 //!
 //! ```
 //! use dimrad_dimensioning::corners::Corner;
@@ -144,6 +148,17 @@ struct Point {
     weight_x: f32,
 }
 
+/// A target on the comb (x weight above 0), for the height fit.
+#[derive(Debug, Clone, Copy, Default)]
+struct OnComb {
+    x_m: f32,
+    y_m: f32,
+    /// Index on the comb (relative to the comb's anchor).
+    index: i32,
+    /// Tukey weight in x.
+    weight_x: f32,
+}
+
 #[derive(Debug, Clone, Copy, Default)]
 struct Candidate {
     x_m: f32,
@@ -154,29 +169,54 @@ struct Candidate {
 pub struct StaircaseFitter {
     config: StaircaseConfig,
     points: Vec<Point>,
+    on_comb: Vec<OnComb>,
+    /// Per target of `on_comb`: the height outliers of its riser and the
+    /// risers beyond.
+    height_outliers_from: Vec<u32>,
     candidates: Vec<Candidate>,
+}
+
+/// 1 − (r/c)² inside Tukey's cut-off `c`, 0 outside (without a branch:
+/// half the targets of a frame can be outliers).
+fn tukey_inside(r: f32, c: f32) -> f32 {
+    let q = r / c;
+    (1.0 - q * q).max(0.0)
 }
 
 /// Tukey's biweight: the weight of a residual `r` with cut-off `c`.
 fn tukey_weight(r: f32, c: f32) -> f32 {
-    let q = r / c;
-    if q.abs() >= 1.0 {
-        0.0
-    } else {
-        let t = 1.0 - q * q;
-        t * t
-    }
+    let t = tukey_inside(r, c);
+    t * t
 }
 
 /// Tukey's loss normalised to 1 for an outlier.
 fn tukey_loss(r: f32, c: f32) -> f32 {
-    let q = r / c;
-    if q.abs() >= 1.0 {
-        1.0
-    } else {
-        let t = 1.0 - q * q;
-        1.0 - t * t * t
+    let t = tukey_inside(r, c);
+    1.0 - t * t * t
+}
+
+/// `x.round()` (half away from zero) without its library call.
+fn round(x: f32) -> f32 {
+    // Beyond 2²³ every f32 is an integer (and NaN stays NaN).
+    if x.is_nan() || x.abs() >= 8_388_608.0 {
+        return x;
     }
+    let truncated = x as i32 as f32;
+    let fraction = x - truncated;
+    if fraction >= 0.5 {
+        truncated + 1.0
+    } else if fraction <= -0.5 {
+        truncated - 1.0
+    } else {
+        truncated
+    }
+}
+
+/// √(a² + b²), computed in f64: as exact as `f32::hypot` for the
+/// magnitudes of a frame, without its library call.
+fn hypot(a: f32, b: f32) -> f32 {
+    let (a, b) = (f64::from(a), f64::from(b));
+    (a * a + b * b).sqrt() as f32
 }
 
 /// Cost of `value` outside `[min, max]` with softness `soft` (0 inside).
@@ -200,6 +240,10 @@ const UNEXPLAINED_COST: f32 = 1.0;
 /// range is no staircase (a 40 cm "rise" is a wall and a floor), and gives
 /// no estimate; within, the soft prior decides.
 const IMPLAUSIBLE_SOFTNESSES: f32 = 2.0;
+
+/// More than the rounding error of a sum of a few dozen costs of order 1:
+/// a lower bound above the best cost by this much cannot win.
+const COST_ROUNDING: f32 = 1e-3;
 
 /// Most risers before the nearest one seen that may show no target (in
 /// swing the nearest risers leave the zero-Doppler bin first).
@@ -227,6 +271,8 @@ impl StaircaseFitter {
         Self {
             config,
             points: Vec::with_capacity(max_targets),
+            on_comb: Vec::with_capacity(max_targets),
+            height_outliers_from: Vec::with_capacity(max_targets),
             candidates: Vec::with_capacity(max_targets),
         }
     }
@@ -244,6 +290,7 @@ impl StaircaseFitter {
             (anchor_m, depth_m) = self.refine_comb(anchor_m, depth_m, i32::MIN)?;
         }
         self.assign(anchor_m, depth_m);
+        self.collect_on_comb();
         let (first, height) = self.best_first_riser(floor_m, depth_m)?;
         let (anchor_m, depth_m, depth_sigma_m) = self.comb_fit(first)?;
         let risers = self.risers_from(first);
@@ -257,7 +304,7 @@ impl StaircaseFitter {
         // must show: a few targets that happen to fall on a comb with more
         // gaps than teeth are no staircase.
         if risers < 2
-            || self.unseen_risers(first) >= risers
+            || self.unseen_risers(first, risers) >= risers
             || implausible(
                 height.height_m * 100.0,
                 config.height_prior_min_cm,
@@ -339,23 +386,33 @@ impl StaircaseFitter {
                     if !(search_min_m..=search_max_m).contains(&depth_m) {
                         continue;
                     }
-                    let support: f32 = self
-                        .candidates
-                        .iter()
-                        .map(|c| {
-                            let offset = (c.x_m - low.x_m) / depth_m;
-                            let residual_m = (offset - offset.round()) * depth_m;
-                            let q = residual_m / tolerance_m;
-                            (1.0 - q * q).max(0.0)
-                        })
-                        .sum();
-                    let score = support
-                        - soft_prior(
-                            depth_m * 100.0,
-                            config.depth_prior_min_cm,
-                            config.depth_prior_max_cm,
-                            config.prior_softness_cm,
-                        );
+                    let prior = soft_prior(
+                        depth_m * 100.0,
+                        config.depth_prior_min_cm,
+                        config.depth_prior_max_cm,
+                        config.prior_softness_cm,
+                    );
+                    // Each candidate adds at most 1: a comb that cannot beat
+                    // the best even if every candidate left lay on it is
+                    // given up.
+                    let best_score = best.map_or(f32::NEG_INFINITY, |(s, _, _)| s);
+                    let mut support = 0.0f32;
+                    let mut hopeless = false;
+                    for (k, c) in self.candidates.iter().enumerate() {
+                        let offset = (c.x_m - low.x_m) / depth_m;
+                        let residual_m = (offset - round(offset)) * depth_m;
+                        let q = residual_m / tolerance_m;
+                        support += (1.0 - q * q).max(0.0);
+                        let left = (self.candidates.len() - k - 1) as f32;
+                        if support + left - prior < best_score - COST_ROUNDING {
+                            hopeless = true;
+                            break;
+                        }
+                    }
+                    if hopeless {
+                        continue;
+                    }
+                    let score = support - prior;
                     if best.is_none_or(|(s, _, _)| score > s) {
                         best = Some((score, low.x_m, depth_m));
                     }
@@ -370,7 +427,7 @@ impl StaircaseFitter {
         let tolerance_m = self.config.riser_tolerance_cm / 100.0;
         for point in &mut self.points {
             let offset = (point.x_m - anchor_m) / depth_m;
-            let index = offset.round();
+            let index = round(offset);
             point.index = index as i32;
             point.weight_x = tukey_weight((offset - index) * depth_m, tolerance_m);
         }
@@ -430,25 +487,20 @@ impl StaircaseFitter {
         (variance_m2 * skk / det).sqrt()
     }
 
-    /// Risers from `first` to the furthest seen without a target on them.
-    fn unseen_risers(&self, first: i32) -> u32 {
-        let highest = self
-            .points
-            .iter()
-            .filter(|p| p.weight_x > 0.0)
-            .map(|p| p.index)
-            .max()
-            .unwrap_or(first);
+    /// Risers from `first` to the furthest seen without a target on them,
+    /// given the `risers_from_first` that have one.
+    fn unseen_risers(&self, first: i32, risers_from_first: u32) -> u32 {
+        let highest = self.on_comb.last().map_or(first, |p| p.index);
         let span = (highest - first + 1).clamp(0, 64) as u32;
-        span - self.risers_from(first)
+        span - risers_from_first
     }
 
     /// Distinct risers with a target on them, from riser `first` on.
     fn risers_from(&self, first: i32) -> u32 {
         let mut seen = 0u64;
-        for p in &self.points {
+        for p in &self.on_comb {
             let n = p.index - first;
-            if p.weight_x > 0.0 && (0..64).contains(&n) {
+            if (0..64).contains(&n) {
                 seen |= 1 << n;
             }
         }
@@ -457,9 +509,8 @@ impl StaircaseFitter {
 
     /// Chooses the first riser among the comb's indices by the height fit.
     fn best_first_riser(&self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
-        let on_comb = || self.points.iter().filter(|p| p.weight_x > 0.0);
-        let lowest = on_comb().map(|p| p.index).min()?;
-        let highest = on_comb().map(|p| p.index).max()?;
+        let lowest = self.on_comb.first()?.index;
+        let highest = self.on_comb.last()?.index;
         let config = &self.config;
         let depth_cost = soft_prior(
             depth_m * 100.0,
@@ -479,23 +530,30 @@ impl StaircaseFitter {
             before.into_iter().chain(after)
         });
         for first in choices {
-            if self.risers_from(first) < 2 {
+            let risers = self.risers_from(first);
+            if risers < 2 {
                 continue;
             }
             // What this choice costs whatever the height fit makes of it:
-            // its unseen risers and the targets it leaves unexplained
-            // outright. A choice that cannot beat the best is not fitted.
-            let unexplained = self
-                .points
-                .iter()
-                .filter(|p| p.weight_x <= 0.0 || p.index < first)
-                .count() as u32;
-            let least_cost =
-                UNEXPLAINED_COST * (self.unseen_risers(first) + unexplained) as f32 + depth_cost;
-            if best.is_some_and(|(_, b)| least_cost >= b.cost) {
+            // its unseen risers, the targets it leaves unexplained outright,
+            // and on each riser the targets too far apart in height for one
+            // peak to explain. A choice that cannot beat the best is not
+            // fitted.
+            let unseen = self.unseen_risers(first, risers);
+            let start = self.on_comb.partition_point(|p| p.index < first);
+            // Off the comb, or on it before the first riser.
+            let unexplained = (self.points.len() - self.on_comb.len() + start) as u32;
+            let least_cost = UNEXPLAINED_COST * (unseen + unexplained) as f32 + depth_cost;
+            let on_first = &self.on_comb[start..];
+            let height_outliers = self.height_outliers_from.get(start).copied().unwrap_or(0);
+            if best.is_some_and(|(_, b)| {
+                least_cost >= b.cost
+                    || least_cost + UNEXPLAINED_COST * height_outliers as f32
+                        > b.cost + COST_ROUNDING
+            }) {
                 continue;
             }
-            let Some(fit) = self.best_height_fit(first, floor_m) else {
+            let Some(fit) = self.best_height_fit(first, floor_m, unseen, on_first) else {
                 continue;
             };
             let cost = fit.cost + depth_cost;
@@ -506,24 +564,76 @@ impl StaircaseFitter {
         best
     }
 
+    /// The comb's targets (those with an x weight), in order of their
+    /// riser index (the points are sorted by x), for the riser counts and
+    /// the height fit on the comb of the last `assign`; and for each of
+    /// them the height outliers of its riser and those beyond.
+    fn collect_on_comb(&mut self) {
+        self.on_comb.clear();
+        self.on_comb.extend(
+            self.points
+                .iter()
+                .filter(|p| p.weight_x > 0.0)
+                .map(|p| OnComb {
+                    x_m: p.x_m,
+                    y_m: p.y_m,
+                    index: p.index,
+                    weight_x: p.weight_x,
+                }),
+        );
+        // Wider than twice the tolerance by far more than the rounding of
+        // a residual, so that the count is a bound.
+        let window_m = 2.0 * self.config.height_tolerance_cm / 100.0 + 1e-5;
+        self.height_outliers_from.clear();
+        self.height_outliers_from.resize(self.on_comb.len(), 0);
+        let (mut end, mut beyond) = (self.on_comb.len(), 0);
+        for riser in self.on_comb.chunk_by(|a, b| a.index == b.index).rev() {
+            beyond += height_outliers(riser, window_m);
+            let start = end - riser.len();
+            self.height_outliers_from[start..end].fill(beyond);
+            end = start;
+        }
+    }
+
     /// The best of the robust height fits started from the bottom, the
     /// middle and the top of the rise's prior range. The fit is not convex:
     /// from one start far from the truth it calls the risers that disagree
     /// with the start outliers, and that start would decide.
-    fn best_height_fit(&self, first: i32, floor_m: f32) -> Option<HeightFit> {
+    fn best_height_fit(
+        &self,
+        first: i32,
+        floor_m: f32,
+        unseen: u32,
+        on_first: &[OnComb],
+    ) -> Option<HeightFit> {
         let config = &self.config;
         let (min_m, max_m) = (
             config.height_prior_min_cm / 100.0,
             config.height_prior_max_cm / 100.0,
         );
-        [min_m, 0.5 * (min_m + max_m), max_m]
-            .into_iter()
-            .filter_map(|start_m| self.fit_height(first, floor_m, start_m))
+        let first_x_m = on_first
+            .iter()
+            .map(|p| p.x_m - (p.index - first) as f32 * 0.3)
+            .fold(f32::INFINITY, f32::min)
+            .max(0.5);
+        let problem = HeightProblem {
+            first,
+            floor_m,
+            tilt_m: first_x_m * TILT_SIGMA_RAD,
+            unseen,
+            on_first,
+        };
+        // The fourth lane repeats the third start; its fit is not used.
+        let starts = [min_m, 0.5 * (min_m + max_m), max_m, max_m];
+        self.fit_heights(&problem, starts)[..STARTS]
+            .iter()
+            .flatten()
+            .copied()
             .min_by(|a, b| a.cost.total_cmp(&b.cost))
     }
 
-    /// Robust fit, from a rise of `initial_height_m`, with riser `first` as
-    /// the first riser of the model
+    /// Robust fits, one per lane from a rise of `initial_height_m`, with
+    /// riser `first` as the first riser of the model
     /// y = c + n·h + o·s (n the riser's index from the first, o = 1 for a
     /// riser whose concave corner is hidden: it shows its nosing, higher up
     /// its span than the blend of both corners). The intercept c is the
@@ -533,19 +643,28 @@ impl StaircaseFitter {
     /// comb's targets before the first riser (clutter that falls on the
     /// comb, a coincidence) and the risers from the first to the last seen
     /// that show no target (a missed detection, another coincidence).
-    fn fit_height(&self, first: i32, floor_m: f32, initial_height_m: f32) -> Option<HeightFit> {
+    ///
+    /// The lanes run in lockstep, each with the arithmetic of a fit of its
+    /// own (the compiler turns the lanes into vector instructions); a lane
+    /// that has converged or failed keeps its result while the others go
+    /// on.
+    fn fit_heights(
+        &self,
+        problem: &HeightProblem,
+        initial_height_m: Lanes,
+    ) -> [Option<HeightFit>; LANES] {
         let config = &self.config;
+        let HeightProblem {
+            first,
+            floor_m,
+            tilt_m,
+            unseen,
+            on_first,
+        } = *problem;
         let c_m = config.height_tolerance_cm / 100.0;
         let radar_height_m = -floor_m;
-        let first_x_m = self
-            .points
-            .iter()
-            .filter(|p| p.weight_x > 0.0 && p.index >= first)
-            .map(|p| p.x_m - (p.index - first) as f32 * 0.3)
-            .fold(f32::INFINITY, f32::min)
-            .max(0.5);
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
-        let mut params = [floor_m + 0.5 * initial_height_m, initial_height_m, 0.0];
+        let blend_weight = config.blend_prior_weight;
         let hidden = |n: f32, height_m: f32| {
             if n * height_m > radar_height_m {
                 1.0
@@ -553,109 +672,324 @@ impl StaircaseFitter {
                 0.0
             }
         };
-        let model = |p: &Point, params: &[f32; 3]| -> f32 {
-            let n = (p.index - first) as f32;
-            params[0] + n * params[1] + hidden(n, params[1]) * params[2]
-        };
+        let mut state = [LaneState::Running; LANES];
+        let mut c = lanes(|l| floor_m + 0.5 * initial_height_m[l]);
+        let mut h = initial_height_m;
+        let mut s = [0.0f32; LANES];
         // The last iteration's weight sum and the inverse normal matrix's
         // height entry give the height's σ.
-        let (mut sw_last, mut height_variance_factor) = (0.0f32, 0.0f32);
+        let mut sw_last = [0.0f32; LANES];
+        let mut height_variance_factor = [0.0f32; LANES];
         for iteration in 0..6 {
-            let robust = |r: f32| {
-                if iteration == 0 {
-                    1.0
-                } else {
-                    tukey_weight(r, c_m)
-                }
-            };
-            let mut normal = nalgebra::Matrix3::<f32>::zeros();
-            let mut rhs = nalgebra::Vector3::<f32>::zeros();
-            let mut sw = 0.0;
-            for p in self
-                .points
+            // The normal equations of the rows (1, n, o), summed by hand:
+            // N = Σ w·rowᵀrow, b = Σ w·y·row; o is 0 or 1, so o² = o.
+            // Before the first target that any lane models as a hidden
+            // riser, o = 0 in every lane: its terms are left out.
+            let all_shown = on_first
                 .iter()
-                .filter(|p| p.weight_x > 0.0 && p.index >= first)
-            {
-                let n = (p.index - first) as f32;
-                let w = p.weight_x * robust(p.y_m - model(p, &params));
-                let row = nalgebra::Vector3::new(1.0, n, hidden(n, params[1]));
-                normal += w * row * row.transpose();
-                rhs += w * p.y_m * row;
-                sw += w;
-            }
-            if sw <= 0.0 {
-                return None;
-            }
+                .position(|p| {
+                    let n = (p.index - first) as f32;
+                    h.iter().any(|&h| hidden(n, h) > 0.0)
+                })
+                .unwrap_or(on_first.len());
+            let lanes_now = LaneFits {
+                c,
+                h,
+                s,
+                first,
+                radar_height_m,
+                cut_off_m: c_m,
+                robust: iteration > 0,
+            };
+            let mut sums = NormalSums::default();
+            sums.add::<false>(&on_first[..all_shown], &lanes_now);
+            sums.add::<true>(&on_first[all_shown..], &lanes_now);
+            let NormalSums {
+                sw,
+                swn,
+                swnn,
+                swy,
+                swyn,
+                swo,
+                swno,
+                swyo,
+            } = sums;
             // Priors as pseudo-observations, in units of one target:
             // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak).
-            let h_m = params[1].max(0.05);
-            let c_sigma_m = (h_m / 3.0).hypot(first_x_m * TILT_SIGMA_RAD);
-            let rows = [
-                (
-                    nalgebra::Vector3::new(1.0, -0.5, 0.0),
-                    floor_m,
-                    (observation_sigma_m / c_sigma_m).powi(2),
-                ),
-                (
-                    nalgebra::Vector3::new(0.0, -0.5, 1.0),
-                    0.0,
-                    config.blend_prior_weight,
-                ),
+            let floor_weight = lanes(|l| {
+                let q = observation_sigma_m / hypot(h[l].max(0.05) / 3.0, tilt_m);
+                q * q
+            });
+            let normal = Symmetric3 {
+                m11: lanes(|l| sw[l] + floor_weight[l]),
+                m12: lanes(|l| swn[l] + floor_weight[l] * -0.5),
+                m13: swo,
+                m22: lanes(|l| {
+                    swnn[l] + floor_weight[l] * -0.5 * -0.5 + blend_weight * -0.5 * -0.5
+                }),
+                m23: lanes(|l| swno[l] + blend_weight * -0.5),
+                m33: lanes(|l| swo[l] + blend_weight),
+            };
+            let rhs = [
+                lanes(|l| swy[l] + floor_weight[l] * floor_m),
+                lanes(|l| swyn[l] + floor_weight[l] * floor_m * -0.5),
+                swyo,
             ];
-            for (row, target, weight) in rows {
-                normal += weight * row * row.transpose();
-                rhs += weight * target * row;
+            let (inverse, determinant) = normal.inverse();
+            let solution: [Lanes; 3] = std::array::from_fn(|i| {
+                let row = &inverse[i];
+                lanes(|l| row[0][l] * rhs[0][l] + row[1][l] * rhs[1][l] + row[2][l] * rhs[2][l])
+            });
+            for l in 0..LANES {
+                if state[l] != LaneState::Running {
+                    continue;
+                }
+                let new = solution.map(|parameter| parameter[l]);
+                if sw[l] <= 0.0
+                    || determinant[l] == 0.0
+                    || !new.iter().all(|v| v.is_finite())
+                    || new[1] <= 0.0
+                {
+                    state[l] = LaneState::Failed;
+                    continue;
+                }
+                let change_m = [c[l], h[l], s[l]]
+                    .iter()
+                    .zip(new)
+                    .map(|(old, new)| (new - old).abs())
+                    .fold(0.0, f32::max);
+                [c[l], h[l], s[l]] = new;
+                (sw_last[l], height_variance_factor[l]) = (sw[l], inverse[1][1][l]);
+                // Converged (to a tenth of a millimetre, a hundredth of the
+                // per-frame error): more iterations change nothing that
+                // shows.
+                if iteration > 0 && change_m < 1e-4 {
+                    state[l] = LaneState::Converged;
+                }
             }
-            let inverse = normal.try_inverse()?;
-            let solution = inverse * rhs;
-            if !solution.iter().all(|v| v.is_finite()) || solution[1] <= 0.0 {
-                return None;
-            }
-            let change_m = (0..3)
-                .map(|i| (solution[i] - params[i]).abs())
-                .fold(0.0, f32::max);
-            params = [solution[0], solution[1], solution[2]];
-            (sw_last, height_variance_factor) = (sw, inverse[(1, 1)]);
-            // Converged (to a tenth of a millimetre, a hundredth of the
-            // per-frame error): more iterations change nothing that shows.
-            if iteration > 0 && change_m < 1e-4 {
+            if !state.contains(&LaneState::Running) {
                 break;
             }
         }
-        let spread: f32 = self
-            .points
-            .iter()
-            .filter(|p| p.weight_x > 0.0 && p.index >= first)
-            .map(|p| {
-                let r = p.y_m - model(p, &params);
-                p.weight_x * tukey_weight(r, c_m) * r * r
-            })
-            .sum();
-        let variance = (spread / (sw_last - 2.0).max(1.0)).max(1e-4);
-        let sigma_m = (variance * height_variance_factor).sqrt();
-        let height_m = params[1];
-        let h_m = height_m.max(0.05);
-        let c_sigma_m = (h_m / 3.0).hypot(first_x_m * TILT_SIGMA_RAD);
-        let mut cost = soft_prior(
-            height_m * 100.0,
-            config.height_prior_min_cm,
-            config.height_prior_max_cm,
-            config.prior_softness_cm,
-        ) + 0.5 * ((params[0] - 0.5 * h_m - floor_m) / c_sigma_m).powi(2)
-            + UNEXPLAINED_COST * self.unseen_risers(first) as f32;
+        // The targets the fits leave unexplained: off the model, off the
+        // comb or before the first riser.
+        let mut spread = [0.0f32; LANES];
+        let mut unexplained = [0.0f32; LANES];
+        for p in on_first {
+            let n = (p.index - first) as f32;
+            for l in 0..LANES {
+                let r = p.y_m - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
+                spread[l] += p.weight_x * tukey_weight(r, c_m) * r * r;
+            }
+        }
+        let h_m = lanes(|l| h[l].max(0.05));
+        let mut cost = lanes(|l| {
+            soft_prior(
+                h[l] * 100.0,
+                config.height_prior_min_cm,
+                config.height_prior_max_cm,
+                config.prior_softness_cm,
+            ) + 0.5 * ((c[l] - 0.5 * h_m[l] - floor_m) / hypot(h_m[l] / 3.0, tilt_m)).powi(2)
+                + UNEXPLAINED_COST * unseen as f32
+        });
         for p in &self.points {
             let n = p.index - first;
-            cost += if p.weight_x > 0.0 && n >= 0 {
-                UNEXPLAINED_COST * tukey_loss(p.y_m - model(p, &params), c_m)
-            } else {
-                UNEXPLAINED_COST
-            };
+            let on_model = p.weight_x > 0.0 && n >= 0;
+            let n = n as f32;
+            for l in 0..LANES {
+                let r = p.y_m - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
+                unexplained[l] = if on_model {
+                    UNEXPLAINED_COST * tukey_loss(r, c_m)
+                } else {
+                    UNEXPLAINED_COST
+                };
+            }
+            for l in 0..LANES {
+                cost[l] += unexplained[l];
+            }
         }
-        Some(HeightFit {
-            height_m,
-            cost,
-            sigma_m,
+        std::array::from_fn(|l| {
+            (state[l] != LaneState::Failed).then(|| {
+                let variance = (spread[l] / (sw_last[l] - 2.0).max(1.0)).max(1e-4);
+                HeightFit {
+                    height_m: h[l],
+                    cost: cost[l],
+                    sigma_m: (variance * height_variance_factor[l]).sqrt(),
+                }
+            })
         })
+    }
+}
+
+/// What the height fits of one choice of the first riser share.
+#[derive(Debug, Clone, Copy)]
+struct HeightProblem<'a> {
+    /// The first riser's index on the comb.
+    first: i32,
+    /// The floor line, m.
+    floor_m: f32,
+    /// How far the inclination's error tilts the first riser, m.
+    tilt_m: f32,
+    /// Risers from the first to the furthest seen without a target.
+    unseen: u32,
+    /// The comb's targets from the first riser on.
+    on_first: &'a [OnComb],
+}
+
+/// Targets of one riser that no model can explain: the model puts one
+/// height on each riser, so only those within one window of `window_m`
+/// (twice the height tolerance) can be inliers.
+fn height_outliers(riser: &[OnComb], window_m: f32) -> u32 {
+    let most_in_window = riser
+        .iter()
+        .map(|low| {
+            riser
+                .iter()
+                .filter(|p| p.y_m >= low.y_m && p.y_m - low.y_m < window_m)
+                .count()
+        })
+        .max()
+        .unwrap_or(0);
+    (riser.len() - most_in_window) as u32
+}
+
+/// The starts of the height fit.
+const STARTS: usize = 3;
+
+/// The height fits run side by side, as many as a vector register holds.
+const LANES: usize = 4;
+
+/// One value per height fit.
+type Lanes = [f32; LANES];
+
+/// Lanes from a function of the lane's index.
+fn lanes(value: impl Fn(usize) -> f32) -> Lanes {
+    std::array::from_fn(value)
+}
+
+/// Where one lane's height fit stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum LaneState {
+    Running,
+    Converged,
+    Failed,
+}
+
+/// The lanes' parameters and what their weights depend on, for one
+/// iteration of the height fits.
+#[derive(Debug, Clone, Copy)]
+struct LaneFits {
+    c: Lanes,
+    h: Lanes,
+    s: Lanes,
+    first: i32,
+    radar_height_m: f32,
+    /// Tukey's cut-off in height, m.
+    cut_off_m: f32,
+    /// Tukey weights (false: the first iteration, every weight 1).
+    robust: bool,
+}
+
+/// The sums of the height fits' normal equations over the targets, per
+/// lane, with weights w (x weight × Tukey weight), riser index n from the
+/// first riser and o (1 for a hidden riser): N = Σ w·rowᵀrow and
+/// b = Σ w·y·row for the rows (1, n, o); o is 0 or 1, so o² = o.
+#[derive(Debug, Clone, Copy, Default)]
+struct NormalSums {
+    sw: Lanes,
+    swn: Lanes,
+    swnn: Lanes,
+    swy: Lanes,
+    swyn: Lanes,
+    swo: Lanes,
+    swno: Lanes,
+    swyo: Lanes,
+}
+
+impl NormalSums {
+    /// Adds `targets` in order; without `HIDDEN`, o = 0 in every lane for
+    /// all of them, and their o terms (all 0) are left out.
+    fn add<const HIDDEN: bool>(&mut self, targets: &[OnComb], fits: &LaneFits) {
+        for p in targets {
+            let n = (p.index - fits.first) as f32;
+            let mut w = [p.weight_x; LANES];
+            let mut o = [0.0f32; LANES];
+            for l in 0..LANES {
+                if HIDDEN && n * fits.h[l] > fits.radar_height_m {
+                    o[l] = 1.0;
+                }
+                if fits.robust {
+                    let model_m = fits.c[l] + n * fits.h[l] + o[l] * fits.s[l];
+                    w[l] *= tukey_weight(p.y_m - model_m, fits.cut_off_m);
+                }
+            }
+            for l in 0..LANES {
+                let (wn, wy) = (w[l] * n, w[l] * p.y_m);
+                self.sw[l] += w[l];
+                self.swn[l] += wn;
+                self.swnn[l] += wn * n;
+                self.swy[l] += wy;
+                self.swyn[l] += wy * n;
+                if HIDDEN {
+                    self.swo[l] += w[l] * o[l];
+                    self.swno[l] += wn * o[l];
+                    self.swyo[l] += wy * o[l];
+                }
+            }
+        }
+    }
+}
+
+/// Symmetric 3 × 3 matrices, one per lane (the normal equations of the
+/// height fits).
+#[derive(Debug, Clone, Copy)]
+struct Symmetric3 {
+    m11: Lanes,
+    m12: Lanes,
+    m13: Lanes,
+    m22: Lanes,
+    m23: Lanes,
+    m33: Lanes,
+}
+
+impl Symmetric3 {
+    /// The inverses by cofactors (rows of lanes) and the determinants; a
+    /// lane whose determinant is 0 has no inverse.
+    fn inverse(&self) -> ([[Lanes; 3]; 3], Lanes) {
+        let Self {
+            m11,
+            m12,
+            m13,
+            m22,
+            m23,
+            m33,
+        } = *self;
+        let (m21, m31, m32) = (m12, m13, m23);
+        let minor_m12_m23 = lanes(|l| m22[l] * m33[l] - m32[l] * m23[l]);
+        let minor_m11_m23 = lanes(|l| m21[l] * m33[l] - m31[l] * m23[l]);
+        let minor_m11_m22 = lanes(|l| m21[l] * m32[l] - m31[l] * m22[l]);
+        let determinant = lanes(|l| {
+            m11[l] * minor_m12_m23[l] - m12[l] * minor_m11_m23[l] + m13[l] * minor_m11_m22[l]
+        });
+        let entry = |cofactor: Lanes| lanes(|l| cofactor[l] / determinant[l]);
+        let inverse = [
+            [
+                entry(minor_m12_m23),
+                entry(lanes(|l| m13[l] * m32[l] - m33[l] * m12[l])),
+                entry(lanes(|l| m12[l] * m23[l] - m22[l] * m13[l])),
+            ],
+            [
+                entry(lanes(|l| -minor_m11_m23[l])),
+                entry(lanes(|l| m11[l] * m33[l] - m31[l] * m13[l])),
+                entry(lanes(|l| m13[l] * m21[l] - m23[l] * m11[l])),
+            ],
+            [
+                entry(minor_m11_m22),
+                entry(lanes(|l| m12[l] * m31[l] - m32[l] * m11[l])),
+                entry(lanes(|l| m11[l] * m22[l] - m21[l] * m12[l])),
+            ],
+        ];
+        (inverse, determinant)
     }
 }
 
