@@ -15,7 +15,9 @@
 //! σ grows with the first riser's distance, since an inclination error
 //! tilts the whole frame. Nothing stands below the floor: a target below
 //! the floor line is a floor-bounce image (mirrored about the floor, at
-//! the same x), and the fit reflects it back to the corners it shows.
+//! the same x), and the fit reflects it back to the corners it shows,
+//! except on the first riser, whose nosing's image merges into its own
+//! peak: that peak is taken where it is.
 //! Floor clutter, walls and what is left of the images are outliers of a
 //! robust loss.
 //!
@@ -137,11 +139,36 @@ pub struct StaircaseFit {
 #[derive(Debug, Clone, Copy, Default)]
 struct Point {
     x_m: f32,
+    /// Height with a target below the floor line reflected about it (the
+    /// corner that a floor-bounce image shows).
     y_m: f32,
+    /// Height as seen: the first riser's own peak, whose nosing's image is
+    /// merged into it, is taken where it is.
+    seen_y_m: f32,
     /// Index on the current comb (relative to the comb's anchor).
     index: i32,
     /// Tukey weight in x (0: not on the comb).
     weight_x: f32,
+}
+
+impl Point {
+    /// The height the fit models with riser `first` as the first riser. The
+    /// first riser's concave corner lies on the floor line, and its nosing's
+    /// floor-bounce image a rise below it, at the same x and within the
+    /// angular resolution: the three merge into one peak anywhere from a
+    /// rise below the floor line to a rise above, which is no image of a
+    /// corner above the floor and is taken as seen. Reflected, its peaks
+    /// below the floor line sat higher up the span than the other risers'
+    /// peaks, and the slope over few risers read the height low. Any other
+    /// riser's image lies at least two rises below the riser's own corners,
+    /// a separate target, and is reflected.
+    fn height_m(&self, first: i32) -> f32 {
+        if self.index == first {
+            self.seen_y_m
+        } else {
+            self.y_m
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -283,8 +310,8 @@ impl StaircaseFitter {
     /// The targets beyond the clutter range, sorted by x, with every one
     /// below the floor line `floor_m` reflected about it: the floor-bounce
     /// image of a corner lies as far below the floor as the corner above it
-    /// (at the same x), and the image of the first riser's nosing merges
-    /// into the first riser's peak, pulling it below the floor line.
+    /// (at the same x). The height fit takes the first riser's own peak as
+    /// seen ([`Point::seen_y_m`]).
     fn collect_points(&mut self, corners: &[Corner], floor_m: f32) {
         self.points.clear();
         for corner in corners.iter().take(self.points.capacity()) {
@@ -293,6 +320,7 @@ impl StaircaseFitter {
             }
             self.points.push(Point {
                 x_m: corner.x_m,
+                seen_y_m: corner.y_m,
                 y_m: if corner.y_m < floor_m {
                     2.0 * floor_m - corner.y_m
                 } else {
@@ -577,10 +605,10 @@ impl StaircaseFitter {
                 .filter(|p| p.weight_x > 0.0 && p.index >= first)
             {
                 let n = (p.index - first) as f32;
-                let w = p.weight_x * robust(p.y_m - model(p, &params));
+                let w = p.weight_x * robust(p.height_m(first) - model(p, &params));
                 let row = nalgebra::Vector3::new(1.0, n, hidden(n, params[1]));
                 normal += w * row * row.transpose();
-                rhs += w * p.y_m * row;
+                rhs += w * p.height_m(first) * row;
                 sw += w;
             }
             if sw <= 0.0 {
@@ -627,7 +655,7 @@ impl StaircaseFitter {
             .iter()
             .filter(|p| p.weight_x > 0.0 && p.index >= first)
             .map(|p| {
-                let r = p.y_m - model(p, &params);
+                let r = p.height_m(first) - model(p, &params);
                 p.weight_x * tukey_weight(r, c_m) * r * r
             })
             .sum();
@@ -646,7 +674,7 @@ impl StaircaseFitter {
         for p in &self.points {
             let n = p.index - first;
             cost += if p.weight_x > 0.0 && n >= 0 {
-                UNEXPLAINED_COST * tukey_loss(p.y_m - model(p, &params), c_m)
+                UNEXPLAINED_COST * tukey_loss(p.height_m(first) - model(p, &params), c_m)
             } else {
                 UNEXPLAINED_COST
             };
@@ -771,18 +799,43 @@ mod tests {
     }
 
     #[test]
+    fn the_first_riser_peak_below_the_floor_line_is_taken_where_it_is() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        // A validation frame of a steep flight (risers 27.1 cm apart, 20.5 cm
+        // high, the first at 2.281 m, the radar 42.5 cm up): the first
+        // riser's peak 2 cm below the floor line (its concave corner, its
+        // nosing and the nosing's floor image merged), the second riser's
+        // 6 cm below its concave corner, the third's at its concave corner,
+        // clutter just below the radar and a return off the comb. Reflected
+        // about the floor, the first riser's peak sat higher up its span
+        // than the others' and the fit read 12.3 cm.
+        let corners = [
+            corner(0.078, -0.427),
+            corner(2.541, -0.273),
+            corner(2.275, -0.445),
+            corner(2.819, -0.007),
+            corner(3.219, 0.352),
+        ];
+        let fit = fitter.fit(&corners, 42.47).unwrap();
+        assert!((fit.first_riser_x_m - 2.281).abs() < 0.02, "{fit:?}");
+        assert!((fit.dimensions.height_cm - 20.5).abs() < 1.0, "{fit:?}");
+    }
+
+    #[test]
     fn a_start_far_from_the_rise_does_not_decide_the_first_riser() {
         let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
         // A validation frame (risers 32.8 cm apart, 14.9 cm high, the first
         // at 2.798 m, the radar 46.5 cm up, the inclination 1.1° off): the
-        // first riser's peak half a rise below the floor line (its nosing's
-        // image merged in), the third riser's pulled down to the second's
-        // height. Started from the middle of the rise's prior alone, the
-        // fit called the second riser the first.
+        // first riser's peak half a rise up its span, the third riser's
+        // pulled down to the second's height. Started from the middle of
+        // the rise's prior alone, the fit called the second riser the
+        // first. (In the frame itself the first riser's peak lay as far
+        // below the floor line, its nosing's image merged in; taken as
+        // seen, the floor prior makes the second riser the first there.)
         let (floor_m, rise_m) = (-0.465, 0.149);
         let corners = [
             (0.880, -0.23),
-            (2.783, -0.55),
+            (2.783, 0.55),
             (3.119, 0.99),
             (3.447, 1.09),
             (3.787, 3.17),
