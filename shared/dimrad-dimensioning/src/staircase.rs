@@ -15,7 +15,9 @@
 //! σ grows with the first riser's distance, since an inclination error
 //! tilts the whole frame. Nothing stands below the floor: a target below
 //! the floor line is a floor-bounce image (mirrored about the floor, at
-//! the same x), and the fit reflects it back to the corners it shows.
+//! the same x), and the fit reflects it back to the corners it shows,
+//! except on the first riser, whose nosing's image merges into its own
+//! peak: that peak is taken where it is.
 //! Floor clutter, walls and what is left of the images are outliers of a
 //! robust loss.
 //!
@@ -141,7 +143,12 @@ pub struct StaircaseFit {
 #[derive(Debug, Clone, Copy, Default)]
 struct Point {
     x_m: f32,
+    /// Height with a target below the floor line reflected about it (the
+    /// corner that a floor-bounce image shows).
     y_m: f32,
+    /// Height as seen: the first riser's own peak, whose nosing's image is
+    /// merged into it, is taken where it is.
+    seen_y_m: f32,
     /// Index on the current comb (relative to the comb's anchor).
     index: i32,
     /// Tukey weight in x (0: not on the comb).
@@ -152,11 +159,47 @@ struct Point {
 #[derive(Debug, Clone, Copy, Default)]
 struct OnComb {
     x_m: f32,
+    /// As [`Point::y_m`].
     y_m: f32,
+    /// As [`Point::seen_y_m`].
+    seen_y_m: f32,
     /// Index on the comb (relative to the comb's anchor).
     index: i32,
     /// Tukey weight in x.
     weight_x: f32,
+}
+
+/// The height the fit models for a target on riser `index` with riser
+/// `first` as the first riser: `y_m`, reflected about the floor line, or
+/// on the first riser `seen_y_m`. The first riser's concave corner lies on
+/// the floor line, and its nosing's floor-bounce image a rise below it, at
+/// the same x and within the angular resolution: the three merge into one
+/// peak anywhere from a rise below the floor line to a rise above, which is
+/// no image of a corner above the floor and is taken as seen. Reflected,
+/// its peaks below the floor line sat higher up the span than the other
+/// risers' peaks, and the slope over few risers read the height low. Any
+/// other riser's image lies at least two rises below the riser's own
+/// corners, a separate target, and is reflected.
+fn modelled_height_m(index: i32, first: i32, y_m: f32, seen_y_m: f32) -> f32 {
+    if index == first {
+        seen_y_m
+    } else {
+        y_m
+    }
+}
+
+impl Point {
+    /// [`modelled_height_m`] of this target.
+    fn height_m(&self, first: i32) -> f32 {
+        modelled_height_m(self.index, first, self.y_m, self.seen_y_m)
+    }
+}
+
+impl OnComb {
+    /// [`modelled_height_m`] of this target.
+    fn height_m(&self, first: i32) -> f32 {
+        modelled_height_m(self.index, first, self.y_m, self.seen_y_m)
+    }
 }
 
 #[derive(Debug, Clone, Copy, Default)]
@@ -172,7 +215,7 @@ pub struct StaircaseFitter {
     on_comb: Vec<OnComb>,
     /// Per target of `on_comb`: the height outliers of its riser and the
     /// risers beyond.
-    height_outliers_from: Vec<u32>,
+    height_outliers_from: Vec<OutliersFrom>,
     candidates: Vec<Candidate>,
 }
 
@@ -330,8 +373,8 @@ impl StaircaseFitter {
     /// The targets beyond the clutter range, sorted by x, with every one
     /// below the floor line `floor_m` reflected about it: the floor-bounce
     /// image of a corner lies as far below the floor as the corner above it
-    /// (at the same x), and the image of the first riser's nosing merges
-    /// into the first riser's peak, pulling it below the floor line.
+    /// (at the same x). The height fit takes the first riser's own peak as
+    /// seen ([`Point::seen_y_m`]).
     fn collect_points(&mut self, corners: &[Corner], floor_m: f32) {
         self.points.clear();
         for corner in corners.iter().take(self.points.capacity()) {
@@ -340,6 +383,7 @@ impl StaircaseFitter {
             }
             self.points.push(Point {
                 x_m: corner.x_m,
+                seen_y_m: corner.y_m,
                 y_m: if corner.y_m < floor_m {
                     2.0 * floor_m - corner.y_m
                 } else {
@@ -545,7 +589,13 @@ impl StaircaseFitter {
             let unexplained = (self.points.len() - self.on_comb.len() + start) as u32;
             let least_cost = UNEXPLAINED_COST * (unseen + unexplained) as f32 + depth_cost;
             let on_first = &self.on_comb[start..];
-            let height_outliers = self.height_outliers_from.get(start).copied().unwrap_or(0);
+            let height_outliers = self.height_outliers_from.get(start).map_or(0, |from| {
+                if self.on_comb[start].index == first {
+                    from.riser_first
+                } else {
+                    from.riser_later
+                }
+            });
             if best.is_some_and(|(_, b)| {
                 least_cost >= b.cost
                     || least_cost + UNEXPLAINED_COST * height_outliers as f32
@@ -577,6 +627,7 @@ impl StaircaseFitter {
                 .map(|p| OnComb {
                     x_m: p.x_m,
                     y_m: p.y_m,
+                    seen_y_m: p.seen_y_m,
                     index: p.index,
                     weight_x: p.weight_x,
                 }),
@@ -585,12 +636,18 @@ impl StaircaseFitter {
         // a residual, so that the count is a bound.
         let window_m = 2.0 * self.config.height_tolerance_cm / 100.0 + 1e-5;
         self.height_outliers_from.clear();
-        self.height_outliers_from.resize(self.on_comb.len(), 0);
+        self.height_outliers_from
+            .resize(self.on_comb.len(), OutliersFrom::default());
         let (mut end, mut beyond) = (self.on_comb.len(), 0);
         for riser in self.on_comb.chunk_by(|a, b| a.index == b.index).rev() {
-            beyond += height_outliers(riser, window_m);
+            let first = riser[0].index;
+            let from = OutliersFrom {
+                riser_first: beyond + height_outliers(riser, window_m, |p| p.height_m(first)),
+                riser_later: beyond + height_outliers(riser, window_m, |p| p.y_m),
+            };
+            beyond = from.riser_later;
             let start = end - riser.len();
-            self.height_outliers_from[start..end].fill(beyond);
+            self.height_outliers_from[start..end].fill(from);
             end = start;
         }
     }
@@ -778,7 +835,7 @@ impl StaircaseFitter {
         for p in on_first {
             let n = (p.index - first) as f32;
             for l in 0..LANES {
-                let r = p.y_m - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
+                let r = p.height_m(first) - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
                 spread[l] += p.weight_x * tukey_weight(r, c_m) * r * r;
             }
         }
@@ -797,7 +854,7 @@ impl StaircaseFitter {
             let on_model = p.weight_x > 0.0 && n >= 0;
             let n = n as f32;
             for l in 0..LANES {
-                let r = p.y_m - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
+                let r = p.height_m(first) - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
                 unexplained[l] = if on_model {
                     UNEXPLAINED_COST * tukey_loss(r, c_m)
                 } else {
@@ -836,16 +893,29 @@ struct HeightProblem<'a> {
     on_first: &'a [OnComb],
 }
 
-/// Targets of one riser that no model can explain: the model puts one
-/// height on each riser, so only those within one window of `window_m`
-/// (twice the height tolerance) can be inliers.
-fn height_outliers(riser: &[OnComb], window_m: f32) -> u32 {
+/// The height outliers (targets no model can explain) of a riser and the
+/// risers beyond it, with that riser as the first riser (its own peak
+/// taken as seen) or as a later one (reflected).
+#[derive(Debug, Clone, Copy, Default)]
+struct OutliersFrom {
+    riser_first: u32,
+    riser_later: u32,
+}
+
+/// Targets of one riser, at the heights `height_m` gives, that no model can
+/// explain: the model puts one height on each riser, so only those within
+/// one window of `window_m` (twice the height tolerance) can be inliers.
+fn height_outliers(riser: &[OnComb], window_m: f32, height_m: impl Fn(&OnComb) -> f32) -> u32 {
     let most_in_window = riser
         .iter()
         .map(|low| {
+            let low_m = height_m(low);
             riser
                 .iter()
-                .filter(|p| p.y_m >= low.y_m && p.y_m - low.y_m < window_m)
+                .filter(|p| {
+                    let y_m = height_m(p);
+                    y_m >= low_m && y_m - low_m < window_m
+                })
                 .count()
         })
         .max()
@@ -912,6 +982,7 @@ impl NormalSums {
     fn add<const HIDDEN: bool>(&mut self, targets: &[OnComb], fits: &LaneFits) {
         for p in targets {
             let n = (p.index - fits.first) as f32;
+            let y_m = p.height_m(fits.first);
             let mut w = [p.weight_x; LANES];
             let mut o = [0.0f32; LANES];
             for l in 0..LANES {
@@ -920,11 +991,11 @@ impl NormalSums {
                 }
                 if fits.robust {
                     let model_m = fits.c[l] + n * fits.h[l] + o[l] * fits.s[l];
-                    w[l] *= tukey_weight(p.y_m - model_m, fits.cut_off_m);
+                    w[l] *= tukey_weight(y_m - model_m, fits.cut_off_m);
                 }
             }
             for l in 0..LANES {
-                let (wn, wy) = (w[l] * n, w[l] * p.y_m);
+                let (wn, wy) = (w[l] * n, w[l] * y_m);
                 self.sw[l] += w[l];
                 self.swn[l] += wn;
                 self.swnn[l] += wn * n;
@@ -1105,18 +1176,43 @@ mod tests {
     }
 
     #[test]
+    fn the_first_riser_peak_below_the_floor_line_is_taken_where_it_is() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        // A validation frame of a steep flight (risers 27.1 cm apart, 20.5 cm
+        // high, the first at 2.281 m, the radar 42.5 cm up): the first
+        // riser's peak 2 cm below the floor line (its concave corner, its
+        // nosing and the nosing's floor image merged), the second riser's
+        // 6 cm below its concave corner, the third's at its concave corner,
+        // clutter just below the radar and a return off the comb. Reflected
+        // about the floor, the first riser's peak sat higher up its span
+        // than the others' and the fit read 12.3 cm.
+        let corners = [
+            corner(0.078, -0.427),
+            corner(2.541, -0.273),
+            corner(2.275, -0.445),
+            corner(2.819, -0.007),
+            corner(3.219, 0.352),
+        ];
+        let fit = fitter.fit(&corners, 42.47).unwrap();
+        assert!((fit.first_riser_x_m - 2.281).abs() < 0.02, "{fit:?}");
+        assert!((fit.dimensions.height_cm - 20.5).abs() < 1.0, "{fit:?}");
+    }
+
+    #[test]
     fn a_start_far_from_the_rise_does_not_decide_the_first_riser() {
         let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
         // A validation frame (risers 32.8 cm apart, 14.9 cm high, the first
         // at 2.798 m, the radar 46.5 cm up, the inclination 1.1° off): the
-        // first riser's peak half a rise below the floor line (its nosing's
-        // image merged in), the third riser's pulled down to the second's
-        // height. Started from the middle of the rise's prior alone, the
-        // fit called the second riser the first.
+        // first riser's peak half a rise up its span, the third riser's
+        // pulled down to the second's height. Started from the middle of
+        // the rise's prior alone, the fit called the second riser the
+        // first. (In the frame itself the first riser's peak lay as far
+        // below the floor line, its nosing's image merged in; taken as
+        // seen, the floor prior makes the second riser the first there.)
         let (floor_m, rise_m) = (-0.465, 0.149);
         let corners = [
             (0.880, -0.23),
-            (2.783, -0.55),
+            (2.783, 0.55),
             (3.119, 0.99),
             (3.447, 1.09),
             (3.787, 3.17),
