@@ -290,6 +290,23 @@ fn train_then_eval_gives_the_table_and_the_plot() {
         "every residential test staircase lies in a rise bin"
     );
     assert_eq!(result["by_going"].as_array().unwrap().len(), 5);
+    for key in ["by_first_riser", "by_risers"] {
+        let groups = result[key].as_array().unwrap();
+        assert_eq!(groups.len(), 5, "{key}");
+        let shares: f64 = groups.iter().map(|g| g["share"].as_f64().unwrap()).sum();
+        assert!((shares - 1.0).abs() < 1e-9, "{key}: shares sum to {shares}");
+        let fits: u64 = groups
+            .iter()
+            .map(|g| g["staircase"]["height"]["n"].as_u64().unwrap())
+            .sum();
+        assert_eq!(
+            fits,
+            result["staircase"]["height"]["n"].as_u64().unwrap(),
+            "{key}"
+        );
+    }
+    assert_eq!(result["by_first_riser"][2]["min"], 0);
+    assert!(result["by_first_riser"][0]["min"].is_null());
     let distance = &result["distance"]["fused"];
     assert!(distance["n"].as_u64().unwrap() > 0, "{distance}");
     for key in ["mae_cm", "within_5cm", "within_10cm", "reported"] {

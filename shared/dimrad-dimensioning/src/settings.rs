@@ -100,7 +100,7 @@ impl StaircaseConfig {
 
 impl TrackingConfig {
     /// A window of 1 to 10000 estimates, positive σ floors and gates, frame
-    /// counts of 1 to 10000.
+    /// counts of 1 to 10000, a confirmation probability of 0 to 1.
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         check_range("window", self.window, 1, MAX_TRACK_WINDOW)?;
         check_positive("correlation_frames", self.correlation_frames, 1000.0)?;
@@ -114,7 +114,13 @@ impl TrackingConfig {
             1,
             10_000,
         )?;
-        check_range("lost_after_frames", self.lost_after_frames, 1, 10_000)
+        check_range("lost_after_frames", self.lost_after_frames, 1, 10_000)?;
+        check_range(
+            "confirmed_probability",
+            self.confirmed_probability,
+            0.0,
+            1.0,
+        )
     }
 }
 
@@ -158,6 +164,18 @@ mod tests {
             "tracking.window = 1000000000: expected 1 to 10000"
         );
         config.tracking.window = 0;
+        assert!(config.validate().is_err());
+    }
+
+    #[test]
+    fn a_confirmation_probability_outside_0_to_1_is_refused() {
+        let mut config = DimensioningConfig::default();
+        config.tracking.confirmed_probability = 1.5;
+        assert_eq!(
+            config.validate().unwrap_err().to_string(),
+            "tracking.confirmed_probability = 1.5: expected 0 to 1"
+        );
+        config.tracking.confirmed_probability = f32::NAN;
         assert!(config.validate().is_err());
     }
 

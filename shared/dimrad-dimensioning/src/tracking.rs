@@ -13,7 +13,8 @@
 //!   prediction (a whole number of risers off it); each hypothesis of
 //!   which riser is the first gains the likelihood of the fit's error
 //!   (late four times as often as early), the track follows the likeliest
-//!   and reports the distance once that is 0.8 probable; without a measurement the
+//!   and reports the distance once that is `confirmed_probability` (0.8)
+//!   probable; without a measurement the
 //!   distance is predicted with the approach's mean progress per frame and
 //!   its σ grows with the gait's step per frame ("tracked only").
 //! - A track is reported once two frames have fitted the staircase; a lone
@@ -78,14 +79,20 @@ pub struct TrackingConfig {
     pub new_track_after_frames: u32,
     /// Frames without a measurement after which the track is dropped.
     pub lost_after_frames: u32,
+    /// Probability that the track's riser is the first riser at which its
+    /// distance is reported (two frames in a row that agree give 0.92, one
+    /// alone 0.69): lower reports the distance in more frames and on the
+    /// wrong riser more often.
+    pub confirmed_probability: f32,
 }
 
 impl Default for TrackingConfig {
     /// 128 frames, 4 frames per independent error, an inclination σ of
     /// 1.25° (the IMU filter's 1.0° mean absolute error after its first
-    /// second, as a Gaussian σ: docs/dimensioning.md) and a distance floor
+    /// second, as a Gaussian σ: docs/dimensioning.md), a distance floor
     /// of 1 cm (the RMS error of the distances on the right riser on the
-    /// validation split, 1.05 cm).
+    /// validation split, 1.05 cm), and the distance reported once its
+    /// riser is 0.8 probable (a single frame's fit is not enough).
     fn default() -> Self {
         Self {
             window: 128,
@@ -96,6 +103,7 @@ impl Default for TrackingConfig {
             disagreement_sigmas: 5.0,
             new_track_after_frames: 5,
             lost_after_frames: 30,
+            confirmed_probability: 0.8,
         }
     }
 }
@@ -330,9 +338,6 @@ fn first_riser_log_likelihood(offset: i32) -> [f32; OFFSETS] {
 /// Frames without a measurement after which the first riser is
 /// re-acquired from the next frame alone.
 const REACQUIRE_AFTER_FRAMES: u32 = 2;
-/// Probability of the track's riser at which its distance is confirmed
-/// (two frames in a row that agree give 0.92, one alone 0.69).
-const CONFIRMED_PROBABILITY: f32 = 0.8;
 
 /// Offsets −2 … 2 risers are weighed.
 const OFFSETS: usize = 5;
@@ -487,9 +492,9 @@ impl StaircaseTracker {
             first_riser_x_m,
             distance_sigma_m,
             distance_confirmed: measured
-                && self
-                    .distance
-                    .is_some_and(|d| d.probability_of_own_riser() >= CONFIRMED_PROBABILITY),
+                && self.distance.is_some_and(|d| {
+                    d.probability_of_own_riser() >= self.config.confirmed_probability
+                }),
             measured,
             frames: self.frames,
         })
@@ -688,6 +693,30 @@ mod tests {
         let track = late.update(Some(&fit_at(truth(2)))).unwrap();
         assert!((track.first_riser_x_m - truth(2)).abs() < 0.05, "{track:?}");
         assert!(track.distance_confirmed, "{track:?}");
+    }
+
+    #[test]
+    fn a_lower_confirmation_probability_reports_a_reacquired_riser_at_once() {
+        // A swing long enough to re-acquire the riser, then a single fit:
+        // 0.69 probable, reported only where the setting allows it.
+        let after_a_swing = |confirmed_probability: f32| {
+            let mut tracker = StaircaseTracker::new(TrackingConfig {
+                confirmed_probability,
+                ..TrackingConfig::default()
+            });
+            tracker.update(Some(&fit_at(2.0)));
+            tracker.update(Some(&fit_at(1.95)));
+            for _ in 0..=REACQUIRE_AFTER_FRAMES {
+                tracker.update(None);
+            }
+            tracker.update(Some(&fit_at(1.6))).unwrap()
+        };
+        let default = after_a_swing(TrackingConfig::default().confirmed_probability);
+        assert!(!default.distance_confirmed, "{default:?}");
+        assert_eq!(default.reported_distance(), None);
+        let eager = after_a_swing(0.6);
+        assert!(eager.distance_confirmed, "{eager:?}");
+        assert!(eager.reported_distance().is_some());
     }
 
     #[test]

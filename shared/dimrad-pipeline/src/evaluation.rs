@@ -75,6 +75,33 @@ impl DimensionErrors {
     }
 }
 
+impl AsRef<DimensionErrors> for DimensionErrors {
+    fn as_ref(&self) -> &DimensionErrors {
+        self
+    }
+}
+
+/// One frame's staircase fit against the truth: its errors and what it
+/// saw, so that the errors can be split by the fit's two main sources
+/// (which riser it took for the first, how many risers it saw).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FitScore {
+    /// Depth and height errors.
+    pub errors: DimensionErrors,
+    /// Risers the fit saw.
+    pub risers: u32,
+    /// Risers between the true first riser and the one the fit took for
+    /// it: 0 right, 1 one riser late, −1 one early (floor clutter taken for
+    /// a riser); `None` when the truth has no first riser.
+    pub first_riser_offset: Option<i32>,
+}
+
+impl AsRef<DimensionErrors> for FitScore {
+    fn as_ref(&self) -> &DimensionErrors {
+        &self.errors
+    }
+}
+
 /// Why a recording could not be scored.
 #[derive(Debug, thiserror::Error)]
 pub enum EvaluationError {
@@ -188,8 +215,8 @@ pub struct RecordingEvaluation {
     pub initial: Vec<DimensionErrors>,
     /// Errors of the enhanced estimate, one per frame that has one.
     pub enhanced: Vec<DimensionErrors>,
-    /// Errors of the staircase fit, one per frame that has one.
-    pub staircase: Vec<DimensionErrors>,
+    /// The staircase fit of every frame that has one.
+    pub staircase: Vec<FitScore>,
     /// Error of the last fused estimate of the approach.
     pub fused: Option<DimensionErrors>,
     /// Every frame's scores.
@@ -233,11 +260,15 @@ pub fn evaluate_recording(
                         .push(DimensionErrors::of(enhanced, truth));
                 }
                 if let Some(fit) = estimate.staircase {
-                    evaluation
-                        .staircase
-                        .push(DimensionErrors::of(fit.dimensions, truth));
+                    let distance_error_m = first_riser_m.map(|t| fit.first_riser_x_m - t);
+                    evaluation.staircase.push(FitScore {
+                        errors: DimensionErrors::of(fit.dimensions, truth),
+                        risers: fit.risers,
+                        first_riser_offset: distance_error_m
+                            .map(|e| (e / (truth.depth_cm / 100.0)).round() as i32),
+                    });
                     score.has_staircase = true;
-                    score.staircase_distance_m = first_riser_m.map(|t| fit.first_riser_x_m - t);
+                    score.staircase_distance_m = distance_error_m;
                 }
                 score.pair_distance_m = estimate
                     .pair
@@ -366,11 +397,13 @@ impl EstimateStats {
     }
 
     /// The statistics of errors grouped by recording.
-    pub fn of_groups<'a>(groups: impl Iterator<Item = &'a [DimensionErrors]> + Clone) -> Self {
+    pub fn of_groups<'a, T: AsRef<DimensionErrors> + 'a>(
+        groups: impl Iterator<Item = &'a [T]> + Clone,
+    ) -> Self {
         let pick = |coordinate: fn(&DimensionErrors) -> f32| -> Vec<Vec<f32>> {
             groups
                 .clone()
-                .map(|g| g.iter().map(coordinate).collect())
+                .map(|g| g.iter().map(|e| coordinate(e.as_ref())).collect())
                 .collect()
         };
         Self {
@@ -427,6 +460,84 @@ pub fn bin_stats(
                 initial: EstimateStats::of_groups(members.iter().map(|e| e.initial.as_slice())),
                 staircase: EstimateStats::of_groups(members.iter().map(|e| e.staircase.as_slice())),
                 fused: EstimateStats::of(&fused),
+            }
+        })
+        .collect()
+}
+
+/// The per-frame staircase errors of the fits in one group (a range of
+/// first-riser offsets, or of risers seen), with the share of all fits
+/// that fall in it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitGroupStats {
+    /// Lowest value in the group (`None`: no lower bound).
+    pub min: Option<i32>,
+    /// Highest value in the group (`None`: no upper bound).
+    pub max: Option<i32>,
+    /// Share of the fits (of those with a value) in the group.
+    pub share: f64,
+    /// Their errors.
+    pub staircase: EstimateStats,
+}
+
+/// The fits split by which riser they took for the first: ≤ −2, −1, 0, 1,
+/// ≥ 2 risers from the true first riser.
+pub fn by_first_riser(evaluations: &[RecordingEvaluation]) -> Vec<FitGroupStats> {
+    let groups = [
+        (None, Some(-2)),
+        (Some(-1), Some(-1)),
+        (Some(0), Some(0)),
+        (Some(1), Some(1)),
+        (Some(2), None),
+    ];
+    fit_groups(evaluations, &groups, |fit| fit.first_riser_offset)
+}
+
+/// The fits split by how many risers they saw: 2, 3, 4, 5, ≥ 6.
+pub fn by_risers_seen(evaluations: &[RecordingEvaluation]) -> Vec<FitGroupStats> {
+    let groups = [
+        (Some(2), Some(2)),
+        (Some(3), Some(3)),
+        (Some(4), Some(4)),
+        (Some(5), Some(5)),
+        (Some(6), None),
+    ];
+    fit_groups(evaluations, &groups, |fit| i32::try_from(fit.risers).ok())
+}
+
+/// One group per (min, max) of `groups`, bounds included (`None`: open).
+fn fit_groups(
+    evaluations: &[RecordingEvaluation],
+    groups: &[(Option<i32>, Option<i32>)],
+    value: fn(&FitScore) -> Option<i32>,
+) -> Vec<FitGroupStats> {
+    let with_value = evaluations
+        .iter()
+        .flat_map(|e| &e.staircase)
+        .filter(|fit| value(fit).is_some())
+        .count();
+    groups
+        .iter()
+        .map(|&(min, max)| {
+            let inside = |fit: &&FitScore| {
+                value(fit).is_some_and(|v| {
+                    min.is_none_or(|min| v >= min) && max.is_none_or(|max| v <= max)
+                })
+            };
+            let members: Vec<Vec<FitScore>> = evaluations
+                .iter()
+                .map(|e| e.staircase.iter().filter(inside).copied().collect())
+                .collect();
+            let count: usize = members.iter().map(Vec::len).sum();
+            FitGroupStats {
+                min,
+                max,
+                share: if with_value > 0 {
+                    count as f64 / with_value as f64
+                } else {
+                    0.0
+                },
+                staircase: EstimateStats::of_groups(members.iter().map(Vec::as_slice)),
             }
         })
         .collect()
@@ -614,5 +725,43 @@ mod grouped_tests {
         assert_eq!(bins[4].recordings, 1, "22 cm belongs to the last bin");
         assert_eq!(bins[4].initial.height.bias_cm, Some(-2.0));
         assert_eq!(bins.iter().map(|b| b.recordings).sum::<usize>(), 2);
+    }
+
+    #[test]
+    fn fits_are_split_by_their_first_riser_and_the_risers_they_saw() {
+        let fit = |offset: Option<i32>, risers: u32, height_cm: f32| FitScore {
+            errors: DimensionErrors {
+                depth_cm: 0.0,
+                height_cm,
+            },
+            risers,
+            first_riser_offset: offset,
+        };
+        let evaluations = [
+            RecordingEvaluation {
+                staircase: vec![
+                    fit(Some(0), 4, -0.5),
+                    fit(Some(1), 2, 2.0),
+                    fit(None, 7, 9.0),
+                ],
+                ..RecordingEvaluation::default()
+            },
+            RecordingEvaluation {
+                staircase: vec![fit(Some(-3), 3, -4.0), fit(Some(0), 6, 0.5)],
+                ..RecordingEvaluation::default()
+            },
+        ];
+        let by_first = by_first_riser(&evaluations);
+        assert_eq!((by_first[0].min, by_first[0].max), (None, Some(-2)));
+        assert_eq!(by_first[0].staircase.height.bias_cm, Some(-4.0));
+        assert_eq!(by_first[2].share, 0.5, "two of the four fits with a truth");
+        assert_eq!(by_first[2].staircase.height.mae_cm, Some(0.5));
+        assert_eq!(by_first[3].staircase.height.n, 1);
+        assert_eq!(by_first[4].staircase.height.n, 0);
+        let by_risers = by_risers_seen(&evaluations);
+        assert_eq!((by_risers[4].min, by_risers[4].max), (Some(6), None));
+        assert_eq!(by_risers[4].staircase.height.n, 2, "6 and 7 risers");
+        assert_eq!(by_risers[0].staircase.height.bias_cm, Some(2.0));
+        assert_eq!(by_risers.iter().map(|g| g.share).sum::<f64>(), 1.0);
     }
 }

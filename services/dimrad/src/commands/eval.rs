@@ -9,8 +9,9 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use dimrad_pipeline::evaluation::{
-    bin_stats, evaluate_recording, BinStats, DimensionErrors, DistanceStats, ErrorStats,
-    EstimateStats, RecordingEvaluation, TrackCalibration, GOING_BINS_CM, RISE_BINS_CM,
+    bin_stats, by_first_riser, by_risers_seen, evaluate_recording, BinStats, DimensionErrors,
+    DistanceStats, ErrorStats, EstimateStats, FitGroupStats, RecordingEvaluation, TrackCalibration,
+    GOING_BINS_CM, RISE_BINS_CM,
 };
 use dimrad_recording::{find_recordings, Recording};
 use serde::Serialize;
@@ -77,6 +78,10 @@ pub struct DatasetEvaluation {
     pub by_rise: Vec<BinStats>,
     /// Bias and MAE per true-going bin.
     pub by_going: Vec<BinStats>,
+    /// The staircase fit's errors by which riser it took for the first.
+    pub by_first_riser: Vec<FitGroupStats>,
+    /// The staircase fit's errors by how many risers it saw.
+    pub by_risers: Vec<FitGroupStats>,
     /// The distance to the first riser.
     pub distance: DistanceEvaluation,
     /// The tracked estimate's σ against its errors.
@@ -118,6 +123,8 @@ impl DatasetEvaluation {
             fused: EstimateStats::of(&fused),
             by_rise: bin_stats(evaluations, &RISE_BINS_CM, |t| t.height_cm),
             by_going: bin_stats(evaluations, &GOING_BINS_CM, |t| t.depth_cm),
+            by_first_riser: by_first_riser(evaluations),
+            by_risers: by_risers_seen(evaluations),
             distance: DistanceEvaluation {
                 fused: DistanceStats::of(evaluations, |f| f.distance.map(|(e, _)| e)),
                 staircase: DistanceStats::of(evaluations, |f| f.staircase_distance_m),
@@ -252,6 +259,49 @@ fn write_table(out: &mut dyn Write, result: &DatasetEvaluation) -> std::io::Resu
                 pair(&bin.initial),
                 pair(&bin.staircase),
                 pair(&bin.fused)
+            )?;
+        }
+    }
+    for (title, groups, signed) in [
+        (
+            "first riser taken (risers off)",
+            &result.by_first_riser,
+            true,
+        ),
+        ("risers seen", &result.by_risers, false),
+    ] {
+        writeln!(
+            out,
+            "staircase height by {title}: {:>8}{:>9}{:>22}",
+            "group", "share", "bias / MAE (cm)"
+        )?;
+        for group in groups {
+            let value = |v: i32| {
+                if signed {
+                    format!("{v:+}")
+                } else {
+                    v.to_string()
+                }
+            };
+            let name = match (group.min, group.max) {
+                (Some(min), Some(max)) if min == max => value(min),
+                (None, Some(max)) => format!("≤ {}", value(max)),
+                (Some(min), None) => format!("≥ {}", value(min)),
+                _ => "all".to_string(),
+            };
+            let height = &group.staircase.height;
+            writeln!(
+                out,
+                "{:>21}{:>width$}{name:>8}{:>9}{:>22}",
+                "",
+                "",
+                percent(Some(group.share)),
+                format!(
+                    "{} / {}",
+                    with_se(height.bias_cm, height.bias_se_cm),
+                    cell(height.mae_cm)
+                ),
+                width = title.chars().count() + 2,
             )?;
         }
     }
