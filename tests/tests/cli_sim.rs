@@ -87,3 +87,66 @@ fn a_simulated_test_split_is_a_dataset_of_readable_recordings() {
         assert!(opened.meta.truth.is_some());
     }
 }
+
+#[test]
+fn a_split_under_other_scattering_keeps_its_approaches_and_changes_only_that() {
+    let dir = tempfile::tempdir().unwrap();
+    let split = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let mut args = vec![
+            "sim",
+            "dataset",
+            "--out",
+            out.to_str().unwrap(),
+            "--split",
+            "validation",
+            "--seed",
+            "4",
+            "--frames",
+            "1",
+        ];
+        args.extend_from_slice(extra);
+        let sim = dimrad(&args);
+        (out, sim)
+    };
+    let ghosts = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../config/sim/no-floor-ghosts.toml"
+    );
+    let (drawn, sim) = split("drawn", &[]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    let (without, sim) = split("without", &["--scattering", ghosts]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    // sim.toml: every parameter of the approach, one line each.
+    let params = |dir: &std::path::Path| -> (Vec<String>, Vec<String>) {
+        std::fs::read_to_string(dir.join("sim.toml"))
+            .unwrap()
+            .lines()
+            .map(str::to_string)
+            .partition(|line| line.starts_with("floor_reflection = "))
+    };
+    let recordings = dimrad_recording::find_recordings(&drawn).unwrap();
+    assert_eq!(recordings.len(), 40);
+    for recording in &recordings {
+        let name = recording.file_name().unwrap();
+        let (drawn_floor, drawn_rest) = params(recording);
+        let (floor, rest) = params(&without.join(name));
+        assert_eq!(floor, ["floor_reflection = 0.0"], "{name:?}");
+        assert_ne!(drawn_floor, floor, "{name:?}");
+        assert_eq!(
+            drawn_rest, rest,
+            "{name:?}: the same approach but for the floor"
+        );
+    }
+
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "floor_reflectivity = 0.2\n").unwrap();
+    let (out, sim) = split("bad", &["--scattering", bad.to_str().unwrap()]);
+    assert_eq!(sim.code, dimrad::EXIT_FAILURE);
+    assert!(
+        sim.stderr.contains("bad.toml") && sim.stderr.contains("floor_reflectivity"),
+        "{}",
+        sim.stderr
+    );
+    assert!(!out.exists(), "nothing is written");
+}

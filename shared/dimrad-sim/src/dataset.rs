@@ -38,7 +38,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::params::{Material, PersonParams, ScatteringParams, SimParams};
+use crate::params::{Material, PersonParams, ScatteringOverrideError, ScatteringParams, SimParams};
 use crate::recording::{write_recording, RecordingError};
 
 /// Which half of a dataset.
@@ -489,6 +489,9 @@ pub enum DatasetError {
     /// A manifest line could not be serialised.
     #[error("serialising the dataset manifest failed: {0}")]
     Json(#[from] serde_json::Error),
+    /// The scattering settings to override are not valid.
+    #[error("the scattering settings: {0}")]
+    Scattering(#[from] ScatteringOverrideError),
 }
 
 /// What [`write_dataset`] wrote.
@@ -503,12 +506,17 @@ pub struct DatasetSummary {
 }
 
 /// What [`write_dataset`] writes besides the recordings.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DatasetOptions {
     /// Recordings per staircase (each with the next walker of the split).
     pub recordings_per_staircase: u32,
     /// Frames per recording; `None` for the whole approach.
     pub frames: Option<u32>,
+    /// Scattering settings every staircase takes instead of its drawn
+    /// value (keys of [`ScatteringParams`]; empty: the drawn physics).
+    /// The split's staircases and walkers stay, so the same approaches
+    /// can be compared under other physics.
+    pub scattering: toml::Table,
 }
 
 impl Default for DatasetOptions {
@@ -517,6 +525,7 @@ impl Default for DatasetOptions {
         Self {
             recordings_per_staircase: 1,
             frames: None,
+            scattering: toml::Table::new(),
         }
     }
 }
@@ -543,7 +552,12 @@ pub fn write_dataset(
     options: DatasetOptions,
     progress: &mut dyn FnMut(usize, usize, &str),
 ) -> Result<DatasetSummary, DatasetError> {
-    let plan = DatasetPlan::new(seed);
+    let mut plan = DatasetPlan::new(seed);
+    if !options.scattering.is_empty() {
+        for stair in &mut plan.staircases[split_index(split)] {
+            stair.scattering = stair.scattering.with_overrides(&options.scattering)?;
+        }
+    }
     let specs = plan.recordings(split, options.recordings_per_staircase);
     fs::create_dir_all(out)?;
     let mut manifest = io::BufWriter::new(fs::File::create(out.join("dataset.jsonl"))?);

@@ -257,7 +257,39 @@ pub struct InvalidScattering {
     pub expected: &'static str,
 }
 
+/// Why [`ScatteringParams::with_overrides`] refused its table.
+#[derive(Debug, thiserror::Error)]
+pub enum ScatteringOverrideError {
+    /// A key is unknown, or a value of the wrong type.
+    #[error(transparent)]
+    Table(toml::de::Error),
+    /// The parameters to override could not be put in a table.
+    #[error("the scattering parameters cannot be written as TOML")]
+    Encode(#[source] toml::ser::Error),
+    /// A value is outside its domain.
+    #[error(transparent)]
+    Invalid(#[from] InvalidScattering),
+}
+
 impl ScatteringParams {
+    /// These parameters with the keys of `overrides` (a table of this
+    /// struct's fields, as in a `[scattering]` section) written over them,
+    /// checked as [`ScatteringParams::validate`] checks them; an unknown
+    /// key or a value of the wrong type is an error naming it.
+    pub fn with_overrides(&self, overrides: &toml::Table) -> Result<Self, ScatteringOverrideError> {
+        let mut table = toml::Table::try_from(self).map_err(ScatteringOverrideError::Encode)?;
+        table.extend(
+            overrides
+                .iter()
+                .map(|(key, value)| (key.clone(), value.clone())),
+        );
+        let merged: Self = toml::Value::Table(table)
+            .try_into()
+            .map_err(ScatteringOverrideError::Table)?;
+        merged.validate()?;
+        Ok(merged)
+    }
+
     /// Checks every field's domain: strengths, spreads, K factors and the
     /// decorrelation travel ≥ 0 (K may be infinite: no fluctuation), spacings
     /// > 0, the floor reflection in [0, 1].

@@ -239,6 +239,7 @@ fn a_dataset_split_is_a_directory_of_recordings_with_a_manifest() {
     let options = DatasetOptions {
         recordings_per_staircase: 1,
         frames: Some(1),
+        ..DatasetOptions::default()
     };
     let mut calls = 0;
     let summary = write_dataset(
@@ -266,5 +267,40 @@ fn a_dataset_split_is_a_directory_of_recordings_with_a_manifest() {
         assert!(line["staircase"]["scattering"]["nosing_k_factor"].is_number());
         assert!(dir.0.join(name).join("adc_data.bin").is_file());
         assert!(dir.0.join(name).join("meta.toml").is_file());
+    }
+}
+
+#[test]
+fn scattering_overrides_replace_only_their_keys_and_are_checked() {
+    use dimrad_sim::params::{ScatteringOverrideError, ScatteringParams};
+    let drawn = ScatteringParams {
+        floor_reflection: 0.6,
+        nosing_k_factor: f64::INFINITY,
+        ..ScatteringParams::default()
+    };
+    let table = |text: &str| -> toml::Table { toml::from_str(text).unwrap() };
+    let merged = drawn
+        .with_overrides(&table("floor_reflection = 0.0"))
+        .unwrap();
+    assert_eq!(
+        merged,
+        ScatteringParams {
+            floor_reflection: 0.0,
+            ..drawn.clone()
+        }
+    );
+    assert_eq!(drawn.with_overrides(&toml::Table::new()).unwrap(), drawn);
+    assert!(matches!(
+        drawn.with_overrides(&table("floor_reflection = 1.5")),
+        Err(ScatteringOverrideError::Invalid(e)) if e.field == "floor_reflection"
+    ));
+    for wrong in ["floor_reflectivity = 0.2", "floor_reflection = \"none\""] {
+        assert!(
+            matches!(
+                drawn.with_overrides(&table(wrong)),
+                Err(ScatteringOverrideError::Table(_))
+            ),
+            "{wrong}"
+        );
     }
 }

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, Context};
 use dimrad_settings::cli::f64_in;
 use dimrad_sim::dataset::{write_dataset, DatasetOptions, Split};
-use dimrad_sim::params::{Material, SimParams};
+use dimrad_sim::params::{Material, ScatteringParams, SimParams};
 use dimrad_sim::recording::write_recording;
 // The Table I profile, built in (include_str!) so the command runs from any directory.
 use dimrad_sim::simulation::DEFAULT_CFG;
@@ -119,6 +119,12 @@ pub struct SimDatasetArgs {
     /// Frames per recording instead of the whole approach.
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=MAX_FRAMES))]
     pub frames: Option<u32>,
+    /// A TOML file of scattering settings (the keys of [scattering],
+    /// docs/simulator.md) that every staircase takes instead of its drawn
+    /// value: the split's approaches under other physics
+    /// (config/sim/*.toml).
+    #[arg(long)]
+    pub scattering: Option<PathBuf>,
 }
 
 /// Runs `dimrad sim`.
@@ -177,9 +183,21 @@ fn recording(args: &SimRecordingArgs, out: &mut dyn Write) -> anyhow::Result<()>
 
 fn dataset(args: &SimDatasetArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let cfg_text = prepare(&args.output)?;
+    let scattering = match &args.scattering {
+        Some(path) => {
+            let invalid = || format!("invalid scattering settings in {}", path.display());
+            let table: toml::Table = toml::from_str(&read(path)?).with_context(invalid)?;
+            ScatteringParams::default()
+                .with_overrides(&table)
+                .with_context(invalid)?;
+            table
+        }
+        None => toml::Table::new(),
+    };
     let options = DatasetOptions {
         recordings_per_staircase: args.recordings,
         frames: args.frames,
+        scattering,
     };
     let dir = &args.output.out;
     let mut progress = |done: usize, total: usize, name: &str| {
