@@ -8,7 +8,8 @@ use dimrad_runtime::settings::IpcOverrides;
 use dimrad_runtime::startup::Started;
 use dimrad_settings::cli::{f32_in, given_over, ConfigArg};
 
-use crate::{DspWorkerSettings, RadarInput, WaitStrategy, WorkerOptions};
+use crate::settings::{DspWorkerSettings, RadarInput, WaitStrategy};
+use crate::types::WorkerOptions;
 
 /// DimRad's DSP/dimensioning worker.
 #[derive(Debug, Parser)]

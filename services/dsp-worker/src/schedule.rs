@@ -14,7 +14,7 @@ use core::time::Duration;
 use crate::clock::MonoTime;
 use crate::imu_queue::{ImuQueue, ImuSink, QueuedSample};
 use crate::imu_watch::{ImuDecision, ImuWatch};
-use crate::WaitStrategy;
+use crate::settings::WaitStrategy;
 
 /// The longest a wait blocks, so that a shutdown request is seen.
 pub(crate) const POLL_INTERVAL: Duration = Duration::from_millis(100);

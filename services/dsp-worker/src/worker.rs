@@ -25,7 +25,8 @@ use crate::imu_queue::QueuedSample;
 use crate::input::{FrameFault, RadarFrame};
 use crate::log_limit::LogRateLimit;
 use crate::schedule::{ImuSilence, ReadyFrame, Schedule, ScheduleSettings, TurnReport};
-use crate::{DspWorkerSettings, WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES};
+use crate::settings::DspWorkerSettings;
+use crate::types::{WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES};
 
 /// Loans per processed frame: the event and the target list.
 const LOANS_PER_FRAME: u64 = 2;

@@ -9,8 +9,9 @@ use dimrad_runtime::settings::IpcOverrides;
 use dimrad_runtime::startup::Started;
 use dimrad_settings::cli::{given_over, ConfigArg, SimOverrides};
 
+use crate::common::{ResumePoint, RunOptions};
 use crate::settings::ReplayFile;
-use crate::{RadarReaderSettings, ResumePoint, RunOptions, SourceChoice};
+use crate::settings::{RadarReaderSettings, SourceChoice};
 
 /// DimRad's radar reader.
 #[derive(Debug, Parser)]

@@ -11,9 +11,11 @@ use dimrad_ipc::payload::{check_cube_capacity, CubeStreamStats, RadarCubeFrame, 
 use dimrad_ipc::trace::{monotonic_ns, Stage};
 use dimrad_ipc::Ipc;
 
+use crate::common::{
+    count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
+};
 use crate::frames::{fill_cube, FrameMeta};
 use crate::settings::RadarReaderSettings;
-use crate::{count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary};
 
 /// Largest UDP datagram.
 const MAX_DATAGRAM_BYTES: usize = 65_536;

@@ -28,12 +28,12 @@ use dimrad_recording::worker_state::{WorkerStateFile, WORKER_STATE_FILE};
 use dimrad_recording::{ADC_DATA_FILE, RADAR_CFG_FILE, UART_DATA_FILE};
 use dimrad_runtime::runtime::{Pacer, Shutdown};
 
+use crate::common::{
+    count_publish, read_cfg, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
+};
 use crate::frames::{fill_cube, fill_points, FrameMeta};
 use crate::settings::{RadarReaderSettings, ReplayFile};
 use crate::uart::{count_numbering, uart_stream_stats};
-use crate::{
-    count_publish, read_cfg, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
-};
 
 /// When a replay's frames are due, and how long its services outlive the
 /// last one.

@@ -16,9 +16,11 @@ use dimrad_ipc::Ipc;
 use dimrad_runtime::runtime::Pacer;
 use dimrad_sim::live::LiveSimSettings;
 
+use crate::common::{
+    count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
+};
 use crate::frames::{fill_cube_frame, FrameMeta};
 use crate::replay::linger;
-use crate::{count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary};
 
 /// How long before its due time a frame is built, as a fraction of the
 /// time since the previous frame: 20 ms at 10 Hz, well beyond the

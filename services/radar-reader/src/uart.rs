@@ -15,64 +15,17 @@ use dimrad_ipc::Ipc;
 use serialport::{SerialPort, TTYPort};
 use thiserror::Error;
 
+use crate::common::{
+    count_publish, should_stop, AllocationMeter, HandshakeError, ReaderError, ResumePoint,
+    RunOptions, RunSummary,
+};
 use crate::frames::{fill_points, FrameMeta};
 use crate::settings::{RadarReaderSettings, UartSettings};
-use crate::{
-    count_publish, should_stop, AllocationMeter, ReaderError, ResumePoint, RunOptions, RunSummary,
-};
 
 /// The demo's prompt, which precedes the echo of each line.
 const PROMPT: &str = "mmwDemo:/>";
 /// How long one read of a port may block (bounds the shutdown latency).
 const POLL_INTERVAL: Duration = Duration::from_millis(20);
-
-/// Why the configuration handshake failed.
-#[derive(Debug, Error)]
-pub enum HandshakeError {
-    /// The device answered a line with an error.
-    #[error("{file}:{line}: the device rejected `{command}`: {reply:?}")]
-    Rejected {
-        /// The configuration file.
-        file: String,
-        /// Its line number.
-        line: usize,
-        /// The line sent.
-        command: String,
-        /// The device's answer.
-        reply: String,
-    },
-    /// The device did not answer a line in time.
-    #[error("{file}:{line}: no answer to `{command}` within {timeout_ms} ms (is the demo firmware running on {port}?)")]
-    Silent {
-        /// The configuration file.
-        file: String,
-        /// Its line number.
-        line: usize,
-        /// The line sent.
-        command: String,
-        /// The timeout.
-        timeout_ms: u64,
-        /// The CLI port.
-        port: String,
-    },
-    /// The device answered with text that is neither the echo of the line
-    /// nor an answer.
-    #[error("{file}:{line}: the answer to `{command}` on {port} is not the demo's CLI (no echo of the line within {timeout_ms} ms; received {received:?}): check the baud rate and that no other program uses the port")]
-    Garbled {
-        /// The configuration file.
-        file: String,
-        /// Its line number.
-        line: usize,
-        /// The line sent.
-        command: String,
-        /// The timeout.
-        timeout_ms: u64,
-        /// The CLI port.
-        port: String,
-        /// The first of what arrived (lossy UTF-8).
-        received: String,
-    },
-}
 
 /// A connection failure that a reconnect may cure.
 #[derive(Debug, Error)]

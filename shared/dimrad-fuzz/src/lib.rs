@@ -13,6 +13,7 @@
 //! assert_eq!(report.inputs, 200);
 //! ```
 
+pub mod counters;
 pub mod mutate;
 pub mod targets;
 
@@ -21,6 +22,9 @@ use std::time::{Duration, Instant};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+
+pub use counters::Counters;
+use counters::FuzzTarget;
 
 /// A decoder under test.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -69,28 +73,6 @@ impl Target {
     }
 }
 
-/// Named counters a target accumulates over its inputs.
-#[derive(Debug, Default, Clone, PartialEq, Eq)]
-pub struct Counters(Vec<(&'static str, u64)>);
-
-impl Counters {
-    /// Adds `value` to the counter `name` (created at 0).
-    pub fn add(&mut self, name: &'static str, value: u64) {
-        match self.0.iter_mut().find(|(n, _)| *n == name) {
-            Some((_, total)) => *total += value,
-            None => self.0.push((name, value)),
-        }
-    }
-
-    /// The counter `name` (0 if never added to).
-    pub fn get(&self, name: &str) -> u64 {
-        self.0
-            .iter()
-            .find(|(n, _)| *n == name)
-            .map_or(0, |(_, v)| *v)
-    }
-}
-
 /// What one target's run did.
 #[derive(Debug, Clone)]
 pub struct Report {
@@ -116,18 +98,11 @@ impl fmt::Display for Report {
             self.bytes,
             self.elapsed.as_secs_f64()
         )?;
-        for (name, value) in &self.counters.0 {
+        for (name, value) in self.counters.iter() {
             write!(f, " {name} {value}")?;
         }
         Ok(())
     }
-}
-
-/// One target's state across inputs.
-pub(crate) trait FuzzTarget {
-    /// Generates input number `input`, decodes it, checks the accounting,
-    /// adds to `counters`; returns the input's size in bytes.
-    fn one(&mut self, rng: &mut ChaCha8Rng, input: u64, counters: &mut Counters) -> u64;
 }
 
 /// Runs `inputs` inputs of `target` from `seed`; panics (naming the input)

@@ -18,7 +18,7 @@ use std::io::{BufRead, Write};
 
 use dimrad_core::imu::ImuSample;
 
-use crate::RecordingError;
+use crate::error::RecordingError;
 
 /// The header line.
 pub const IMU_CSV_HEADER: &str = "t_s,ax,ay,az,gx,gy,gz";

@@ -33,9 +33,12 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+mod error;
 pub mod imu_csv;
 pub mod worker_state;
 pub mod writer;
+
+pub use error::RecordingError;
 
 /// File name of the radar configuration in a recording.
 pub const RADAR_CFG_FILE: &str = "radar.cfg";
@@ -49,62 +52,6 @@ pub const IMU_CSV_FILE: &str = "imu.csv";
 pub const META_FILE: &str = "meta.toml";
 /// File name of the live run's stair events (JSON Lines).
 pub const EVENTS_FILE: &str = "events.jsonl";
-
-/// Why a recording (or a file of it) could not be read.
-#[derive(Debug, thiserror::Error)]
-pub enum RecordingError {
-    /// A file could not be read or written.
-    #[error("{}: {source}", path.display())]
-    Io {
-        /// The file or directory.
-        path: PathBuf,
-        /// The operating system's error.
-        source: std::io::Error,
-    },
-    /// `meta.toml` is malformed or holds impossible values.
-    #[error("{file}: {message}")]
-    Meta {
-        /// The file's name.
-        file: String,
-        /// What is wrong (with line and column where TOML says).
-        message: String,
-    },
-    /// A line of `imu.csv` is malformed.
-    #[error("{file}:{line}: {message}")]
-    ImuCsv {
-        /// The file's name.
-        file: String,
-        /// 1-based line number.
-        line: usize,
-        /// What is wrong and what was expected.
-        message: String,
-    },
-    /// `worker_state.bin` is malformed.
-    #[error("{file}: {message}")]
-    WorkerState {
-        /// The file's name.
-        file: String,
-        /// What is wrong and what was expected.
-        message: String,
-    },
-    /// A file the recording needs is absent.
-    #[error("{}: {what}", dir.display())]
-    Missing {
-        /// The recording directory.
-        dir: PathBuf,
-        /// What is missing.
-        what: String,
-    },
-}
-
-impl RecordingError {
-    fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Self + '_ {
-        move |source| Self::Io {
-            path: path.to_path_buf(),
-            source,
-        }
-    }
-}
 
 /// The staircase's measured dimensions (`[truth]` of `meta.toml`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

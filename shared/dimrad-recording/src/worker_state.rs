@@ -30,7 +30,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::RecordingError;
+use crate::error::RecordingError;
 
 /// File name of the worker's state at the first frame.
 pub const WORKER_STATE_FILE: &str = "worker_state.bin";

@@ -8,8 +8,8 @@ use dimrad_core::radar_config::RadarConfig;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::counters::{Counters, FuzzTarget};
 use crate::mutate::{mutate_bytes, noise};
-use crate::{Counters, FuzzTarget};
 
 const SHIPPED: &str = include_str!("../../../../config/iwr1642_dimrad.cfg");
 

@@ -17,7 +17,7 @@ use rand::seq::SliceRandom;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use crate::{Counters, FuzzTarget};
+use crate::counters::{Counters, FuzzTarget};
 
 pub(crate) struct Dca1000Target {
     layouts: Vec<RawFrameLayout>,

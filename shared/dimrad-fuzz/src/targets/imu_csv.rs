@@ -13,8 +13,8 @@ use dimrad_recording::imu_csv::{read_imu_csv, write_imu_csv_header, write_imu_cs
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::counters::{Counters, FuzzTarget};
 use crate::mutate::{mutate_bytes, noise};
-use crate::{Counters, FuzzTarget};
 
 const TOKENS: [&str; 10] = [
     "nan", "inf", "-inf", "1e400", "", " 1", "0x1", "-0", "1,2", "e",

@@ -11,8 +11,8 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde_json::Value;
 
+use crate::counters::{Counters, FuzzTarget};
 use crate::mutate::unstructured_text;
-use crate::{Counters, FuzzTarget};
 
 const SHIPPED: &str = include_str!("../../../../config/dimrad_model.json");
 

@@ -11,8 +11,8 @@ use dimrad_settings::{Settings, SettingsError, DEFAULT_SETTINGS};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::counters::{Counters, FuzzTarget};
 use crate::mutate::unstructured_text;
-use crate::{Counters, FuzzTarget};
 
 /// Values of every TOML type, in and out of every range.
 const VALUES: [&str; 30] = [

@@ -10,8 +10,8 @@ use dimrad_core::tlv::{
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::counters::{Counters, FuzzTarget};
 use crate::mutate::{chunks, mutate_bytes, noise};
-use crate::{Counters, FuzzTarget};
 
 const VERSIONS: [u32; 3] = [0x0201_0004, 0x0305_0004, 0x0107_0000];
 

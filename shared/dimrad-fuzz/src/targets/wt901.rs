@@ -10,8 +10,8 @@ use dimrad_core::wt901::{
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
+use crate::counters::{Counters, FuzzTarget};
 use crate::mutate::{chunks, mutate_bytes, noise};
-use crate::{Counters, FuzzTarget};
 
 pub(crate) struct Wt901Target {
     decoder: Wt901Decoder,
