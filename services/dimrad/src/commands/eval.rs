@@ -290,10 +290,11 @@ fn write_table(out: &mut dyn Write, result: &DatasetEvaluation) -> std::io::Resu
                 _ => "all".to_string(),
             };
             let height = &group.staircase.height;
+            // Under the heading's columns: past "staircase height by {title}: ".
+            let indent = "staircase height by : ".len() + title.chars().count();
             writeln!(
                 out,
-                "{:>21}{:>width$}{name:>8}{:>9}{:>22}",
-                "",
+                "{:indent$}{name:>8}{:>9}{:>22}",
                 "",
                 percent(Some(group.share)),
                 format!(
@@ -301,7 +302,6 @@ fn write_table(out: &mut dyn Write, result: &DatasetEvaluation) -> std::io::Resu
                     with_se(height.bias_cm, height.bias_se_cm),
                     cell(height.mae_cm)
                 ),
-                width = title.chars().count() + 2,
             )?;
         }
     }
