@@ -150,3 +150,64 @@ fn a_split_under_other_scattering_keeps_its_approaches_and_changes_only_that() {
     );
     assert!(!out.exists(), "nothing is written");
 }
+
+#[test]
+fn a_recording_s_sim_toml_is_valid_toml_and_writes_the_same_recording_again() {
+    let dir = tempfile::tempdir().unwrap();
+    let first = dir.path().join("first");
+    let again = dir.path().join("again");
+    // A seed beyond TOML's signed 64-bit integers.
+    let seed = (u64::MAX - 12).to_string();
+    let sim = dimrad(&[
+        "sim",
+        "recording",
+        "--out",
+        first.to_str().unwrap(),
+        "--seed",
+        &seed,
+        "--frames",
+        "2",
+        "--height-cm",
+        "18.5",
+    ]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    let provenance = std::fs::read_to_string(first.join("sim.toml")).unwrap();
+    let table: toml::Table = toml::from_str(&provenance).expect("sim.toml is valid TOML");
+    assert_eq!(table["seed"].as_str(), Some(seed.as_str()));
+    let sim = dimrad(&[
+        "sim",
+        "recording",
+        "--out",
+        again.to_str().unwrap(),
+        "--params",
+        first.join("sim.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(sim.code, 0, "{}", sim.stderr);
+    for file in [
+        "adc_data.bin",
+        "imu.csv",
+        "truth.jsonl",
+        "meta.toml",
+        "sim.toml",
+    ] {
+        assert!(
+            std::fs::read(first.join(file)).unwrap() == std::fs::read(again.join(file)).unwrap(),
+            "{file} differs"
+        );
+    }
+    std::fs::write(dir.path().join("bad.toml"), "seed = \"-3\"\n[params]\n").unwrap();
+    let bad = dimrad(&[
+        "sim",
+        "recording",
+        "--out",
+        dir.path().join("bad").to_str().unwrap(),
+        "--params",
+        dir.path().join("bad.toml").to_str().unwrap(),
+    ]);
+    assert_eq!(bad.code, dimrad::EXIT_FAILURE);
+    assert!(
+        bad.stderr.contains("bad.toml") && bad.stderr.contains("seed"),
+        "{}",
+        bad.stderr
+    );
+}

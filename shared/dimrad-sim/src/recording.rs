@@ -22,7 +22,7 @@ use dimrad_recording::imu_csv::{write_imu_csv_header, write_imu_csv_sample};
 use dimrad_recording::{
     RecordingMeta, TruthDimensions, ADC_DATA_FILE, IMU_CSV_FILE, META_FILE, RADAR_CFG_FILE,
 };
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
 use crate::params::SimParams;
 use crate::simulation::{Simulation, SimulationError};
@@ -105,12 +105,46 @@ pub fn stream_recording<A: Write, I: Write, T: Write>(
     Ok(summary)
 }
 
-/// `meta.toml` (conventions §3.5).
-/// `sim.toml`: everything needed to generate the recording again.
-#[derive(Debug, Serialize)]
-struct Provenance<'a> {
-    seed: u64,
-    params: &'a SimParams,
+/// The file of a simulated recording that generates it again.
+pub const SIM_FILE: &str = "sim.toml";
+
+/// `sim.toml`: everything needed to generate the recording again (`dimrad
+/// sim recording --params DIR/sim.toml`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// The seed of every random draw, as a decimal string: a u64 may exceed
+    /// TOML's integers (signed 64-bit).
+    #[serde(
+        serialize_with = "seed_to_string",
+        deserialize_with = "seed_from_string"
+    )]
+    pub seed: u64,
+    /// Every parameter of the simulation.
+    pub params: SimParams,
+}
+
+fn seed_to_string<S: Serializer>(seed: &u64, serializer: S) -> Result<S::Ok, S::Error> {
+    serializer.serialize_str(&seed.to_string())
+}
+
+/// A seed as written (a decimal string) or as a TOML integer (below 2⁶³).
+fn seed_from_string<'de, D: Deserializer<'de>>(deserializer: D) -> Result<u64, D::Error> {
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum Seed {
+        Text(String),
+        Integer(u64),
+    }
+    match Seed::deserialize(deserializer)? {
+        Seed::Integer(seed) => Ok(seed),
+        Seed::Text(text) => text.parse().map_err(|_| {
+            serde::de::Error::custom(format!(
+                "seed = {text:?}: expected a whole number from 0 to {}",
+                u64::MAX
+            ))
+        }),
+    }
 }
 
 /// Writes the recording of `params` with the radar of `cfg_text` and
@@ -141,10 +175,11 @@ pub fn write_recording(
         }),
     };
     fs::write(dir.join(META_FILE), meta.to_toml())?;
-    fs::write(
-        dir.join("sim.toml"),
-        toml::to_string(&Provenance { seed, params })?,
-    )?;
+    let provenance = Provenance {
+        seed,
+        params: params.clone(),
+    };
+    fs::write(dir.join(SIM_FILE), toml::to_string(&provenance)?)?;
     let create = |name: &str| -> io::Result<BufWriter<File>> {
         Ok(BufWriter::new(File::create(dir.join(name))?))
     };

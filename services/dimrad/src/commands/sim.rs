@@ -9,7 +9,7 @@ use anyhow::{bail, Context};
 use dimrad_settings::cli::f64_in;
 use dimrad_sim::dataset::{write_dataset, DatasetOptions, Split};
 use dimrad_sim::params::{Material, ScatteringParams, SimParams};
-use dimrad_sim::recording::write_recording;
+use dimrad_sim::recording::{write_recording, Provenance};
 // The Table I profile, built in (include_str!) so the command runs from any directory.
 use dimrad_sim::simulation::DEFAULT_CFG;
 
@@ -48,9 +48,10 @@ pub struct OutputArgs {
     /// Output directory; must be empty or absent unless --force.
     #[arg(long)]
     pub out: PathBuf,
-    /// Seed of every random draw: the same seed gives the same bytes.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Seed of every random draw: the same seed gives the same bytes
+    /// (default 0; with a recording's sim.toml as --params, its seed).
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Radar configuration (.cfg) instead of the built-in Table I profile.
     #[arg(long)]
     pub cfg: Option<PathBuf>,
@@ -65,8 +66,9 @@ pub struct SimRecordingArgs {
     /// Output, seed and radar configuration.
     #[command(flatten)]
     pub output: OutputArgs,
-    /// All simulation parameters from a TOML file (see docs/simulator.md);
-    /// the options below override it.
+    /// All simulation parameters from a TOML file (see docs/simulator.md),
+    /// or a recording's sim.toml (its parameters and seed: the same
+    /// recording again); the options below override it.
     #[arg(long)]
     pub params: Option<PathBuf>,
     /// Step depth (going), cm.
@@ -138,10 +140,9 @@ pub fn run(args: &SimArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::
 
 fn recording(args: &SimRecordingArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let cfg_text = prepare(&args.output)?;
-    let mut params: SimParams = match &args.params {
-        Some(path) => toml::from_str(&read(path)?)
-            .with_context(|| format!("invalid parameters in {}", path.display()))?,
-        None => SimParams::default(),
+    let (mut params, file_seed) = match &args.params {
+        Some(path) => read_params(path)?,
+        None => (SimParams::default(), None),
     };
     let cm = |value: Option<f64>| value.map(|cm| cm / 100.0);
     let set = |field: &mut f64, value: Option<f64>| {
@@ -168,7 +169,8 @@ fn recording(args: &SimRecordingArgs, out: &mut dyn Write) -> anyhow::Result<()>
         params.walker.frames = args.frames;
     }
     let dir = &args.output.out;
-    let summary = write_recording(dir, &cfg_text, &params, args.output.seed)
+    let seed = args.output.seed.or(file_seed).unwrap_or(0);
+    let summary = write_recording(dir, &cfg_text, &params, seed)
         .with_context(|| format!("cannot write the recording {}", dir.display()))?;
     writeln!(
         out,
@@ -210,7 +212,7 @@ fn dataset(args: &SimDatasetArgs, out: &mut dyn Write, err: &mut dyn Write) -> a
         dir,
         &cfg_text,
         args.split,
-        args.output.seed,
+        args.output.seed.unwrap_or(0),
         options,
         &mut progress,
     )
@@ -245,6 +247,20 @@ fn prepare(output: &OutputArgs) -> anyhow::Result<String> {
     match &output.cfg {
         Some(path) => read(path),
         None => Ok(DEFAULT_CFG.to_owned()),
+    }
+}
+
+/// The parameters of a `--params` file, and its seed when it is a
+/// recording's sim.toml (a `seed` and a `[params]` table).
+fn read_params(path: &Path) -> anyhow::Result<(SimParams, Option<u64>)> {
+    let text = read(path)?;
+    let invalid = || format!("invalid parameters in {}", path.display());
+    let table: toml::Table = toml::from_str(&text).with_context(invalid)?;
+    if table.contains_key("params") {
+        let provenance: Provenance = toml::from_str(&text).with_context(invalid)?;
+        Ok((provenance.params, Some(provenance.seed)))
+    } else {
+        Ok((toml::from_str(&text).with_context(invalid)?, None))
     }
 }
 
