@@ -115,10 +115,7 @@ pub const SIM_FILE: &str = "sim.toml";
 pub struct Provenance {
     /// The seed of every random draw, as a decimal string: a u64 may exceed
     /// TOML's integers (signed 64-bit).
-    #[serde(
-        serialize_with = "seed_to_string",
-        deserialize_with = "seed_from_string"
-    )]
+    #[serde(serialize_with = "seed_to_string", deserialize_with = "seed_from_toml")]
     pub seed: u64,
     /// Every parameter of the simulation.
     pub params: SimParams,
@@ -129,7 +126,7 @@ fn seed_to_string<S: Serializer>(seed: &u64, serializer: S) -> Result<S::Ok, S::
 }
 
 /// A seed as written (a decimal string) or as a TOML integer (below 2⁶³).
-fn seed_from_string<'de, D: Deserializer<'de>>(deserializer: D) -> Result<u64, D::Error> {
+fn seed_from_toml<'de, D: Deserializer<'de>>(deserializer: D) -> Result<u64, D::Error> {
     #[derive(Deserialize)]
     #[serde(untagged)]
     enum Seed {
