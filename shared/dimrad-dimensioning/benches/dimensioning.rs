@@ -22,10 +22,10 @@ fn per_frame(c: &mut Criterion) {
     let mut geometry_only = Dimensioner::new(DimensioningConfig::default(), mount, None);
     let mut group = c.benchmark_group("dimensioning_per_frame");
     group.bench_function("corners_network_staircase_tracker", |b| {
-        b.iter(|| with_network.process(std::hint::black_box(&targets), gamma_rad))
+        b.iter(|| with_network.process(std::hint::black_box(&targets), gamma_rad, None))
     });
     group.bench_function("corners_staircase_tracker_only", |b| {
-        b.iter(|| geometry_only.process(std::hint::black_box(&targets), gamma_rad))
+        b.iter(|| geometry_only.process(std::hint::black_box(&targets), gamma_rad, None))
     });
     group.finish();
 }

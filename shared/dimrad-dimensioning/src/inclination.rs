@@ -36,6 +36,8 @@ use serde::{Deserialize, Serialize};
 
 pub use dimrad_core::imu::ImuSample;
 
+use crate::odometry::{Odometer, Odometry};
+
 /// Standard gravity, m/s².
 pub const STANDARD_GRAVITY_MPS2: f32 = 9.806_65;
 
@@ -103,6 +105,9 @@ pub struct InclinationEstimate {
     pub rate_radps: f32,
     /// Stance or swing.
     pub phase: GaitPhase,
+    /// The radar's advance over the ground, dead-reckoned (`None` without
+    /// a known mount, and before the first stance).
+    pub odometry: Option<Odometry>,
 }
 
 /// Complementary filter for γ with gyro-bias estimation at rest and a
@@ -113,6 +118,7 @@ pub struct InclinationEstimate {
 pub struct InclinationFilter {
     config: ImuFilterConfig,
     pivot: Option<AnklePivot>,
+    odometer: Option<Odometer>,
     last: Option<InclinationEstimate>,
     gyro_bias_radps: f32,
     rest: RestWindow,
@@ -177,6 +183,7 @@ impl InclinationFilter {
         Self {
             config,
             pivot: None,
+            odometer: None,
             last: None,
             gyro_bias_radps: 0.0,
             rest: RestWindow::default(),
@@ -186,9 +193,11 @@ impl InclinationFilter {
     }
 
     /// Removes the shank's rotation-induced acceleration before the
-    /// accelerometer corrects γ (see the module documentation).
+    /// accelerometer corrects γ (see the module documentation), and
+    /// dead-reckons the radar's advance ([`Odometer`]).
     pub fn with_ankle_pivot(mut self, pivot: AnklePivot) -> Self {
         self.pivot = Some(pivot);
+        self.odometer = Some(Odometer::new(pivot));
         self
     }
 
@@ -222,6 +231,9 @@ impl InclinationFilter {
         let rate_radps = -(gy - self.gyro_bias_radps);
 
         let trusted_raw = raw_error_mps2 < self.config.accel_trust_band_mps2;
+        // Whether the ankle pivot explains the accelerometer (the foot is on
+        // the ground).
+        let mut on_pivot = false;
         let gamma_rad = match self.last {
             Some(last) if self.is_continuous(last.t_s, sample.t_s) => {
                 let dt_s = (sample.t_s - last.t_s) as f32;
@@ -234,6 +246,8 @@ impl InclinationFilter {
                     None => sample.accel_mps2,
                 };
                 let accel_error_mps2 = (norm(accel) - STANDARD_GRAVITY_MPS2).abs();
+                on_pivot =
+                    self.pivot.is_some() && accel_error_mps2 < self.config.accel_trust_band_mps2;
                 if accel_error_mps2 < self.config.accel_trust_band_mps2 {
                     self.accel_corrections = self.accel_corrections.saturating_add(1);
                     let gain = self.accel_gain(dt_s);
@@ -244,6 +258,9 @@ impl InclinationFilter {
             }
             Some(_) => {
                 self.restarts += 1;
+                if let Some(odometer) = self.odometer.as_mut() {
+                    odometer.restart();
+                }
                 self.restart(sample, trusted_raw)
             }
             None => self.restart(sample, trusted_raw),
@@ -258,12 +275,17 @@ impl InclinationFilter {
             }
             unchanged => unchanged,
         };
-        let estimate = InclinationEstimate {
+        let mut estimate = InclinationEstimate {
             t_s: sample.t_s,
             gamma_rad,
             rate_radps,
             phase,
+            odometry: None,
         };
+        estimate.odometry = self
+            .odometer
+            .as_mut()
+            .and_then(|odometer| odometer.update(sample.accel_mps2, &estimate, on_pivot));
         self.last = Some(estimate);
         estimate
     }
@@ -424,6 +446,10 @@ impl InclinationHistory {
             return Ok(InclinationEstimate {
                 t_s,
                 gamma_rad: newest.gamma_rad + newest.rate_radps * age_s as f32,
+                odometry: newest.odometry.map(|odometry| Odometry {
+                    advance_m: odometry.advance_m + f64::from(odometry.velocity_mps) * age_s,
+                    ..odometry
+                }),
                 ..newest
             });
         }
@@ -447,6 +473,20 @@ impl InclinationHistory {
                 before.phase
             } else {
                 after.phase
+            },
+            odometry: match (before.odometry, after.odometry) {
+                (Some(b), Some(a)) if a.epoch == b.epoch => Some(Odometry {
+                    advance_m: b.advance_m + (a.advance_m - b.advance_m) * f64::from(weight),
+                    velocity_mps: lerp(b.velocity_mps, a.velocity_mps),
+                    epoch: a.epoch,
+                }),
+                (before, after) => {
+                    if weight < 0.5 {
+                        before
+                    } else {
+                        after
+                    }
+                }
             },
         })
     }
@@ -647,6 +687,7 @@ mod tests {
             gamma_rad,
             rate_radps: 1.0,
             phase: GaitPhase::Stance,
+            odometry: None,
         }
     }
 

@@ -3,6 +3,8 @@
 //!
 //! - [`inclination`]: γ, its rate and the gait phase from accelerometer and
 //!   gyroscope; γ at any radar frame's time from a bounded history.
+//! - [`odometry`]: the radar's advance over the ground, dead-reckoned from
+//!   the IMU between stances.
 //! - [`corners`]: the IMU correction θᵗ = γ + θ, Cartesian corners, and the
 //!   search for a pair of consecutive stair corners.
 //! - [`network`]: the 6 → 16 → 8 → 2 enhancement network, its model file,
@@ -19,6 +21,7 @@
 pub mod corners;
 pub mod inclination;
 pub mod network;
+pub mod odometry;
 pub mod pipeline;
 pub mod settings;
 pub mod staircase;

@@ -18,14 +18,14 @@
 //! let h_r = mount.radar_height_cm(gamma_rad) / 100.0;
 //! // Three risers 30 cm apart and 17 cm high, each seen midway up its span.
 //! let targets = [seen(1.2, 0.085 - h_r), seen(1.5, 0.255 - h_r), seen(1.8, 0.425 - h_r)];
-//! let estimate = dimensioner.process(&targets, gamma_rad);
+//! let estimate = dimensioner.process(&targets, gamma_rad, None);
 //! let initial = estimate.initial.unwrap();
 //! assert!((initial.depth_cm - 30.0).abs() < 0.01 && (initial.height_cm - 17.0).abs() < 0.01);
 //! assert_eq!(estimate.enhanced, None, "no network loaded");
 //! let fit = estimate.staircase.unwrap();
 //! assert!((fit.first_riser_x_m - 1.2).abs() < 0.01 && fit.risers == 3);
 //! assert_eq!(estimate.track, None, "one frame is no track yet");
-//! let estimate = dimensioner.process(&targets, gamma_rad);
+//! let estimate = dimensioner.process(&targets, gamma_rad, None);
 //! let track = estimate.track.unwrap();
 //! assert!(track.measured && (track.dimensions.height_cm - 17.0).abs() < 0.1);
 //! assert_eq!(estimate.fused, Some(track.dimensions));
@@ -36,6 +36,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::corners::{correct, find_corner_pair, Corner, CornerPair, StairStandards};
 use crate::network::{features, EnhancementNetwork, Features};
+use crate::odometry::Odometry;
 use crate::staircase::{StaircaseConfig, StaircaseFit, StaircaseFitter};
 use crate::tracking::{StaircaseTracker, TrackedStaircase, TrackingConfig};
 use crate::StairDimensions;
@@ -161,9 +162,15 @@ impl Dimensioner {
         self.tracker.clear();
     }
 
-    /// Runs one frame: `targets` strongest first, in the chip frame; γ at
-    /// the frame's acquisition time.
-    pub fn process(&mut self, targets: &[RadarTarget], gamma_rad: f32) -> FrameEstimate {
+    /// Runs one frame: `targets` strongest first, in the chip frame; γ and
+    /// the radar's advance over the ground ([`crate::odometry`], `None`
+    /// when unknown) at the frame's acquisition time.
+    pub fn process(
+        &mut self,
+        targets: &[RadarTarget],
+        gamma_rad: f32,
+        odometry: Option<Odometry>,
+    ) -> FrameEstimate {
         let radar_height_cm = self.mount.radar_height_cm(gamma_rad);
         self.corners.clear();
         self.corners.extend(
@@ -182,7 +189,7 @@ impl Dimensioner {
             _ => None,
         };
         let staircase = self.fitter.fit(&self.corners, radar_height_cm);
-        let track = self.tracker.update(staircase.as_ref());
+        let track = self.tracker.update(staircase.as_ref(), odometry);
         FrameEstimate {
             gamma_rad,
             radar_height_cm,
@@ -225,7 +232,7 @@ mod tests {
             power_db: 30.0,
             snr_db: 15.0,
         };
-        let estimate = dimensioner.process(&[floor, floor], -0.35);
+        let estimate = dimensioner.process(&[floor, floor], -0.35, None);
         assert_eq!(estimate.pair, None);
         assert_eq!(estimate.initial, None);
         assert_eq!(estimate.fused, None);

@@ -107,6 +107,7 @@ impl TrackingConfig {
         check_positive("inclination_sigma_deg", self.inclination_sigma_deg, 90.0)?;
         check_positive("distance_floor_sigma_m", self.distance_floor_sigma_m, 10.0)?;
         check_positive("step_sigma_m", self.step_sigma_m, 10.0)?;
+        check_positive("odometry_sigma_per_m", self.odometry_sigma_per_m, 1.0)?;
         check_positive("disagreement_sigmas", self.disagreement_sigmas, 1000.0)?;
         check_range(
             "new_track_after_frames",

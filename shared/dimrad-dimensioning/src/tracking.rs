@@ -40,9 +40,9 @@
 //!     distance_sigma_m: 0.01,
 //! };
 //! for (k, height_cm) in [17.0, 18.5, 16.0, 17.5, 25.0, 17.2].into_iter().enumerate() {
-//!     tracker.update(Some(&frame(30.0, height_cm, 2.0 - 0.05 * k as f32)));
+//!     tracker.update(Some(&frame(30.0, height_cm, 2.0 - 0.05 * k as f32)), None);
 //! }
-//! let track = tracker.update(None).unwrap();
+//! let track = tracker.update(None, None).unwrap();
 //! assert!((track.dimensions.height_cm - 17.2).abs() < 0.5, "{track:?}");
 //! assert!(!track.measured, "no fit in this frame: tracked only");
 //! assert!((track.first_riser_x_m - 1.70).abs() < 0.02, "predicted on: {track:?}");
@@ -50,6 +50,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::odometry::Odometry;
 use crate::staircase::StaircaseFit;
 use crate::StairDimensions;
 
@@ -70,8 +71,11 @@ pub struct TrackingConfig {
     /// σ of a measured distance beyond the comb fit's own, m.
     pub distance_floor_sigma_m: f32,
     /// How far the walker may move in one frame beyond the prediction (σ
-    /// of the distance's prediction per frame), m.
+    /// of the distance's prediction per frame without the IMU's advance), m.
     pub step_sigma_m: f32,
+    /// σ of the IMU's dead-reckoned advance per metre travelled
+    /// ([`crate::odometry`]).
+    pub odometry_sigma_per_m: f32,
     /// A frame disagrees with the track when its depth or height is this
     /// many spreads of the track away.
     pub disagreement_sigmas: f32,
@@ -100,6 +104,7 @@ impl Default for TrackingConfig {
             inclination_sigma_deg: 1.25,
             distance_floor_sigma_m: 0.01,
             step_sigma_m: 0.15,
+            odometry_sigma_per_m: 0.03,
             disagreement_sigmas: 5.0,
             new_track_after_frames: 5,
             lost_after_frames: 30,
@@ -301,12 +306,20 @@ struct DistanceState {
     sigma_m: f32,
     progress_m_per_frame: f32,
     frames_since_measured: u32,
+    /// The radar's advance when `x_m` was measured.
+    odometry: Option<Odometry>,
     /// Decaying log-likelihood of each hypothesis "the first riser lies j
     /// risers from the track's", index j + `OFFSET_ZERO`.
     log_likelihood: [f32; OFFSETS],
 }
 
 impl DistanceState {
+    /// How far the radar advanced since the last measurement, m, when the
+    /// IMU's advance is known then and at `now` (in one epoch).
+    fn travelled_m(&self, now: Option<Odometry>) -> Option<f32> {
+        now?.advance_since(&self.odometry?)
+    }
+
     /// Probability that the track's own riser is the first riser.
     fn probability_of_own_riser(&self) -> f32 {
         let best = self
@@ -431,8 +444,13 @@ impl StaircaseTracker {
     }
 
     /// Takes one frame's fit (`None`: the frame showed no staircase) and
-    /// returns the track, `None` while there is none.
-    pub fn update(&mut self, fit: Option<&StaircaseFit>) -> Option<TrackedStaircase> {
+    /// the radar's advance at the frame (`None`: unknown), and returns the
+    /// track, `None` while there is none.
+    pub fn update(
+        &mut self,
+        fit: Option<&StaircaseFit>,
+        odometry: Option<Odometry>,
+    ) -> Option<TrackedStaircase> {
         let mut measured = false;
         if let Some(fit) = fit {
             if self.frames == 1 && !self.confirms(fit) {
@@ -453,7 +471,7 @@ impl StaircaseTracker {
                 self.depth.push(fit.dimensions.depth_cm);
                 self.height.push(fit.dimensions.height_cm);
                 self.frames += 1;
-                self.measure_distance(fit);
+                self.measure_distance(fit, odometry);
                 measured = true;
             }
         }
@@ -472,7 +490,7 @@ impl StaircaseTracker {
             }
             return None;
         }
-        let (first_riser_x_m, distance_sigma_m) = self.predicted()?;
+        let (first_riser_x_m, distance_sigma_m, carried) = self.predicted(odometry)?;
         let correlation = self.config.correlation_frames;
         if measured || self.last.is_none() {
             self.last = self
@@ -491,7 +509,7 @@ impl StaircaseTracker {
             height_sigma_cm: height.sigma.hypot(depth.value * tilt_rad),
             first_riser_x_m,
             distance_sigma_m,
-            distance_confirmed: measured
+            distance_confirmed: (measured || carried)
                 && self.distance.is_some_and(|d| {
                     d.probability_of_own_riser() >= self.config.confirmed_probability
                 }),
@@ -533,7 +551,7 @@ impl StaircaseTracker {
     /// riser for the first does not move a track that earlier frames
     /// confirmed; a track that started on the wrong riser is corrected by
     /// the frames that follow. Returns nothing: every fit measures.
-    fn measure_distance(&mut self, fit: &StaircaseFit) {
+    fn measure_distance(&mut self, fit: &StaircaseFit, odometry: Option<Odometry>) {
         let config = self.config;
         let sigma_m = fit.distance_sigma_m.hypot(config.distance_floor_sigma_m);
         let fresh = DistanceState {
@@ -541,16 +559,18 @@ impl StaircaseTracker {
             sigma_m,
             progress_m_per_frame: 0.0,
             frames_since_measured: 0,
+            odometry,
             log_likelihood: first_riser_log_likelihood(0),
         };
         let Some(state) = self.distance.as_mut() else {
             self.distance = Some(fresh);
             return;
         };
-        if state.frames_since_measured >= REACQUIRE_AFTER_FRAMES {
-            // After a gap (a swing) the prediction is too coarse to tell
-            // risers apart: the frame's own first riser starts afresh and
-            // later frames confirm or correct it.
+        let travelled_m = state.travelled_m(odometry);
+        if travelled_m.is_none() && state.frames_since_measured >= REACQUIRE_AFTER_FRAMES {
+            // After a gap (a swing) without the IMU's advance the prediction
+            // is too coarse to tell risers apart: the frame's own first
+            // riser starts afresh and later frames confirm or correct it.
             *state = DistanceState {
                 progress_m_per_frame: state.progress_m_per_frame,
                 ..fresh
@@ -558,7 +578,10 @@ impl StaircaseTracker {
             return;
         }
         let frames = (state.frames_since_measured + 1) as f32;
-        let mut predicted_m = state.x_m + state.progress_m_per_frame * frames;
+        let predicted_m = match travelled_m {
+            Some(travelled_m) => state.x_m - travelled_m,
+            None => state.x_m + state.progress_m_per_frame * frames,
+        };
         let depth_m = fit.dimensions.depth_cm / 100.0;
         let offset = ((fit.first_riser_x_m - predicted_m) / depth_m).round() as i32;
         let evidence = first_riser_log_likelihood(offset);
@@ -572,7 +595,6 @@ impl StaircaseTracker {
         if track_offset != 0 {
             // The track moves to the likeliest riser; hypotheses beyond the
             // weighed ones come in as unlikely as an unexpected error.
-            predicted_m += track_offset as f32 * depth_m;
             let least = state
                 .log_likelihood
                 .iter()
@@ -589,23 +611,39 @@ impl StaircaseTracker {
         }
         let measured_m = fit.first_riser_x_m - (offset - track_offset) as f32 * depth_m;
         if state.frames_since_measured == 0 || track_offset == 0 {
-            let progress = (measured_m - predicted_m) / frames + state.progress_m_per_frame;
+            // The last measurement, moved to the track's riser.
+            let last_m = state.x_m + track_offset as f32 * depth_m;
+            let progress = (measured_m - last_m) / frames;
             state.progress_m_per_frame = 0.7 * state.progress_m_per_frame + 0.3 * progress;
         }
         state.x_m = measured_m;
         state.sigma_m = sigma_m;
         state.frames_since_measured = 0;
+        state.odometry = odometry;
     }
 
-    /// The distance the track reports after a frame without measurement.
-    fn predicted(&self) -> Option<(f32, f32)> {
-        self.distance.map(|state| {
-            let frames = state.frames_since_measured as f32;
-            (
-                state.x_m + state.progress_m_per_frame * frames,
-                state.sigma_m.hypot(self.config.step_sigma_m * frames),
-            )
-        })
+    /// The distance the track reports and its σ, m, and whether the IMU's
+    /// advance carried it from its last measurement (else it is the mean
+    /// progress per frame's guess), at a frame whose advance is `odometry`.
+    fn predicted(&self, odometry: Option<Odometry>) -> Option<(f32, f32, bool)> {
+        self.distance
+            .map(|state| match state.travelled_m(odometry) {
+                Some(travelled_m) => (
+                    state.x_m - travelled_m,
+                    state
+                        .sigma_m
+                        .hypot(self.config.odometry_sigma_per_m * travelled_m),
+                    true,
+                ),
+                None => {
+                    let frames = state.frames_since_measured as f32;
+                    (
+                        state.x_m + state.progress_m_per_frame * frames,
+                        state.sigma_m.hypot(self.config.step_sigma_m * frames),
+                        false,
+                    )
+                }
+            })
     }
 
     /// Carries the distance one frame on without a measurement.
@@ -639,28 +677,85 @@ mod tests {
         }
     }
 
+    /// The IMU's advance, m, in epoch 0.
+    fn advanced(advance_m: f64) -> Option<Odometry> {
+        Some(Odometry {
+            advance_m,
+            velocity_mps: 0.0,
+            epoch: 0,
+        })
+    }
+
+    #[test]
+    fn the_imu_s_advance_carries_the_first_riser_across_a_swing() {
+        // Stance: three fits of the first riser 2 m ahead, the radar
+        // moving 5 cm per frame; a swing of 4 frames without a fit moves it
+        // 0.8 m; the next stance's first fit is one riser late.
+        let run = |with_odometry: bool| {
+            let mut tracker = StaircaseTracker::new(TrackingConfig::default());
+            let odometry = |advance_m: f64| advanced(advance_m).filter(|_| with_odometry);
+            for frame in 0..3 {
+                let advance_m = 0.05 * frame as f64;
+                tracker.update(Some(&fit_at(2.0 - advance_m as f32)), odometry(advance_m));
+            }
+            let mut carried = Vec::new();
+            for frame in 1..=4 {
+                let advance_m = 0.1 + 0.2 * frame as f64;
+                carried.push(tracker.update(None, odometry(advance_m)).unwrap());
+            }
+            let late = tracker.update(Some(&fit_at(2.0 - 0.9 + 0.29)), odometry(0.9));
+            (carried, late.unwrap())
+        };
+        let (carried, late) = run(true);
+        for (frame, track) in carried.iter().enumerate() {
+            let (distance_m, sigma_m) = track.reported_distance().expect("carried by the IMU");
+            let truth_m = 2.0 - 0.1 - 0.2 * (frame + 1) as f32;
+            assert!(
+                (distance_m - truth_m).abs() < 1e-5,
+                "{distance_m} against {truth_m}"
+            );
+            assert!(!track.measured, "tracked only");
+            assert!(sigma_m > 0.01 && sigma_m < 0.05, "{sigma_m}");
+        }
+        assert!(
+            (late.first_riser_x_m - 1.1).abs() < 1e-5,
+            "the late fit does not move the track: {late:?}"
+        );
+        let (carried, late) = run(false);
+        assert!(carried
+            .iter()
+            .all(|track| track.reported_distance().is_none()));
+        assert!(
+            (late.first_riser_x_m - 1.39).abs() < 1e-5,
+            "without the IMU the riser is re-acquired from the late fit: {late:?}"
+        );
+    }
+
     #[test]
     fn a_lone_fit_is_no_track_and_is_forgotten_a_second_one_makes_it() {
         let mut tracker = StaircaseTracker::new(TrackingConfig::default());
         assert_eq!(
-            tracker.update(Some(&fit_at(2.0))),
+            tracker.update(Some(&fit_at(2.0)), None),
             None,
             "one fit is no track"
         );
         for _ in 0..TENTATIVE_FRAMES {
-            assert_eq!(tracker.update(None), None);
+            assert_eq!(tracker.update(None, None), None);
         }
         assert_eq!(
-            tracker.update(Some(&fit_at(1.9))),
+            tracker.update(Some(&fit_at(1.9)), None),
             None,
             "the lone fit was forgotten: this one starts again"
         );
-        assert_eq!(tracker.update(None), None);
+        assert_eq!(tracker.update(None, None), None);
         let track = tracker
-            .update(Some(&fit_at(1.85)))
+            .update(Some(&fit_at(1.85)), None)
             .expect("two fits: a track");
         assert_eq!(track.frames, 2);
-        assert!(tracker.update(None).is_some(), "a track is carried on");
+        assert!(
+            tracker.update(None, None).is_some(),
+            "a track is carried on"
+        );
     }
 
     #[test]
@@ -668,8 +763,8 @@ mod tests {
         // Riser 0 at 2.0 m, approached 5 cm per frame; depth 29 cm.
         let truth = |frame: u32| 2.0 - 0.05 * frame as f32;
         let mut tracker = StaircaseTracker::new(TrackingConfig::default());
-        tracker.update(Some(&fit_at(truth(0))));
-        let track = tracker.update(Some(&fit_at(truth(1)))).unwrap();
+        tracker.update(Some(&fit_at(truth(0))), None);
+        let track = tracker.update(Some(&fit_at(truth(1))), None).unwrap();
         assert!(
             track.distance_confirmed,
             "two frames on one riser: {track:?}"
@@ -679,7 +774,9 @@ mod tests {
         // late fit is common, and the evidence for riser 0 is older but
         // stronger.
         for frame in 2..4 {
-            let track = tracker.update(Some(&fit_at(truth(frame) + 0.29))).unwrap();
+            let track = tracker
+                .update(Some(&fit_at(truth(frame) + 0.29)), None)
+                .unwrap();
             assert!(
                 (track.first_riser_x_m - truth(frame)).abs() < 0.05,
                 "{track:?}"
@@ -688,9 +785,9 @@ mod tests {
         // A track that started on riser 1 moves to riser 0 after two frames
         // that see riser 0: an early fit (clutter on the comb) is rare.
         let mut late = StaircaseTracker::new(TrackingConfig::default());
-        late.update(Some(&fit_at(truth(0) + 0.29)));
-        late.update(Some(&fit_at(truth(1))));
-        let track = late.update(Some(&fit_at(truth(2)))).unwrap();
+        late.update(Some(&fit_at(truth(0) + 0.29)), None);
+        late.update(Some(&fit_at(truth(1))), None);
+        let track = late.update(Some(&fit_at(truth(2))), None).unwrap();
         assert!((track.first_riser_x_m - truth(2)).abs() < 0.05, "{track:?}");
         assert!(track.distance_confirmed, "{track:?}");
     }
@@ -704,12 +801,12 @@ mod tests {
                 confirmed_probability,
                 ..TrackingConfig::default()
             });
-            tracker.update(Some(&fit_at(2.0)));
-            tracker.update(Some(&fit_at(1.95)));
+            tracker.update(Some(&fit_at(2.0)), None);
+            tracker.update(Some(&fit_at(1.95)), None);
             for _ in 0..=REACQUIRE_AFTER_FRAMES {
-                tracker.update(None);
+                tracker.update(None, None);
             }
-            tracker.update(Some(&fit_at(1.6))).unwrap()
+            tracker.update(Some(&fit_at(1.6)), None).unwrap()
         };
         let default = after_a_swing(TrackingConfig::default().confirmed_probability);
         assert!(!default.distance_confirmed, "{default:?}");
@@ -731,10 +828,12 @@ mod tests {
         };
         // Floor clutter and a wall that line up at 34.7 cm, then at 30.5 cm:
         // two lone fits, no staircase.
-        assert_eq!(tracker.update(Some(&with_depth(34.7))), None);
-        assert_eq!(tracker.update(Some(&with_depth(30.5))), None);
+        assert_eq!(tracker.update(Some(&with_depth(34.7)), None), None);
+        assert_eq!(tracker.update(Some(&with_depth(30.5)), None), None);
         // Within the confirming depth, the second fit makes the track.
-        let track = tracker.update(Some(&with_depth(31.0))).expect("a track");
+        let track = tracker
+            .update(Some(&with_depth(31.0)), None)
+            .expect("a track");
         assert_eq!(track.frames, 2);
     }
 
@@ -773,7 +872,7 @@ mod tests {
                 height_sigma_cm: 0.1,
                 distance_sigma_m: 0.01,
             };
-            track = tracker.update(Some(&fit));
+            track = tracker.update(Some(&fit), None);
         }
         let track = track.unwrap();
         // Many nearly identical frames: what remains is a tilt of 1.25°,

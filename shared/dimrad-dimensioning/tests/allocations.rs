@@ -28,7 +28,7 @@ fn per_frame_dimensioning_allocates_nothing() {
     let mut estimates = 0;
     let allocations = allocations_during(|| {
         for _ in 0..200 {
-            let estimate = dimensioner.process(&targets, gamma_rad);
+            let estimate = dimensioner.process(&targets, gamma_rad, None);
             estimates += usize::from(
                 estimate.enhanced.is_some()
                     && estimate.staircase.is_some()

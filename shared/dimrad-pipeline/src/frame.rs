@@ -177,10 +177,9 @@ impl FramePipeline {
         Option<FrameEstimate>,
     ) {
         let inclination = history.at(t_s);
-        let estimate = inclination
-            .as_ref()
-            .ok()
-            .map(|inclination| dimensioner.process(targets, inclination.gamma_rad));
+        let estimate = inclination.as_ref().ok().map(|inclination| {
+            dimensioner.process(targets, inclination.gamma_rad, inclination.odometry)
+        });
         (inclination, estimate)
     }
 }
