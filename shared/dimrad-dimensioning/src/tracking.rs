@@ -14,9 +14,13 @@
 //!   which riser is the first gains the likelihood of the fit's error
 //!   (late four times as often as early), the track follows the likeliest
 //!   and reports the distance once that is `confirmed_probability` (0.8)
-//!   probable; without a measurement the
-//!   distance is predicted with the approach's mean progress per frame and
-//!   its σ grows with the gait's step per frame ("tracked only").
+//!   probable. The prediction is the radar's advance that the IMU
+//!   dead-reckons ([`crate::odometry`]), so the votes of one stance carry
+//!   across the swing into the next, and a frame without a fit carries the
+//!   distance on ("tracked only", σ growing with the advance); without
+//!   the IMU's advance the distance is predicted with the approach's mean
+//!   progress per frame, its σ growing with the gait's step per frame,
+//!   and re-acquired after a gap.
 //! - A track is reported once two frames have fitted the staircase; a lone
 //!   fit (clutter on a bare floor or a wall, now and then) is forgotten
 //!   after 3 frames without another.
@@ -126,8 +130,9 @@ pub struct TrackedStaircase {
     pub first_riser_x_m: f32,
     /// σ of that distance, m.
     pub distance_sigma_m: f32,
-    /// Whether this frame measured the distance and the frames agree on
-    /// which riser is the first (at least two in a row).
+    /// Whether the frames agree on which riser is the first (at least two
+    /// in a row), and this frame measured the distance or the IMU's
+    /// advance carried it from the last measurement.
     pub distance_confirmed: bool,
     /// Whether this frame measured the staircase (else: tracked only,
     /// the distance predicted).
@@ -137,8 +142,8 @@ pub struct TrackedStaircase {
 }
 
 impl TrackedStaircase {
-    /// The distance to the first riser and its σ, m, as reported: only in
-    /// a frame that confirmed it (a prediction across a swing is not
+    /// The distance to the first riser and its σ, m, as reported: only when
+    /// confirmed (a prediction by the mean progress per frame is not
     /// precise enough to act on).
     pub fn reported_distance(&self) -> Option<(f32, f32)> {
         self.distance_confirmed
