@@ -12,7 +12,9 @@
 //! force differs from g by more than
 //! [`ImuFilterConfig::accel_trust_band_mps2`], as in swing — makes the filter
 //! ignore the accelerometer, and the gyroscope alone carries γ. The gyro bias is estimated
-//! whenever the sensor rests. [`InclinationHistory`] keeps the recent
+//! whenever the sensor rests. With the mount known, every estimate also
+//! carries the radar's dead-reckoned advance over the ground
+//! ([`crate::odometry`]). [`InclinationHistory`] keeps the recent
 //! estimates and interpolates γ at a frame's time; a missing or stale IMU is
 //! an error, never a constant.
 //!

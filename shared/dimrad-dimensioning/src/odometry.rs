@@ -17,11 +17,10 @@
 //! The foot counts as planted once, for 0.1 s, the gait-phase detector has
 //! said stance and a tibia turning about the ankle has explained the
 //! accelerometer (in terminal swing the tibia turns slowly but the foot
-//! still travels). The advance starts when it is first planted after the filter
-//! (re)started (γ
-//! from an accelerometer in swing is no basis) and starts again, with a new
-//! [`Odometry::epoch`], whenever the filter restarts: two advances compare
-//! only within one epoch.
+//! still travels). The advance starts when the foot is first planted after
+//! the filter (re)started (γ from an accelerometer in swing is no basis),
+//! and starts again, with a new [`Odometry::epoch`], whenever the filter
+//! restarts: two advances compare only within one epoch.
 //!
 //! ```
 //! use dimrad_dimensioning::inclination::{AnklePivot, GaitPhase, InclinationEstimate};
