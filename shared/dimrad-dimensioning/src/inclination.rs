@@ -38,7 +38,7 @@ use serde::{Deserialize, Serialize};
 
 pub use dimrad_core::imu::ImuSample;
 
-use crate::odometry::{Odometer, Odometry};
+use crate::odometry::{Odometer, Odometry, TibiaSample};
 
 /// Standard gravity, m/s².
 pub const STANDARD_GRAVITY_MPS2: f32 = 9.806_65;
@@ -199,7 +199,7 @@ impl InclinationFilter {
     /// dead-reckons the radar's advance ([`Odometer`]).
     pub fn with_ankle_pivot(mut self, pivot: AnklePivot) -> Self {
         self.pivot = Some(pivot);
-        self.odometer = Some(Odometer::new(pivot));
+        self.odometer = Some(Odometer::new(pivot.sensor_height_m, pivot.tilt_rad));
         self
     }
 
@@ -284,10 +284,15 @@ impl InclinationFilter {
             phase,
             odometry: None,
         };
-        estimate.odometry = self
-            .odometer
-            .as_mut()
-            .and_then(|odometer| odometer.update(sample.accel_mps2, &estimate, on_pivot));
+        estimate.odometry = self.odometer.as_mut().and_then(|odometer| {
+            odometer.update(&TibiaSample {
+                t_s: sample.t_s,
+                gamma_rad,
+                rate_radps,
+                accel_mps2: sample.accel_mps2,
+                foot_on_ground: phase == GaitPhase::Stance && on_pivot,
+            })
+        });
         self.last = Some(estimate);
         estimate
     }

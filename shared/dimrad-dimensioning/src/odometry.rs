@@ -8,7 +8,8 @@
 //! the horizontal acceleration (the specific force along the world's
 //! forward axis, f_x·cos γ − f_z·sin γ; gravity has no horizontal part) is
 //! integrated twice, from the stance's last velocity −h_i·cos ψ·dψ/dt.
-//! At the next stance the ankle is put where the swing left the radar.
+//! The next stance's ankle lands where the swing left the radar when the
+//! foot reached the ground.
 //! Over the 0.3–0.5 s of a swing an inclination error of 1° (a sixth of a
 //! m/s² of gravity taken for acceleration) moves the radar by about 1 cm:
 //! a stride's advance is known far better than a tread's depth, which a
@@ -17,35 +18,35 @@
 //! The foot counts as planted once, for 0.1 s, the gait-phase detector has
 //! said stance and a tibia turning about the ankle has explained the
 //! accelerometer (in terminal swing the tibia turns slowly but the foot
-//! still travels). The advance starts when the foot is first planted after
+//! still travels); until then the advance is dead-reckoned, and from then
+//! on it follows the pivot about the ankle where the foot landed (placing
+//! the ankle only after the 0.1 s instead read a stride 1 cm shorter,
+//! validation split). The advance starts when the foot is first planted after
 //! the filter (re)started (γ from an accelerometer in swing is no basis),
 //! and starts again, with a new [`Odometry::epoch`], whenever the filter
 //! restarts: two advances compare only within one epoch.
 //!
 //! ```
-//! use dimrad_dimensioning::inclination::{AnklePivot, GaitPhase, InclinationEstimate};
-//! use dimrad_dimensioning::odometry::Odometer;
+//! use dimrad_dimensioning::odometry::{Odometer, TibiaSample};
 //!
-//! let pivot = AnklePivot { sensor_height_m: 0.45, tilt_rad: (-20f32).to_radians() };
-//! let mut odometer = Odometer::new(pivot);
-//! let stance = |t_s: f64, psi_rad: f32| InclinationEstimate {
+//! let tilt_rad = (-20f32).to_radians();
+//! let mut odometer = Odometer::new(0.45, tilt_rad);
+//! let planted = |t_s: f64, psi_rad: f32| TibiaSample {
 //!     t_s,
-//!     gamma_rad: psi_rad + pivot.tilt_rad,
+//!     gamma_rad: psi_rad + tilt_rad,
 //!     rate_radps: 0.0,
-//!     phase: GaitPhase::Stance,
-//!     odometry: None,
+//!     accel_mps2: [0.0, 0.0, 9.81],
+//!     foot_on_ground: true,
 //! };
-//! assert_eq!(odometer.update([0.0, 0.0, 9.81], &stance(0.0, 0.0), true), None, "not yet planted");
-//! let start = odometer.update([0.0, 0.0, 9.81], &stance(0.1, 0.0), true).unwrap();
+//! assert_eq!(odometer.update(&planted(0.0, 0.0)), None, "not yet planted");
+//! let start = odometer.update(&planted(0.1, 0.0)).unwrap();
 //! // The tibia leans forward by 10° about the planted ankle.
-//! let later = odometer.update([0.0, 0.0, 9.81], &stance(0.2, (-10f32).to_radians()), true).unwrap();
+//! let later = odometer.update(&planted(0.2, (-10f32).to_radians())).unwrap();
 //! let expected_m = 0.45 * (10f64).to_radians().sin();
 //! assert!((later.advance_m - start.advance_m - expected_m).abs() < 1e-6);
 //! ```
 
 use serde::{Deserialize, Serialize};
-
-use crate::inclination::{AnklePivot, GaitPhase, InclinationEstimate};
 
 /// The radar's advance at one IMU sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -67,8 +68,25 @@ impl Odometry {
     }
 }
 
-/// Stance must have lasted this long before the foot counts as planted,
-/// s: at the turn of a swing the tibia's rate passes through zero, and the
+/// One IMU sample with the inclination filter's view of it: what the
+/// odometer needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TibiaSample {
+    /// Time, s.
+    pub t_s: f64,
+    /// The filtered inclination γ, rad.
+    pub gamma_rad: f32,
+    /// dγ/dt, rad/s.
+    pub rate_radps: f32,
+    /// Specific force in the sensor's axes (x boresight, z up), m/s².
+    pub accel_mps2: [f32; 3],
+    /// Whether the gait-phase detector says stance and a tibia turning
+    /// about the ankle explains the accelerometer.
+    pub foot_on_ground: bool,
+}
+
+/// The foot must have been on the ground this long before it counts as
+/// planted, s: at the turn of a swing the tibia's rate passes through zero, and the
 /// gait-phase detector calls those few samples stance.
 const PLANTED_AFTER_S: f64 = 0.1;
 
@@ -84,24 +102,38 @@ struct Reckoning {
     planted: bool,
 }
 
+/// Where a stance began.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+struct StanceStart {
+    since_s: f64,
+    /// The ankle's position, m on the advance's axis.
+    ankle_m: f64,
+}
+
 /// The dead reckoning of the radar's advance (see the module
 /// documentation). Its state serialises with the inclination filter's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Odometer {
-    pivot: AnklePivot,
+    /// h_i: sensor height above the ankle with the tibia vertical, m.
+    sensor_height_m: f32,
+    /// τ: boresight inclination with the tibia vertical, rad.
+    tilt_rad: f32,
     reckoning: Option<Reckoning>,
-    /// When the current stance began (`None` in swing).
-    stance_since_s: Option<f64>,
+    /// When the current stance began and where its ankle landed (`None`
+    /// in swing).
+    stance: Option<StanceStart>,
     epoch: u32,
 }
 
 impl Odometer {
-    /// An odometer for a radar mounted as `pivot` says.
-    pub fn new(pivot: AnklePivot) -> Self {
+    /// An odometer for a sensor `sensor_height_m` above the ankle, its
+    /// boresight inclined by `tilt_rad` with the tibia vertical.
+    pub fn new(sensor_height_m: f32, tilt_rad: f32) -> Self {
         Self {
-            pivot,
+            sensor_height_m,
+            tilt_rad,
             reckoning: None,
-            stance_since_s: None,
+            stance: None,
             epoch: 0,
         }
     }
@@ -109,61 +141,65 @@ impl Odometer {
     /// Forgets the advance: the filter restarted, so the next stance
     /// starts a new epoch.
     pub fn restart(&mut self) {
-        self.stance_since_s = None;
+        self.stance = None;
         if self.reckoning.take().is_some() {
             self.epoch = self.epoch.wrapping_add(1);
         }
     }
 
-    /// Takes the specific force `accel_mps2` (sensor axes) of the sample
-    /// whose filtered inclination is `estimate`, and whether a tibia turning
-    /// about the ankle explains that force (`on_pivot`); returns the
-    /// advance at it, `None` until the foot was first planted.
-    pub fn update(
-        &mut self,
-        accel_mps2: [f32; 3],
-        estimate: &InclinationEstimate,
-        on_pivot: bool,
-    ) -> Option<Odometry> {
-        let planted = if estimate.phase == GaitPhase::Stance && on_pivot {
-            let since_s = *self.stance_since_s.get_or_insert(estimate.t_s);
-            estimate.t_s - since_s >= PLANTED_AFTER_S
-        } else {
-            self.stance_since_s = None;
-            false
-        };
-        let h_m = self.pivot.sensor_height_m;
-        let psi_rad = estimate.gamma_rad - self.pivot.tilt_rad;
+    /// Takes one sample; returns the advance at it, `None` until the foot
+    /// was first planted.
+    pub fn update(&mut self, sample: &TibiaSample) -> Option<Odometry> {
+        let on_the_ground = sample.foot_on_ground;
+        let planted = on_the_ground
+            && self
+                .stance
+                .is_some_and(|stance| sample.t_s - stance.since_s >= PLANTED_AFTER_S);
+        let h_m = self.sensor_height_m;
+        let psi_rad = sample.gamma_rad - self.tilt_rad;
         let behind_ankle_m = f64::from(h_m * psi_rad.sin());
         let on_the_pivot = |ankle_m: f64| Reckoning {
-            t_s: estimate.t_s,
+            t_s: sample.t_s,
             advance_m: ankle_m - behind_ankle_m,
-            velocity_mps: -h_m * psi_rad.cos() * estimate.rate_radps,
+            velocity_mps: -h_m * psi_rad.cos() * sample.rate_radps,
             ankle_m,
             planted: true,
         };
+        let landed_ankle_m = self.stance.map_or(behind_ankle_m, |stance| stance.ankle_m);
         let reckoning = match (self.reckoning, planted) {
-            (None, false) => return None,
-            (None, true) => on_the_pivot(behind_ankle_m),
-            // Heel strike: the ankle lands where the swing left it.
-            (Some(last), true) if !last.planted => on_the_pivot(last.advance_m + behind_ankle_m),
-            (Some(last), true) => on_the_pivot(last.ankle_m),
+            (None, false) => None,
+            (None, true) => Some(on_the_pivot(landed_ankle_m)),
+            // Planted: the ankle is where the stance began.
+            (Some(last), true) if !last.planted => Some(on_the_pivot(landed_ankle_m)),
+            (Some(last), true) => Some(on_the_pivot(last.ankle_m)),
             (Some(last), false) => {
-                let dt_s = (estimate.t_s - last.t_s).max(0.0);
-                let (sin_gamma, cos_gamma) = estimate.gamma_rad.sin_cos();
-                let forward_mps2 = accel_mps2[0] * cos_gamma - accel_mps2[2] * sin_gamma;
+                let dt_s = (sample.t_s - last.t_s).max(0.0);
+                let (sin_gamma, cos_gamma) = sample.gamma_rad.sin_cos();
+                let [along_x, _, along_z] = sample.accel_mps2;
+                let forward_mps2 = along_x * cos_gamma - along_z * sin_gamma;
                 let velocity_mps = last.velocity_mps + forward_mps2 * dt_s as f32;
                 // Trapezoidal in velocity: the mean of the two ends.
                 let mean_velocity_mps = 0.5 * f64::from(last.velocity_mps + velocity_mps);
-                Reckoning {
-                    t_s: estimate.t_s,
+                Some(Reckoning {
+                    t_s: sample.t_s,
                     advance_m: last.advance_m + mean_velocity_mps * dt_s,
                     velocity_mps,
                     ankle_m: last.ankle_m,
                     planted: false,
-                }
+                })
             }
         };
+        if !on_the_ground {
+            self.stance = None;
+        } else if self.stance.is_none() {
+            // Heel strike: the ankle lands where the radar is now, h_i·sin ψ
+            // ahead of it.
+            self.stance = Some(StanceStart {
+                since_s: sample.t_s,
+                ankle_m: reckoning.map_or(0.0, |r| r.advance_m) + behind_ankle_m,
+            });
+        }
+        let reckoning = reckoning?;
         self.reckoning = Some(reckoning);
         Some(Odometry {
             advance_m: reckoning.advance_m,
@@ -177,47 +213,46 @@ impl Odometer {
 mod tests {
     use super::*;
 
-    const PIVOT: AnklePivot = AnklePivot {
-        sensor_height_m: 0.45,
-        tilt_rad: -0.35,
-    };
     const DT_S: f64 = 0.005;
 
-    /// A sample of a level boresight (γ = 0) turning at `rate_radps`.
-    fn sample(t_s: f64, rate_radps: f32, phase: GaitPhase) -> InclinationEstimate {
-        InclinationEstimate {
+    fn odometer() -> Odometer {
+        Odometer::new(0.45, -0.35)
+    }
+
+    /// A sample of a level boresight (γ = 0) turning at `rate_radps`, with
+    /// `forward_mps2` along it.
+    fn sample(t_s: f64, rate_radps: f32, forward_mps2: f32, foot_on_ground: bool) -> TibiaSample {
+        TibiaSample {
             t_s,
             gamma_rad: 0.0,
             rate_radps,
-            phase,
-            odometry: None,
+            accel_mps2: [forward_mps2, 0.0, 9.81],
+            foot_on_ground,
         }
     }
 
-    /// Plants the foot: 0.105 s of stance turning at `rate_radps`, ending at
-    /// `t_s`; returns the last advance.
+    /// Plants the foot: 0.105 s on the ground turning at `rate_radps`,
+    /// ending at `t_s`; returns the last advance.
     fn plant(odometer: &mut Odometer, t_s: f64, rate_radps: f32) -> Odometry {
         let mut last = None;
         for step in (0..=21).rev() {
-            let at = sample(t_s - step as f64 * DT_S, rate_radps, GaitPhase::Stance);
-            last = odometer.update([0.0, 0.0, 9.81], &at, true).or(last);
+            let at = sample(t_s - step as f64 * DT_S, rate_radps, 0.0, true);
+            last = odometer.update(&at).or(last);
         }
         last.expect("planted after 0.1 s")
     }
 
     #[test]
     fn a_swing_is_dead_reckoned_and_the_next_stance_starts_where_it_left_the_radar() {
-        let mut odometer = Odometer::new(PIVOT);
+        let mut odometer = odometer();
         let start = plant(&mut odometer, 0.1, 0.0);
         // A swing from rest to rest: 0.2 s at 2 m/s² forward (γ = 0: along
         // the boresight), then 0.2 s at 2 m/s² back.
         let mut swing_end = start;
         for step in 1..=80 {
-            let at = sample(0.1 + step as f64 * DT_S, 0.0, GaitPhase::Swing);
             let forward_mps2 = if step <= 40 { 2.0 } else { -2.0 };
-            swing_end = odometer
-                .update([forward_mps2, 0.0, 9.81], &at, true)
-                .unwrap();
+            let at = sample(0.1 + step as f64 * DT_S, 0.0, forward_mps2, false);
+            swing_end = odometer.update(&at).unwrap();
         }
         let expected_m = 2.0 * 0.5 * 2.0 * 0.2f64.powi(2);
         let travelled_m = f64::from(swing_end.advance_since(&start).unwrap());
@@ -230,7 +265,7 @@ mod tests {
 
     #[test]
     fn a_moment_of_stance_at_the_turn_of_a_swing_does_not_plant_the_foot() {
-        let mut odometer = Odometer::new(PIVOT);
+        let mut odometer = odometer();
         // The tibia turns forward at 2 rad/s at toe-off: the radar leaves
         // at h_i·cos ψ·2 rad/s.
         let start = plant(&mut odometer, 0.1, -2.0);
@@ -238,18 +273,10 @@ mod tests {
         assert!((velocity_mps - 0.45 * 0.35f32.cos() * 2.0).abs() < 1e-5);
         let mut last = start;
         for step in 1..=80 {
-            // 50 ms that the detector calls stance, mid-swing.
-            let phase = if (30..40).contains(&step) {
-                GaitPhase::Stance
-            } else {
-                GaitPhase::Swing
-            };
+            // 50 ms that look like stance, mid-swing.
+            let on_ground = (30..40).contains(&step);
             last = odometer
-                .update(
-                    [0.0, 0.0, 9.81],
-                    &sample(0.1 + step as f64 * DT_S, 0.0, phase),
-                    true,
-                )
+                .update(&sample(0.1 + step as f64 * DT_S, 0.0, 0.0, on_ground))
                 .unwrap();
         }
         let travelled_m = last.advance_since(&start).unwrap();
@@ -261,9 +288,9 @@ mod tests {
 
     #[test]
     fn a_restart_starts_a_new_epoch_whose_advance_does_not_compare() {
-        let mut odometer = Odometer::new(PIVOT);
+        let mut odometer = odometer();
         assert_eq!(
-            odometer.update([0.0, 0.0, 9.81], &sample(0.0, 0.0, GaitPhase::Swing), true),
+            odometer.update(&sample(0.0, 0.0, 0.0, false)),
             None,
             "no advance before the foot is planted"
         );
