@@ -737,6 +737,24 @@ mod tests {
     }
 
     #[test]
+    fn an_advance_of_another_epoch_carries_nothing() {
+        // The IMU filter restarted during the swing: its advance starts
+        // again and cannot be compared with the stance before.
+        let mut tracker = StaircaseTracker::new(TrackingConfig::default());
+        for frame in 0..3 {
+            let advance_m = 0.05 * frame as f64;
+            tracker.update(Some(&fit_at(2.0 - advance_m as f32)), advanced(advance_m));
+        }
+        let restarted = Some(Odometry {
+            advance_m: 0.3,
+            velocity_mps: 0.0,
+            epoch: 1,
+        });
+        let track = tracker.update(None, restarted).unwrap();
+        assert_eq!(track.reported_distance(), None, "{track:?}");
+    }
+
+    #[test]
     fn a_lone_fit_is_no_track_and_is_forgotten_a_second_one_makes_it() {
         let mut tracker = StaircaseTracker::new(TrackingConfig::default());
         assert_eq!(
