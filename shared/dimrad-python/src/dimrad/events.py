@@ -56,7 +56,8 @@ class StairEvent:
     fused: Optional[Dimensions]
     #: The frame's staircase fit.
     staircase: Optional[Dimensions]
-    #: Distance to the first riser, m (only in frames that confirmed it).
+    #: Distance to the first riser, m (only once the track's riser is
+    #: confirmed: measured in this frame, or carried by the IMU's advance).
     distance_to_riser_m: Optional[float]
     #: ``none``, ``measured`` or ``tracked_only``.
     track_status: str
