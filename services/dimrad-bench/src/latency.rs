@@ -7,13 +7,13 @@ use std::time::Duration;
 
 use anyhow::Context;
 use dimrad::system::IpcArgs;
-use dimrad_core::radar_config::RadarConfig;
 use dimrad_ipc::events::StairEvent;
 use dimrad_ipc::payload::{ImuSample, RadarCubeFrame};
 use dimrad_ipc::Transport;
 use dimrad_runtime::realtime::RealtimeService;
 use dimrad_runtime::runtime::Shutdown;
 use dimrad_runtime::settings::IpcOverrides;
+use dimrad_settings::radar_cfg::read_radar_cfg;
 use dimrad_sim::live::LiveSimSettings;
 use dimrad_supervisor::RunTuning;
 
@@ -153,9 +153,7 @@ fn measure_references(
 /// frames as a copying transport would carry them (header, dimensions,
 /// counters and the used samples).
 fn sim_frame(sim: &LiveSimSettings) -> anyhow::Result<(Duration, usize, usize)> {
-    let text = std::fs::read_to_string(&sim.radar_cfg)
-        .with_context(|| format!("cannot read {}", sim.radar_cfg.display()))?;
-    let config = RadarConfig::parse(&text, &sim.radar_cfg.display().to_string())?;
+    let config = read_radar_cfg(&sim.radar_cfg)?;
     let samples = config.raw_frame_layout()?.complex_samples_per_frame();
     let bytes = RadarCubeFrame::wire_bytes(samples);
     let period = Duration::from_secs_f64(config.derived().frame_period_s);

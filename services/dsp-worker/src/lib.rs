@@ -26,27 +26,19 @@ pub use dimrad_settings::dsp_worker as settings;
 mod types;
 mod worker;
 
-use dimrad_core::radar_config::RadarConfig;
 use dimrad_dimensioning::network::EnhancementNetwork;
 use dimrad_dimensioning::pipeline::Mount;
 use dimrad_ipc::payload::{PointCloudFrame, RadarCubeFrame};
 use dimrad_ipc::Ipc;
 use dimrad_pipeline::{FramePipeline, PipelineConfig};
 use dimrad_recording::worker_state::WorkerStateFile;
+use dimrad_settings::radar_cfg::read_radar_cfg;
 
 pub use settings::{DspWorkerSettings, RadarInput, WaitStrategy};
 pub use types::{WorkerError, WorkerOptions, WorkerSummary, WARMUP_FRAMES};
 
 /// The iceoryx2 node name of the worker.
 pub const NODE_NAME: &str = "dimrad-dsp-worker";
-fn read_radar_config(settings: &DspWorkerSettings) -> Result<RadarConfig, WorkerError> {
-    let path = &settings.radar_cfg;
-    let text = std::fs::read_to_string(path).map_err(|error| WorkerError::ReadCfg {
-        path: path.clone(),
-        source: error,
-    })?;
-    Ok(RadarConfig::parse(&text, &path.display().to_string())?)
-}
 
 /// The configured network, or none for an empty `model`.
 pub fn load_network(
@@ -93,7 +85,7 @@ pub fn run(
     options: &WorkerOptions,
 ) -> Result<WorkerSummary, WorkerError> {
     settings.validate()?;
-    let radar = read_radar_config(settings)?;
+    let radar = read_radar_cfg(&settings.radar_cfg)?;
     let network = load_network(settings)?;
     tracing::info!(
         model = %settings.model.display(),

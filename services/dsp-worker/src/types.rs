@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use dimrad_core::radar_config::{CfgError, RawLayoutError};
+use dimrad_core::radar_config::RawLayoutError;
 use dimrad_core::settings::InvalidSetting;
 use dimrad_dimensioning::network::ModelLoadError;
 use dimrad_ipc::port::{PortError, ReceiveFrameError};
@@ -11,6 +11,7 @@ use dimrad_ipc::{IpcOpenError, IpcSettings};
 use dimrad_pipeline::PipelineBuildError;
 use dimrad_recording::RecordingError;
 use dimrad_runtime::runtime::Shutdown;
+use dimrad_settings::radar_cfg::RadarCfgError;
 use iceoryx2::waitset::{WaitSetAttachmentError, WaitSetCreateError, WaitSetRunError};
 use serde::Serialize;
 use thiserror::Error;
@@ -24,18 +25,9 @@ pub enum WorkerError {
     /// A setting is out of range.
     #[error("dsp_worker.{0}")]
     Setting(#[from] InvalidSetting),
-    /// The radar configuration could not be read.
-    #[error("[dsp_worker] radar_cfg = {}: {source}", path.display())]
-    ReadCfg {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The radar configuration is invalid.
-    #[error(transparent)]
-    Cfg(#[from] CfgError),
+    /// The radar configuration could not be read or is invalid.
+    #[error("[dsp_worker] radar_cfg: {0}")]
+    RadarCfg(#[from] RadarCfgError),
     /// The radar configuration has no raw frame layout (cube input).
     #[error("[dsp_worker] radar_cfg = {}: {source}", path.display())]
     RawLayout {

@@ -2,14 +2,15 @@
 //! errors it stops with, the allocation meter, counting a publish and the
 //! stop rule.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use alloc_counter::allocations_on_this_thread;
-use dimrad_core::radar_config::{CfgError, RadarConfig, RawLayoutError};
+use dimrad_core::radar_config::RawLayoutError;
 use dimrad_ipc::payload::CapacityError;
 use dimrad_ipc::port::{FramePublisher, PortError, PublishError};
 use dimrad_ipc::{IpcOpenError, IpcSettings};
 use dimrad_runtime::runtime::Shutdown;
+use dimrad_settings::radar_cfg::RadarCfgError;
 use serde::Serialize;
 use thiserror::Error;
 
@@ -20,18 +21,9 @@ pub const WARMUP_FRAMES: u64 = 2;
 /// Why the reader stopped with an error.
 #[derive(Debug, Error)]
 pub enum ReaderError {
-    /// The radar configuration could not be read.
-    #[error("{}: {source}", path.display())]
-    ReadCfg {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        #[source]
-        source: std::io::Error,
-    },
-    /// The radar configuration is invalid.
+    /// The radar configuration could not be read or is invalid.
     #[error(transparent)]
-    Cfg(#[from] CfgError),
+    RadarCfg(#[from] RadarCfgError),
     /// A replayed recording's `worker_state.bin` is malformed.
     #[error(transparent)]
     WorkerState(#[from] dimrad_recording::RecordingError),
@@ -238,15 +230,6 @@ impl ResumePoint {
     pub fn first_index(&self, now_ns: u64, period_ns: u64) -> u64 {
         self.after_frame + 1 + now_ns.saturating_sub(self.seen_ns) / period_ns.max(1)
     }
-}
-
-pub(crate) fn read_cfg(path: &Path) -> Result<RadarConfig, ReaderError> {
-    let text = std::fs::read_to_string(path).map_err(|error| ReaderError::ReadCfg {
-        path: path.to_owned(),
-        source: error,
-    })?;
-    let config = RadarConfig::parse(&text, &path.display().to_string())?;
-    Ok(config)
 }
 
 /// Whether the run should stop: shutdown requested or the frame limit hit.

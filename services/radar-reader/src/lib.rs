@@ -28,8 +28,8 @@ mod uart;
 
 use dimrad_ipc::Ipc;
 
-use common::read_cfg;
 pub use common::{HandshakeError, ReaderError, ResumePoint, RunOptions, RunSummary, WARMUP_FRAMES};
+use dimrad_settings::radar_cfg::read_radar_cfg;
 pub use settings::{RadarReaderSettings, SourceChoice};
 
 /// The iceoryx2 node name of the reader.
@@ -44,11 +44,11 @@ pub fn run(
     let mut summary = RunSummary::default();
     match settings.source {
         SourceChoice::Uart => {
-            let radar = read_cfg(&settings.radar_cfg)?;
+            let radar = read_radar_cfg(&settings.radar_cfg)?;
             uart::run(&ipc, &radar, settings, options, &mut summary)?;
         }
         SourceChoice::Dca1000 => {
-            let radar = read_cfg(&settings.radar_cfg)?;
+            let radar = read_radar_cfg(&settings.radar_cfg)?;
             let layout = radar
                 .raw_frame_layout()
                 .map_err(|error| ReaderError::RawLayout {

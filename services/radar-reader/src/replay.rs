@@ -27,9 +27,10 @@ use dimrad_ipc::Ipc;
 use dimrad_recording::worker_state::{WorkerStateFile, WORKER_STATE_FILE};
 use dimrad_recording::{ADC_DATA_FILE, RADAR_CFG_FILE, UART_DATA_FILE};
 use dimrad_runtime::runtime::{Pacer, Shutdown};
+use dimrad_settings::radar_cfg::read_radar_cfg;
 
 use crate::common::{
-    count_publish, read_cfg, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
+    count_publish, should_stop, AllocationMeter, ReaderError, RunOptions, RunSummary,
 };
 use crate::frames::{fill_cube, fill_points, FrameMeta};
 use crate::settings::{RadarReaderSettings, ReplayFile};
@@ -109,7 +110,7 @@ pub(crate) fn run(
     if recording.as_os_str().is_empty() {
         return Err(ReaderError::NoRecording);
     }
-    let radar = read_cfg(&recording.join(RADAR_CFG_FILE))?;
+    let radar = read_radar_cfg(&recording.join(RADAR_CFG_FILE))?;
     let adc = recording.join(ADC_DATA_FILE);
     let uart = recording.join(UART_DATA_FILE);
     let use_adc = match settings.replay.file {

@@ -34,6 +34,7 @@ pub mod dsp_worker;
 pub mod imu_reader;
 mod location;
 pub mod prosthesis_controller;
+pub mod radar_cfg;
 pub mod radar_reader;
 
 use std::path::{Path, PathBuf};

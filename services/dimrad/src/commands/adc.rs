@@ -9,7 +9,8 @@ use anyhow::Context;
 use dimrad_core::dca1000::{AdcFileReader, RawCube};
 use serde_json::json;
 
-use super::common::{read_radar_config, warn_about_config};
+use super::common::warn_about_config;
+use dimrad_settings::radar_cfg::read_radar_cfg;
 
 /// Arguments of `dimrad adc`.
 #[derive(Debug, clap::Args)]
@@ -59,7 +60,7 @@ fn frame_levels(cube: &RawCube) -> FrameLevels {
 
 /// Runs `dimrad adc`.
 pub fn run(args: &AdcArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
-    let config = read_radar_config(&args.cfg)?;
+    let config = read_radar_cfg(&args.cfg)?;
     warn_about_config(&args.cfg, &config, err)?;
     let layout = config
         .raw_frame_layout()

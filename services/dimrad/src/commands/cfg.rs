@@ -4,7 +4,8 @@
 use std::io::Write;
 use std::path::PathBuf;
 
-use super::common::{read_radar_config, warn_about_config};
+use super::common::warn_about_config;
+use dimrad_settings::radar_cfg::read_radar_cfg;
 
 /// Arguments of `dimrad cfg`.
 #[derive(Debug, clap::Args)]
@@ -18,7 +19,7 @@ pub struct CfgArgs {
 
 /// Runs `dimrad cfg`.
 pub fn run(args: &CfgArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
-    let config = read_radar_config(&args.file)?;
+    let config = read_radar_cfg(&args.file)?;
     warn_about_config(&args.file, &config, err)?;
     let derived = config.derived();
     if args.json {

@@ -10,15 +10,6 @@ use dimrad_pipeline::PipelineConfig;
 use dimrad_runtime::runtime::Shutdown;
 use dimrad_settings::LoadedSettings;
 
-/// Reads and parses a TI mmWave `.cfg`; the error names the file (and the
-/// line, from the parser). Warnings are returned with the configuration for
-/// the caller to show.
-pub fn read_radar_config(path: &Path) -> anyhow::Result<RadarConfig> {
-    let text = std::fs::read_to_string(path)
-        .with_context(|| format!("cannot read radar configuration {}", path.display()))?;
-    Ok(RadarConfig::parse(&text, &path.display().to_string())?)
-}
-
 /// Writes the parser's warnings to `err`, naming the file and lines; warnings
 /// with the same message (commands the host passes through without
 /// interpreting them, say) share one line.

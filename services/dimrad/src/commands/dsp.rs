@@ -9,8 +9,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 use dimrad_client::view::TargetJson;
 use dimrad_core::dca1000::{AdcFileReader, RawCube};
-use dimrad_core::radar_config::RadarConfig;
 use dimrad_dsp::{DspChain, TargetList};
+use dimrad_settings::radar_cfg::read_radar_cfg;
 use serde::Serialize;
 
 use super::common::load_settings;
@@ -34,9 +34,7 @@ pub struct DspArgs {
 pub fn run(args: &DspArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyhow::Result<()> {
     let dsp_config = load_settings(args.config.as_deref())?.dsp;
     let cfg_path = args.recording.join("radar.cfg");
-    let cfg_text = std::fs::read_to_string(&cfg_path)
-        .with_context(|| format!("cannot read {}", cfg_path.display()))?;
-    let radar = RadarConfig::parse(&cfg_text, &cfg_path.display().to_string())?;
+    let radar = read_radar_cfg(&cfg_path)?;
     let layout = radar
         .raw_frame_layout()
         .with_context(|| format!("{}: no raw ADC layout", cfg_path.display()))?;

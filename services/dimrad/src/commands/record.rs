@@ -18,9 +18,9 @@ use dimrad_recording::{RecordingMeta, TruthDimensions};
 use dimrad_runtime::runtime::Shutdown;
 use dimrad_settings::cli::{f64_in, MAX_DURATION_S};
 
-use super::common::read_radar_config;
 use super::ipc_args::IpcArgs;
 use dimrad_client::view::event_json;
+use dimrad_settings::radar_cfg::read_radar_cfg;
 
 /// File the recorder's counters go to when it stops.
 pub const RECORDER_SUMMARY_FILE: &str = "recorder.json";
@@ -93,7 +93,7 @@ pub fn run(args: &RecordArgs, out: &mut dyn Write, err: &mut dyn Write) -> anyho
     let loaded = args.ipc.load()?;
     let worker = loaded.settings.dsp_worker.clone();
     let radar_cfg = args.radar_cfg.clone().unwrap_or(worker.radar_cfg);
-    let radar = read_radar_config(&radar_cfg)?;
+    let radar = read_radar_cfg(&radar_cfg)?;
     let layout = radar
         .raw_frame_layout()
         .with_context(|| format!("{}: the recorder writes raw cubes", radar_cfg.display()))?;
