@@ -248,9 +248,9 @@ impl InclinationFilter {
                     None => sample.accel_mps2,
                 };
                 let accel_error_mps2 = (norm(accel) - STANDARD_GRAVITY_MPS2).abs();
-                on_pivot =
-                    self.pivot.is_some() && accel_error_mps2 < self.config.accel_trust_band_mps2;
-                if accel_error_mps2 < self.config.accel_trust_band_mps2 {
+                let trusted = accel_error_mps2 < self.config.accel_trust_band_mps2;
+                on_pivot = self.pivot.is_some() && trusted;
+                if trusted {
                     self.accel_corrections = self.accel_corrections.saturating_add(1);
                     let gain = self.accel_gain(dt_s);
                     predicted + gain * (accel[0].atan2(accel[2]) - predicted)

@@ -19,9 +19,8 @@
 //! said stance and a tibia turning about the ankle has explained the
 //! accelerometer (in terminal swing the tibia turns slowly but the foot
 //! still travels); until then the advance is dead-reckoned, and from then
-//! on it follows the pivot about the ankle where the foot landed (placing
-//! the ankle only after the 0.1 s instead read a stride 1 cm shorter,
-//! validation split). The advance starts when the foot is first planted after
+//! on it follows the pivot about the ankle where the foot landed. The
+//! advance starts when the foot is first planted after
 //! the filter (re)started (γ from an accelerometer in swing is no basis),
 //! and starts again, with a new [`Odometry::epoch`], whenever the filter
 //! restarts: two advances compare only within one epoch.
@@ -86,8 +85,8 @@ pub struct TibiaSample {
 }
 
 /// The foot must have been on the ground this long before it counts as
-/// planted, s: at the turn of a swing the tibia's rate passes through zero, and the
-/// gait-phase detector calls those few samples stance.
+/// planted, s: at the turn of a swing the tibia's rate passes through zero,
+/// and the gait-phase detector calls those few samples stance.
 const PLANTED_AFTER_S: f64 = 0.1;
 
 /// Where the dead reckoning stands.
@@ -151,10 +150,10 @@ impl Odometer {
     /// was first planted.
     pub fn update(&mut self, sample: &TibiaSample) -> Option<Odometry> {
         let on_the_ground = sample.foot_on_ground;
-        let planted = on_the_ground
-            && self
-                .stance
-                .is_some_and(|stance| sample.t_s - stance.since_s >= PLANTED_AFTER_S);
+        // The stance the foot is planted in, once it has lasted.
+        let planted_in = self
+            .stance
+            .filter(|stance| on_the_ground && sample.t_s - stance.since_s >= PLANTED_AFTER_S);
         let h_m = self.sensor_height_m;
         let psi_rad = sample.gamma_rad - self.tilt_rad;
         let behind_ankle_m = f64::from(h_m * psi_rad.sin());
@@ -165,14 +164,12 @@ impl Odometer {
             ankle_m,
             planted: true,
         };
-        let landed_ankle_m = self.stance.map_or(behind_ankle_m, |stance| stance.ankle_m);
-        let reckoning = match (self.reckoning, planted) {
-            (None, false) => None,
-            (None, true) => Some(on_the_pivot(landed_ankle_m)),
-            // Planted: the ankle is where the stance began.
-            (Some(last), true) if !last.planted => Some(on_the_pivot(landed_ankle_m)),
-            (Some(last), true) => Some(on_the_pivot(last.ankle_m)),
-            (Some(last), false) => {
+        let reckoning = match (self.reckoning, planted_in) {
+            (Some(last), Some(_)) if last.planted => Some(on_the_pivot(last.ankle_m)),
+            // Newly planted: the ankle is where the stance began.
+            (_, Some(stance)) => Some(on_the_pivot(stance.ankle_m)),
+            (None, None) => None,
+            (Some(last), None) => {
                 let dt_s = (sample.t_s - last.t_s).max(0.0);
                 let (sin_gamma, cos_gamma) = sample.gamma_rad.sin_cos();
                 let [along_x, _, along_z] = sample.accel_mps2;

@@ -319,10 +319,33 @@ struct DistanceState {
 }
 
 impl DistanceState {
-    /// How far the radar advanced since the last measurement, m, when the
-    /// IMU's advance is known then and at `now` (in one epoch).
-    fn travelled_m(&self, now: Option<Odometry>) -> Option<f32> {
-        now?.advance_since(&self.odometry?)
+    /// The distance and its σ, m, `frames` frames after the last
+    /// measurement at a frame whose advance is `now`: carried by the IMU's
+    /// advance when it is known then and now (in one epoch), else the mean
+    /// progress per frame's guess.
+    fn prediction(
+        &self,
+        now: Option<Odometry>,
+        frames: u32,
+        config: &TrackingConfig,
+    ) -> Prediction {
+        match now
+            .zip(self.odometry)
+            .and_then(|(now, then)| now.advance_since(&then))
+        {
+            Some(travelled_m) => Prediction {
+                x_m: self.x_m - travelled_m,
+                sigma_m: self
+                    .sigma_m
+                    .hypot(config.odometry_sigma_per_m * travelled_m),
+                carried: true,
+            },
+            None => Prediction {
+                x_m: self.x_m + self.progress_m_per_frame * frames as f32,
+                sigma_m: self.sigma_m.hypot(config.step_sigma_m * frames as f32),
+                carried: false,
+            },
+        }
     }
 
     /// Probability that the track's own riser is the first riser.
@@ -335,6 +358,15 @@ impl DistanceState {
         let total: f32 = self.log_likelihood.iter().map(|l| (l - best).exp()).sum();
         (self.log_likelihood[OFFSET_ZERO] - best).exp() / total
     }
+}
+
+/// Where the track expects the first riser.
+#[derive(Debug, Clone, Copy)]
+struct Prediction {
+    x_m: f32,
+    sigma_m: f32,
+    /// Whether the IMU's advance carried it from the last measurement.
+    carried: bool,
 }
 
 /// The log-likelihoods after one frame whose first riser is `error`
@@ -495,7 +527,12 @@ impl StaircaseTracker {
             }
             return None;
         }
-        let (first_riser_x_m, distance_sigma_m, carried) = self.predicted(odometry)?;
+        let state = self.distance?;
+        let Prediction {
+            x_m: first_riser_x_m,
+            sigma_m: distance_sigma_m,
+            carried,
+        } = state.prediction(odometry, state.frames_since_measured, &self.config);
         let correlation = self.config.correlation_frames;
         if measured || self.last.is_none() {
             self.last = self
@@ -571,8 +608,9 @@ impl StaircaseTracker {
             self.distance = Some(fresh);
             return;
         };
-        let travelled_m = state.travelled_m(odometry);
-        if travelled_m.is_none() && state.frames_since_measured >= REACQUIRE_AFTER_FRAMES {
+        let frames = state.frames_since_measured + 1;
+        let prediction = state.prediction(odometry, frames, &config);
+        if !prediction.carried && state.frames_since_measured >= REACQUIRE_AFTER_FRAMES {
             // After a gap (a swing) without the IMU's advance the prediction
             // is too coarse to tell risers apart: the frame's own first
             // riser starts afresh and later frames confirm or correct it.
@@ -582,11 +620,7 @@ impl StaircaseTracker {
             };
             return;
         }
-        let frames = (state.frames_since_measured + 1) as f32;
-        let predicted_m = match travelled_m {
-            Some(travelled_m) => state.x_m - travelled_m,
-            None => state.x_m + state.progress_m_per_frame * frames,
-        };
+        let predicted_m = prediction.x_m;
         let depth_m = fit.dimensions.depth_cm / 100.0;
         let offset = ((fit.first_riser_x_m - predicted_m) / depth_m).round() as i32;
         let evidence = first_riser_log_likelihood(offset);
@@ -618,37 +652,13 @@ impl StaircaseTracker {
         if state.frames_since_measured == 0 || track_offset == 0 {
             // The last measurement, moved to the track's riser.
             let last_m = state.x_m + track_offset as f32 * depth_m;
-            let progress = (measured_m - last_m) / frames;
+            let progress = (measured_m - last_m) / frames as f32;
             state.progress_m_per_frame = 0.7 * state.progress_m_per_frame + 0.3 * progress;
         }
         state.x_m = measured_m;
         state.sigma_m = sigma_m;
         state.frames_since_measured = 0;
         state.odometry = odometry;
-    }
-
-    /// The distance the track reports and its σ, m, and whether the IMU's
-    /// advance carried it from its last measurement (else it is the mean
-    /// progress per frame's guess), at a frame whose advance is `odometry`.
-    fn predicted(&self, odometry: Option<Odometry>) -> Option<(f32, f32, bool)> {
-        self.distance
-            .map(|state| match state.travelled_m(odometry) {
-                Some(travelled_m) => (
-                    state.x_m - travelled_m,
-                    state
-                        .sigma_m
-                        .hypot(self.config.odometry_sigma_per_m * travelled_m),
-                    true,
-                ),
-                None => {
-                    let frames = state.frames_since_measured as f32;
-                    (
-                        state.x_m + state.progress_m_per_frame * frames,
-                        state.sigma_m.hypot(self.config.step_sigma_m * frames),
-                        false,
-                    )
-                }
-            })
     }
 
     /// Carries the distance one frame on without a measurement.
