@@ -11,7 +11,8 @@
 //!   and allocation-free inference; [`training`]: Adam on mean squared error.
 //! - [`staircase`]: the staircase model fitted to every corner of a frame.
 //! - [`tracking`]: one track per staircase over an approach (the fused
-//!   estimate), with σ.
+//!   estimate), with σ; its depth and height are Huber estimates over a
+//!   sliding window (`robust_window`).
 //! - [`pipeline`]: the per-frame chain the live worker and `dimrad replay`
 //!   share.
 //! - [`settings`]: range checks of these settings.
@@ -23,6 +24,7 @@ pub mod inclination;
 pub mod network;
 pub mod odometry;
 pub mod pipeline;
+mod robust_window;
 pub mod settings;
 pub mod staircase;
 pub mod tracking;

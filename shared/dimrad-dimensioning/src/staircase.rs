@@ -219,22 +219,25 @@ pub struct StaircaseFitter {
     candidates: Vec<Candidate>,
 }
 
-/// 1 − (r/c)² inside Tukey's cut-off `c`, 0 outside (without a branch:
-/// half the targets of a frame can be outliers).
-fn tukey_inside(r: f32, c: f32) -> f32 {
-    let q = r / c;
+/// 1 − (r/c)² inside Tukey's cut-off c, 0 outside, from c's reciprocal
+/// `per_c` (without a branch or a division: half the targets of a frame
+/// can be outliers, and the fits evaluate it thousands of times a frame).
+fn tukey_inside(r: f32, per_c: f32) -> f32 {
+    let q = r * per_c;
     (1.0 - q * q).max(0.0)
 }
 
-/// Tukey's biweight: the weight of a residual `r` with cut-off `c`.
-fn tukey_weight(r: f32, c: f32) -> f32 {
-    let t = tukey_inside(r, c);
+/// Tukey's biweight: the weight of a residual `r`, for a cut-off of
+/// 1/`per_c`.
+fn tukey_weight(r: f32, per_c: f32) -> f32 {
+    let t = tukey_inside(r, per_c);
     t * t
 }
 
-/// Tukey's loss normalised to 1 for an outlier.
-fn tukey_loss(r: f32, c: f32) -> f32 {
-    let t = tukey_inside(r, c);
+/// Tukey's loss normalised to 1 for an outlier, for a cut-off of
+/// 1/`per_c`.
+fn tukey_loss(r: f32, per_c: f32) -> f32 {
+    let t = tukey_inside(r, per_c);
     1.0 - t * t * t
 }
 
@@ -255,11 +258,12 @@ fn round(x: f32) -> f32 {
     }
 }
 
-/// √(a² + b²), computed in f64: as exact as `f32::hypot` for the
-/// magnitudes of a frame, without its library call.
-fn hypot(a: f32, b: f32) -> f32 {
-    let (a, b) = (f64::from(a), f64::from(b));
-    (a * a + b * b).sqrt() as f32
+/// The variance of the floor-line prior on the first riser's peak, m²:
+/// the blend's (a third of the rise `height_m`) and the tilt's
+/// (`tilt_m`), independent.
+fn floor_prior_variance_m2(height_m: f32, tilt_m: f32) -> f32 {
+    let blend_m = height_m / 3.0;
+    blend_m * blend_m + tilt_m * tilt_m
 }
 
 /// Cost of `value` outside `[min, max]` with softness `soft` (0 inside).
@@ -417,7 +421,7 @@ impl StaircaseFitter {
     /// The comb (anchor, spacing) that the most riser candidates lie on.
     fn best_comb(&self) -> Option<(f32, f32)> {
         let config = &self.config;
-        let tolerance_m = config.riser_tolerance_cm / 100.0;
+        let per_tolerance = 100.0 / config.riser_tolerance_cm;
         let (search_min_m, search_max_m) = (
             config.search_depth_min_cm / 100.0,
             config.search_depth_max_cm / 100.0,
@@ -442,11 +446,11 @@ impl StaircaseFitter {
                     let best_score = best.map_or(f32::NEG_INFINITY, |(s, _, _)| s);
                     let mut support = 0.0f32;
                     let mut hopeless = false;
+                    let per_depth = 1.0 / depth_m;
                     for (k, c) in self.candidates.iter().enumerate() {
-                        let offset = (c.x_m - low.x_m) / depth_m;
+                        let offset = (c.x_m - low.x_m) * per_depth;
                         let residual_m = (offset - round(offset)) * depth_m;
-                        let q = residual_m / tolerance_m;
-                        support += (1.0 - q * q).max(0.0);
+                        support += tukey_inside(residual_m, per_tolerance);
                         let left = (self.candidates.len() - k - 1) as f32;
                         if support + left - prior < best_score - COST_ROUNDING {
                             hopeless = true;
@@ -468,12 +472,13 @@ impl StaircaseFitter {
 
     /// Puts every point on its nearest tooth of the comb with its x weight.
     fn assign(&mut self, anchor_m: f32, depth_m: f32) {
-        let tolerance_m = self.config.riser_tolerance_cm / 100.0;
+        let per_tolerance = 100.0 / self.config.riser_tolerance_cm;
+        let per_depth = 1.0 / depth_m;
         for point in &mut self.points {
-            let offset = (point.x_m - anchor_m) / depth_m;
+            let offset = (point.x_m - anchor_m) * per_depth;
             let index = round(offset);
             point.index = index as i32;
-            point.weight_x = tukey_weight((offset - index) * depth_m, tolerance_m);
+            point.weight_x = tukey_weight((offset - index) * depth_m, per_tolerance);
         }
     }
 
@@ -718,7 +723,7 @@ impl StaircaseFitter {
             unseen,
             on_first,
         } = *problem;
-        let c_m = config.height_tolerance_cm / 100.0;
+        let per_cut_off = 100.0 / config.height_tolerance_cm;
         let radar_height_m = -floor_m;
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
         let blend_weight = config.blend_prior_weight;
@@ -755,7 +760,7 @@ impl StaircaseFitter {
                 s,
                 first,
                 radar_height_m,
-                cut_off_m: c_m,
+                per_cut_off,
                 robust: iteration > 0,
             };
             let mut sums = NormalSums::default();
@@ -774,8 +779,8 @@ impl StaircaseFitter {
             // Priors as pseudo-observations, in units of one target:
             // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak).
             let floor_weight = lanes(|l| {
-                let q = observation_sigma_m / hypot(h[l].max(0.05) / 3.0, tilt_m);
-                q * q
+                observation_sigma_m * observation_sigma_m
+                    / floor_prior_variance_m2(h[l].max(0.05), tilt_m)
             });
             let normal = Symmetric3 {
                 m11: lanes(|l| sw[l] + floor_weight[l]),
@@ -836,7 +841,7 @@ impl StaircaseFitter {
             let n = (p.index - first) as f32;
             for l in 0..LANES {
                 let r = p.height_m(first) - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
-                spread[l] += p.weight_x * tukey_weight(r, c_m) * r * r;
+                spread[l] += p.weight_x * tukey_weight(r, per_cut_off) * r * r;
             }
         }
         let h_m = lanes(|l| h[l].max(0.05));
@@ -846,7 +851,8 @@ impl StaircaseFitter {
                 config.height_prior_min_cm,
                 config.height_prior_max_cm,
                 config.prior_softness_cm,
-            ) + 0.5 * ((c[l] - 0.5 * h_m[l] - floor_m) / hypot(h_m[l] / 3.0, tilt_m)).powi(2)
+            ) + 0.5 * (c[l] - 0.5 * h_m[l] - floor_m).powi(2)
+                / floor_prior_variance_m2(h_m[l], tilt_m)
                 + UNEXPLAINED_COST * unseen as f32
         });
         for p in &self.points {
@@ -856,7 +862,7 @@ impl StaircaseFitter {
             for l in 0..LANES {
                 let r = p.height_m(first) - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
                 unexplained[l] = if on_model {
-                    UNEXPLAINED_COST * tukey_loss(r, c_m)
+                    UNEXPLAINED_COST * tukey_loss(r, per_cut_off)
                 } else {
                     UNEXPLAINED_COST
                 };
@@ -954,8 +960,8 @@ struct LaneFits {
     s: Lanes,
     first: i32,
     radar_height_m: f32,
-    /// Tukey's cut-off in height, m.
-    cut_off_m: f32,
+    /// The reciprocal of Tukey's cut-off in height, 1/m.
+    per_cut_off: f32,
     /// Tukey weights (false: the first iteration, every weight 1).
     robust: bool,
 }
@@ -991,7 +997,7 @@ impl NormalSums {
                 }
                 if fits.robust {
                     let model_m = fits.c[l] + n * fits.h[l] + o[l] * fits.s[l];
-                    w[l] *= tukey_weight(y_m - model_m, fits.cut_off_m);
+                    w[l] *= tukey_weight(y_m - model_m, fits.per_cut_off);
                 }
             }
             for l in 0..LANES {
@@ -1042,7 +1048,8 @@ impl Symmetric3 {
         let determinant = lanes(|l| {
             m11[l] * minor_m12_m23[l] - m12[l] * minor_m11_m23[l] + m13[l] * minor_m11_m22[l]
         });
-        let entry = |cofactor: Lanes| lanes(|l| cofactor[l] / determinant[l]);
+        let per_determinant = lanes(|l| 1.0 / determinant[l]);
+        let entry = |cofactor: Lanes| lanes(|l| cofactor[l] * per_determinant[l]);
         let inverse = [
             [
                 entry(minor_m12_m23),

@@ -55,6 +55,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::odometry::Odometry;
+use crate::robust_window::{Robust, RobustWindow};
 use crate::staircase::StaircaseFit;
 use crate::StairDimensions;
 
@@ -148,159 +149,6 @@ impl TrackedStaircase {
     pub fn reported_distance(&self) -> Option<(f32, f32)> {
         self.distance_confirmed
             .then_some((self.first_riser_x_m, self.distance_sigma_m))
-    }
-}
-
-/// A robust location estimate with its standard error.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-struct Robust {
-    value: f32,
-    sigma: f32,
-    spread: f32,
-}
-
-/// A ring buffer of one static state's per-frame values, with the same
-/// values kept sorted (by `f32::total_cmp`) so that the median and the
-/// median absolute deviation need no selection over the window.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct StaticState {
-    values: Vec<f32>,
-    next: usize,
-    sorted: Vec<f32>,
-}
-
-impl StaticState {
-    fn new(capacity: usize) -> Self {
-        let values = Vec::with_capacity(capacity);
-        let sorted = Vec::with_capacity(values.capacity());
-        Self {
-            values,
-            next: 0,
-            sorted,
-        }
-    }
-
-    fn clear(&mut self) {
-        self.values.clear();
-        self.sorted.clear();
-        self.next = 0;
-    }
-
-    fn push(&mut self, value: f32) {
-        if self.values.len() < self.values.capacity() {
-            self.values.push(value);
-        } else {
-            let evicted = std::mem::replace(&mut self.values[self.next], value);
-            let at = self
-                .sorted
-                .partition_point(|v| v.total_cmp(&evicted).is_lt());
-            self.sorted.remove(at);
-        }
-        let at = self.sorted.partition_point(|v| v.total_cmp(&value).is_lt());
-        self.sorted.insert(at, value);
-        self.next = (self.next + 1) % self.values.capacity();
-    }
-
-    /// The median of the window: the middle value, or for an even count
-    /// the mean of the two middle ones (the lower one the largest non-NaN
-    /// value of the lower half, −∞ if there is none).
-    fn median(&self) -> f32 {
-        let n = self.sorted.len();
-        let upper = self.sorted[n / 2];
-        if n % 2 == 1 {
-            upper
-        } else {
-            let lower = self.sorted[..n / 2]
-                .iter()
-                .rev()
-                .copied()
-                .find(|v| !v.is_nan())
-                .unwrap_or(f32::NEG_INFINITY);
-            0.5 * (lower + upper)
-        }
-    }
-
-    /// The median of |value − `median`| over the window: the deviations
-    /// grow outwards from `median` on both sides of the sorted values, so
-    /// merging both sides yields them in increasing order.
-    fn median_absolute_deviation(&self, median: f32) -> f32 {
-        let n = self.sorted.len();
-        let split = self
-            .sorted
-            .partition_point(|v| v.total_cmp(&median).is_lt());
-        let (below, above) = self.sorted.split_at(split);
-        let mut below = below.iter().rev().map(|v| (v - median).abs()).peekable();
-        let mut above = above.iter().map(|v| (v - median).abs()).peekable();
-        let mut lower = f32::NEG_INFINITY;
-        for _ in 0..n / 2 {
-            let deviation = next_smallest(&mut below, &mut above);
-            lower = lower.max(deviation);
-        }
-        let upper = next_smallest(&mut below, &mut above);
-        if n % 2 == 1 {
-            upper
-        } else {
-            0.5 * (lower + upper)
-        }
-    }
-
-    /// Huber M-estimate with the MAD scale (floored at `min_spread`), and
-    /// its standard error for `correlation` frames per independent one.
-    fn estimate(&mut self, min_spread: f32, correlation: f32) -> Option<Robust> {
-        const K: f32 = 1.345;
-        if self.values.is_empty() {
-            return None;
-        }
-        let median = self.median();
-        let spread = (1.4826 * self.median_absolute_deviation(median)).max(min_spread);
-        let mut location = median;
-        for _ in 0..10 {
-            let (mut sum_w, mut sum_wx) = (0.0f32, 0.0f32);
-            for &value in &self.values {
-                let r = (value - location) / spread;
-                let w = if r.abs() <= K { 1.0 } else { K / r.abs() };
-                sum_w += w;
-                sum_wx += w * value;
-            }
-            let next = sum_wx / sum_w;
-            let settled = (next - location).abs() < 1e-4 * spread;
-            location = next;
-            if settled {
-                break;
-            }
-        }
-        let n = self.values.len() as f32;
-        let (mut psi2, mut dpsi) = (0.0f32, 0.0f32);
-        for &value in &self.values {
-            let r = (value - location) / spread;
-            psi2 += r.clamp(-K, K).powi(2);
-            dpsi += if r.abs() <= K { 1.0 } else { 0.0 };
-        }
-        let n_eff = (n / correlation.max(1.0)).max(1.0);
-        let sigma = if dpsi > 0.0 {
-            spread * (psi2 / n).sqrt() / (dpsi / n) / n_eff.sqrt()
-        } else {
-            spread
-        };
-        Some(Robust {
-            value: location,
-            sigma,
-            spread,
-        })
-    }
-}
-
-/// The smaller of the next values of two increasing sequences (by
-/// `f32::total_cmp`), taken from its sequence; the caller takes no more
-/// than both hold.
-fn next_smallest(
-    a: &mut std::iter::Peekable<impl Iterator<Item = f32>>,
-    b: &mut std::iter::Peekable<impl Iterator<Item = f32>>,
-) -> f32 {
-    match (a.peek(), b.peek()) {
-        (Some(x), Some(y)) if x.total_cmp(y).is_le() => a.next().unwrap_or(f32::NAN),
-        (Some(_), None) => a.next().unwrap_or(f32::NAN),
-        _ => b.next().unwrap_or(f32::NAN),
     }
 }
 
@@ -411,8 +259,8 @@ const LOG_LIKELIHOOD_DECAY: f32 = 0.8;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StaircaseTracker {
     config: TrackingConfig,
-    depth: StaticState,
-    height: StaticState,
+    depth: RobustWindow,
+    height: RobustWindow,
     distance: Option<DistanceState>,
     disagreeing_in_a_row: u32,
     frames: u32,
@@ -440,8 +288,8 @@ impl StaircaseTracker {
         let window = config.window.max(1);
         Self {
             config: TrackingConfig { window, ..config },
-            depth: StaticState::new(window),
-            height: StaticState::new(window),
+            depth: RobustWindow::new(window),
+            height: RobustWindow::new(window),
             distance: None,
             disagreeing_in_a_row: 0,
             frames: 0,
@@ -457,16 +305,12 @@ impl StaircaseTracker {
         if saved.config != self.config {
             return false;
         }
-        *self = saved;
-        let window = self.config.window;
-        for state in [&mut self.depth, &mut self.height] {
-            state
-                .values
-                .reserve_exact(window.saturating_sub(state.values.len()));
-            state
-                .sorted
-                .reserve_exact(window.saturating_sub(state.sorted.len()));
+        let mut saved = saved;
+        let window = saved.config.window;
+        if !(saved.depth.continue_as(window) && saved.height.continue_as(window)) {
+            return false;
         }
+        *self = saved;
         true
     }
 
@@ -566,14 +410,14 @@ impl StaircaseTracker {
     /// clutter and a wall that line up once rarely line up again at the
     /// same spacing.
     fn confirms(&self, fit: &StaircaseFit) -> bool {
-        let first_depth_cm = self.depth.values.last().copied().unwrap_or(f32::NAN);
+        let first_depth_cm = self.depth.newest().unwrap_or(f32::NAN);
         (fit.dimensions.depth_cm - first_depth_cm).abs() <= CONFIRMING_DEPTH_CM
     }
 
     /// Whether `fit` lies too far from an established track (as the last
     /// frame left it).
     fn disagrees(&self, fit: &StaircaseFit) -> bool {
-        if self.depth.values.len() < 3 {
+        if self.depth.len() < 3 {
             return false;
         }
         let limit = self.config.disagreement_sigmas;
@@ -870,23 +714,6 @@ mod tests {
         assert_eq!(track.frames, 2);
     }
 
-    /// The median as a selection over an unsorted copy computes it.
-    fn selected_median(values: &[f32]) -> f32 {
-        let mut values = values.to_vec();
-        let n = values.len();
-        let (_, upper, _) = values.select_nth_unstable_by(n / 2, f32::total_cmp);
-        let upper = *upper;
-        if n % 2 == 1 {
-            upper
-        } else {
-            let lower = values[..n / 2]
-                .iter()
-                .copied()
-                .fold(f32::NEG_INFINITY, f32::max);
-            0.5 * (lower + upper)
-        }
-    }
-
     #[test]
     fn the_tracked_sigma_keeps_the_tilt_of_the_flight_that_no_averaging_removes() {
         let config = TrackingConfig::default();
@@ -921,35 +748,5 @@ mod tests {
             (track.depth_sigma_cm - depth_floor_cm).abs() < 0.02,
             "{track:?}"
         );
-    }
-
-    #[test]
-    fn the_sorted_window_gives_the_selected_median_and_deviation_bit_for_bit() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for capacity in [1, 2, 7, 128] {
-            let mut state = StaticState::new(capacity);
-            for frame in 0..3000 {
-                // Ties, signed zeros and spread values alike.
-                let value = match rng.random_range(0..4) {
-                    0 => rng.random_range(-3..=3) as f32 * 0.5,
-                    1 => -0.0,
-                    _ => rng.random_range(10.0f32..40.0),
-                };
-                state.push(value);
-                let median = state.median();
-                assert_eq!(
-                    median.to_bits(),
-                    selected_median(&state.values).to_bits(),
-                    "capacity {capacity} frame {frame}"
-                );
-                let deviations: Vec<f32> =
-                    state.values.iter().map(|v| (v - median).abs()).collect();
-                assert_eq!(
-                    state.median_absolute_deviation(median).to_bits(),
-                    selected_median(&deviations).to_bits(),
-                    "capacity {capacity} frame {frame}"
-                );
-            }
-        }
     }
 }
