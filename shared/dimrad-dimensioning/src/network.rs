@@ -87,6 +87,37 @@ pub struct Activations {
     pub output: SVector<f32, OUTPUTS>,
 }
 
+/// tanh to within 2·10⁻⁷ (absolute), without the library call: the 24
+/// library calls of a forward pass took more time than the rest of it.
+/// tanh|x| = 1 − 2/(e^{2|x|} + 1), which is 1 in f32 beyond |x| = 10, with
+/// e^{2|x|} = 2ⁿ·e^{f·ln 2}, n the nearest integer, |f| ≤ ½, and e^z by its
+/// Taylor series to z⁷ (remainder below 6·10⁻⁹ for |z| ≤ ln 2 / 2).
+pub fn tanh(x: f32) -> f32 {
+    const INVERSE_FACTORIALS: [f32; 8] = [
+        1.0,
+        1.0,
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5040.0,
+    ];
+    // Written out, not `min`, so that NaN stays NaN.
+    let magnitude = if x.abs() > 10.0 { 10.0 } else { x.abs() };
+    let power_of_two = 2.0 * std::f32::consts::LOG2_E * magnitude;
+    let whole = (power_of_two + 0.5) as i32;
+    let z = (power_of_two - whole as f32) * std::f32::consts::LN_2;
+    let fraction = INVERSE_FACTORIALS
+        .iter()
+        .rev()
+        .fold(0.0f32, |sum, &coefficient| sum * z + coefficient);
+    // 2ⁿ for 0 ≤ n ≤ 29, from its exponent bits.
+    let scale = f32::from_bits(((whole + 127) as u32) << 23);
+    let exponential = fraction * scale;
+    (1.0 - 2.0 / (exponential + 1.0)).copysign(x)
+}
+
 impl Layers {
     /// All weights and biases zero.
     pub fn zeros() -> Self {
@@ -102,8 +133,8 @@ impl Layers {
 
     /// The forward pass on a normalised input.
     pub fn forward(&self, input: &SVector<f32, INPUTS>) -> Activations {
-        let hidden_1 = (self.w1 * input + self.b1).map(f32::tanh);
-        let hidden_2 = (self.w2 * hidden_1 + self.b2).map(f32::tanh);
+        let hidden_1 = (self.w1 * input + self.b1).map(tanh);
+        let hidden_2 = (self.w2 * hidden_1 + self.b2).map(tanh);
         let output = self.w3 * hidden_2 + self.b3;
         Activations {
             input: *input,
@@ -467,6 +498,21 @@ mod tests {
 
     fn load(model: &serde_json::Value) -> Result<EnhancementNetwork, ModelLoadError> {
         EnhancementNetwork::from_json(&model.to_string(), "m.json")
+    }
+
+    #[test]
+    fn tanh_is_within_two_in_ten_million_of_the_library_s() {
+        let mut worst = 0.0f64;
+        for i in -2_000_000..=2_000_000 {
+            let x = i as f32 * 6e-6;
+            worst = worst.max((f64::from(tanh(x)) - f64::from(x).tanh()).abs());
+        }
+        for x in [-1e30f32, -20.0, -10.0, 10.0, 20.0, f32::INFINITY] {
+            assert_eq!(tanh(x), x.signum(), "{x}");
+        }
+        assert!(tanh(f32::NAN).is_nan());
+        assert_eq!(tanh(-0.0).to_bits(), (-0.0f32).to_bits());
+        assert!(worst < 2e-7, "worst error {worst}");
     }
 
     #[test]

@@ -125,6 +125,33 @@ impl Split {
     }
 }
 
+/// The lanes of a split's sums (the compiler keeps each in one vector
+/// register).
+const SPLIT_LANES: usize = 4;
+
+/// A split's counts and sums, lane by lane.
+#[derive(Debug, Default)]
+struct SplitLanes {
+    below: [f32; SPLIT_LANES],
+    above: [f32; SPLIT_LANES],
+    sum: [f32; SPLIT_LANES],
+    sum_sq: [f32; SPLIT_LANES],
+}
+
+impl SplitLanes {
+    /// Adds the deviation `d` to lane `l`: below `low`, above `high`, or
+    /// within (selects, not branches).
+    #[inline(always)]
+    fn add(&mut self, l: usize, d: f32, low: f32, high: f32) {
+        let (is_below, is_above) = (d < low, d > high);
+        self.below[l] += if is_below { 1.0 } else { 0.0 };
+        self.above[l] += if is_above { 1.0 } else { 0.0 };
+        let d_within = if is_below || is_above { 0.0 } else { d };
+        self.sum[l] += d_within;
+        self.sum_sq[l] += d_within * d_within;
+    }
+}
+
 /// Newton steps after which the bracket alone is trusted; bisection of an
 /// f32's range ends well within.
 const MAX_STEPS: usize = 80;
@@ -242,40 +269,25 @@ impl RobustWindow {
     /// half-width `ks` (k·s): one pass without a branch, in four lanes of
     /// sums (over the ring buffer, in the same order in every run).
     fn split(&self, median: f32, offset: f32, ks: f32) -> Split {
-        const SPLIT_LANES: usize = 4;
         let (low, high) = (offset - ks, offset + ks);
-        let mut below = [0.0f32; SPLIT_LANES];
-        let mut above = [0.0f32; SPLIT_LANES];
-        let mut sum = [0.0f32; SPLIT_LANES];
-        let mut sum_sq = [0.0f32; SPLIT_LANES];
-        let mut add = |l: usize, value: f32| {
-            let d = value - median;
-            let is_below = f32::from(u8::from(d < low));
-            let is_above = f32::from(u8::from(d > high));
-            let within = 1.0 - is_below - is_above;
-            below[l] += is_below;
-            above[l] += is_above;
-            sum[l] += within * d;
-            sum_sq[l] += within * d * d;
-        };
-        let chunks = self.values.chunks_exact(SPLIT_LANES);
-        let rest = chunks.remainder();
+        let mut lanes = SplitLanes::default();
+        let (chunks, rest) = self.values.as_chunks::<SPLIT_LANES>();
         for chunk in chunks {
             for (l, &value) in chunk.iter().enumerate() {
-                add(l, value);
+                lanes.add(l, value - median, low, high);
             }
         }
         for (l, &value) in rest.iter().enumerate() {
-            add(l, value);
+            lanes.add(l, value - median, low, high);
         }
         let total = |lanes: [f32; SPLIT_LANES]| lanes.iter().sum::<f32>();
-        let (below, above) = (total(below), total(above));
+        let (below, above) = (total(lanes.below), total(lanes.above));
         Split {
             below,
             above,
             within: self.values.len() as f32 - below - above,
-            sum: total(sum),
-            sum_sq: total(sum_sq),
+            sum: total(lanes.sum),
+            sum_sq: total(lanes.sum_sq),
         }
     }
 

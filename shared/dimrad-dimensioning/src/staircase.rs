@@ -833,18 +833,11 @@ impl StaircaseFitter {
                 break;
             }
         }
-        // The targets the fits leave unexplained: off the model, off the
-        // comb or before the first riser.
-        let mut spread = [0.0f32; LANES];
-        let mut unexplained = [0.0f32; LANES];
-        for p in on_first {
-            let n = (p.index - first) as f32;
-            for l in 0..LANES {
-                let r = p.height_m(first) - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
-                spread[l] += p.weight_x * tukey_weight(r, per_cut_off) * r * r;
-            }
-        }
+        // The cost: the priors, the unseen risers, the targets off the
+        // model (off the comb or before the first riser: one unit each) and
+        // the Tukey loss of those on it; with the spread of the residuals.
         let h_m = lanes(|l| h[l].max(0.05));
+        let off_model = (self.points.len() - on_first.len()) as f32;
         let mut cost = lanes(|l| {
             soft_prior(
                 h[l] * 100.0,
@@ -853,22 +846,15 @@ impl StaircaseFitter {
                 config.prior_softness_cm,
             ) + 0.5 * (c[l] - 0.5 * h_m[l] - floor_m).powi(2)
                 / floor_prior_variance_m2(h_m[l], tilt_m)
-                + UNEXPLAINED_COST * unseen as f32
+                + UNEXPLAINED_COST * (unseen as f32 + off_model)
         });
-        for p in &self.points {
-            let n = p.index - first;
-            let on_model = p.weight_x > 0.0 && n >= 0;
-            let n = n as f32;
+        let mut spread = [0.0f32; LANES];
+        for p in on_first {
+            let n = (p.index - first) as f32;
             for l in 0..LANES {
                 let r = p.height_m(first) - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
-                unexplained[l] = if on_model {
-                    UNEXPLAINED_COST * tukey_loss(r, per_cut_off)
-                } else {
-                    UNEXPLAINED_COST
-                };
-            }
-            for l in 0..LANES {
-                cost[l] += unexplained[l];
+                spread[l] += p.weight_x * tukey_weight(r, per_cut_off) * r * r;
+                cost[l] += UNEXPLAINED_COST * tukey_loss(r, per_cut_off);
             }
         }
         std::array::from_fn(|l| {
