@@ -188,13 +188,6 @@ fn modelled_height_m(index: i32, first: i32, y_m: f32, seen_y_m: f32) -> f32 {
     }
 }
 
-impl Point {
-    /// [`modelled_height_m`] of this target.
-    fn height_m(&self, first: i32) -> f32 {
-        modelled_height_m(self.index, first, self.y_m, self.seen_y_m)
-    }
-}
-
 impl OnComb {
     /// [`modelled_height_m`] of this target.
     fn height_m(&self, first: i32) -> f32 {
