@@ -169,29 +169,24 @@ struct OnComb {
     weight_x: f32,
 }
 
-/// The height the fit models for a target on riser `index` with riser
-/// `first` as the first riser: `y_m`, reflected about the floor line, or
-/// on the first riser `seen_y_m`. The first riser's concave corner lies on
-/// the floor line, and its nosing's floor-bounce image a rise below it, at
-/// the same x and within the angular resolution: the three merge into one
-/// peak anywhere from a rise below the floor line to a rise above, which is
-/// no image of a corner above the floor and is taken as seen. Reflected,
-/// its peaks below the floor line sat higher up the span than the other
-/// risers' peaks, and the slope over few risers read the height low. Any
-/// other riser's image lies at least two rises below the riser's own
-/// corners, a separate target, and is reflected.
-fn modelled_height_m(index: i32, first: i32, y_m: f32, seen_y_m: f32) -> f32 {
-    if index == first {
-        seen_y_m
-    } else {
-        y_m
-    }
-}
-
 impl OnComb {
-    /// [`modelled_height_m`] of this target.
+    /// The height the fit models for this target with riser `first` as
+    /// the first riser: `y_m`, reflected about the floor line, or on the
+    /// first riser `seen_y_m`. The first riser's concave corner lies on the
+    /// floor line, and its nosing's floor-bounce image a rise below it, at
+    /// the same x and within the angular resolution: the three merge into
+    /// one peak anywhere from a rise below the floor line to a rise above,
+    /// which is no image of a corner above the floor and is taken as seen.
+    /// Reflected, its peaks below the floor line sat higher up the span than
+    /// the other risers' peaks, and the slope over few risers read the
+    /// height low. Any other riser's image lies at least two rises below the
+    /// riser's own corners, a separate target, and is reflected.
     fn height_m(&self, first: i32) -> f32 {
-        modelled_height_m(self.index, first, self.y_m, self.seen_y_m)
+        if self.index == first {
+            self.seen_y_m
+        } else {
+            self.y_m
+        }
     }
 }
 
