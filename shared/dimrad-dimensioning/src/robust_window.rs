@@ -61,16 +61,29 @@ struct SavedWindow {
     next: usize,
 }
 
-/// A saved window whose ring position lies beyond its values.
+/// Why a saved window cannot be read back.
 #[derive(Debug, thiserror::Error)]
-#[error("window position {next} beyond its {len} values")]
-pub(crate) struct WindowPositionError {
-    next: usize,
-    len: usize,
+pub(crate) enum SavedWindowError {
+    /// The ring position lies beyond the values.
+    #[error("window position {next} beyond its {len} values")]
+    Position {
+        /// The saved position.
+        next: usize,
+        /// The saved values.
+        len: usize,
+    },
+    /// A value is not finite: no frame's estimate is.
+    #[error("window value {index} is {value}, not a finite estimate")]
+    NotFinite {
+        /// Where in the ring buffer.
+        index: usize,
+        /// The value.
+        value: f32,
+    },
 }
 
 impl TryFrom<SavedWindow> for RobustWindow {
-    type Error = WindowPositionError;
+    type Error = SavedWindowError;
 
     /// The saved values as a window that is full, or still filling when
     /// its position is its end, until [`RobustWindow::continue_as`] gives
@@ -79,7 +92,10 @@ impl TryFrom<SavedWindow> for RobustWindow {
         let SavedWindow { values, next } = saved;
         let len = values.len();
         if next > len {
-            return Err(WindowPositionError { next, len });
+            return Err(SavedWindowError::Position { next, len });
+        }
+        if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(SavedWindowError::NotFinite { index, value });
         }
         let mut sorted = values.clone();
         sorted.sort_unstable_by(f32::total_cmp);
