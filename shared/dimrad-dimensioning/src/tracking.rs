@@ -300,7 +300,8 @@ impl StaircaseTracker {
     /// Takes over `saved`, the state of a tracker with the same settings
     /// (serialised by a running worker), with room reserved for the whole
     /// window so that later frames allocate nothing; false, and nothing
-    /// changes, when its settings differ from this tracker's.
+    /// changes, when its settings differ from this tracker's or its
+    /// windows hold more frames than the settings' window.
     pub fn continue_from(&mut self, saved: Self) -> bool {
         if saved.config != self.config {
             return false;
