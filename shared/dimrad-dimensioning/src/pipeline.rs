@@ -100,7 +100,9 @@ pub struct FrameEstimate {
     pub initial: Option<StairDimensions>,
     /// The network-corrected estimate (`None` without a network).
     pub enhanced: Option<StairDimensions>,
-    /// The staircase model fitted to this frame's targets.
+    /// The staircase model fitted to this frame's targets; once the
+    /// track's first riser is confirmed, with that riser as the first
+    /// (when it gives a fit).
     pub staircase: Option<StaircaseFit>,
     /// The tracked staircase after this frame.
     pub track: Option<TrackedStaircase>,
@@ -188,8 +190,19 @@ impl Dimensioner {
             }
             _ => None,
         };
-        let staircase = self.fitter.fit(&self.corners, radar_height_cm);
-        let track = self.tracker.update(staircase.as_ref(), odometry);
+        let own_fit = self.fitter.fit(&self.corners, radar_height_cm);
+        let track = self.tracker.update(own_fit.as_ref(), odometry);
+        // Which riser is the first one, many frames' votes tell better than
+        // one frame's: once the track's riser is confirmed, the frame's fit
+        // takes it (its own choice is wrong in about a third of the fits).
+        // The track itself learns from the frames' own choices.
+        let staircase = match track {
+            Some(track) if track.measured && track.distance_confirmed => self
+                .fitter
+                .refit_from_riser(track.first_riser_x_m)
+                .or(own_fit),
+            _ => own_fit,
+        };
         FrameEstimate {
             gamma_rad,
             radar_height_cm,
@@ -207,6 +220,55 @@ impl Dimensioner {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A target at (x, y) in the radar frame, seen at γ = 0.
+    fn target_at(x_m: f32, y_m: f32) -> RadarTarget {
+        RadarTarget {
+            range_m: x_m.hypot(y_m),
+            angle_rad: y_m.atan2(x_m),
+            power_db: 40.0,
+            snr_db: 20.0,
+        }
+    }
+
+    #[test]
+    fn once_the_track_s_riser_is_confirmed_the_frame_s_fit_takes_it() {
+        // Four risers 28 × 17 cm from 1.5 m, seen from 60 cm above the
+        // floor, each one peak at `up` of its span.
+        let mount = Mount {
+            height_cm: 60.0,
+            tilt_rad: 0.0,
+        };
+        let flight = |up: [f32; 4]| -> Vec<RadarTarget> {
+            (0..4)
+                .map(|k| target_at(1.5 + k as f32 * 0.28, -0.6 + (k as f32 + up[k]) * 0.17))
+                .collect()
+        };
+        // The first riser's peak pulled below the floor line by its
+        // nosing's floor image, the second's down to its concave corner:
+        // alone, the frame takes the second riser for the first.
+        let sunk = flight([-0.6, 0.0, 0.5, 0.5]);
+        let corners: Vec<Corner> = sunk.iter().map(|t| correct(t, 0.0)).collect();
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 16);
+        let alone = fitter.fit(&corners, 60.0).unwrap();
+        assert!((alone.first_riser_x_m - 1.78).abs() < 0.01, "{alone:?}");
+
+        let mut dimensioner = Dimensioner::new(DimensioningConfig::default(), mount, None);
+        for _ in 0..3 {
+            dimensioner.process(&flight([0.5; 4]), 0.0, None);
+        }
+        let estimate = dimensioner.process(&sunk, 0.0, None);
+        let track = estimate.track.unwrap();
+        assert!(track.distance_confirmed && track.measured, "{track:?}");
+        assert!((track.first_riser_x_m - 1.5).abs() < 0.01, "{track:?}");
+        let fit = estimate.staircase.unwrap();
+        assert!((fit.first_riser_x_m - 1.5).abs() < 0.01, "{fit:?}");
+        assert_eq!(fit.risers, 4);
+        assert!(
+            (fit.dimensions.height_cm - 17.0).abs() < (alone.dimensions.height_cm - 17.0).abs(),
+            "{fit:?} against {alone:?}"
+        );
+    }
 
     #[test]
     fn radar_height_follows_the_tibia_inclination() {

@@ -205,6 +205,17 @@ pub struct StaircaseFitter {
     /// risers beyond.
     height_outliers_from: Vec<OutliersFrom>,
     candidates: Vec<Candidate>,
+    /// What [`StaircaseFitter::refit_from_riser`] needs of the last fit.
+    last_comb: Option<LastComb>,
+}
+
+/// The last frame's comb and fit.
+#[derive(Debug, Clone, Copy)]
+struct LastComb {
+    floor_m: f32,
+    /// The first riser the frame chose, as an index on the comb.
+    first: i32,
+    fit: StaircaseFit,
 }
 
 /// 1 − (r/c)² inside Tukey's cut-off c, 0 outside, from c's reciprocal
@@ -309,12 +320,14 @@ impl StaircaseFitter {
             on_comb: Vec::with_capacity(max_targets),
             height_outliers_from: Vec::with_capacity(max_targets),
             candidates: Vec::with_capacity(max_targets),
+            last_comb: None,
         }
     }
 
     /// Fits the model to `corners` seen from a radar `radar_height_cm`
     /// above the floor; `None` when fewer than two risers show.
     pub fn fit(&mut self, corners: &[Corner], radar_height_cm: f32) -> Option<StaircaseFit> {
+        self.last_comb = None;
         let floor_m = -radar_height_cm / 100.0;
         self.collect_points(corners, floor_m);
         self.collect_candidates();
@@ -327,6 +340,45 @@ impl StaircaseFitter {
         self.assign(anchor_m, depth_m);
         self.collect_on_comb();
         let (first, height) = self.best_first_riser(floor_m, depth_m)?;
+        let fit = self.finish(first, height)?;
+        self.last_comb = Some(LastComb {
+            floor_m,
+            first,
+            fit,
+        });
+        Some(fit)
+    }
+
+    /// The last frame's fit again, with the first riser the comb's tooth
+    /// nearest `first_riser_x_m` (the track's, which many frames vote for)
+    /// instead of the one the frame chose alone; the same fit when that is
+    /// the frame's own choice, `None` when there was no fit or that riser
+    /// gives none (fewer than two risers from it, or no plausible height).
+    pub fn refit_from_riser(&mut self, first_riser_x_m: f32) -> Option<StaircaseFit> {
+        let last = self.last_comb?;
+        let StaircaseFit {
+            first_riser_x_m: chosen_x_m,
+            dimensions,
+            ..
+        } = last.fit;
+        let depth_m = dimensions.depth_cm / 100.0;
+        let first = last.first + round((first_riser_x_m - chosen_x_m) / depth_m) as i32;
+        if first == last.first {
+            return Some(last.fit);
+        }
+        let risers = self.risers_from(first);
+        if risers < 2 {
+            return None;
+        }
+        let unseen = self.unseen_risers(first, risers);
+        let start = self.on_comb.partition_point(|p| p.index < first);
+        let height = self.best_height_fit(first, last.floor_m, unseen, &self.on_comb[start..])?;
+        self.finish(first, height)
+    }
+
+    /// The fit with riser `first` as the first riser and its `height`
+    /// fit; `None` when it shows no staircase.
+    fn finish(&self, first: i32, height: HeightFit) -> Option<StaircaseFit> {
         let (anchor_m, depth_m, depth_sigma_m) = self.comb_fit(first)?;
         let risers = self.risers_from(first);
         let implausible = |value_cm: f32, min_cm: f32, max_cm: f32| {
@@ -1211,6 +1263,28 @@ mod tests {
         // Three targets that fall on a 36.6 cm comb, with three empty teeth.
         let sparse = [corner(0.57, -0.23), corner(2.03, 0.40), corner(2.40, 0.55)];
         assert_eq!(fitter.fit(&sparse, 37.0), None);
+    }
+
+    #[test]
+    fn a_refit_takes_the_first_riser_it_is_given() {
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        assert_eq!(fitter.refit_from_riser(1.2), None, "no fit yet");
+        let corners = flight(1.2, 0.3, 0.17, 0.45, 0.5);
+        let own = fitter.fit(&corners, 45.0).unwrap();
+        assert_eq!(own.risers, 5);
+        assert_eq!(fitter.refit_from_riser(1.21), Some(own), "its own choice");
+        // One riser on: the first riser's peak is outside the model now.
+        let later = fitter.refit_from_riser(1.5).unwrap();
+        assert!((later.first_riser_x_m - 1.5).abs() < 0.005, "{later:?}");
+        assert_eq!(later.risers, 4);
+        // Beyond the last riser but one, fewer than two risers are left.
+        assert_eq!(fitter.refit_from_riser(2.4), None);
+        assert_eq!(fitter.fit(&[], 45.0), None);
+        assert_eq!(
+            fitter.refit_from_riser(1.2),
+            None,
+            "the last frame had no fit"
+        );
     }
 
     #[test]
