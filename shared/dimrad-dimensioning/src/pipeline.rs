@@ -70,17 +70,22 @@ pub struct DimensioningConfig {
     pub tracking: TrackingConfig,
     /// Most targets of a frame considered as corners (strongest first).
     pub max_targets: usize,
+    /// Whether a frame's staircase fit takes the track's first riser once
+    /// the track confirms it (false: the frame's own choice, as the fit
+    /// alone makes it).
+    pub fit_follows_track: bool,
 }
 
 impl Default for DimensioningConfig {
     /// The paper's standards, the default estimator and tracker, 32
-    /// targets.
+    /// targets, the fit following the track.
     fn default() -> Self {
         Self {
             standards: StairStandards::default(),
             staircase: StaircaseConfig::default(),
             tracking: TrackingConfig::default(),
             max_targets: 32,
+            fit_follows_track: true,
         }
     }
 }
@@ -197,10 +202,13 @@ impl Dimensioner {
         // takes it (its own choice is wrong in about a third of the fits).
         // The track itself learns from the frames' own choices.
         let staircase = match track {
-            Some(track) if track.measured && track.distance_confirmed => self
-                .fitter
-                .refit_from_riser(track.first_riser_x_m)
-                .or(own_fit),
+            Some(track)
+                if self.config.fit_follows_track && track.measured && track.distance_confirmed =>
+            {
+                self.fitter
+                    .refit_from_riser(track.first_riser_x_m)
+                    .or(own_fit)
+            }
             _ => own_fit,
         };
         FrameEstimate {
@@ -268,6 +276,19 @@ mod tests {
             (fit.dimensions.height_cm - 17.0).abs() < (alone.dimensions.height_cm - 17.0).abs(),
             "{fit:?} against {alone:?}"
         );
+
+        // Switched off, the frame keeps its own choice.
+        let config = DimensioningConfig {
+            fit_follows_track: false,
+            ..DimensioningConfig::default()
+        };
+        let mut dimensioner = Dimensioner::new(config, mount, None);
+        for _ in 0..3 {
+            dimensioner.process(&flight([0.5; 4]), 0.0, None);
+        }
+        let estimate = dimensioner.process(&sunk, 0.0, None);
+        assert_eq!(estimate.staircase, Some(alone));
+        assert!((estimate.track.unwrap().first_riser_x_m - 1.5).abs() < 0.01);
     }
 
     #[test]
