@@ -54,7 +54,8 @@ class StairEvent:
     enhanced: Optional[Dimensions]
     #: The tracked estimate over the approach.
     fused: Optional[Dimensions]
-    #: The frame's staircase fit.
+    #: The frame's staircase fit (with the track's first riser once the
+    #: track confirms it).
     staircase: Optional[Dimensions]
     #: Distance to the first riser, m (only once the track's riser is
     #: confirmed: measured in this frame, or carried by the IMU's advance).
