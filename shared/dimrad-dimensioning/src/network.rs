@@ -87,9 +87,9 @@ pub struct Activations {
     pub output: SVector<f32, OUTPUTS>,
 }
 
-/// tanh to within 2·10⁻⁷ (absolute), without the library call: the 24
-/// library calls of a forward pass took more time than the rest of it.
-/// tanh|x| = 1 − 2/(e^{2|x|} + 1), which is 1 in f32 beyond |x| = 10, with
+/// tanh to within 2·10⁻⁷ (absolute, and relative near 0), without the
+/// library call: the 24 library calls of a forward pass took more time
+/// than the rest of it. tanh|x| = 1 − 2/(e^{2|x|} + 1), which is 1 in f32 beyond |x| = 10, with
 /// e^{2|x|} = 2ⁿ·e^{f·ln 2}, n the nearest integer, |f| ≤ ½, and e^z by its
 /// Taylor series to z⁷ (remainder below 6·10⁻⁹ for |z| ≤ ln 2 / 2).
 pub fn tanh(x: f32) -> f32 {
@@ -115,7 +115,15 @@ pub fn tanh(x: f32) -> f32 {
     // 2ⁿ for 0 ≤ n ≤ 29, from its exponent bits.
     let scale = f32::from_bits(((whole + 127) as u32) << 23);
     let exponential = fraction * scale;
-    (1.0 - 2.0 / (exponential + 1.0)).copysign(x)
+    // Near 0, 1 − 2/(e^{2|x|} + 1) cancels: there the series x − x³/3 +
+    // 2x⁵/15 keeps the relative error below 3·10⁻⁹.
+    let square = x * x;
+    let series = x * (1.0 + square * (-1.0 / 3.0 + square * (2.0 / 15.0)));
+    if magnitude < 0.0625 {
+        series
+    } else {
+        (1.0 - 2.0 / (exponential + 1.0)).copysign(x)
+    }
 }
 
 impl Layers {
@@ -511,6 +519,10 @@ mod tests {
             assert_eq!(tanh(x), x.signum(), "{x}");
         }
         assert!(tanh(f32::NAN).is_nan());
+        for x in [1e-30f32, 1e-7, 1e-4, 0.06] {
+            let relative = (f64::from(tanh(x)) / f64::from(x).tanh() - 1.0).abs();
+            assert!(relative < 1e-6, "{x}: relative error {relative}");
+        }
         assert_eq!(tanh(-0.0).to_bits(), (-0.0f32).to_bits());
         assert!(worst < 2e-7, "worst error {worst}");
     }

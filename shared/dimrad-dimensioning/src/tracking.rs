@@ -255,8 +255,10 @@ const FIRST_RISER_ERROR_RATE_BEYOND: f32 = 0.003;
 const LOG_LIKELIHOOD_DECAY: f32 = 0.8;
 
 /// The tracker; allocation-free after construction. Its whole state
-/// serialises, so that a replay can start where a running worker was.
+/// serialises, so that a replay can start where a running worker was; a
+/// tracker read back has its windows sized by its settings (or is refused).
 #[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(try_from = "SavedTracker")]
 pub struct StaircaseTracker {
     config: TrackingConfig,
     depth: RobustWindow,
@@ -267,6 +269,64 @@ pub struct StaircaseTracker {
     /// The depth and height estimates after the last frame that changed
     /// them.
     last: Option<(Robust, Robust)>,
+}
+
+/// A tracker as it is read back, before its windows take their capacity.
+#[derive(Deserialize)]
+struct SavedTracker {
+    config: TrackingConfig,
+    depth: RobustWindow,
+    height: RobustWindow,
+    distance: Option<DistanceState>,
+    disagreeing_in_a_row: u32,
+    frames: u32,
+    last: Option<(Robust, Robust)>,
+}
+
+/// A saved tracker whose windows do not fit its own settings.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "saved tracker windows of {depth} and {height} frames do not fit its window of {window} \
+     frames"
+)]
+struct SavedWindowsError {
+    depth: usize,
+    height: usize,
+    window: usize,
+}
+
+impl TryFrom<SavedTracker> for StaircaseTracker {
+    type Error = SavedWindowsError;
+
+    fn try_from(saved: SavedTracker) -> Result<Self, Self::Error> {
+        let SavedTracker {
+            config,
+            mut depth,
+            mut height,
+            distance,
+            disagreeing_in_a_row,
+            frames,
+            last,
+        } = saved;
+        let window = config.window;
+        if depth.len() != height.len() || !depth.continue_as(window) || !height.continue_as(window)
+        {
+            return Err(SavedWindowsError {
+                depth: depth.len(),
+                height: height.len(),
+                window,
+            });
+        }
+        Ok(Self {
+            config,
+            depth,
+            height,
+            distance,
+            disagreeing_in_a_row,
+            frames,
+            last,
+        })
+    }
 }
 
 /// Fits a track needs before it is reported.
@@ -298,17 +358,11 @@ impl StaircaseTracker {
     }
 
     /// Takes over `saved`, the state of a tracker with the same settings
-    /// (serialised by a running worker), with room reserved for the whole
-    /// window so that later frames allocate nothing; false, and nothing
-    /// changes, when its settings differ from this tracker's or its
-    /// windows hold more frames than the settings' window.
+    /// (serialised by a running worker; its windows, read back, have room
+    /// for the whole window, so later frames allocate nothing); false, and
+    /// nothing changes, when its settings differ from this tracker's.
     pub fn continue_from(&mut self, saved: Self) -> bool {
         if saved.config != self.config {
-            return false;
-        }
-        let mut saved = saved;
-        let window = saved.config.window;
-        if !(saved.depth.continue_as(window) && saved.height.continue_as(window)) {
             return false;
         }
         *self = saved;
@@ -334,6 +388,11 @@ impl StaircaseTracker {
         odometry: Option<Odometry>,
     ) -> Option<TrackedStaircase> {
         let mut measured = false;
+        // A fit's dimensions are finite; one that is not would poison the
+        // windows, and is no measurement.
+        let fit = fit.filter(|fit| {
+            fit.dimensions.depth_cm.is_finite() && fit.dimensions.height_cm.is_finite()
+        });
         if let Some(fit) = fit {
             if self.frames == 1 && !self.confirms(fit) {
                 // A second fit of another depth is not the same staircase:
@@ -713,6 +772,35 @@ mod tests {
             .update(Some(&with_depth(31.0)), None)
             .expect("a track");
         assert_eq!(track.frames, 2);
+    }
+
+    #[test]
+    fn a_tracker_read_back_continues_as_the_saved_one_and_a_misfit_window_is_refused() {
+        let config = TrackingConfig {
+            window: 4,
+            ..TrackingConfig::default()
+        };
+        let mut tracker = StaircaseTracker::new(config);
+        for k in 0..10 {
+            tracker.update(Some(&fit_at(2.0 - 0.01 * k as f32)), None);
+        }
+        let mut saved = serde_json::to_value(&tracker).unwrap();
+        let mut read: StaircaseTracker = serde_json::from_value(saved.clone()).unwrap();
+        for k in 10..20 {
+            let fit = fit_at(2.0 - 0.01 * k as f32);
+            assert_eq!(
+                read.update(Some(&fit), None),
+                tracker.update(Some(&fit), None)
+            );
+        }
+        saved["config"]["window"] = 2.into();
+        let error = serde_json::from_value::<StaircaseTracker>(saved).unwrap_err();
+        assert!(
+            error
+                .to_string()
+                .contains("4 and 4 frames do not fit its window of 2"),
+            "{error}"
+        );
     }
 
     #[test]
