@@ -14,8 +14,8 @@
 //! reweighted mean needs more passes, each with a division per value, and
 //! reaches the root only to its tolerance.
 //!
-//! Only the ring buffer is saved (serde); the sorted values follow from it
-//! and are rebuilt when a window is read back.
+//! Only the ring buffer and its capacity are saved (serde); the sorted
+//! values follow from them and are rebuilt when a window is read back.
 
 use serde::{Deserialize, Serialize};
 
@@ -36,8 +36,8 @@ pub(crate) struct Robust {
     pub spread: f32,
 }
 
-/// The window; allocation-free after construction (or after
-/// [`RobustWindow::continue_as`] once read back).
+/// The window; allocation-free after construction, and after it is read
+/// back (its room is reserved then).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(try_from = "SavedWindow")]
 pub(crate) struct RobustWindow {
@@ -47,30 +47,34 @@ pub(crate) struct RobustWindow {
     /// end until then.
     next: usize,
     /// The most values the window holds.
-    #[serde(skip_serializing)]
     capacity: usize,
     /// The same values sorted by `f32::total_cmp`.
     #[serde(skip_serializing)]
     sorted: Vec<f32>,
 }
 
-/// What a window saves: its ring buffer.
+/// What a window saves: its ring buffer and capacity.
 #[derive(Deserialize)]
 struct SavedWindow {
     values: Vec<f32>,
     next: usize,
+    capacity: usize,
 }
 
 /// Why a saved window cannot be read back.
 #[derive(Debug, thiserror::Error)]
 pub(crate) enum SavedWindowError {
-    /// The ring position lies beyond the values.
-    #[error("window position {next} beyond its {len} values")]
-    Position {
-        /// The saved position.
-        next: usize,
+    /// The values and the ring position do not fit the capacity: more
+    /// values than it, or a position other than the end of a window still
+    /// filling or inside a full one.
+    #[error("window of {len} values at position {next} does not fit its capacity of {capacity}")]
+    Shape {
         /// The saved values.
         len: usize,
+        /// The saved position.
+        next: usize,
+        /// The saved capacity.
+        capacity: usize,
     },
     /// A value is not finite: no frame's estimate is.
     #[error("window value {index} is {value}, not a finite estimate")]
@@ -85,24 +89,38 @@ pub(crate) enum SavedWindowError {
 impl TryFrom<SavedWindow> for RobustWindow {
     type Error = SavedWindowError;
 
-    /// The saved values as a window that is full, or still filling when
-    /// its position is its end, until [`RobustWindow::continue_as`] gives
-    /// it its capacity.
+    /// The saved window, checked, with its sorted values rebuilt and its
+    /// whole capacity reserved.
     fn try_from(saved: SavedWindow) -> Result<Self, Self::Error> {
-        let SavedWindow { values, next } = saved;
+        let SavedWindow {
+            mut values,
+            next,
+            capacity,
+        } = saved;
         let len = values.len();
-        if next > len {
-            return Err(SavedWindowError::Position { next, len });
+        let position_fits = if len == capacity {
+            next < len
+        } else {
+            next == len
+        };
+        if capacity == 0 || len > capacity || !position_fits {
+            return Err(SavedWindowError::Shape {
+                len,
+                next,
+                capacity,
+            });
         }
         if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(SavedWindowError::NotFinite { index, value });
         }
-        let mut sorted = values.clone();
+        values.reserve_exact(capacity - len);
+        let mut sorted = Vec::with_capacity(capacity);
+        sorted.extend_from_slice(&values);
         sorted.sort_unstable_by(f32::total_cmp);
         Ok(Self {
             values,
             next,
-            capacity: if next == len { len + 1 } else { len },
+            capacity,
             sorted,
         })
     }
@@ -185,25 +203,9 @@ impl RobustWindow {
         }
     }
 
-    /// Continues a window read back as one of `capacity` values (at least
-    /// 1), with room reserved so that later frames allocate nothing; false,
-    /// and nothing changes, when its values and position do not fit such a
-    /// window.
-    pub fn continue_as(&mut self, capacity: usize) -> bool {
-        let capacity = capacity.max(1);
-        let len = self.values.len();
-        let position_fits = if len == capacity {
-            self.next < len
-        } else {
-            self.next == len
-        };
-        if len > capacity || !position_fits {
-            return false;
-        }
-        self.capacity = capacity;
-        self.values.reserve_exact(capacity - len);
-        self.sorted.reserve_exact(capacity - len);
-        true
+    /// The most values the window holds.
+    pub fn capacity(&self) -> usize {
+        self.capacity
     }
 
     /// Empties the window.
@@ -547,8 +549,7 @@ mod tests {
         }
         let saved = serde_json::to_string(&window).unwrap();
         let mut read: RobustWindow = serde_json::from_str(&saved).unwrap();
-        assert!(!read.clone().continue_as(8), "16 values do not fit in 8");
-        assert!(read.continue_as(16));
+        assert_eq!(read.capacity(), 16);
         for _ in 0..40 {
             assert_eq!(read.estimate(0.3, 4.0), window.estimate(0.3, 4.0));
             assert_eq!(read.newest(), window.newest());
@@ -556,15 +557,13 @@ mod tests {
             window.push(value);
             read.push(value);
         }
-        // A window still filling takes the capacity it is given.
+        // A window still filling keeps its capacity.
         let mut filling = RobustWindow::new(16);
         for value in [3.0, 1.0, 2.0] {
             filling.push(value);
         }
         let saved = serde_json::to_string(&filling).unwrap();
         let mut read: RobustWindow = serde_json::from_str(&saved).unwrap();
-        assert!(!read.clone().continue_as(2), "3 values do not fit in 2");
-        assert!(read.continue_as(16));
         for value in 0..20 {
             assert_eq!(read.estimate(0.3, 4.0), filling.estimate(0.3, 4.0));
             read.push(value as f32);
@@ -572,11 +571,34 @@ mod tests {
         }
         assert_eq!(read.len(), 16);
         assert_eq!(read.values, filling.values);
-        let corrupt = r#"{"values": [1.0, 2.0], "next": 3}"#;
-        let error = serde_json::from_str::<RobustWindow>(corrupt).unwrap_err();
-        assert!(
-            error.to_string().contains("position 3 beyond its 2 values"),
-            "{error}"
-        );
+        for (corrupt, why) in [
+            (
+                r#"{"values": [1.0, 2.0], "next": 3, "capacity": 4}"#,
+                "2 values at position 3",
+            ),
+            (
+                r#"{"values": [1.0, 2.0], "next": 0, "capacity": 4}"#,
+                "2 values at position 0",
+            ),
+            (
+                r#"{"values": [1.0, 2.0], "next": 0, "capacity": 1}"#,
+                "capacity of 1",
+            ),
+            (
+                r#"{"values": [], "next": 0, "capacity": 0}"#,
+                "capacity of 0",
+            ),
+        ] {
+            let error = serde_json::from_str::<RobustWindow>(corrupt).unwrap_err();
+            assert!(error.to_string().contains(why), "{corrupt}: {error}");
+        }
+        // JSON has no NaN; the chain's binary state does.
+        let not_finite = SavedWindow {
+            values: vec![1.0, f32::NAN],
+            next: 0,
+            capacity: 2,
+        };
+        let error = RobustWindow::try_from(not_finite).unwrap_err();
+        assert!(error.to_string().contains("value 1 is NaN"), "{error}");
     }
 }

@@ -255,10 +255,8 @@ const FIRST_RISER_ERROR_RATE_BEYOND: f32 = 0.003;
 const LOG_LIKELIHOOD_DECAY: f32 = 0.8;
 
 /// The tracker; allocation-free after construction. Its whole state
-/// serialises, so that a replay can start where a running worker was; a
-/// tracker read back has its windows sized by its settings (or is refused).
+/// serialises, so that a replay can start where a running worker was.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(try_from = "SavedTracker")]
 pub struct StaircaseTracker {
     config: TrackingConfig,
     depth: RobustWindow,
@@ -269,64 +267,6 @@ pub struct StaircaseTracker {
     /// The depth and height estimates after the last frame that changed
     /// them.
     last: Option<(Robust, Robust)>,
-}
-
-/// A tracker as it is read back, before its windows take their capacity.
-#[derive(Deserialize)]
-struct SavedTracker {
-    config: TrackingConfig,
-    depth: RobustWindow,
-    height: RobustWindow,
-    distance: Option<DistanceState>,
-    disagreeing_in_a_row: u32,
-    frames: u32,
-    last: Option<(Robust, Robust)>,
-}
-
-/// A saved tracker whose windows do not fit its own settings.
-#[derive(Debug, thiserror::Error)]
-#[error(
-    "saved tracker windows of {depth} and {height} frames do not fit its window of {window} \
-     frames"
-)]
-struct SavedWindowsError {
-    depth: usize,
-    height: usize,
-    window: usize,
-}
-
-impl TryFrom<SavedTracker> for StaircaseTracker {
-    type Error = SavedWindowsError;
-
-    fn try_from(saved: SavedTracker) -> Result<Self, Self::Error> {
-        let SavedTracker {
-            config,
-            mut depth,
-            mut height,
-            distance,
-            disagreeing_in_a_row,
-            frames,
-            last,
-        } = saved;
-        let window = config.window;
-        if depth.len() != height.len() || !depth.continue_as(window) || !height.continue_as(window)
-        {
-            return Err(SavedWindowsError {
-                depth: depth.len(),
-                height: height.len(),
-                window,
-            });
-        }
-        Ok(Self {
-            config,
-            depth,
-            height,
-            distance,
-            disagreeing_in_a_row,
-            frames,
-            last,
-        })
-    }
 }
 
 /// Fits a track needs before it is reported.
@@ -360,9 +300,14 @@ impl StaircaseTracker {
     /// Takes over `saved`, the state of a tracker with the same settings
     /// (serialised by a running worker; its windows, read back, have room
     /// for the whole window, so later frames allocate nothing); false, and
-    /// nothing changes, when its settings differ from this tracker's.
+    /// nothing changes, when its settings, or the window its windows were
+    /// sized for, differ from this tracker's.
     pub fn continue_from(&mut self, saved: Self) -> bool {
-        if saved.config != self.config {
+        let window = self.config.window;
+        if saved.config != self.config
+            || saved.depth.capacity() != window
+            || saved.height.capacity() != window
+        {
             return false;
         }
         *self = saved;
@@ -785,22 +730,25 @@ mod tests {
             tracker.update(Some(&fit_at(2.0 - 0.01 * k as f32)), None);
         }
         let mut saved = serde_json::to_value(&tracker).unwrap();
-        let mut read: StaircaseTracker = serde_json::from_value(saved.clone()).unwrap();
+        let read: StaircaseTracker = serde_json::from_value(saved.clone()).unwrap();
+        let mut continued = StaircaseTracker::new(config);
+        assert!(continued.continue_from(read));
         for k in 10..20 {
             let fit = fit_at(2.0 - 0.01 * k as f32);
             assert_eq!(
-                read.update(Some(&fit), None),
+                continued.update(Some(&fit), None),
                 tracker.update(Some(&fit), None)
             );
         }
+        // Windows sized for 4 frames under settings that say 2.
         saved["config"]["window"] = 2.into();
-        let error = serde_json::from_value::<StaircaseTracker>(saved).unwrap_err();
-        assert!(
-            error
-                .to_string()
-                .contains("4 and 4 frames do not fit its window of 2"),
-            "{error}"
-        );
+        let misfit: StaircaseTracker = serde_json::from_value(saved).unwrap();
+        let mut other = StaircaseTracker::new(TrackingConfig {
+            window: 2,
+            ..config
+        });
+        assert!(!other.continue_from(misfit));
+        assert!(other.update(None, None).is_none(), "nothing changed");
     }
 
     #[test]
