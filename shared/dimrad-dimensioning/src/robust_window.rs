@@ -10,9 +10,11 @@
 //! root of the piece's line has a closed form: Newton's method, started at
 //! the median, steps from piece to piece (bracketed, so that it cannot
 //! cycle) and stops exactly once a step lands on the piece it was taken
-//! from, usually after one to three passes over the window. An iteratively
-//! reweighted mean needs more passes, each with a division per value, and
-//! reaches the root only to its tolerance.
+//! from, usually after one to three steps. Each step finds the clamped
+//! counts by bisection of the sorted values and sums the deviations of
+//! those between. An iteratively reweighted mean needs more passes over
+//! the window, each with a division per value, and reaches the root only
+//! to its tolerance.
 //!
 //! Only the ring buffer and its capacity are saved (serde); the sorted
 //! values follow from them and are rebuilt when a window is read back.
@@ -159,32 +161,9 @@ impl Split {
     }
 }
 
-/// The lanes of a split's sums (the compiler keeps each in one vector
-/// register).
-const SPLIT_LANES: usize = 4;
-
-/// A split's counts and sums, lane by lane.
-#[derive(Debug, Default)]
-struct SplitLanes {
-    below: [f32; SPLIT_LANES],
-    above: [f32; SPLIT_LANES],
-    sum: [f32; SPLIT_LANES],
-    sum_sq: [f32; SPLIT_LANES],
-}
-
-impl SplitLanes {
-    /// Adds the deviation `d` to lane `l`: below `low`, above `high`, or
-    /// within (selects, not branches).
-    #[inline(always)]
-    fn add(&mut self, l: usize, d: f32, low: f32, high: f32) {
-        let (is_below, is_above) = (d < low, d > high);
-        self.below[l] += if is_below { 1.0 } else { 0.0 };
-        self.above[l] += if is_above { 1.0 } else { 0.0 };
-        let d_within = if is_below || is_above { 0.0 } else { d };
-        self.sum[l] += d_within;
-        self.sum_sq[l] += d_within * d_within;
-    }
-}
+/// The lanes of a split's sums: two vector registers each, so that the
+/// additions of one do not wait on those of the other.
+const SPLIT_LANES: usize = 8;
 
 /// A cap on the Newton steps, for safety only: the steps end within five
 /// passes on every window tried (one to three on nine in ten), and
@@ -285,28 +264,38 @@ impl RobustWindow {
     }
 
     /// How the offset `offset` from `median` splits the window at a
-    /// half-width `ks` (k·s): one pass without a branch, in four lanes of
-    /// sums (over the ring buffer, in the same order in every run).
+    /// half-width `ks` (k·s). The deviations x − median grow with x (the
+    /// subtraction's rounding keeps their order), so the values below and
+    /// above are the ends of the sorted values, found by bisection, and
+    /// the sums run over the values between, in eight lanes without a
+    /// branch.
     fn split(&self, median: f32, offset: f32, ks: f32) -> Split {
         let (low, high) = (offset - ks, offset + ks);
-        let mut lanes = SplitLanes::default();
-        let (chunks, rest) = self.values.as_chunks::<SPLIT_LANES>();
+        let start = self.sorted.partition_point(|&v| v - median < low);
+        let end = self.sorted.partition_point(|&v| v - median <= high);
+        let within = &self.sorted[start..end.max(start)];
+        let (mut sum, mut sum_sq) = ([0.0f32; SPLIT_LANES], [0.0f32; SPLIT_LANES]);
+        let chunks = within.chunks_exact(SPLIT_LANES);
+        let rest = chunks.remainder();
         for chunk in chunks {
-            for (l, &value) in chunk.iter().enumerate() {
-                lanes.add(l, value - median, low, high);
+            for l in 0..SPLIT_LANES {
+                let d = chunk[l] - median;
+                sum[l] += d;
+                sum_sq[l] += d * d;
             }
         }
         for (l, &value) in rest.iter().enumerate() {
-            lanes.add(l, value - median, low, high);
+            let d = value - median;
+            sum[l] += d;
+            sum_sq[l] += d * d;
         }
         let total = |lanes: [f32; SPLIT_LANES]| lanes.iter().sum::<f32>();
-        let (below, above) = (total(lanes.below), total(lanes.above));
         Split {
-            below,
-            above,
-            within: self.values.len() as f32 - below - above,
-            sum: total(lanes.sum),
-            sum_sq: total(lanes.sum_sq),
+            below: start as f32,
+            above: (self.sorted.len() - end.max(start)) as f32,
+            within: within.len() as f32,
+            sum: total(sum),
+            sum_sq: total(sum_sq),
         }
     }
 

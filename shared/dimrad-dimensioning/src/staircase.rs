@@ -240,22 +240,19 @@ fn tukey_loss(r: f32, per_c: f32) -> f32 {
     1.0 - t * t * t
 }
 
-/// `x.round()` (half away from zero) without its library call.
-fn round(x: f32) -> f32 {
-    // Beyond 2²³ every f32 is an integer (and NaN stays NaN).
-    if x.is_nan() || x.abs() >= 8_388_608.0 {
-        return x;
-    }
-    let truncated = x as i32 as f32;
-    let fraction = x - truncated;
-    if fraction >= 0.5 {
-        truncated + 1.0
-    } else if fraction <= -0.5 {
-        truncated - 1.0
-    } else {
-        truncated
-    }
+/// A nearest integer to `x`, without a branch or a library call (so that
+/// the comb search runs side by side). A tie may go either way: a point
+/// midway between two teeth of a comb is an outlier of both, and the
+/// residual's magnitude is the same. Exact for |x| < 2²², within one
+/// beyond (a riser millions of spacings away); NaN stays NaN.
+fn nearest_integer(x: f32) -> f32 {
+    // Adding 1.5·2²³ leaves no fraction bits: the addition rounds.
+    const SHIFT: f32 = 12_582_912.0;
+    (x + SHIFT) - SHIFT
 }
+
+/// Candidates scored side by side in the comb search.
+const COMB_LANES: usize = 4;
 
 /// The variance of the floor-line prior on the first riser's peak, m²:
 /// the blend's (a third of the rise `height_m`) and the tilt's
@@ -362,7 +359,7 @@ impl StaircaseFitter {
             ..
         } = last.fit;
         let depth_m = dimensions.depth_cm / 100.0;
-        let first = last.first + round((first_riser_x_m - chosen_x_m) / depth_m) as i32;
+        let first = last.first + nearest_integer((first_riser_x_m - chosen_x_m) / depth_m) as i32;
         if first == last.first {
             return Some(last.fit);
         }
@@ -482,16 +479,23 @@ impl StaircaseFitter {
                     );
                     // Each candidate adds at most 1: a comb that cannot beat
                     // the best even if every candidate left lay on it is
-                    // given up.
+                    // given up (checked after every few candidates, which
+                    // are summed side by side).
                     let best_score = best.map_or(f32::NEG_INFINITY, |(s, _, _)| s);
                     let mut support = 0.0f32;
+                    let mut left = self.candidates.len() as f32;
                     let mut hopeless = false;
                     let per_depth = 1.0 / depth_m;
-                    for (k, c) in self.candidates.iter().enumerate() {
+                    let on_tooth = |c: &Candidate| {
                         let offset = (c.x_m - low.x_m) * per_depth;
-                        let residual_m = (offset - round(offset)) * depth_m;
-                        support += tukey_inside(residual_m, per_tolerance);
-                        let left = (self.candidates.len() - k - 1) as f32;
+                        let residual_m = (offset - nearest_integer(offset)) * depth_m;
+                        tukey_inside(residual_m, per_tolerance)
+                    };
+                    let (chunks, rest) = self.candidates.as_chunks::<COMB_LANES>();
+                    for chunk in chunks {
+                        let lanes = chunk.map(|c| on_tooth(&c));
+                        support += lanes.iter().sum::<f32>();
+                        left -= COMB_LANES as f32;
                         if support + left - prior < best_score - COST_ROUNDING {
                             hopeless = true;
                             break;
@@ -500,6 +504,7 @@ impl StaircaseFitter {
                     if hopeless {
                         continue;
                     }
+                    support += rest.iter().map(on_tooth).sum::<f32>();
                     let score = support - prior;
                     if best.is_none_or(|(s, _, _)| score > s) {
                         best = Some((score, low.x_m, depth_m));
@@ -516,7 +521,7 @@ impl StaircaseFitter {
         let per_depth = 1.0 / depth_m;
         for point in &mut self.points {
             let offset = (point.x_m - anchor_m) * per_depth;
-            let index = round(offset);
+            let index = nearest_integer(offset);
             point.index = index as i32;
             point.weight_x = tukey_weight((offset - index) * depth_m, per_tolerance);
         }
@@ -785,15 +790,6 @@ impl StaircaseFitter {
         for iteration in 0..6 {
             // The normal equations of the rows (1, n, o), summed by hand:
             // N = Σ w·rowᵀrow, b = Σ w·y·row; o is 0 or 1, so o² = o.
-            // Before the first target that any lane models as a hidden
-            // riser, o = 0 in every lane: its terms are left out.
-            let all_shown = on_first
-                .iter()
-                .position(|p| {
-                    let n = (p.index - first) as f32;
-                    h.iter().any(|&h| hidden(n, h) > 0.0)
-                })
-                .unwrap_or(on_first.len());
             let lanes_now = LaneFits {
                 c,
                 h,
@@ -804,8 +800,9 @@ impl StaircaseFitter {
                 robust: iteration > 0,
             };
             let mut sums = NormalSums::default();
-            sums.add::<false>(&on_first[..all_shown], &lanes_now);
-            sums.add::<true>(&on_first[all_shown..], &lanes_now);
+            for riser in on_first.chunk_by(|a, b| a.index == b.index) {
+                sums.add_riser(riser, &lanes_now);
+            }
             let NormalSums {
                 sw,
                 swn,
@@ -838,10 +835,7 @@ impl StaircaseFitter {
                 swyo,
             ];
             let (inverse, determinant) = normal.inverse();
-            let solution: [Lanes; 3] = std::array::from_fn(|i| {
-                let row = &inverse[i];
-                lanes(|l| row[0][l] * rhs[0][l] + row[1][l] * rhs[1][l] + row[2][l] * rhs[2][l])
-            });
+            let solution = inverse.times(rhs);
             for l in 0..LANES {
                 if state[l] != LaneState::Running {
                     continue;
@@ -861,7 +855,7 @@ impl StaircaseFitter {
                     .map(|(old, new)| (new - old).abs())
                     .fold(0.0, f32::max);
                 [c[l], h[l], s[l]] = new;
-                (sw_last[l], height_variance_factor[l]) = (sw[l], inverse[1][1][l]);
+                (sw_last[l], height_variance_factor[l]) = (sw[l], inverse.m22[l]);
                 // Converged (to a tenth of a millimetre, a hundredth of the
                 // per-frame error): more iterations change nothing that
                 // shows.
@@ -889,12 +883,16 @@ impl StaircaseFitter {
                 + UNEXPLAINED_COST * (unseen as f32 + off_model)
         });
         let mut spread = [0.0f32; LANES];
-        for p in on_first {
-            let n = (p.index - first) as f32;
-            for l in 0..LANES {
-                let r = p.height_m(first) - (c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
-                spread[l] += p.weight_x * tukey_weight(r, per_cut_off) * r * r;
-                cost[l] += UNEXPLAINED_COST * tukey_loss(r, per_cut_off);
+        for riser in on_first.chunk_by(|a, b| a.index == b.index) {
+            let n = (riser[0].index - first) as f32;
+            let model_m = lanes(|l| c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
+            for p in riser {
+                let y_m = p.height_m(first);
+                for l in 0..LANES {
+                    let r = y_m - model_m[l];
+                    spread[l] += p.weight_x * tukey_weight(r, per_cut_off) * r * r;
+                    cost[l] += UNEXPLAINED_COST * tukey_loss(r, per_cut_off);
+                }
             }
         }
         std::array::from_fn(|l| {
@@ -1009,36 +1007,41 @@ struct NormalSums {
 }
 
 impl NormalSums {
-    /// Adds `targets` in order; without `HIDDEN`, o = 0 in every lane for
-    /// all of them, and their o terms (all 0) are left out.
-    fn add<const HIDDEN: bool>(&mut self, targets: &[OnComb], fits: &LaneFits) {
-        for p in targets {
-            let n = (p.index - fits.first) as f32;
+    /// Adds the targets of one riser (they share n and o, so only their
+    /// weights and heights are summed per target).
+    fn add_riser(&mut self, riser: &[OnComb], fits: &LaneFits) {
+        let n = (riser[0].index - fits.first) as f32;
+        let o = lanes(|l| {
+            if n * fits.h[l] > fits.radar_height_m {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let model_m = lanes(|l| fits.c[l] + n * fits.h[l] + o[l] * fits.s[l]);
+        let (mut sw, mut swy) = ([0.0f32; LANES], [0.0f32; LANES]);
+        for p in riser {
             let y_m = p.height_m(fits.first);
-            let mut w = [p.weight_x; LANES];
-            let mut o = [0.0f32; LANES];
             for l in 0..LANES {
-                if HIDDEN && n * fits.h[l] > fits.radar_height_m {
-                    o[l] = 1.0;
-                }
-                if fits.robust {
-                    let model_m = fits.c[l] + n * fits.h[l] + o[l] * fits.s[l];
-                    w[l] *= tukey_weight(y_m - model_m, fits.per_cut_off);
-                }
+                let w = if fits.robust {
+                    p.weight_x * tukey_weight(y_m - model_m[l], fits.per_cut_off)
+                } else {
+                    p.weight_x
+                };
+                sw[l] += w;
+                swy[l] += w * y_m;
             }
-            for l in 0..LANES {
-                let (wn, wy) = (w[l] * n, w[l] * y_m);
-                self.sw[l] += w[l];
-                self.swn[l] += wn;
-                self.swnn[l] += wn * n;
-                self.swy[l] += wy;
-                self.swyn[l] += wy * n;
-                if HIDDEN {
-                    self.swo[l] += w[l] * o[l];
-                    self.swno[l] += wn * o[l];
-                    self.swyo[l] += wy * o[l];
-                }
-            }
+        }
+        for l in 0..LANES {
+            let (swn, swyn) = (sw[l] * n, swy[l] * n);
+            self.sw[l] += sw[l];
+            self.swn[l] += swn;
+            self.swnn[l] += swn * n;
+            self.swy[l] += swy[l];
+            self.swyn[l] += swyn;
+            self.swo[l] += sw[l] * o[l];
+            self.swno[l] += swn * o[l];
+            self.swyo[l] += swy[l] * o[l];
         }
     }
 }
@@ -1056,9 +1059,9 @@ struct Symmetric3 {
 }
 
 impl Symmetric3 {
-    /// The inverses by cofactors (rows of lanes) and the determinants; a
+    /// The inverses by cofactors (symmetric too) and the determinants; a
     /// lane whose determinant is 0 has no inverse.
-    fn inverse(&self) -> ([[Lanes; 3]; 3], Lanes) {
+    fn inverse(&self) -> (Symmetric3, Lanes) {
         let Self {
             m11,
             m12,
@@ -1067,33 +1070,38 @@ impl Symmetric3 {
             m23,
             m33,
         } = *self;
-        let (m21, m31, m32) = (m12, m13, m23);
-        let minor_m12_m23 = lanes(|l| m22[l] * m33[l] - m32[l] * m23[l]);
-        let minor_m11_m23 = lanes(|l| m21[l] * m33[l] - m31[l] * m23[l]);
-        let minor_m11_m22 = lanes(|l| m21[l] * m32[l] - m31[l] * m22[l]);
-        let determinant = lanes(|l| {
-            m11[l] * minor_m12_m23[l] - m12[l] * minor_m11_m23[l] + m13[l] * minor_m11_m22[l]
-        });
+        let c11 = lanes(|l| m22[l] * m33[l] - m23[l] * m23[l]);
+        let c12 = lanes(|l| m13[l] * m23[l] - m33[l] * m12[l]);
+        let c13 = lanes(|l| m12[l] * m23[l] - m22[l] * m13[l]);
+        let determinant = lanes(|l| m11[l] * c11[l] + m12[l] * c12[l] + m13[l] * c13[l]);
         let per_determinant = lanes(|l| 1.0 / determinant[l]);
         let entry = |cofactor: Lanes| lanes(|l| cofactor[l] * per_determinant[l]);
-        let inverse = [
-            [
-                entry(minor_m12_m23),
-                entry(lanes(|l| m13[l] * m32[l] - m33[l] * m12[l])),
-                entry(lanes(|l| m12[l] * m23[l] - m22[l] * m13[l])),
-            ],
-            [
-                entry(lanes(|l| -minor_m11_m23[l])),
-                entry(lanes(|l| m11[l] * m33[l] - m31[l] * m13[l])),
-                entry(lanes(|l| m13[l] * m21[l] - m23[l] * m11[l])),
-            ],
-            [
-                entry(minor_m11_m22),
-                entry(lanes(|l| m12[l] * m31[l] - m32[l] * m11[l])),
-                entry(lanes(|l| m11[l] * m22[l] - m21[l] * m12[l])),
-            ],
-        ];
+        let inverse = Symmetric3 {
+            m11: entry(c11),
+            m12: entry(c12),
+            m13: entry(c13),
+            m22: entry(lanes(|l| m11[l] * m33[l] - m13[l] * m13[l])),
+            m23: entry(lanes(|l| m13[l] * m12[l] - m23[l] * m11[l])),
+            m33: entry(lanes(|l| m11[l] * m22[l] - m12[l] * m12[l])),
+        };
         (inverse, determinant)
+    }
+
+    /// The products with the vectors `v`, lane by lane.
+    fn times(&self, v: [Lanes; 3]) -> [Lanes; 3] {
+        let Self {
+            m11,
+            m12,
+            m13,
+            m22,
+            m23,
+            m33,
+        } = *self;
+        [
+            lanes(|l| m11[l] * v[0][l] + m12[l] * v[1][l] + m13[l] * v[2][l]),
+            lanes(|l| m12[l] * v[0][l] + m22[l] * v[1][l] + m23[l] * v[2][l]),
+            lanes(|l| m13[l] * v[0][l] + m23[l] * v[1][l] + m33[l] * v[2][l]),
+        ]
     }
 }
 
@@ -1285,6 +1293,23 @@ mod tests {
             None,
             "the last frame had no fit"
         );
+    }
+
+    #[test]
+    fn the_nearest_integer_is_an_integer_at_most_half_away() {
+        let mut x = -300.0f32;
+        while x < 300.0 {
+            let n = nearest_integer(x);
+            assert_eq!(n, n.trunc(), "{x} → {n}");
+            assert!((n - x).abs() <= 0.5, "{x} → {n}");
+            if (x - x.trunc()).abs() != 0.5 {
+                assert_eq!(n, x.round(), "{x}");
+            }
+            x += 0.0137;
+        }
+        assert_eq!(nearest_integer(4_000_000.3), 4_000_000.0);
+        assert_eq!(nearest_integer(-2.5).abs(), 2.0);
+        assert!(nearest_integer(f32::NAN).is_nan());
     }
 
     #[test]
