@@ -165,6 +165,24 @@ impl Split {
 /// additions of one do not wait on those of the other.
 const SPLIT_LANES: usize = 8;
 
+/// Σ `term`(x) over `values`, in [`SPLIT_LANES`] lanes (one sum per
+/// loop, so that the compiler puts the lanes side by side in vector
+/// registers).
+fn lanes_sum(values: &[f32], term: impl Fn(f32) -> f32) -> f32 {
+    let mut lanes = [0.0f32; SPLIT_LANES];
+    let chunks = values.chunks_exact(SPLIT_LANES);
+    let rest = chunks.remainder();
+    for chunk in chunks {
+        for l in 0..SPLIT_LANES {
+            lanes[l] += term(chunk[l]);
+        }
+    }
+    for (l, &value) in rest.iter().enumerate() {
+        lanes[l] += term(value);
+    }
+    lanes.iter().sum()
+}
+
 /// A cap on the Newton steps, for safety only: the steps end within five
 /// passes on every window tried (one to three on nine in ten), and
 /// bisection of an f32's range would end well within.
@@ -274,28 +292,14 @@ impl RobustWindow {
         let start = self.sorted.partition_point(|&v| v - median < low);
         let end = self.sorted.partition_point(|&v| v - median <= high);
         let within = &self.sorted[start..end.max(start)];
-        let (mut sum, mut sum_sq) = ([0.0f32; SPLIT_LANES], [0.0f32; SPLIT_LANES]);
-        let chunks = within.chunks_exact(SPLIT_LANES);
-        let rest = chunks.remainder();
-        for chunk in chunks {
-            for l in 0..SPLIT_LANES {
-                let d = chunk[l] - median;
-                sum[l] += d;
-                sum_sq[l] += d * d;
-            }
-        }
-        for (l, &value) in rest.iter().enumerate() {
-            let d = value - median;
-            sum[l] += d;
-            sum_sq[l] += d * d;
-        }
-        let total = |lanes: [f32; SPLIT_LANES]| lanes.iter().sum::<f32>();
+        let sum = lanes_sum(within, |d| d - median);
+        let sum_sq = lanes_sum(within, |d| (d - median) * (d - median));
         Split {
             below: start as f32,
             above: (self.sorted.len() - end.max(start)) as f32,
             within: within.len() as f32,
-            sum: total(sum),
-            sum_sq: total(sum_sq),
+            sum,
+            sum_sq,
         }
     }
 
