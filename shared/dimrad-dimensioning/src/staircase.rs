@@ -300,6 +300,17 @@ const OBSERVATION_SIGMA_CM: f32 = 3.0;
 /// frames).
 const TILT_SIGMA_RAD: f32 = 0.035;
 
+/// The comb's least-squares line and the sums its spacing's σ needs.
+#[derive(Debug, Clone, Copy)]
+struct CombLine {
+    anchor_m: f32,
+    depth_m: f32,
+    /// Σw over the points fitted.
+    weight_sum: f32,
+    /// Σw·Σwk² − (Σwk)².
+    determinant: f32,
+}
+
 /// What the height fit made of one choice of the first riser.
 #[derive(Debug, Clone, Copy)]
 struct HeightFit {
@@ -530,15 +541,16 @@ impl StaircaseFitter {
     /// Weighted least squares of x on the index over the points with index
     /// ≥ `first`: (anchor, spacing); `None` when the indices do not span.
     fn refine_comb(&self, anchor_m: f32, depth_m: f32, first: i32) -> Option<(f32, f32)> {
-        self.comb_fit(first)
-            .map(|(a, d, _)| (a, d))
+        self.comb_line(first)
+            .map(|line| (line.anchor_m, line.depth_m))
             .or(Some((anchor_m, depth_m)))
             .filter(|(_, d)| *d > 0.0)
     }
 
-    /// The comb fit over points with index ≥ `first`: anchor, spacing and
-    /// the spacing's standard error, m.
-    fn comb_fit(&self, first: i32) -> Option<(f32, f32, f32)> {
+    /// The comb's weighted least-squares line over the points with index
+    /// ≥ `first`; `None` when the indices do not span or the spacing is
+    /// not positive.
+    fn comb_line(&self, first: i32) -> Option<CombLine> {
         let (mut sw, mut sk, mut sx, mut skk, mut skx) = (0.0f32, 0.0, 0.0, 0.0, 0.0);
         for p in self.points.iter().filter(|p| p.index >= first) {
             let (w, k) = (p.weight_x, p.index as f32);
@@ -548,22 +560,39 @@ impl StaircaseFitter {
             skk += w * k * k;
             skx += w * k * p.x_m;
         }
-        let det = sw * skk - sk * sk;
-        if sw <= 0.0 || det <= 1e-6 * sw * sw {
+        let determinant = sw * skk - sk * sk;
+        if sw <= 0.0 || determinant <= 1e-6 * sw * sw {
             return None;
         }
-        let depth_m = (sw * skx - sk * sx) / det;
+        let depth_m = (sw * skx - sk * sx) / determinant;
         let anchor_m = (sx - depth_m * sk) / sw;
+        (depth_m > 0.0).then_some(CombLine {
+            anchor_m,
+            depth_m,
+            weight_sum: sw,
+            determinant,
+        })
+    }
+
+    /// The comb fit over points with index ≥ `first`: anchor, spacing and
+    /// the spacing's standard error, m.
+    fn comb_fit(&self, first: i32) -> Option<(f32, f32, f32)> {
+        let CombLine {
+            anchor_m,
+            depth_m,
+            weight_sum,
+            determinant,
+        } = self.comb_line(first)?;
         let residual: f32 = self
             .points
             .iter()
             .filter(|p| p.index >= first)
             .map(|p| p.weight_x * (p.x_m - anchor_m - depth_m * p.index as f32).powi(2))
             .sum();
-        let dof = (sw - 2.0).max(1.0);
+        let dof = (weight_sum - 2.0).max(1.0);
         let variance_m2 = (residual / dof).max(1e-4f32.powi(2));
-        let depth_sigma_m = (variance_m2 * sw / det).sqrt();
-        (depth_m > 0.0).then_some((anchor_m, depth_m, depth_sigma_m))
+        let depth_sigma_m = (variance_m2 * weight_sum / determinant).sqrt();
+        Some((anchor_m, depth_m, depth_sigma_m))
     }
 
     /// The first riser's distance's standard error from the comb fit, m.
