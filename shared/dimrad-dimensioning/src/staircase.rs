@@ -204,6 +204,8 @@ pub struct StaircaseFitter {
     /// Per target of `on_comb`: the height outliers of its riser and the
     /// risers beyond.
     height_outliers_from: Vec<OutliersFrom>,
+    /// The distinct riser indices of `on_comb`, increasing.
+    riser_indices: Vec<i32>,
     candidates: Vec<Candidate>,
     /// What [`StaircaseFitter::refit_from_riser`] needs of the last fit.
     last_comb: Option<LastComb>,
@@ -327,6 +329,7 @@ impl StaircaseFitter {
             points: Vec::with_capacity(max_targets),
             on_comb: Vec::with_capacity(max_targets),
             height_outliers_from: Vec::with_capacity(max_targets),
+            riser_indices: Vec::with_capacity(max_targets),
             candidates: Vec::with_capacity(max_targets),
             last_comb: None,
         }
@@ -618,16 +621,14 @@ impl StaircaseFitter {
         span - risers_from_first
     }
 
-    /// Distinct risers with a target on them, from riser `first` on.
+    /// Distinct risers with a target on them, from riser `first` on (to
+    /// the 64th, as [`StaircaseFitter::unseen_risers`] counts).
     fn risers_from(&self, first: i32) -> u32 {
-        let mut seen = 0u64;
-        for p in &self.on_comb {
-            let n = p.index - first;
-            if (0..64).contains(&n) {
-                seen |= 1 << n;
-            }
-        }
-        seen.count_ones()
+        let from = self.riser_indices.partition_point(|&i| i < first);
+        let to = self
+            .riser_indices
+            .partition_point(|&i| i < first.saturating_add(64));
+        (to - from) as u32
     }
 
     /// Chooses the first riser among the comb's indices by the height fit.
@@ -695,8 +696,9 @@ impl StaircaseFitter {
 
     /// The comb's targets (those with an x weight), in order of their
     /// riser index (the points are sorted by x), for the riser counts and
-    /// the height fit on the comb of the last `assign`; and for each of
-    /// them the height outliers of its riser and those beyond.
+    /// the height fit on the comb of the last `assign`; the distinct riser
+    /// indices among them; and for each of them the height outliers of its
+    /// riser and those beyond.
     fn collect_on_comb(&mut self) {
         self.on_comb.clear();
         self.on_comb.extend(
@@ -710,6 +712,12 @@ impl StaircaseFitter {
                     index: p.index,
                     weight_x: p.weight_x,
                 }),
+        );
+        self.riser_indices.clear();
+        self.riser_indices.extend(
+            self.on_comb
+                .chunk_by(|a, b| a.index == b.index)
+                .map(|riser| riser[0].index),
         );
         // Wider than twice the tolerance by far more than the rounding of
         // a residual, so that the count is a bound.
