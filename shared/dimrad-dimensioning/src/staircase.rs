@@ -243,10 +243,11 @@ fn tukey_loss(r: f32, per_c: f32) -> f32 {
 }
 
 /// A nearest integer to `x`, without a branch or a library call (so that
-/// the comb search runs side by side). A tie may go either way: a point
-/// midway between two teeth of a comb is an outlier of both, and the
-/// residual's magnitude is the same. Exact for |x| < 2²², within one
-/// beyond (a riser millions of spacings away); NaN stays NaN.
+/// the comb search runs side by side). At a tie (x midway between two
+/// integers) either may come out: a point midway between two teeth of a
+/// comb is as far from both, and so is a riser midway between two.
+/// Exact for |x| < 2²², within one beyond (a riser millions of spacings
+/// away); NaN stays NaN.
 fn nearest_integer(x: f32) -> f32 {
     // Adding 1.5·2²³ leaves no fraction bits: the addition rounds.
     const SHIFT: f32 = 12_582_912.0;
