@@ -203,7 +203,12 @@ fn a_zenoh_publication_on_the_bridge_keys_changes_nothing_on_the_leg() {
     drop((publishers, session, witness));
     assert_eq!(run.terminate(), Some(0), "{}", run.log());
     let shown = frames(&run.events());
-    assert_eq!(shown, (0..shown.len() as u64).collect::<Vec<_>>());
+    assert_eq!(
+        shown,
+        (0..shown.len() as u64).collect::<Vec<_>>(),
+        "the display's events do not start at frame 0:\n{}",
+        run.log()
+    );
     assert!(run
         .events()
         .iter()
@@ -263,7 +268,12 @@ fn remote_subscribers_that_come_late_stall_or_vanish_change_nothing_on_the_leg()
     assert!(received.len() >= 50, "{received:?}\n{}", late.log());
     assert_consecutive(&received, "the late remote monitor");
     let shown = frames(&run.events());
-    assert_eq!(shown, (0..shown.len() as u64).collect::<Vec<_>>());
+    assert_eq!(
+        shown,
+        (0..shown.len() as u64).collect::<Vec<_>>(),
+        "the display's events do not start at frame 0:\n{}",
+        run.log()
+    );
     assert!(
         received[0] > 0,
         "the late monitor came before the first event"

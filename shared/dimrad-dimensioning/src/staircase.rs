@@ -1127,19 +1127,12 @@ impl Symmetric3 {
 
     /// The products with the vectors `v`, lane by lane.
     fn times(&self, v: [Lanes; 3]) -> [Lanes; 3] {
-        let Self {
-            m11,
-            m12,
-            m13,
-            m22,
-            m23,
-            m33,
-        } = *self;
-        [
-            lanes(|l| m11[l] * v[0][l] + m12[l] * v[1][l] + m13[l] * v[2][l]),
-            lanes(|l| m12[l] * v[0][l] + m22[l] * v[1][l] + m23[l] * v[2][l]),
-            lanes(|l| m13[l] * v[0][l] + m23[l] * v[1][l] + m33[l] * v[2][l]),
-        ]
+        let rows = [
+            [self.m11, self.m12, self.m13],
+            [self.m12, self.m22, self.m23],
+            [self.m13, self.m23, self.m33],
+        ];
+        rows.map(|row| lanes(|l| row[0][l] * v[0][l] + row[1][l] * v[1][l] + row[2][l] * v[2][l]))
     }
 }
 
