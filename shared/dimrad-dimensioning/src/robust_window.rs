@@ -292,8 +292,8 @@ impl RobustWindow {
         let start = self.sorted.partition_point(|&v| v - median < low);
         let end = self.sorted.partition_point(|&v| v - median <= high);
         let within = &self.sorted[start..end.max(start)];
-        let sum = lanes_sum(within, |d| d - median);
-        let sum_sq = lanes_sum(within, |d| (d - median) * (d - median));
+        let sum = lanes_sum(within, |x| x - median);
+        let sum_sq = lanes_sum(within, |x| (x - median) * (x - median));
         Split {
             below: start as f32,
             above: (self.sorted.len() - end.max(start)) as f32,
