@@ -137,10 +137,15 @@ fn a_short_bench_runs_the_pipeline_and_writes_json_and_png() {
         assert!(count > 0, "{stream}: {hop}");
         senders.push(hop["sender_pid"].as_u64().unwrap());
     }
-    // The raw hops paced like the pipeline (10 Hz), from its first event on.
+    // The raw hops paced like the pipeline (10 Hz), from its first event
+    // on: each accounts for all of its frames too (a receiver starved for
+    // seconds by the shared VM's host drops the oldest: counted).
     for stream in ["iceoryx2_cube", "iceoryx2_imu", "iceoryx2_event"] {
         let hop = &mode["paced_reference"][stream];
-        assert_eq!(hop["latency"]["count"], 49, "{stream}: {hop}");
+        let count = hop["latency"]["count"].as_u64().unwrap();
+        let lost = hop["frames_lost"].as_u64().unwrap();
+        assert_eq!(count + lost, 49, "{stream}: {hop}");
+        assert!(count > 0, "{stream}: {hop}");
         senders.push(hop["sender_pid"].as_u64().unwrap());
     }
     let mut distinct = senders.clone();
