@@ -810,13 +810,6 @@ impl StaircaseFitter {
         let radar_height_m = -floor_m;
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
         let blend_weight = config.blend_prior_weight;
-        let hidden = |n: f32, height_m: f32| {
-            if n * height_m > radar_height_m {
-                1.0
-            } else {
-                0.0
-            }
-        };
         let mut state = [LaneState::Running; LANES];
         let mut c = lanes(|l| floor_m + 0.5 * initial_height_m[l]);
         let mut h = initial_height_m;
@@ -921,9 +914,18 @@ impl StaircaseFitter {
                 + UNEXPLAINED_COST * (unseen as f32 + off_model)
         });
         let mut spread = [0.0f32; LANES];
+        let fitted = LaneFits {
+            c,
+            h,
+            s,
+            first,
+            radar_height_m,
+            per_cut_off,
+            robust: true,
+        };
         for riser in on_first.chunk_by(|a, b| a.index == b.index) {
             let n = (riser[0].index - first) as f32;
-            let model_m = lanes(|l| c[l] + n * h[l] + hidden(n, h[l]) * s[l]);
+            let (_, model_m) = fitted.riser_model(n);
             for p in riser {
                 let y_m = p.height_m(first);
                 for l in 0..LANES {
@@ -1028,6 +1030,23 @@ struct LaneFits {
     robust: bool,
 }
 
+impl LaneFits {
+    /// For riser `n` (from the first), lane by lane: o (1 where its
+    /// concave corner is hidden, n·h above the radar) and the peak's
+    /// height c + n·h + o·s.
+    fn riser_model(&self, n: f32) -> (Lanes, Lanes) {
+        let o = lanes(|l| {
+            if n * self.h[l] > self.radar_height_m {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        let model_m = lanes(|l| self.c[l] + n * self.h[l] + o[l] * self.s[l]);
+        (o, model_m)
+    }
+}
+
 /// The sums of the height fits' normal equations over the targets, per
 /// lane, with weights w (x weight × Tukey weight), riser index n from the
 /// first riser and o (1 for a hidden riser): N = Σ w·rowᵀrow and
@@ -1049,14 +1068,7 @@ impl NormalSums {
     /// weights and heights are summed per target).
     fn add_riser(&mut self, riser: &[OnComb], fits: &LaneFits) {
         let n = (riser[0].index - fits.first) as f32;
-        let o = lanes(|l| {
-            if n * fits.h[l] > fits.radar_height_m {
-                1.0
-            } else {
-                0.0
-            }
-        });
-        let model_m = lanes(|l| fits.c[l] + n * fits.h[l] + o[l] * fits.s[l]);
+        let (o, model_m) = fits.riser_model(n);
         let (mut sw, mut swy) = ([0.0f32; LANES], [0.0f32; LANES]);
         for p in riser {
             let y_m = p.height_m(fits.first);
