@@ -17,6 +17,7 @@ use crate::interp::to_db;
 use crate::range_fft::RangeFft;
 use crate::stationary::{sum_loops, DopplerCompensation, RangeDoppler};
 use crate::targets::TargetList;
+use crate::tdm::TdmPhaseStep;
 
 /// Why [`DspChain::new`] rejected a pair of configurations.
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
@@ -133,6 +134,12 @@ pub struct DspChain {
     loop_sum: Box<[Complex<f32>]>,
     /// Stationary slice, `[array position][range bin]`.
     slice: Box<[Complex<f32>]>,
+    /// The TDM phase step's correction; `None` for one TX slot or loop.
+    tdm: Option<TdmPhaseStep>,
+    /// Sum of the early half's loops, as `loop_sum`.
+    early_sum: Box<[Complex<f32>]>,
+    /// The early half's slice, as `slice` (empty without `tdm`).
+    early_slice: Box<[Complex<f32>]>,
     /// Only with [`DspConfig::diagnostics`].
     diagnostics: Option<Box<Diagnostics>>,
     detector: Detector,
@@ -185,6 +192,12 @@ impl DspChain {
         let detector = Detector::new(&mut planner, axis, channels, range_bins, config)?;
         let angle_bins = config.angle_fft_size;
         let zeros = |len: usize| vec![Complex::new(0.0, 0.0); len].into_boxed_slice();
+        let tdm = TdmPhaseStep::new(&position, layout.rx_channels(), layout.loops());
+        let loop_len = layout.tx_channels() * layout.rx_channels() * samples;
+        let (early_sum, early_slice) = match tdm {
+            Some(_) => (zeros(loop_len), zeros(channels * range_bins)),
+            None => (zeros(0), zeros(0)),
+        };
         Ok(Self {
             layout,
             position,
@@ -194,8 +207,11 @@ impl DspChain {
                 derived.chirp_period_s,
                 derived.wavelength_m,
             ),
-            loop_sum: zeros(layout.tx_channels() * layout.rx_channels() * samples),
+            loop_sum: zeros(loop_len),
             slice: zeros(channels * range_bins),
+            tdm,
+            early_sum,
+            early_slice,
             diagnostics: config.diagnostics.then(|| {
                 Box::new(Diagnostics {
                     range_doppler: RangeDoppler::new(&mut planner, layout, range_bins),
@@ -228,19 +244,29 @@ impl DspChain {
     ) -> &TargetList {
         self.check_layout(cube);
         let compensation = self.compensation.phasors(host_radial_velocity_mps);
-        sum_loops(cube, compensation, &mut self.loop_sum);
-        let bins = self.range_fft.size();
-        for (index, samples) in self
-            .loop_sum
-            .chunks_exact(self.layout.samples_per_chirp())
-            .enumerate()
-        {
-            let channel = self.position[index];
-            let out = &mut self.slice[channel * bins..(channel + 1) * bins];
-            self.range_fft.load(channel, samples.iter().copied(), out);
+        let samples = self.layout.samples_per_chirp();
+        sum_loops(cube, self.layout.loops(), compensation, &mut self.loop_sum);
+        slice_of_loop_sum(
+            &mut self.range_fft,
+            &self.position,
+            samples,
+            &self.loop_sum,
+            &mut self.slice,
+        );
+        if let Some(tdm) = &self.tdm {
+            sum_loops(cube, tdm.early_loops(), compensation, &mut self.early_sum);
+            slice_of_loop_sum(
+                &mut self.range_fft,
+                &self.position,
+                samples,
+                &self.early_sum,
+                &mut self.early_slice,
+            );
         }
-        self.range_fft.transform(&mut self.slice);
-        self.detector.run(&self.slice);
+        self.detector.run(
+            &self.slice,
+            self.tdm.as_ref().map(|tdm| (tdm, &*self.early_slice)),
+        );
         &self.detector.targets
     }
 
@@ -273,7 +299,15 @@ impl DspChain {
             },
         );
         diagnostics.range_doppler.zero_doppler_into(&mut self.slice);
-        self.detector.run(&self.slice);
+        if let Some(tdm) = &self.tdm {
+            diagnostics
+                .range_doppler
+                .leading_loops_into(tdm.early_loops(), &mut self.early_slice);
+        }
+        self.detector.run(
+            &self.slice,
+            self.tdm.as_ref().map(|tdm| (tdm, &*self.early_slice)),
+        );
         Ok(&self.detector.targets)
     }
 
@@ -413,6 +447,24 @@ impl RangeAngleMap<'_> {
         self.angle_fft
             .angle_rad(self.angle_fft.bin_of_column(column) as f32)
     }
+}
+
+/// The range FFT of each virtual channel's `loop_sum` (`[slot][rx][sample]`)
+/// into `slice` (`[array position][range bin]`).
+fn slice_of_loop_sum(
+    range_fft: &mut RangeFft,
+    position: &[usize],
+    samples_per_chirp: usize,
+    loop_sum: &[Complex<f32>],
+    slice: &mut [Complex<f32>],
+) {
+    let bins = range_fft.size();
+    for (index, samples) in loop_sum.chunks_exact(samples_per_chirp).enumerate() {
+        let channel = position[index];
+        let out = &mut slice[channel * bins..(channel + 1) * bins];
+        range_fft.load(channel, samples.iter().copied(), out);
+    }
+    range_fft.transform(slice);
 }
 
 /// Array position N_rx · rank(tx) + rx of each `[slot][rx]`, with the

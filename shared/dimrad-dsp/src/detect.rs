@@ -10,6 +10,7 @@ use crate::cfar::{Cfar, CfarConfigError};
 use crate::config::DspConfig;
 use crate::interp::{quadratic_peak, to_db};
 use crate::targets::{RadarTarget, TargetList};
+use crate::tdm::TdmPhaseStep;
 
 /// Range bins in metres and the bins searched.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,8 +81,15 @@ impl Detector {
         })
     }
 
-    /// Runs the detection on `slice`, `[array position][range bin]`.
-    pub(crate) fn run(&mut self, slice: &[Complex<f32>]) {
+    /// Runs the detection on `slice`, `[array position][range bin]`; with
+    /// `tdm` (the correction and the early half's slice, laid out like
+    /// `slice`) each detected bin's TX slots are rotated back by the phase
+    /// step its own scatterers' motion puts between them.
+    pub(crate) fn run(
+        &mut self,
+        slice: &[Complex<f32>],
+        tdm: Option<(&TdmPhaseStep, &[Complex<f32>])>,
+    ) {
         let bins = self.profile.len();
         debug_assert_eq!(slice.len(), self.channels * bins);
         self.profile.fill(0.0);
@@ -115,10 +123,19 @@ impl Detector {
                 to_db(profile[bin + 1]),
             );
             let range_m = self.axis.range_m(bin as f64 + f64::from(peak.offset_bins)) as f32;
-            self.angle_fft
-                .transform_into(&mut self.angle_spectrum, |_, channel| {
-                    slice[channel * bins + bin]
-                });
+            let at = |channel: usize| channel * bins + bin;
+            match tdm {
+                Some((step, early)) => {
+                    let rotations = step.slot_rotations(|p| early[at(p)], |p| slice[at(p)]);
+                    self.angle_fft
+                        .transform_into(&mut self.angle_spectrum, |_, channel| {
+                            slice[at(channel)] * rotations[step.slot(channel)]
+                        });
+                }
+                None => self
+                    .angle_fft
+                    .transform_into(&mut self.angle_spectrum, |_, channel| slice[at(channel)]),
+            }
             for (power, value) in self.angle_power.iter_mut().zip(&*self.angle_spectrum) {
                 *power = value.norm_sqr();
             }

@@ -12,7 +12,9 @@
 //! 3. accumulation over the virtual channels (non-coherent power sum) and
 //!    [`cfar`] on that range profile, peaks only, [`interp`] for sub-bin range;
 //! 4. [`angle`]: a zero-padded angle FFT over the virtual channels at each
-//!    detected range bin, peak search over the noise, sub-bin angle;
+//!    detected range bin, peak search over the noise, sub-bin angle, after
+//!    [`tdm`] has removed the phase step that the motion puts between the
+//!    transmitters' chirps (measured at that bin from the loops' halves);
 //! 5. [`targets`]: a fixed-capacity list, strongest first.
 //!
 //! [`DspChain`] composes them; [`DspConfig`] holds every threshold and size.
@@ -28,6 +30,7 @@ pub mod interp;
 pub mod range_fft;
 pub mod stationary;
 pub mod targets;
+pub mod tdm;
 pub mod window;
 
 pub use chain::{DiagnosticsOff, DspBuildError, DspChain, RangeAngleMap};

@@ -62,14 +62,17 @@ impl DopplerCompensation {
 /// partial sums on the stack).
 const LOOP_SUM_CHUNK: usize = 256;
 
-/// Sums the frame's loops sample by sample into `sum`, laid out like one loop
-/// of the cube, `[tx slot][rx][sample]`; with `compensation` (one phasor per
-/// chirp, [`DopplerCompensation`]) each chirp is rotated first.
+/// Sums the frame's first `loops` loops sample by sample into `sum`, laid
+/// out like one loop of the cube, `[tx slot][rx][sample]`; with
+/// `compensation` (one phasor per chirp, [`DopplerCompensation`]) each chirp
+/// is rotated first.
 ///
 /// # Panics
-/// If `sum` is not one loop long or `compensation` not one phasor per chirp.
+/// If `sum` is not one loop long, `compensation` not one phasor per chirp
+/// or `loops` more than the frame has.
 pub fn sum_loops(
     cube: RawCubeView<'_>,
+    loops: usize,
     compensation: Option<&[Complex<f32>]>,
     sum: &mut [Complex<f32>],
 ) {
@@ -77,9 +80,15 @@ pub fn sum_loops(
     let chirp_len = layout.rx_channels() * layout.samples_per_chirp();
     let loop_len = layout.tx_channels() * chirp_len;
     assert_eq!(sum.len(), loop_len, "loop sum buffer of the wrong size");
+    assert!(
+        loops <= layout.loops(),
+        "{loops} loops of {}",
+        layout.loops()
+    );
+    let summed = &cube.as_slice()[..loops * loop_len];
     match compensation {
         None => {
-            let values: &[i16] = bytemuck::cast_slice(cube.as_slice());
+            let values: &[i16] = bytemuck::cast_slice(summed);
             let sums: &mut [f32] = bytemuck::cast_slice_mut(sum);
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx2") {
@@ -92,7 +101,7 @@ pub fn sum_loops(
         Some(phasors) => {
             sum.fill(Complex::new(0.0, 0.0));
             assert_eq!(phasors.len(), layout.chirps_per_frame());
-            let chirps = cube.as_slice().chunks_exact(chirp_len);
+            let chirps = summed.chunks_exact(chirp_len);
             for (chirp, (samples, &phasor)) in chirps.zip(phasors).enumerate() {
                 let slot = chirp % layout.tx_channels();
                 let acc = &mut sum[slot * chirp_len..(slot + 1) * chirp_len];
@@ -227,6 +236,20 @@ impl RangeDoppler {
         &self.map
     }
 
+    /// Writes the sum of the last map's range spectra over its first `loops`
+    /// loops into `slice`, `[array position][range bin]` (what the fast path
+    /// gets from [`sum_loops`] over those loops and a range FFT).
+    pub fn leading_loops_into(&self, loops: usize, slice: &mut [Complex<f32>]) {
+        let per_loop = slice.len();
+        debug_assert_eq!(per_loop, self.layout.virtual_channels() * self.range_bins);
+        slice.fill(Complex::new(0.0, 0.0));
+        for spectra in self.range_spectra.chunks_exact(per_loop).take(loops) {
+            for (sum, value) in slice.iter_mut().zip(spectra) {
+                *sum += value;
+            }
+        }
+    }
+
     /// Writes the zero-Doppler bin of the last map into `slice`,
     /// `[array position][range bin]`.
     pub fn zero_doppler_into(&self, slice: &mut [Complex<f32>]) {
@@ -266,14 +289,19 @@ mod tests {
             *x = Complex::new(i as i16, 1);
         }
         let mut sum = [Complex::new(0.0, 0.0); 4];
-        sum_loops(cube.view(), None, &mut sum);
+        sum_loops(cube.view(), 3, None, &mut sum);
         // Sample j of the loop at index j, j + 4, j + 8.
         for (j, value) in sum.iter().enumerate() {
             assert_eq!(*value, Complex::new((3 * j + 12) as f32, 3.0));
         }
         let unit = [Complex::new(1.0, 0.0); 6];
         let mut compensated = [Complex::new(0.0, 0.0); 4];
-        sum_loops(cube.view(), Some(&unit), &mut compensated);
+        sum_loops(cube.view(), 3, Some(&unit), &mut compensated);
         assert_eq!(compensated, sum);
+        // The first two loops: sample j at index j and j + 4.
+        sum_loops(cube.view(), 2, None, &mut sum);
+        for (j, value) in sum.iter().enumerate() {
+            assert_eq!(*value, Complex::new((2 * j + 4) as f32, 2.0));
+        }
     }
 }

@@ -167,6 +167,44 @@ fn a_target_moving_at_2_mps_is_absent_unless_the_host_velocity_matches() {
     assert!(target_near(&targets, 2.0, 0.0).is_none(), "{targets:?}");
 }
 
+/// TX2's chirps start one chirp period after TX1's, so a point whose range
+/// changes (every point, seen from a walking leg) shows TX2's array
+/// positions a phase step that reads as an angle: 0.7° per m/s without the
+/// correction, which the chain measures at each range bin from its loops.
+#[test]
+fn an_angle_is_unbiased_while_the_range_changes_within_the_zero_doppler_bin() {
+    let radar = table_i();
+    let mut chain = chain();
+    let mut diagnostic = diagnostic_chain();
+    for (seed, (velocity_mps, angle_deg)) in [(-0.8, 12.0), (-0.5, -25.0), (0.6, 35.0), (-0.9, 0.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let scatterer = Scatterer::at(2.2, angle_deg).moving(velocity_mps);
+        let cube = synthesize(
+            &radar,
+            &[scatterer],
+            noise_rms_for(1000.0, 20.0),
+            seed as u64,
+        );
+        for targets in [
+            chain.process(cube.view(), None).as_slice().to_vec(),
+            diagnostic
+                .process_full(cube.view(), None)
+                .unwrap()
+                .as_slice()
+                .to_vec(),
+        ] {
+            let found = target_near(&targets, 2.2, angle_deg).expect("the scatterer");
+            let error_deg = f64::from(found.angle_rad).to_degrees() - angle_deg;
+            assert!(
+                error_deg.abs() < 0.1,
+                "{velocity_mps} m/s at {angle_deg}°: {error_deg:+.3}°"
+            );
+        }
+    }
+}
+
 #[test]
 fn the_fast_zero_doppler_path_equals_the_full_fft_path() {
     let radar = table_i();
