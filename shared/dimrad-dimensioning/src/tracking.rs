@@ -68,10 +68,11 @@ pub struct TrackingConfig {
     /// Frames over which per-frame errors stay correlated: n frames count
     /// as n / this independent ones in the σ.
     pub correlation_frames: f32,
-    /// σ of the inclination's error, degrees: it tilts the whole flight,
-    /// which no averaging removes, and makes the systematic floor of the
-    /// tracked σ (a rise measured over a going d is off by d·δγ, a going
-    /// over a rise h by h·δγ).
+    /// σ of the inclination's error that an approach's frames share,
+    /// degrees: it tilts the whole flight, which no averaging removes, and
+    /// makes the systematic floor of the tracked σ (a rise measured over a
+    /// going d is off by d·δγ, a going over a rise h by h·δγ). The error
+    /// that changes over the gait cycle averages out with the frames.
     pub inclination_sigma_deg: f32,
     /// σ of a measured distance beyond the comb fit's own, m.
     pub distance_floor_sigma_m: f32,
@@ -97,8 +98,9 @@ pub struct TrackingConfig {
 
 impl Default for TrackingConfig {
     /// 128 frames, 4 frames per independent error, an inclination σ of
-    /// 1.25° (the IMU filter's 1.0° mean absolute error after its first
-    /// second, as a Gaussian σ: docs/dimensioning.md), a distance floor
+    /// 0.5° (the RMS over the validation approaches of each approach's mean
+    /// error of the IMU filter after its first second, 0.48°:
+    /// docs/dimensioning.md), a distance floor
     /// of 1 cm (the RMS error of the distances on the right riser on the
     /// validation split, 1.05 cm), and the distance reported once its
     /// riser is 0.8 probable (a single frame's fit is not enough).
@@ -106,7 +108,7 @@ impl Default for TrackingConfig {
         Self {
             window: 128,
             correlation_frames: 4.0,
-            inclination_sigma_deg: 1.25,
+            inclination_sigma_deg: 0.5,
             distance_floor_sigma_m: 0.01,
             step_sigma_m: 0.15,
             odometry_sigma_per_m: 0.03,
@@ -772,7 +774,7 @@ mod tests {
             track = tracker.update(Some(&fit), None);
         }
         let track = track.unwrap();
-        // Many nearly identical frames: what remains is a tilt of 1.25°,
+        // Many nearly identical frames: what remains is the shared tilt,
         // which moves the rise by d·δγ and the going by h·δγ.
         let tilt_rad = config.inclination_sigma_deg.to_radians();
         let height_floor_cm = 30.0 * tilt_rad;
