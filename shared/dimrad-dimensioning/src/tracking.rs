@@ -100,16 +100,17 @@ impl Default for TrackingConfig {
     /// 128 frames, 4 frames per independent error, an inclination σ of
     /// 0.5° (the RMS over the validation approaches of each approach's mean
     /// error of the IMU filter after its first second, 0.48°:
-    /// docs/dimensioning.md), a distance floor
-    /// of 1 cm (the RMS error of the distances on the right riser on the
-    /// validation split, 1.05 cm), and the distance reported once its
+    /// docs/dimensioning.md), a distance floor of 0.7 cm (68 % of the
+    /// reported distances on the right riser lie within it on the
+    /// validation seeds 1–3: their errors are heavier-tailed than a
+    /// Gaussian, whose RMS, 1.2 cm, holds 80 %), and the distance reported once its
     /// riser is 0.8 probable (a single frame's fit is not enough).
     fn default() -> Self {
         Self {
             window: 128,
             correlation_frames: 4.0,
             inclination_sigma_deg: 0.5,
-            distance_floor_sigma_m: 0.01,
+            distance_floor_sigma_m: 0.007,
             step_sigma_m: 0.15,
             odometry_sigma_per_m: 0.03,
             disagreement_sigmas: 5.0,
