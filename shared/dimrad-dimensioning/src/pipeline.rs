@@ -196,19 +196,26 @@ impl Dimensioner {
             _ => None,
         };
         let own_fit = self.fitter.fit(&self.corners, radar_height_cm);
-        let track = self.tracker.update(own_fit.as_ref(), odometry);
         // Which riser is the first one, many frames' votes tell better than
         // one frame's: once the track's riser is confirmed, the frame's fit
-        // takes it (its own choice is wrong in about a third of the fits).
-        // The track itself learns from the frames' own choices.
+        // takes it (its own choice is wrong in about a fifth of the fits),
+        // and so do the track's depth and height. The track's riser votes
+        // come from the frames' own choices.
+        let (track, followed) = if self.config.fit_follows_track {
+            let fitter = &mut self.fitter;
+            let mut followed = None;
+            let track = self
+                .tracker
+                .update_following(own_fit.as_ref(), odometry, |first_riser_x_m| {
+                    followed = fitter.refit_from_riser(first_riser_x_m);
+                    followed
+                });
+            (track, followed)
+        } else {
+            (self.tracker.update(own_fit.as_ref(), odometry), None)
+        };
         let staircase = match track {
-            Some(track)
-                if self.config.fit_follows_track && track.measured && track.distance_confirmed =>
-            {
-                self.fitter
-                    .refit_from_riser(track.first_riser_x_m)
-                    .or(own_fit)
-            }
+            Some(track) if track.measured && track.distance_confirmed => followed.or(own_fit),
             _ => own_fit,
         };
         FrameEstimate {

@@ -335,6 +335,23 @@ impl StaircaseTracker {
         fit: Option<&StaircaseFit>,
         odometry: Option<Odometry>,
     ) -> Option<TrackedStaircase> {
+        self.update_following(fit, odometry, |_| None)
+    }
+
+    /// As [`Self::update`], but once the frame has measured the track's
+    /// riser and that riser is confirmed, the depth and height the track
+    /// adds are those of `refit(first_riser_x_m)`: the frame's targets
+    /// fitted with the track's first riser (when it gives a fit). The
+    /// frame's own fit still votes for the riser, so that the votes stay
+    /// independent of the track; its dimensions would add the fits on a
+    /// wrong riser (a late one reads high, an early one low) to the
+    /// estimates.
+    pub fn update_following(
+        &mut self,
+        fit: Option<&StaircaseFit>,
+        odometry: Option<Odometry>,
+        refit: impl FnOnce(f32) -> Option<StaircaseFit>,
+    ) -> Option<TrackedStaircase> {
         let mut measured = false;
         // A fit's dimensions are finite; one that is not would poison the
         // windows, and is no measurement.
@@ -357,10 +374,18 @@ impl StaircaseTracker {
             }
             if !disagrees {
                 self.disagreeing_in_a_row = 0;
-                self.depth.push(fit.dimensions.depth_cm);
-                self.height.push(fit.dimensions.height_cm);
-                self.frames += 1;
                 self.measure_distance(fit, odometry);
+                let confirmed = self.distance.filter(|state| {
+                    state.probability_of_own_riser() >= self.config.confirmed_probability
+                });
+                let dimensions = confirmed
+                    .and_then(|state| refit(state.x_m))
+                    .map(|refit| refit.dimensions)
+                    .filter(|d| d.depth_cm.is_finite() && d.height_cm.is_finite())
+                    .unwrap_or(fit.dimensions);
+                self.depth.push(dimensions.depth_cm);
+                self.height.push(dimensions.height_cm);
+                self.frames += 1;
                 measured = true;
             }
         }
