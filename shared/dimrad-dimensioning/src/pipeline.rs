@@ -204,12 +204,12 @@ impl Dimensioner {
         let (track, followed) = if self.config.fit_follows_track {
             let fitter = &mut self.fitter;
             let mut followed = None;
-            let track = self
-                .tracker
-                .update_following(own_fit.as_ref(), odometry, |first_riser_x_m| {
-                    followed = fitter.refit_from_riser(first_riser_x_m);
-                    followed
-                });
+            let track =
+                self.tracker
+                    .update_following(own_fit.as_ref(), odometry, |first_riser_x_m| {
+                        followed = fitter.refit_from_riser(first_riser_x_m);
+                        followed
+                    });
             (track, followed)
         } else {
             (self.tracker.update(own_fit.as_ref(), odometry), None)
