@@ -198,7 +198,7 @@ impl Dimensioner {
         let own_fit = self.fitter.fit(&self.corners, radar_height_cm);
         // Which riser is the first one, many frames' votes tell better than
         // one frame's: once the track's riser is confirmed, the frame's fit
-        // takes it (its own choice is wrong in about a fifth of the fits),
+        // takes it (its own choice is wrong in about a quarter of the fits),
         // and so do the track's depth and height. The track's riser votes
         // come from the frames' own choices.
         let (track, followed) = if self.config.fit_follows_track {

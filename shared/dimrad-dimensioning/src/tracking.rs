@@ -579,6 +579,41 @@ mod tests {
     }
 
     #[test]
+    fn a_confirmed_track_takes_its_depth_and_height_from_the_fit_on_its_riser() {
+        // Every frame's own fit reads 17 cm; the fit on the track's riser
+        // reads 15 cm. Until the riser is confirmed the track asks for no
+        // refit and estimates 17 cm; once it is, every frame adds 15 cm,
+        // and the riser's x it asks about is the track's.
+        let mut tracker = StaircaseTracker::new(TrackingConfig::default());
+        let mut asked_m = Vec::new();
+        let mut heights_cm = Vec::new();
+        for frame in 0..40 {
+            let x_m = 3.0 - 0.02 * frame as f32;
+            let track = tracker.update_following(Some(&fit_at(x_m)), None, |first_riser_x_m| {
+                asked_m.push((x_m, first_riser_x_m));
+                let mut refit = fit_at(first_riser_x_m);
+                refit.dimensions.height_cm = 15.0;
+                Some(refit)
+            });
+            heights_cm.push(track.map(|t| (t.distance_confirmed, t.dimensions.height_cm)));
+        }
+        let first_confirmed = heights_cm
+            .iter()
+            .position(|h| h.is_some_and(|(confirmed, _)| confirmed))
+            .expect("the riser is confirmed");
+        assert!(first_confirmed > 0, "{heights_cm:?}");
+        assert_eq!(asked_m.len(), 40 - first_confirmed, "{asked_m:?}");
+        for (x_m, asked_x_m) in &asked_m {
+            assert!((x_m - asked_x_m).abs() < 1e-4, "{asked_m:?}");
+        }
+        if let Some(Some((_, before_cm))) = heights_cm.get(first_confirmed - 1) {
+            assert!((before_cm - 17.0).abs() < 1e-3, "{heights_cm:?}");
+        }
+        let last_cm = heights_cm.last().unwrap().unwrap().1;
+        assert!((last_cm - 15.0).abs() < 0.1, "{heights_cm:?}");
+    }
+
+    #[test]
     fn the_imu_s_advance_carries_the_first_riser_across_a_swing() {
         // Stance: three fits of the first riser 2 m ahead, the radar
         // moving 5 cm per frame; a swing of 4 frames without a fit moves it

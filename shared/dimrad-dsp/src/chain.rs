@@ -105,7 +105,9 @@ struct Diagnostics {
 ///
 /// [`DspChain::process`] is the fast path: it sums the loops (the
 /// zero-Doppler bin, by linearity), runs one range FFT per virtual channel
-/// and detects on that slice. [`DspChain::process_full`] computes the full
+/// and detects on that slice; the first half of the loops, summed and
+/// transformed the same way, gives each detected bin its TDM phase step
+/// ([`crate::tdm`]). [`DspChain::process_full`] computes the full
 /// range–Doppler–angle cube and detects on its zero-Doppler slice: the
 /// same targets, at the cost of the whole 3D FFT; it and the other
 /// diagnostic outputs need a chain built with [`DspConfig::diagnostics`].

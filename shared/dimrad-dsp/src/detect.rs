@@ -124,18 +124,19 @@ impl Detector {
             );
             let range_m = self.axis.range_m(bin as f64 + f64::from(peak.offset_bins)) as f32;
             let at = |channel: usize| channel * bins + bin;
-            match tdm {
-                Some((step, early)) => {
-                    let rotations = step.slot_rotations(|p| early[at(p)], |p| slice[at(p)]);
-                    self.angle_fft
-                        .transform_into(&mut self.angle_spectrum, |_, channel| {
-                            slice[at(channel)] * rotations[step.slot(channel)]
-                        });
-                }
-                None => self
-                    .angle_fft
-                    .transform_into(&mut self.angle_spectrum, |_, channel| slice[at(channel)]),
-            }
+            let rotations = tdm.map(|(step, early)| {
+                (
+                    step,
+                    step.slot_rotations(|p| early[at(p)], |p| slice[at(p)]),
+                )
+            });
+            self.angle_fft.transform_into(
+                &mut self.angle_spectrum,
+                |_, channel| match &rotations {
+                    Some((step, rotations)) => slice[at(channel)] * rotations[step.slot(channel)],
+                    None => slice[at(channel)],
+                },
+            );
             for (power, value) in self.angle_power.iter_mut().zip(&*self.angle_spectrum) {
                 *power = value.norm_sqr();
             }
