@@ -74,11 +74,17 @@ pub struct DimensioningConfig {
     /// the track confirms it (false: the frame's own choice, as the fit
     /// alone makes it).
     pub fit_follows_track: bool,
+    /// Fewest risers a frame's staircase fit must see to be the frame's
+    /// own estimate (`staircase`); fits of fewer still feed the tracker.
+    /// With two risers the height is the difference of two merged peaks,
+    /// each anywhere up its riser's span, and no third riser checks it.
+    pub min_risers_per_frame: u32,
 }
 
 impl Default for DimensioningConfig {
     /// The paper's standards, the default estimator and tracker, 32
-    /// targets, the fit following the track.
+    /// targets, the fit following the track, a frame's own estimate from
+    /// three risers on.
     fn default() -> Self {
         Self {
             standards: StairStandards::default(),
@@ -86,6 +92,7 @@ impl Default for DimensioningConfig {
             tracking: TrackingConfig::default(),
             max_targets: 32,
             fit_follows_track: true,
+            min_risers_per_frame: 3,
         }
     }
 }
@@ -107,7 +114,8 @@ pub struct FrameEstimate {
     pub enhanced: Option<StairDimensions>,
     /// The staircase model fitted to this frame's targets; once the
     /// track's first riser is confirmed, with that riser as the first
-    /// (when it gives a fit).
+    /// (when it gives a fit); `None` when it sees fewer than
+    /// [`DimensioningConfig::min_risers_per_frame`] risers.
     pub staircase: Option<StaircaseFit>,
     /// The tracked staircase after this frame.
     pub track: Option<TrackedStaircase>,
@@ -217,7 +225,8 @@ impl Dimensioner {
         let staircase = match track {
             Some(track) if track.measured && track.distance_confirmed => followed.or(own_fit),
             _ => own_fit,
-        };
+        }
+        .filter(|fit| fit.risers >= self.config.min_risers_per_frame);
         FrameEstimate {
             gamma_rad,
             radar_height_cm,
@@ -296,6 +305,38 @@ mod tests {
         let estimate = dimensioner.process(&sunk, 0.0, None);
         assert_eq!(estimate.staircase, Some(alone));
         assert!((estimate.track.unwrap().first_riser_x_m - 1.5).abs() < 0.01);
+    }
+
+    #[test]
+    fn a_fit_of_two_risers_feeds_the_track_but_is_no_frame_estimate() {
+        let mount = Mount {
+            height_cm: 60.0,
+            tilt_rad: 0.0,
+        };
+        let flight = |risers: usize| -> Vec<RadarTarget> {
+            (0..risers)
+                .map(|k| target_at(1.5 + k as f32 * 0.28, -0.6 + (k as f32 + 0.5) * 0.17))
+                .collect()
+        };
+        let mut dimensioner = Dimensioner::new(DimensioningConfig::default(), mount, None);
+        let mut estimate = dimensioner.process(&flight(2), 0.0, None);
+        assert_eq!(estimate.staircase, None);
+        estimate = dimensioner.process(&flight(2), 0.0, None);
+        assert_eq!(estimate.staircase, None);
+        // The two fits made the track.
+        let track = estimate.track.expect("a track of two-riser fits");
+        assert!((track.dimensions.height_cm - 17.0).abs() < 0.1, "{track:?}");
+        let estimate = dimensioner.process(&flight(3), 0.0, None);
+        assert_eq!(estimate.staircase.map(|fit| fit.risers), Some(3));
+
+        // With the setting at 2, the two-riser fit is the frame's estimate.
+        let config = DimensioningConfig {
+            min_risers_per_frame: 2,
+            ..DimensioningConfig::default()
+        };
+        let mut dimensioner = Dimensioner::new(config, mount, None);
+        let estimate = dimensioner.process(&flight(2), 0.0, None);
+        assert_eq!(estimate.staircase.map(|fit| fit.risers), Some(2));
     }
 
     #[test]

@@ -24,6 +24,7 @@ impl DimensioningConfig {
     /// `[dimensioning]` (`tracking.window`, ...).
     pub fn validate(&self) -> Result<(), InvalidSetting> {
         check_positive("max_targets", self.max_targets, MAX_CORNER_TARGETS)?;
+        check_range("min_risers_per_frame", self.min_risers_per_frame, 2, 64)?;
         self.standards
             .validate()
             .map_err(|error| error.within("standards"))?;

@@ -130,6 +130,10 @@ fn keys_of_every_process_are_range_checked() {
             "dimensioning.max_targets",
         ),
         (
+            "[dimensioning]\nmin_risers_per_frame = 1\n",
+            "dimensioning.min_risers_per_frame",
+        ),
+        (
             "[dimensioning.tracking]\nwindow = 0\n",
             "dimensioning.tracking.window",
         ),
