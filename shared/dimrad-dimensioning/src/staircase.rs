@@ -265,6 +265,14 @@ fn floor_prior_variance_m2(height_m: f32, tilt_m: f32) -> f32 {
     blend_m * blend_m + tilt_m * tilt_m
 }
 
+/// The variance of the nosing line (a hidden riser's peak, (n + 1)·h above
+/// the floor line), m²: the peak's own (`NOSING_SIGMA_CM`) and the tilt's
+/// (`tilt_m`), independent.
+fn nosing_line_variance_m2(tilt_m: f32) -> f32 {
+    let nosing_m = NOSING_SIGMA_CM / 100.0;
+    nosing_m * nosing_m + tilt_m * tilt_m
+}
+
 /// Cost of `value` outside `[min, max]` with softness `soft` (0 inside).
 fn soft_prior(value: f32, min: f32, max: f32, soft: f32) -> f32 {
     let outside = value - value.clamp(min, max);
@@ -297,6 +305,11 @@ const MAX_UNSEEN_FIRST_RISERS: i32 = 3;
 
 /// σ of a peak's height about the model (blend jitter and noise), cm.
 const OBSERVATION_SIGMA_CM: f32 = 3.0;
+
+/// σ of a hidden riser's peak about its nosing, cm: with the concave
+/// corner behind the nosing below, what shows is the nosing and the top of
+/// the riser face under it, which blends the peak a little down.
+const NOSING_SIGMA_CM: f32 = 2.0;
 
 /// σ of the inclination's error that tilts the whole frame, rad (the
 /// filter's error is about 1° MAE, docs/dimensioning.md; 2° covers most
@@ -810,6 +823,8 @@ impl StaircaseFitter {
         let radar_height_m = -floor_m;
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
         let blend_weight = config.blend_prior_weight;
+        let per_observation_variance = 1.0 / (observation_sigma_m * observation_sigma_m);
+        let nosing_line_weight = 1.0 / (nosing_line_variance_m2(tilt_m) * per_observation_variance);
         let mut state = [LaneState::Running; LANES];
         let mut c = lanes(|l| floor_m + 0.5 * initial_height_m[l]);
         let mut h = initial_height_m;
@@ -818,6 +833,7 @@ impl StaircaseFitter {
         // height entry give the height's σ.
         let mut sw_last = [0.0f32; LANES];
         let mut height_variance_factor = [0.0f32; LANES];
+        let mut nosing_weight_last = [0.0f32; LANES];
         for iteration in 0..6 {
             // The normal equations of the rows (1, n, o), summed by hand:
             // N = Σ w·rowᵀrow, b = Σ w·y·row; o is 0 or 1, so o² = o.
@@ -850,20 +866,34 @@ impl StaircaseFitter {
                 observation_sigma_m * observation_sigma_m
                     / floor_prior_variance_m2(h[l].max(0.05), tilt_m)
             });
+            // c − h + s = floor (σ: the nosing's and the tilt): a hidden
+            // riser shows only its nosing, (n + 1)·h above the floor line
+            // whatever the blend of the visible risers. Only a fit with
+            // hidden risers has it; without them s models nothing.
+            let nosing_weight = lanes(|l| {
+                if swo[l] > 0.0 {
+                    nosing_line_weight
+                } else {
+                    0.0
+                }
+            });
             let normal = Symmetric3 {
-                m11: lanes(|l| sw[l] + floor_weight[l]),
-                m12: lanes(|l| swn[l] + floor_weight[l] * -0.5),
-                m13: swo,
+                m11: lanes(|l| sw[l] + floor_weight[l] + nosing_weight[l]),
+                m12: lanes(|l| swn[l] + floor_weight[l] * -0.5 - nosing_weight[l]),
+                m13: lanes(|l| swo[l] + nosing_weight[l]),
                 m22: lanes(|l| {
-                    swnn[l] + floor_weight[l] * -0.5 * -0.5 + blend_weight * -0.5 * -0.5
+                    swnn[l]
+                        + floor_weight[l] * -0.5 * -0.5
+                        + blend_weight * -0.5 * -0.5
+                        + nosing_weight[l]
                 }),
-                m23: lanes(|l| swno[l] + blend_weight * -0.5),
-                m33: lanes(|l| swo[l] + blend_weight),
+                m23: lanes(|l| swno[l] + blend_weight * -0.5 - nosing_weight[l]),
+                m33: lanes(|l| swo[l] + blend_weight + nosing_weight[l]),
             };
             let rhs = [
-                lanes(|l| swy[l] + floor_weight[l] * floor_m),
-                lanes(|l| swyn[l] + floor_weight[l] * floor_m * -0.5),
-                swyo,
+                lanes(|l| swy[l] + floor_weight[l] * floor_m + nosing_weight[l] * floor_m),
+                lanes(|l| swyn[l] + floor_weight[l] * floor_m * -0.5 - nosing_weight[l] * floor_m),
+                lanes(|l| swyo[l] + nosing_weight[l] * floor_m),
             ];
             let (inverse, determinant) = normal.inverse();
             let solution = inverse.times(rhs);
@@ -887,6 +917,7 @@ impl StaircaseFitter {
                     .fold(0.0, f32::max);
                 [c[l], h[l], s[l]] = new;
                 (sw_last[l], height_variance_factor[l]) = (sw[l], inverse.m22[l]);
+                nosing_weight_last[l] = nosing_weight[l];
                 // Converged (to a tenth of a millimetre, a hundredth of the
                 // per-frame error): more iterations change nothing that
                 // shows.
@@ -912,6 +943,10 @@ impl StaircaseFitter {
             ) + 0.5 * (c[l] - 0.5 * h_m[l] - floor_m).powi(2)
                 / floor_prior_variance_m2(h_m[l], tilt_m)
                 + UNEXPLAINED_COST * (unseen as f32 + off_model)
+                + 0.5
+                    * nosing_weight_last[l]
+                    * per_observation_variance
+                    * (c[l] - h[l] + s[l] - floor_m).powi(2)
         });
         let mut spread = [0.0f32; LANES];
         let fitted = LaneFits {
@@ -1193,6 +1228,24 @@ mod tests {
                     "u {u} h {height_m}: {fit:?}"
                 );
                 assert!((fit.first_riser_x_m - 1.5).abs() < 0.01, "{fit:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_hidden_riser_s_nosing_ties_a_short_flight_to_the_floor_whatever_the_blend() {
+        // Two visible risers and one whose concave corner is hidden: three
+        // peaks for the three unknowns, so any pull of the priors shows.
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        for u in [0.05, 0.5, 0.95] {
+            for (height_m, radar_m) in [(0.19, 0.36), (0.21, 0.40)] {
+                let mut corners = flight(1.6, 0.25, height_m, radar_m, u);
+                corners.truncate(3);
+                let fit = fitter.fit(&corners, radar_m * 100.0).unwrap();
+                assert!(
+                    (fit.dimensions.height_cm - height_m * 100.0).abs() < 0.3,
+                    "u {u} h {height_m}: {fit:?}"
+                );
             }
         }
     }
