@@ -861,22 +861,21 @@ impl StaircaseFitter {
                 swyo,
             } = sums;
             // Priors as pseudo-observations, in units of one target:
-            // c − h/2 = floor (σ: blend and tilt), s − h/2 = 0 (weak).
+            // s − h/2 = 0 (weak), and one tie to the floor line. A fit with
+            // hidden risers takes c − h + s = floor (σ: the nosing's and
+            // the tilt): a hidden riser shows only its nosing, (n + 1)·h
+            // above the floor line whatever the blend of the visible
+            // risers. A fit without them takes c − h/2 = floor (σ: blend
+            // and tilt): the first riser's peak halfway up its span, an
+            // assumption on the blend that the nosing line does not need
+            // and that pulls the height toward it. Both stay in the cost,
+            // where the floor tells which riser is the first.
+            let hidden = lanes(|l| if swo[l] > 0.0 { 1.0 } else { 0.0 });
             let floor_weight = lanes(|l| {
-                observation_sigma_m * observation_sigma_m
+                (1.0 - hidden[l]) * observation_sigma_m * observation_sigma_m
                     / floor_prior_variance_m2(h[l].max(0.05), tilt_m)
             });
-            // c − h + s = floor (σ: the nosing's and the tilt): a hidden
-            // riser shows only its nosing, (n + 1)·h above the floor line
-            // whatever the blend of the visible risers. Only a fit with
-            // hidden risers has it; without them s models nothing.
-            let nosing_weight = lanes(|l| {
-                if swo[l] > 0.0 {
-                    nosing_line_weight
-                } else {
-                    0.0
-                }
-            });
+            let nosing_weight = lanes(|l| hidden[l] * nosing_line_weight);
             let normal = Symmetric3 {
                 m11: lanes(|l| sw[l] + floor_weight[l] + nosing_weight[l]),
                 m12: lanes(|l| swn[l] + floor_weight[l] * -0.5 - nosing_weight[l]),
