@@ -306,6 +306,14 @@ const MAX_UNSEEN_FIRST_RISERS: i32 = 3;
 /// σ of a peak's height about the model (blend jitter and noise), cm.
 const OBSERVATION_SIGMA_CM: f32 = 3.0;
 
+/// Most iterations of a robust height fit (the first unweighted, the rest
+/// reweighted). With the nosing line, four leave the estimates where six
+/// did (validation seeds 1–3 under every physics of `config/sim/`: fused
+/// height MAE within 0.03 cm either way, well inside its standard error)
+/// and spare up to a third of their iterations; a fit that has not converged to
+/// 0.1 mm by then keeps its last step.
+const HEIGHT_FIT_ITERATIONS: usize = 4;
+
 /// σ of a hidden riser's peak about its nosing, cm: with the concave
 /// corner behind the nosing below, what shows is the nosing and the top of
 /// the riser face under it, which blends the peak a little down.
@@ -834,7 +842,7 @@ impl StaircaseFitter {
         let mut sw_last = [0.0f32; LANES];
         let mut height_variance_factor = [0.0f32; LANES];
         let mut nosing_weight_last = [0.0f32; LANES];
-        for iteration in 0..6 {
+        for iteration in 0..HEIGHT_FIT_ITERATIONS {
             // The normal equations of the rows (1, n, o), summed by hand:
             // N = Σ w·rowᵀrow, b = Σ w·y·row; o is 0 or 1, so o² = o.
             let lanes_now = LaneFits {
