@@ -11,10 +11,15 @@
 //! y = c + k·h + o_k·s: c is the first riser's peak (free, so the unknown
 //! blend cannot bias h), o_k = 1 for a riser whose concave corner is hidden
 //! behind the nosing below it (k·h > h_r: only its nosing shows, s higher
-//! up than the blend). The floor line is a prior on c (c − h/2 = −h_r) whose
-//! σ grows with the first riser's distance, since an inclination error
-//! tilts the whole frame. Nothing stands below the floor: a target below
-//! the floor line is a floor-bounce image (mirrored about the floor, at
+//! up than the blend). What ties the fit to the floor line: in a fit with
+//! hidden risers, their nosings, (k + 1)·h above it whatever the blend of
+//! the visible risers (c − h + s = −h_r); in a fit without, a prior on c
+//! (c − h/2 = −h_r, the first riser's peak halfway up its span). Both σ
+//! grow with the first riser's distance, since an inclination error tilts
+//! the whole frame. The prior on c counts in every fit's cost, which
+//! chooses the first riser; the nosings in the cost of a fit that has
+//! them. Nothing stands below the floor: a target below the floor line is
+//! a floor-bounce image (mirrored about the floor, at
 //! the same x), and the fit reflects it back to the corners it shows,
 //! except on the first riser, whose nosing's image merges into its own
 //! peak: that peak is taken where it is.
@@ -310,8 +315,8 @@ const OBSERVATION_SIGMA_CM: f32 = 3.0;
 /// reweighted). With the nosing line, four leave the estimates where six
 /// did (validation seeds 1–3 under every physics of `config/sim/`: fused
 /// height MAE within 0.03 cm either way, well inside its standard error)
-/// and spare up to a third of their iterations; a fit that has not converged to
-/// 0.1 mm by then keeps its last step.
+/// and spare up to a third of their iterations; a fit that has not
+/// converged to 0.1 mm by then keeps its last step.
 const HEIGHT_FIT_ITERATIONS: usize = 4;
 
 /// σ of a hidden riser's peak about its nosing, cm: with the concave
@@ -805,7 +810,9 @@ impl StaircaseFitter {
     /// its span than the blend of both corners). The intercept c is the
     /// first riser's peak: the floor line plus half a rise, give or take
     /// the blend (h/3) and the tilt the inclination's error adds at that
-    /// range (`c`'s prior widens with distance). Its cost includes the
+    /// range (`c`'s prior widens with distance), in a fit without hidden
+    /// risers; a fit with them is tied to the floor by their nosings
+    /// (c − h + s = floor) instead. Its cost includes the
     /// comb's targets before the first riser (clutter that falls on the
     /// comb, a coincidence) and the risers from the first to the last seen
     /// that show no target (a missed detection, another coincidence).
