@@ -838,8 +838,8 @@ impl StaircaseFitter {
         let radar_height_m = -floor_m;
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
         let blend_weight = config.blend_prior_weight;
-        let per_observation_variance = 1.0 / (observation_sigma_m * observation_sigma_m);
-        let nosing_line_weight = 1.0 / (nosing_line_variance_m2(tilt_m) * per_observation_variance);
+        let nosing_variance_m2 = nosing_line_variance_m2(tilt_m);
+        let nosing_line_weight = observation_sigma_m * observation_sigma_m / nosing_variance_m2;
         let mut state = [LaneState::Running; LANES];
         let mut c = lanes(|l| floor_m + 0.5 * initial_height_m[l]);
         let mut h = initial_height_m;
@@ -848,7 +848,8 @@ impl StaircaseFitter {
         // height entry give the height's σ.
         let mut sw_last = [0.0f32; LANES];
         let mut height_variance_factor = [0.0f32; LANES];
-        let mut nosing_weight_last = [0.0f32; LANES];
+        // Whether the last iteration's fit had hidden risers (1) or not (0).
+        let mut hidden_last = [0.0f32; LANES];
         for iteration in 0..HEIGHT_FIT_ITERATIONS {
             // The normal equations of the rows (1, n, o), summed by hand:
             // N = Σ w·rowᵀrow, b = Σ w·y·row; o is 0 or 1, so o² = o.
@@ -931,7 +932,7 @@ impl StaircaseFitter {
                     .fold(0.0, f32::max);
                 [c[l], h[l], s[l]] = new;
                 (sw_last[l], height_variance_factor[l]) = (sw[l], inverse.m22[l]);
-                nosing_weight_last[l] = nosing_weight[l];
+                hidden_last[l] = hidden[l];
                 // Converged (to a tenth of a millimetre, a hundredth of the
                 // per-frame error): more iterations change nothing that
                 // shows.
@@ -957,10 +958,7 @@ impl StaircaseFitter {
             ) + 0.5 * (c[l] - 0.5 * h_m[l] - floor_m).powi(2)
                 / floor_prior_variance_m2(h_m[l], tilt_m)
                 + UNEXPLAINED_COST * (unseen as f32 + off_model)
-                + 0.5
-                    * nosing_weight_last[l]
-                    * per_observation_variance
-                    * (c[l] - h[l] + s[l] - floor_m).powi(2)
+                + hidden_last[l] * 0.5 * (c[l] - h[l] + s[l] - floor_m).powi(2) / nosing_variance_m2
         });
         let mut spread = [0.0f32; LANES];
         let fitted = LaneFits {
