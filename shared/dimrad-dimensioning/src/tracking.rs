@@ -582,8 +582,8 @@ mod tests {
     fn a_confirmed_track_takes_its_depth_and_height_from_the_fit_on_its_riser() {
         // Every frame's own fit reads 17 cm; the fit on the track's riser
         // reads 15 cm. Until the riser is confirmed the track asks for no
-        // refit and estimates 17 cm; once it is, every frame adds 15 cm,
-        // and the riser's x it asks about is the track's.
+        // refit and adds the frame's own 17 cm; once it is, every frame
+        // adds 15 cm, and the riser's x it asks about is the track's.
         let mut tracker = StaircaseTracker::new(TrackingConfig::default());
         let mut asked_m = Vec::new();
         let mut heights_cm = Vec::new();
@@ -606,9 +606,11 @@ mod tests {
         for (x_m, asked_x_m) in &asked_m {
             assert!((x_m - asked_x_m).abs() < 1e-4, "{asked_m:?}");
         }
-        if let Some(Some((_, before_cm))) = heights_cm.get(first_confirmed - 1) {
-            assert!((before_cm - 17.0).abs() < 1e-3, "{heights_cm:?}");
-        }
+        // The frames before the confirmation added their own fits: the
+        // first report is the mean of the lone unconfirmed 17 cm and the
+        // first refit's 15 cm.
+        let first_reported_cm = heights_cm[first_confirmed].unwrap().1;
+        assert!((first_reported_cm - 16.0).abs() < 1e-3, "{heights_cm:?}");
         let last_cm = heights_cm.last().unwrap().unwrap().1;
         assert!((last_cm - 15.0).abs() < 0.1, "{heights_cm:?}");
     }
