@@ -10,10 +10,11 @@
 //! relative strength and phase. The model predicts the peak of riser k at
 //! y = c + k·h + o_k·s: c is the first riser's peak (free, so the unknown
 //! blend cannot bias h), o_k = 1 for a riser whose concave corner is hidden
-//! behind the nosing below it (k·h > h_r: only its nosing shows, s higher
-//! up than the blend). What ties the fit to the floor line: in a fit with
-//! hidden risers, their nosings, (k + 1)·h above it whatever the blend of
-//! the visible risers (c − h + s = −h_r); in a fit without, a prior on c
+//! behind the nosing below it (k·h > h_r: its nosing shows, with the riser
+//! face under it, s higher up than the blend). What ties the fit to the
+//! floor line: in a fit with hidden risers, their peaks, just below their
+//! nosings (k + 1)·h above it whatever the blend of the visible risers
+//! (c − h + s = −h_r − δ, δ the face's pull); in a fit without, a prior on c
 //! (c − h/2 = −h_r, the first riser's peak halfway up its span). Both σ
 //! grow with the first riser's distance, since an inclination error tilts
 //! the whole frame. The prior on c counts in every fit's cost, which
@@ -54,13 +55,14 @@
 //!
 //! // Four risers 29 cm apart and 18 cm high, 1.2 m ahead of a radar 45 cm
 //! // above the floor: each shows one peak 60 % up its span (the fourth,
-//! // hidden below, only its nosing), plus floor clutter.
+//! // hidden below, its nosing and the face under it, a centimetre lower),
+//! // plus floor clutter.
 //! let corner = |x_m: f32, y_m: f32| Corner { x_m, y_m, range_m: x_m.hypot(y_m), ..Corner::default() };
 //! let (floor_m, depth_m, height_m) = (-0.45, 0.29, 0.18);
 //! let mut corners: Vec<Corner> = (0..3)
 //!     .map(|k| corner(1.2 + k as f32 * depth_m, floor_m + (k as f32 + 0.6) * height_m))
 //!     .collect();
-//! corners.push(corner(1.2 + 3.0 * depth_m, floor_m + 4.0 * height_m));
+//! corners.push(corner(1.2 + 3.0 * depth_m, floor_m + 4.0 * height_m - 0.01));
 //! corners.push(corner(0.8, floor_m));
 //! let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
 //! let fit = fitter.fit(&corners, 45.0).unwrap();
@@ -270,9 +272,10 @@ fn floor_prior_variance_m2(height_m: f32, tilt_m: f32) -> f32 {
     blend_m * blend_m + tilt_m * tilt_m
 }
 
-/// The variance of the nosing line (a hidden riser's peak, (n + 1)·h above
-/// the floor line), m²: the peak's own (`NOSING_SIGMA_CM`) and the tilt's
-/// (`tilt_m`), independent.
+/// The variance of the nosing line (a hidden riser's peak,
+/// `NOSING_OFFSET_CM` below its nosing (n + 1)·h above the floor line), m²:
+/// the peak's own (`NOSING_SIGMA_CM`) and the tilt's (`tilt_m`),
+/// independent.
 fn nosing_line_variance_m2(tilt_m: f32) -> f32 {
     let nosing_m = NOSING_SIGMA_CM / 100.0;
     nosing_m * nosing_m + tilt_m * tilt_m
@@ -319,9 +322,18 @@ const OBSERVATION_SIGMA_CM: f32 = 3.0;
 /// converged to 0.1 mm by then keeps its last step.
 const HEIGHT_FIT_ITERATIONS: usize = 4;
 
-/// σ of a hidden riser's peak about its nosing, cm: with the concave
-/// corner behind the nosing below, what shows is the nosing and the top of
-/// the riser face under it, which blends the peak a little down.
+/// How far a hidden riser's peak sits below its nosing, cm. With the
+/// concave corner behind the nosing below, what shows is the nosing and the
+/// riser face under it, which can only pull the peak down: by 0.3 cm where
+/// the nosings outshine the faces to 1.7 cm where the faces or the concave
+/// corners outshine them (the mean offsets over validation seeds 1–3 under
+/// the scattering files of `config/sim/`, measured with the true
+/// inclination); this is the middle of that range. Taken as 0, the nosing
+/// line read every rise about a quarter of a centimetre low.
+const NOSING_OFFSET_CM: f32 = 1.0;
+
+/// σ of a hidden riser's peak about `NOSING_OFFSET_CM` below its nosing,
+/// cm: how much the face's pull varies from staircase to staircase.
 const NOSING_SIGMA_CM: f32 = 2.0;
 
 /// σ of the inclination's error that tilts the whole frame, rad (the
@@ -806,13 +818,15 @@ impl StaircaseFitter {
     /// Robust fits, one per lane from a rise of `initial_height_m`, with
     /// riser `first` as the first riser of the model
     /// y = c + n·h + o·s (n the riser's index from the first, o = 1 for a
-    /// riser whose concave corner is hidden: it shows its nosing, higher up
-    /// its span than the blend of both corners). The intercept c is the
+    /// riser whose concave corner is hidden: it shows its nosing and the
+    /// face under it, higher up its span than the blend of both corners).
+    /// The intercept c is the
     /// first riser's peak: the floor line plus half a rise, give or take
     /// the blend (h/3) and the tilt the inclination's error adds at that
     /// range (`c`'s prior widens with distance), in a fit without hidden
     /// risers; a fit with them is tied to the floor by their nosings
-    /// (c − h + s = floor) instead. Its cost includes the
+    /// (c − h + s = floor − δ, the face's pull) instead. Its cost includes
+    /// the
     /// comb's targets before the first riser (clutter that falls on the
     /// comb, a coincidence) and the risers from the first to the last seen
     /// that show no target (a missed detection, another coincidence).
@@ -839,6 +853,9 @@ impl StaircaseFitter {
         let observation_sigma_m = OBSERVATION_SIGMA_CM / 100.0;
         let blend_weight = config.blend_prior_weight;
         let nosing_variance_m2 = nosing_line_variance_m2(tilt_m);
+        // Where c − h + s puts a hidden riser's peak: a rise above the
+        // floor line for each riser, less the face's pull.
+        let nosing_line_m = floor_m - NOSING_OFFSET_CM / 100.0;
         let nosing_line_weight = observation_sigma_m * observation_sigma_m / nosing_variance_m2;
         let mut state = [LaneState::Running; LANES];
         let mut c = lanes(|l| floor_m + 0.5 * initial_height_m[l]);
@@ -878,10 +895,10 @@ impl StaircaseFitter {
             } = sums;
             // Priors as pseudo-observations, in units of one target:
             // s − h/2 = 0 (weak), and one tie to the floor line. A fit with
-            // hidden risers takes c − h + s = floor (σ: the nosing's and
-            // the tilt): a hidden riser shows only its nosing, (n + 1)·h
+            // hidden risers takes c − h + s = floor − δ (σ: the face's pull
+            // and the tilt): a hidden riser shows its nosing, (n + 1)·h
             // above the floor line whatever the blend of the visible
-            // risers. A fit without them takes c − h/2 = floor (σ: blend
+            // risers, pulled δ down by the face under it. A fit without them takes c − h/2 = floor (σ: blend
             // and tilt): the first riser's peak halfway up its span, an
             // assumption on the blend that the nosing line does not need
             // and that pulls the height toward it. Both stay in the cost,
@@ -906,9 +923,11 @@ impl StaircaseFitter {
                 m33: lanes(|l| swo[l] + blend_weight + nosing_weight[l]),
             };
             let rhs = [
-                lanes(|l| swy[l] + floor_weight[l] * floor_m + nosing_weight[l] * floor_m),
-                lanes(|l| swyn[l] + floor_weight[l] * floor_m * -0.5 - nosing_weight[l] * floor_m),
-                lanes(|l| swyo[l] + nosing_weight[l] * floor_m),
+                lanes(|l| swy[l] + floor_weight[l] * floor_m + nosing_weight[l] * nosing_line_m),
+                lanes(|l| {
+                    swyn[l] + floor_weight[l] * floor_m * -0.5 - nosing_weight[l] * nosing_line_m
+                }),
+                lanes(|l| swyo[l] + nosing_weight[l] * nosing_line_m),
             ];
             let (inverse, determinant) = normal.inverse();
             let solution = inverse.times(rhs);
@@ -958,7 +977,8 @@ impl StaircaseFitter {
             ) + 0.5 * (c[l] - 0.5 * h_m[l] - floor_m).powi(2)
                 / floor_prior_variance_m2(h_m[l], tilt_m)
                 + UNEXPLAINED_COST * (unseen as f32 + off_model)
-                + hidden_last[l] * 0.5 * (c[l] - h[l] + s[l] - floor_m).powi(2) / nosing_variance_m2
+                + hidden_last[l] * 0.5 * (c[l] - h[l] + s[l] - nosing_line_m).powi(2)
+                    / nosing_variance_m2
         });
         let mut spread = [0.0f32; LANES];
         let fitted = LaneFits {
@@ -1209,7 +1229,8 @@ mod tests {
         }
     }
 
-    /// A flight's peaks at blend `u` of each visible riser's span.
+    /// A flight's peaks at blend `u` of each visible riser's span, a hidden
+    /// riser's `NOSING_OFFSET_CM` below its nosing.
     fn flight(first_m: f32, depth_m: f32, height_m: f32, radar_m: f32, u: f32) -> Vec<Corner> {
         (0..5)
             .map(|k| {
@@ -1218,7 +1239,7 @@ mod tests {
                 let lift = if hidden { 1.0 } else { k_f + u };
                 let y = -radar_m
                     + if hidden {
-                        (k_f + 1.0) * height_m
+                        (k_f + 1.0) * height_m - NOSING_OFFSET_CM / 100.0
                     } else {
                         lift * height_m
                     };
