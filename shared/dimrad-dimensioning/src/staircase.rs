@@ -328,8 +328,9 @@ const HEIGHT_FIT_ITERATIONS: usize = 4;
 /// the nosings outshine the faces to 1.7 cm where the faces or the concave
 /// corners outshine them (the mean offsets over validation seeds 1–3 under
 /// the scattering files of `config/sim/`, measured with the true
-/// inclination); this is the middle of that range. Taken as 0, the nosing
-/// line read every rise about a quarter of a centimetre low.
+/// inclination); this is the middle of that range. Taken as 0, the fused
+/// height read 0.10 cm lower over validation seeds 1–3 and 0.12 cm lower
+/// over seeds 4–6 (docs/dimensioning.md).
 const NOSING_OFFSET_CM: f32 = 1.0;
 
 /// σ of a hidden riser's peak about `NOSING_OFFSET_CM` below its nosing,
