@@ -821,16 +821,15 @@ impl StaircaseFitter {
     /// y = c + n·h + o·s (n the riser's index from the first, o = 1 for a
     /// riser whose concave corner is hidden: it shows its nosing and the
     /// face under it, higher up its span than the blend of both corners).
-    /// The intercept c is the
-    /// first riser's peak: the floor line plus half a rise, give or take
-    /// the blend (h/3) and the tilt the inclination's error adds at that
-    /// range (`c`'s prior widens with distance), in a fit without hidden
-    /// risers; a fit with them is tied to the floor by their nosings
-    /// (c − h + s = floor − δ, the face's pull) instead. Its cost includes
-    /// the
-    /// comb's targets before the first riser (clutter that falls on the
-    /// comb, a coincidence) and the risers from the first to the last seen
-    /// that show no target (a missed detection, another coincidence).
+    /// The intercept c is the first riser's peak: the floor line plus half
+    /// a rise, give or take the blend (h/3) and the tilt the inclination's
+    /// error adds at that range (`c`'s prior widens with distance), in a
+    /// fit without hidden risers; a fit with them is tied to the floor by
+    /// their nosings (c − h + s = floor − δ, the face's pull) instead. Its
+    /// cost includes the comb's targets before the first riser (clutter
+    /// that falls on the comb, a coincidence) and the risers from the first
+    /// to the last seen that show no target (a missed detection, another
+    /// coincidence).
     ///
     /// The lanes run in lockstep, each with the arithmetic of a fit of its
     /// own (the compiler turns the lanes into vector instructions); a lane
@@ -899,11 +898,12 @@ impl StaircaseFitter {
             // hidden risers takes c − h + s = floor − δ (σ: the face's pull
             // and the tilt): a hidden riser shows its nosing, (n + 1)·h
             // above the floor line whatever the blend of the visible
-            // risers, pulled δ down by the face under it. A fit without them takes c − h/2 = floor (σ: blend
-            // and tilt): the first riser's peak halfway up its span, an
-            // assumption on the blend that the nosing line does not need
-            // and that pulls the height toward it. Both stay in the cost,
-            // where the floor tells which riser is the first.
+            // risers, pulled δ down by the face under it. A fit without
+            // them takes c − h/2 = floor (σ: blend and tilt): the first
+            // riser's peak halfway up its span, an assumption on the blend
+            // that the nosing line does not need and that pulls the height
+            // toward it. Both stay in the cost, where the floor tells which
+            // riser is the first.
             let hidden = lanes(|l| if swo[l] > 0.0 { 1.0 } else { 0.0 });
             let floor_weight = lanes(|l| {
                 (1.0 - hidden[l]) * observation_sigma_m * observation_sigma_m
