@@ -1,22 +1,33 @@
 //! A sliding window of one static quantity's per-frame values (a track's
-//! depth or height) and its Huber M-estimate of location, solved exactly.
+//! depth or height), each with its own σ, and their weighted Huber
+//! M-estimate of location, solved exactly.
 //!
-//! The window is kept twice: as a ring buffer in arrival order (which value
-//! leaves next) and sorted, so that the median and the median absolute
-//! deviation are read off without a selection. Huber's estimate for a
-//! scale s is the root of ψ-sum(μ) = Σ clamp((xᵢ − μ)/s, −k, k), a
-//! continuous, decreasing, piecewise linear function of μ whose kinks are
-//! the values ± k·s. On each piece the clamped counts are fixed and the
-//! root of the piece's line has a closed form: Newton's method, started at
-//! the median, steps from piece to piece (bracketed, so that it cannot
-//! cycle) and stops exactly once a step lands on the piece it was taken
-//! from, usually after one to three steps. Each step finds the clamped
-//! counts by bisection of the sorted values and sums the deviations of
-//! those between. An iteratively reweighted mean needs more passes over
-//! the window, each with a division per value, and reaches the root only
-//! to its tolerance.
+//! A frame's staircase fit knows how well it measured: a fit tied to the
+//! floor by a hidden riser's nosing, or over many risers, reads the rise
+//! better than one over two visible risers, and its σ says so (weighting
+//! by it lowers the fused height error by about a tenth on the validation
+//! split; docs/dimensioning.md). Each value xᵢ therefore counts by its
+//! precision relative to the window's mean, vᵢ = (1/σᵢ) / mean(1/σ): the
+//! estimate is the root of ψ-sum(μ) = Σ vᵢ·clamp(vᵢ·(xᵢ − μ)/s, −k, k),
+//! Huber's ψ of the standardised residuals, with the scale s from the
+//! median absolute deviation of the values. With equal σ it is the plain
+//! Huber estimate. The fits' σ set only the weights, and only relative to
+//! each other; the error comes from the window's own scatter, so fits
+//! whose σ are all too small or all too large change nothing.
 //!
-//! Only the ring buffer and its capacity are saved (serde); the sorted
+//! The window is kept twice: as ring buffers in arrival order (which value
+//! leaves next, and each value's precision) and its values sorted, so that
+//! the median and the median absolute deviation are read off without a
+//! selection. The ψ-sum is continuous, decreasing and piecewise linear in
+//! μ, with kinks at xᵢ ± k·s/vᵢ. Newton's method, started at the median
+//! and bracketed (so that it cannot cycle), steps to the root of each
+//! piece's line, and ends once a step lands on the piece it was taken
+//! from (the next step is then a rounding), within two to six passes over
+//! the window, each a branch-free sum in four lanes. An iteratively
+//! reweighted mean needs more passes, each with a division per value, and
+//! reaches the root only to its tolerance.
+//!
+//! Only the ring buffers and the capacity are saved (serde); the sorted
 //! values follow from them and are rebuilt when a window is read back.
 
 use serde::{Deserialize, Serialize};
@@ -30,11 +41,12 @@ const MAD_TO_SIGMA: f32 = 1.4826;
 /// A robust location estimate with its standard error.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub(crate) struct Robust {
-    /// The Huber M-estimate of location.
+    /// The weighted Huber M-estimate of location.
     pub value: f32,
     /// Its standard error.
     pub sigma: f32,
-    /// The scale it used: the MAD as a σ, floored.
+    /// The scale it used, for a value of the window's mean precision:
+    /// the MAD as a σ, floored.
     pub spread: f32,
 }
 
@@ -45,6 +57,8 @@ pub(crate) struct Robust {
 pub(crate) struct RobustWindow {
     /// The values in arrival order.
     values: Vec<f32>,
+    /// Each value's precision 1/σ, in the same order.
+    precisions: Vec<f32>,
     /// Where the next value goes: the oldest once the window is full, the
     /// end until then.
     next: usize,
@@ -55,10 +69,11 @@ pub(crate) struct RobustWindow {
     sorted: Vec<f32>,
 }
 
-/// What a window saves: its ring buffer and capacity.
+/// What a window saves: its ring buffers and capacity.
 #[derive(Deserialize)]
 struct SavedWindow {
     values: Vec<f32>,
+    precisions: Vec<f32>,
     next: usize,
     capacity: usize,
 }
@@ -66,13 +81,19 @@ struct SavedWindow {
 /// Why a saved window cannot be read back.
 #[derive(Debug, thiserror::Error)]
 pub(crate) enum SavedWindowError {
-    /// The values and the ring position do not fit the capacity: more
-    /// values than it, or a position other than the end of a window still
-    /// filling or inside a full one.
-    #[error("window of {len} values at position {next} does not fit its capacity of {capacity}")]
+    /// The values, their precisions and the ring position do not fit the
+    /// capacity: more values than it, another number of precisions than
+    /// values, or a position other than the end of a window still filling
+    /// or inside a full one.
+    #[error(
+        "window of {len} values and {precisions} precisions at position {next} does not fit \
+         its capacity of {capacity}"
+    )]
     Shape {
         /// The saved values.
         len: usize,
+        /// The saved precisions.
+        precisions: usize,
         /// The saved position.
         next: usize,
         /// The saved capacity.
@@ -86,16 +107,25 @@ pub(crate) enum SavedWindowError {
         /// The value.
         value: f32,
     },
+    /// A precision is not finite and positive: no frame's σ gives one.
+    #[error("window precision {index} is {precision}, not a finite positive 1/σ")]
+    BadPrecision {
+        /// Where in the ring buffer.
+        index: usize,
+        /// The precision.
+        precision: f32,
+    },
 }
 
 impl TryFrom<SavedWindow> for RobustWindow {
     type Error = SavedWindowError;
 
-    /// The saved window, checked, with its sorted values rebuilt and its
+    /// The saved window, checked, with its sorted values and precisions rebuilt and its
     /// whole capacity reserved.
     fn try_from(saved: SavedWindow) -> Result<Self, Self::Error> {
         let SavedWindow {
             mut values,
+            mut precisions,
             next,
             capacity,
         } = saved;
@@ -105,9 +135,10 @@ impl TryFrom<SavedWindow> for RobustWindow {
         } else {
             next == len
         };
-        if capacity == 0 || len > capacity || !position_fits {
+        if capacity == 0 || len > capacity || precisions.len() != len || !position_fits {
             return Err(SavedWindowError::Shape {
                 len,
+                precisions: precisions.len(),
                 next,
                 capacity,
             });
@@ -115,77 +146,90 @@ impl TryFrom<SavedWindow> for RobustWindow {
         if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(SavedWindowError::NotFinite { index, value });
         }
+        if let Some((index, &precision)) = precisions
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !(p.is_finite() && **p > 0.0))
+        {
+            return Err(SavedWindowError::BadPrecision { index, precision });
+        }
         values.reserve_exact(capacity - len);
+        precisions.reserve_exact(capacity - len);
         let mut sorted = Vec::with_capacity(capacity);
         sorted.extend_from_slice(&values);
         sorted.sort_unstable_by(f32::total_cmp);
         Ok(Self {
+            sorted,
             values,
+            precisions,
             next,
             capacity,
-            sorted,
         })
     }
 }
 
-/// Where a location splits the window: how many values lie more than k·s
-/// below it (ψ clamped at −k) and above it (+k), and the sums over those
-/// within of their deviations from the window's median (small numbers,
-/// so f32 sums lose nothing that shows).
+/// Where a location splits the window, for `ks` = k·s: the ψ-sum times s,
+/// Σvᵢ·clamp(rᵢ, −k·s, k·s) with rᵢ = vᵢ·(xᵢ − location) the standardised
+/// residual; its slope, Σv² over the values within (whose ψ is not
+/// clamped); and for the variance, the sum of its terms squared.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Split {
-    below: f32,
-    above: f32,
+    psi_sum: f32,
     within: f32,
-    /// Σd over the values within, d = x − median.
-    sum: f32,
-    /// Σd² over the values within.
-    sum_sq: f32,
+    psi_squared: f32,
 }
 
 impl Split {
-    /// s·ψ-sum at the offset `offset` from the median for `ks` = k·s,
-    /// were the counts those of this split.
-    fn psi_sum(&self, offset: f32, ks: f32) -> f32 {
-        ks * (self.above - self.below) + self.sum - self.within * offset
-    }
-
-    /// The root of [`Split::psi_sum`] (NaN when no value lies within).
-    fn root(&self, ks: f32) -> f32 {
-        (self.sum + ks * (self.above - self.below)) / self.within
-    }
-
-    /// Whether `other` has the same clamped counts (the same piece).
-    fn same_piece(&self, other: &Split) -> bool {
-        self.below == other.below && self.above == other.above
+    /// The root of the ψ-sum's line on this split's piece, from the
+    /// offset `offset` it was taken at (NaN when no value lies within).
+    fn root(&self, offset: f32) -> f32 {
+        offset + self.psi_sum / self.within
     }
 }
 
-/// The lanes of a split's sums: two vector registers each, so that the
-/// additions of one do not wait on those of the other.
-const SPLIT_LANES: usize = 8;
+/// The lanes of a split's pass over the window: one vector register per
+/// sum (SSE2, NEON), so that the additions of one lane do not wait on
+/// those of another and the sums stay in registers.
+const LANES: usize = 4;
 
-/// Σ `term`(x) over `values`, in [`SPLIT_LANES`] lanes (one sum per
-/// loop, so that the compiler puts the lanes side by side in vector
-/// registers).
-fn lanes_sum(values: &[f32], term: impl Fn(f32) -> f32) -> f32 {
-    let mut lanes = [0.0f32; SPLIT_LANES];
-    let chunks = values.chunks_exact(SPLIT_LANES);
-    let rest = chunks.remainder();
-    for chunk in chunks {
-        for l in 0..SPLIT_LANES {
-            lanes[l] += term(chunk[l]);
-        }
-    }
-    for (l, &value) in rest.iter().enumerate() {
-        lanes[l] += term(value);
-    }
+/// The sum of a pass's lanes.
+fn total(lanes: [f32; LANES]) -> f32 {
     lanes.iter().sum()
 }
 
-/// A cap on the Newton steps, for safety only: the steps end within five
-/// passes on every window tried (one to three on nine in ten), and
-/// bisection of an f32's range would end well within.
+/// Where `value` goes in `sorted`: after every smaller one (by
+/// `f32::total_cmp`), before any equal one.
+fn sorted_position(sorted: &[f32], value: f32) -> usize {
+    sorted.partition_point(|v| v.total_cmp(&value).is_lt())
+}
+
+/// The median of `sorted` (not empty): the middle value, or for an even
+/// count the mean of the two middle ones (the lower one the largest
+/// non-NaN value of the lower half, −∞ if there is none).
+fn median_of_sorted(sorted: &[f32]) -> f32 {
+    let n = sorted.len();
+    let upper = sorted[n / 2];
+    if n % 2 == 1 {
+        upper
+    } else {
+        let lower = sorted[..n / 2]
+            .iter()
+            .rev()
+            .copied()
+            .find(|v| !v.is_nan())
+            .unwrap_or(f32::NEG_INFINITY);
+        0.5 * (lower + upper)
+    }
+}
+
+/// A Newton step this small, relative to the offset and k·s, ends the
+/// search: a few roundings of an f32.
+const STEP_TOLERANCE: f32 = 4.0 * f32::EPSILON;
+
+/// A cap on the Newton steps, for safety only: on the unit tests' windows
+/// of ties, outliers and weights a hundredfold apart the steps end within
+/// six passes (three or four on most), and bisection of an f32's range
+/// would end well within.
 const MAX_STEPS: usize = 80;
 
 impl RobustWindow {
@@ -194,6 +238,7 @@ impl RobustWindow {
         let capacity = capacity.max(1);
         Self {
             values: Vec::with_capacity(capacity),
+            precisions: Vec::with_capacity(capacity),
             next: 0,
             capacity,
             sorted: Vec::with_capacity(capacity),
@@ -208,6 +253,7 @@ impl RobustWindow {
     /// Empties the window.
     pub fn clear(&mut self) {
         self.values.clear();
+        self.precisions.clear();
         self.sorted.clear();
         self.next = 0;
     }
@@ -223,42 +269,22 @@ impl RobustWindow {
         (len > 0).then(|| self.values[(self.next + len - 1) % len])
     }
 
-    /// Adds `value` (finite: the tracker passes no other), and once the
-    /// window is full drops the oldest.
-    pub fn push(&mut self, value: f32) {
+    /// Adds `value` with its σ `sigma` (both finite, σ above 0: the
+    /// tracker passes no other), and once the window is full drops the
+    /// oldest.
+    pub fn push(&mut self, value: f32, sigma: f32) {
+        let precision = 1.0 / sigma;
         if self.values.len() < self.capacity {
             self.values.push(value);
+            self.precisions.push(precision);
         } else {
             let evicted = std::mem::replace(&mut self.values[self.next], value);
-            self.sorted.remove(self.sorted_position(evicted));
+            self.precisions[self.next] = precision;
+            self.sorted.remove(sorted_position(&self.sorted, evicted));
         }
-        self.sorted.insert(self.sorted_position(value), value);
+        self.sorted
+            .insert(sorted_position(&self.sorted, value), value);
         self.next = (self.next + 1) % self.capacity;
-    }
-
-    /// Where `value` goes in the sorted values: after every smaller one
-    /// (by `f32::total_cmp`), before any equal one.
-    fn sorted_position(&self, value: f32) -> usize {
-        self.sorted.partition_point(|v| v.total_cmp(&value).is_lt())
-    }
-
-    /// The median of the window: the middle value, or for an even count
-    /// the mean of the two middle ones (the lower one the largest non-NaN
-    /// value of the lower half, −∞ if there is none).
-    fn median(&self) -> f32 {
-        let n = self.sorted.len();
-        let upper = self.sorted[n / 2];
-        if n % 2 == 1 {
-            upper
-        } else {
-            let lower = self.sorted[..n / 2]
-                .iter()
-                .rev()
-                .copied()
-                .find(|v| !v.is_nan())
-                .unwrap_or(f32::NEG_INFINITY);
-            0.5 * (lower + upper)
-        }
     }
 
     /// The median of |value − `median`| over the window. The deviations
@@ -267,7 +293,7 @@ impl RobustWindow {
     /// bisection over how many of them come from the side below.
     fn median_absolute_deviation(&self, median: f32) -> f32 {
         let n = self.sorted.len();
-        let (below, above) = self.sorted.split_at(self.sorted_position(median));
+        let (below, above) = self.sorted.split_at(sorted_position(&self.sorted, median));
         let deviations = SortedDeviations {
             below,
             above,
@@ -281,107 +307,155 @@ impl RobustWindow {
         }
     }
 
-    /// How the offset `offset` from `median` splits the window at a
-    /// half-width `ks` (k·s). The deviations x − median grow with x (the
-    /// subtraction's rounding keeps their order), so the values below and
-    /// above are the ends of the sorted values, found by bisection, and
-    /// the sums run over the values between, in eight lanes without a
-    /// branch.
-    fn split(&self, median: f32, offset: f32, ks: f32) -> Split {
-        let (low, high) = (offset - ks, offset + ks);
-        let start = self.sorted.partition_point(|&v| v - median < low);
-        let end = self.sorted.partition_point(|&v| v - median <= high);
-        let within = &self.sorted[start..end.max(start)];
-        let sum = lanes_sum(within, |x| x - median);
-        let sum_sq = lanes_sum(within, |x| (x - median) * (x - median));
+    /// The mean and the least of the precisions (the window not empty),
+    /// in one pass of [`LANES`] lanes.
+    fn precision_mean_and_least(&self) -> (f32, f32) {
+        let (mut sum, mut least) = ([0.0f32; LANES], [f32::INFINITY; LANES]);
+        let (precisions, left) = self.precisions.as_chunks::<LANES>();
+        for p in precisions {
+            for l in 0..LANES {
+                sum[l] += p[l];
+                least[l] = if p[l] < least[l] { p[l] } else { least[l] };
+            }
+        }
+        for (l, &p) in left.iter().enumerate() {
+            sum[l] += p;
+            least[l] = if p < least[l] { p } else { least[l] };
+        }
+        let least = least.iter().copied().fold(f32::INFINITY, f32::min);
+        (total(sum) / self.precisions.len() as f32, least)
+    }
+
+    /// One pass over the values x and their relative precisions v (the
+    /// precisions times `per_precision`), [`LANES`] at a time: `terms`
+    /// gives `K` terms per lane, and each term adds to its own sum per
+    /// lane (so that the compiler keeps a sum in a vector register).
+    /// The last, partial group is padded with v = 0, which adds nothing
+    /// to a sum weighted by v.
+    fn pass<const K: usize>(
+        &self,
+        per_precision: f32,
+        terms: impl Fn(&[f32; LANES], &[f32; LANES]) -> [[f32; LANES]; K],
+    ) -> [f32; K] {
+        #[inline(always)]
+        fn add<const K: usize>(sums: &mut [[f32; LANES]; K], terms: [[f32; LANES]; K]) {
+            for (sum, term) in sums.iter_mut().zip(terms) {
+                for l in 0..LANES {
+                    sum[l] += term[l];
+                }
+            }
+        }
+        let mut sums = [[0.0f32; LANES]; K];
+        let relative = |p: &[f32; LANES]| p.map(|p| p * per_precision);
+        let (values, values_left) = self.values.as_chunks::<LANES>();
+        let (precisions, precisions_left) = self.precisions.as_chunks::<LANES>();
+        for (x, p) in values.iter().zip(precisions) {
+            add(&mut sums, terms(x, &relative(p)));
+        }
+        if !values_left.is_empty() {
+            let (mut x, mut p) = ([values_left[0]; LANES], [0.0; LANES]);
+            x[..values_left.len()].copy_from_slice(values_left);
+            p[..precisions_left.len()].copy_from_slice(precisions_left);
+            add(&mut sums, terms(&x, &relative(&p)));
+        }
+        sums.map(total)
+    }
+
+    /// How the location `median + offset` splits the window at a
+    /// half-width `ks` (k·s) of the standardised residuals.
+    fn split(&self, median: f32, offset: f32, ks: f32, per_precision: f32) -> Split {
+        let [psi_sum, within, psi_squared] = self.pass(per_precision, |x, v| {
+            let r: [f32; LANES] = std::array::from_fn(|l| v[l] * (x[l] - median - offset));
+            // clamp(r, −k·s, k·s) as two choices, which vectorise (f32's
+            // min and max keep NaN apart lane by lane and do not).
+            let psi: [f32; LANES] = std::array::from_fn(|l| {
+                let upper = if r[l] > ks { ks } else { r[l] };
+                v[l] * if upper < -ks { -ks } else { upper }
+            });
+            [
+                psi,
+                std::array::from_fn(|l| if r[l].abs() <= ks { v[l] * v[l] } else { 0.0 }),
+                psi.map(|psi| psi * psi),
+            ]
+        });
         Split {
-            below: start as f32,
-            above: (self.sorted.len() - end.max(start)) as f32,
-            within: within.len() as f32,
-            sum,
-            sum_sq,
+            psi_sum,
+            within,
+            psi_squared,
         }
     }
 
     /// Huber's location for the scale `spread`, as an offset from
     /// `median` where Newton's method starts, and the window's split
     /// there: the root of the ψ-sum.
-    fn huber_offset(&self, median: f32, spread: f32) -> (f32, Split) {
+    fn huber_offset(
+        &self,
+        median: f32,
+        spread: f32,
+        per_precision: f32,
+        least_precision: f32,
+    ) -> (f32, Split) {
         let ks = HUBER_K * spread;
-        // The ψ-sum is positive below the root and negative above.
-        let (mut low, mut high) = (f32::NEG_INFINITY, f32::INFINITY);
+        // The ψ-sum is positive below the root and negative above: below
+        // every xᵢ − k·s/vᵢ each value's ψ is +k, above every xᵢ + k·s/vᵢ
+        // it is −k. A precise value far from the rest can hold the root
+        // far from the median.
+        let reach = ks / (least_precision * per_precision);
+        let n = self.sorted.len();
+        let mut low = self.sorted[0] - median - reach;
+        let mut high = self.sorted[n - 1] - median + reach;
         let mut offset = 0.0;
-        let mut stepped_from: Option<Split> = None;
         for _ in 0..MAX_STEPS {
-            let split = self.split(median, offset, ks);
-            if stepped_from.is_some_and(|from| from.same_piece(&split)) {
-                // The step stayed on the piece whose line it solved.
-                return (offset, split);
-            }
-            let psi_sum = split.psi_sum(offset, ks);
-            if psi_sum > 0.0 {
+            let split = self.split(median, offset, ks, per_precision);
+            if split.psi_sum > 0.0 {
                 low = offset;
-            } else if psi_sum < 0.0 {
+            } else if split.psi_sum < 0.0 {
                 high = offset;
             } else {
                 // The root exactly (or NaN, which only values that are not
                 // finite give, and no step would mend).
                 return (offset, split);
             }
-            let root = split.root(ks);
-            if root > low && root < high {
-                offset = root;
-                stepped_from = Some(split);
-            } else {
-                // Outside the bracket (or no value within): bisect; one end
-                // may still be open, then step a scale beyond the other.
-                offset = match (low.is_finite(), high.is_finite()) {
-                    (true, true) => 0.5 * (low + high),
-                    (true, false) => low + spread,
-                    _ => high - spread,
-                };
-                stepped_from = None;
+            let root = split.root(offset);
+            if (root - offset).abs() <= STEP_TOLERANCE * (offset.abs() + ks) {
+                // On the piece whose line the last step solved: the root,
+                // to the rounding of an f32.
+                return (offset, split);
             }
+            offset = if root > low && root < high {
+                root
+            } else {
+                // Outside the bracket (or no value within): bisect.
+                0.5 * (low + high)
+            };
         }
-        (offset, self.split(median, offset, ks))
+        (offset, self.split(median, offset, ks, per_precision))
     }
 
-    /// Huber M-estimate with the MAD scale (floored at `min_spread`, which
-    /// must be above 0: a window of equal values has no spread), and
-    /// its asymptotic standard error s·√E[ψ²]/E[ψ′]/√n_eff for
-    /// `correlation` frames per independent one.
+    /// The weighted Huber M-estimate with the MAD scale (floored at
+    /// `min_spread`, which must be above 0: a window of equal values has
+    /// no spread), and its asymptotic (sandwich) standard error
+    /// s·√(Σv²ψ²)/Σ′v² · √correlation (Σ′ over the values whose ψ is not
+    /// clamped) for `correlation` frames per independent one.
     pub fn estimate(&self, min_spread: f32, correlation: f32) -> Option<Robust> {
         if self.sorted.is_empty() {
             return None;
         }
-        let median = self.median();
+        let (mean_precision, least_precision) = self.precision_mean_and_least();
+        let per_precision = 1.0 / mean_precision;
+        let median = median_of_sorted(&self.sorted);
         let spread = (MAD_TO_SIGMA * self.median_absolute_deviation(median)).max(min_spread);
-        let (offset, split) = self.huber_offset(median, spread);
-        let Split {
-            below,
-            above,
-            within,
-            sum,
-            sum_sq,
-        } = split;
-        let s = f64::from(spread);
-        let (offset_f64, within_f64) = (f64::from(offset), f64::from(within));
-        let squared_within = (f64::from(sum_sq) - 2.0 * offset_f64 * f64::from(sum)
-            + within_f64 * offset_f64 * offset_f64)
-            .max(0.0)
-            / (s * s);
-        let huber_k = f64::from(HUBER_K);
-        let psi_squared = huber_k * huber_k * f64::from(below + above) + squared_within;
-        let n = self.sorted.len() as f64;
-        let n_eff = (n / f64::from(correlation.max(1.0))).max(1.0);
-        let sigma = if within > 0.0 {
-            s * (psi_squared / n).sqrt() / (within_f64 / n) / n_eff.sqrt()
+        let (offset, split) = self.huber_offset(median, spread, per_precision, least_precision);
+        let n = self.sorted.len() as f32;
+        let n_eff = (n / correlation.max(1.0)).max(1.0);
+        let sigma = if split.within > 0.0 {
+            split.psi_squared.sqrt() / split.within * (n / n_eff).sqrt()
         } else {
-            s
+            spread
         };
         Some(Robust {
             value: median + offset,
-            sigma: sigma as f32,
+            sigma,
             spread,
         })
     }
@@ -470,14 +544,19 @@ mod tests {
         }
     }
 
+    /// A fit's σ: from a tenth of the scatter to ten times it.
+    fn some_sigma(rng: &mut impl Rng) -> f32 {
+        10f32.powf(rng.random_range(-1.0f32..1.0))
+    }
+
     #[test]
     fn the_sorted_window_gives_the_selected_median_and_deviation_bit_for_bit() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for capacity in [1, 2, 7, 128] {
             let mut window = RobustWindow::new(capacity);
             for frame in 0..3000 {
-                window.push(some_value(&mut rng));
-                let median = window.median();
+                window.push(some_value(&mut rng), some_sigma(&mut rng));
+                let median = median_of_sorted(&window.sorted);
                 assert_eq!(
                     median.to_bits(),
                     selected_median(&window.values).to_bits(),
@@ -495,36 +574,48 @@ mod tests {
     }
 
     #[test]
-    fn the_huber_estimate_is_the_root_of_the_psi_sum_with_its_variance() {
+    fn the_estimate_is_the_root_of_the_weighted_psi_sum_with_its_variance() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         for capacity in [1, 2, 5, 128] {
             let mut window = RobustWindow::new(capacity);
             for frame in 0..2000 {
-                window.push(some_value(&mut rng));
+                window.push(some_value(&mut rng), some_sigma(&mut rng));
                 let estimate = window.estimate(0.3, 4.0).unwrap();
                 // Straight from the definitions, over the ring buffer.
+                let mean_precision = window.precisions.iter().map(|&p| f64::from(p)).sum::<f64>()
+                    / window.precisions.len() as f64;
                 let s = f64::from(estimate.spread);
-                let psi =
-                    |x: f32| ((f64::from(x) - f64::from(estimate.value)) / s).clamp(-1.345, 1.345);
-                let n = window.values.len() as f64;
-                let psi_sum: f64 = window.values.iter().map(|&x| psi(x)).sum();
-                let slope = window
+                let terms: Vec<(f64, f64)> = window
                     .values
                     .iter()
-                    .filter(|&&x| psi(x).abs() < 1.345)
-                    .count() as f64;
+                    .zip(&window.precisions)
+                    .map(|(&x, &p)| {
+                        let v = f64::from(p) / mean_precision;
+                        let r = v * (f64::from(x) - f64::from(estimate.value)) / s;
+                        (v, r.clamp(-1.345, 1.345))
+                    })
+                    .collect();
+                let psi_sum: f64 = terms.iter().map(|(v, psi)| v * psi).sum();
+                let slope: f64 = terms
+                    .iter()
+                    .filter(|(_, psi)| psi.abs() < 1.345)
+                    .map(|(v, _)| v * v)
+                    .sum();
                 // Solved in f32 about the median: that much off the root.
-                let rounding = (f64::from(estimate.value).abs() / s + 2.0) * 1e-6;
+                let rounding = (f64::from(estimate.value).abs() / s + 2.0) * 1e-5;
                 assert!(
-                    psi_sum.abs() <= slope * rounding + 1e-9,
+                    psi_sum.abs() <= slope * rounding + 1e-6,
                     "capacity {capacity} frame {frame}: ψ-sum {psi_sum} at {estimate:?}"
                 );
-                let psi_squared: f64 = window.values.iter().map(|&x| psi(x).powi(2)).sum();
                 if slope > 0.0 {
+                    let psi_squared: f64 = terms.iter().map(|(v, psi)| (v * psi).powi(2)).sum();
+                    let n = terms.len() as f64;
                     let n_eff = (n / 4.0).max(1.0);
-                    let sigma = s * (psi_squared / n).sqrt() / (slope / n) / n_eff.sqrt();
+                    let sigma = s * psi_squared.sqrt() / slope * (n / n_eff).sqrt();
+                    // The residuals are f32 differences at the values' scale.
+                    let tolerance = 1e-3 * sigma + 1e-5 * (f64::from(estimate.value).abs() + s);
                     assert!(
-                        (f64::from(estimate.sigma) - sigma).abs() <= 1e-4 * sigma,
+                        (f64::from(estimate.sigma) - sigma).abs() <= tolerance,
                         "capacity {capacity} frame {frame}: σ {} against {sigma}",
                         estimate.sigma
                     );
@@ -534,11 +625,57 @@ mod tests {
     }
 
     #[test]
+    fn with_equal_sigmas_it_is_the_plain_huber_estimate_whatever_their_size() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let values: Vec<f32> = (0..60).map(|_| some_value(&mut rng)).collect();
+        let mut unit = RobustWindow::new(64);
+        let mut tenth = RobustWindow::new(64);
+        for &value in &values {
+            unit.push(value, 1.0);
+            tenth.push(value, 0.1);
+        }
+        let (a, b) = (
+            unit.estimate(0.3, 4.0).unwrap(),
+            tenth.estimate(0.3, 4.0).unwrap(),
+        );
+        assert!((a.value - b.value).abs() < 1e-4 && (a.sigma - b.sigma).abs() < 1e-4);
+        // The plain Huber estimate's ψ-sum vanishes there.
+        let psi_sum: f32 = values
+            .iter()
+            .map(|&x| ((x - a.value) / a.spread).clamp(-1.345, 1.345))
+            .sum();
+        assert!(psi_sum.abs() < 1e-3, "{psi_sum}");
+    }
+
+    #[test]
+    fn precise_values_outweigh_imprecise_ones_and_an_outlier_s_pull_is_bounded() {
+        // Twenty fits at 17 cm with σ 0.5 and twenty at 19 cm with σ 2:
+        // the estimate lies near the precise ones.
+        let mut window = RobustWindow::new(128);
+        for _ in 0..20 {
+            window.push(17.0, 0.5);
+            window.push(19.0, 2.0);
+        }
+        let estimate = window.estimate(0.3, 1.0).unwrap();
+        assert!(estimate.value < 17.5, "{estimate:?}");
+        // An outlier's pull does not grow with its distance.
+        let mut near = window.clone();
+        near.push(40.0, 0.5);
+        window.push(400.0, 0.5);
+        let (near, far) = (
+            near.estimate(0.3, 1.0).unwrap(),
+            window.estimate(0.3, 1.0).unwrap(),
+        );
+        assert!((near.value - far.value).abs() < 1e-4, "{near:?} {far:?}");
+        assert!((far.value - estimate.value).abs() < 0.5, "{far:?}");
+    }
+
+    #[test]
     fn a_window_read_back_estimates_bit_for_bit_as_the_one_saved() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let mut window = RobustWindow::new(16);
         for _ in 0..40 {
-            window.push(some_value(&mut rng));
+            window.push(some_value(&mut rng), some_sigma(&mut rng));
         }
         let saved = serde_json::to_string(&window).unwrap();
         let mut read: RobustWindow = serde_json::from_str(&saved).unwrap();
@@ -546,40 +683,49 @@ mod tests {
         for _ in 0..40 {
             assert_eq!(read.estimate(0.3, 4.0), window.estimate(0.3, 4.0));
             assert_eq!(read.newest(), window.newest());
-            let value = some_value(&mut rng);
-            window.push(value);
-            read.push(value);
+            let (value, sigma) = (some_value(&mut rng), some_sigma(&mut rng));
+            window.push(value, sigma);
+            read.push(value, sigma);
         }
         // A window still filling keeps its capacity.
         let mut filling = RobustWindow::new(16);
         for value in [3.0, 1.0, 2.0] {
-            filling.push(value);
+            filling.push(value, 1.0);
         }
         let saved = serde_json::to_string(&filling).unwrap();
         let mut read: RobustWindow = serde_json::from_str(&saved).unwrap();
         for value in 0..20 {
             assert_eq!(read.estimate(0.3, 4.0), filling.estimate(0.3, 4.0));
-            read.push(value as f32);
-            filling.push(value as f32);
+            read.push(value as f32, 0.5);
+            filling.push(value as f32, 0.5);
         }
         assert_eq!(read.len(), 16);
         assert_eq!(read.values, filling.values);
+        assert_eq!(read.precisions, filling.precisions);
         for (corrupt, why) in [
             (
-                r#"{"values": [1.0, 2.0], "next": 3, "capacity": 4}"#,
-                "2 values at position 3",
+                r#"{"values": [1.0, 2.0], "precisions": [1.0, 1.0], "next": 3, "capacity": 4}"#,
+                "2 values and 2 precisions at position 3",
             ),
             (
-                r#"{"values": [1.0, 2.0], "next": 0, "capacity": 4}"#,
-                "2 values at position 0",
+                r#"{"values": [1.0, 2.0], "precisions": [1.0, 1.0], "next": 0, "capacity": 4}"#,
+                "at position 0",
             ),
             (
-                r#"{"values": [1.0, 2.0], "next": 0, "capacity": 1}"#,
+                r#"{"values": [1.0, 2.0], "precisions": [1.0], "next": 2, "capacity": 4}"#,
+                "2 values and 1 precisions",
+            ),
+            (
+                r#"{"values": [1.0, 2.0], "precisions": [1.0, 1.0], "next": 0, "capacity": 1}"#,
                 "capacity of 1",
             ),
             (
-                r#"{"values": [], "next": 0, "capacity": 0}"#,
+                r#"{"values": [], "precisions": [], "next": 0, "capacity": 0}"#,
                 "capacity of 0",
+            ),
+            (
+                r#"{"values": [1.0], "precisions": [0.0], "next": 1, "capacity": 2}"#,
+                "precision 0 is 0",
             ),
         ] {
             let error = serde_json::from_str::<RobustWindow>(corrupt).unwrap_err();
@@ -588,6 +734,7 @@ mod tests {
         // JSON has no NaN; the chain's binary state does.
         let not_finite = SavedWindow {
             values: vec![1.0, f32::NAN],
+            precisions: vec![1.0, 1.0],
             next: 0,
             capacity: 2,
         };

@@ -3,12 +3,14 @@
 //! to the first riser a moving one, re-identified in every frame that
 //! measures it and predicted in between.
 //!
-//! - Depth and height: Huber M-estimates (k = 1.345, scale from the median
-//!   absolute deviation) over the track's frames, with their asymptotic
-//!   variance s²·E[ψ²]/E[ψ']²/n_eff (n_eff = n / correlation_frames), plus
-//!   a systematic floor that no number of frames removes: the inclination's
-//!   error δγ tilts the whole flight, so the rise, measured over a going d,
-//!   is off by d·δγ and the going, over a rise h, by h·δγ.
+//! - Depth and height: weighted Huber M-estimates (k = 1.345, scale from
+//!   the median absolute deviation) over the track's frames, each frame
+//!   counted by the precision its fit reports relative to the others (the
+//!   `robust_window` module), with their sandwich variance
+//!   s²·Σv²ψ²/(Σ′v²)² times correlation_frames, plus a systematic floor
+//!   that no number of frames removes: the inclination's error δγ tilts
+//!   the whole flight, so the rise, measured over a going d, is off by
+//!   d·δγ and the going, over a rise h, by h·δγ.
 //! - Distance: a frame's first riser is re-identified against the
 //!   prediction (a whole number of risers off it); each hypothesis of
 //!   which riser is the first gains the likelihood of the fit's error
@@ -285,6 +287,32 @@ const TENTATIVE_FRAMES: u32 = 3;
 /// small): depth, height cm.
 const MIN_SPREAD_CM: f32 = 0.3;
 
+/// The σ every frame's depth counts with, cm: all alike. The comb's σ of
+/// its spacing does not tell the frames' depth errors apart; weighting by
+/// it read the fused depth worse under four of the nine physics of
+/// `scripts/physics-sweep` (0.24–0.31 cm against 0.15–0.22) and no better
+/// under the others.
+const DEPTH_SIGMA_CM: f32 = 1.0;
+
+/// A fit's height σ below this counts as this, cm: a guard against a degenerate
+/// fit's covariance, so that no single frame's weight runs away (the
+/// smallest σ of the reported per-frame fits on the validation split is
+/// 0.15 cm).
+const MIN_FIT_SIGMA_CM: f32 = 0.1;
+
+/// Whether `fit` can be a measurement: its dimensions and their σ are
+/// finite (one that is not would poison the windows).
+fn is_measurement(fit: &StaircaseFit) -> bool {
+    [
+        fit.dimensions.depth_cm,
+        fit.dimensions.height_cm,
+        fit.depth_sigma_cm,
+        fit.height_sigma_cm,
+    ]
+    .iter()
+    .all(|v| v.is_finite())
+}
+
 impl StaircaseTracker {
     /// A tracker with room for `config.window` frames (at least 1).
     pub fn new(config: TrackingConfig) -> Self {
@@ -353,11 +381,7 @@ impl StaircaseTracker {
         refit: impl FnOnce(f32) -> Option<StaircaseFit>,
     ) -> Option<TrackedStaircase> {
         let mut measured = false;
-        // A fit's dimensions are finite; one that is not would poison the
-        // windows, and is no measurement.
-        let fit = fit.filter(|fit| {
-            fit.dimensions.depth_cm.is_finite() && fit.dimensions.height_cm.is_finite()
-        });
+        let fit = fit.filter(|fit| is_measurement(fit));
         if let Some(fit) = fit {
             if self.frames == 1 && !self.confirms(fit) {
                 // A second fit of another depth is not the same staircase:
@@ -378,13 +402,16 @@ impl StaircaseTracker {
                 let confirmed = self.distance.filter(|state| {
                     state.probability_of_own_riser() >= self.config.confirmed_probability
                 });
-                let dimensions = confirmed
+                let measurement = confirmed
                     .and_then(|state| refit(state.x_m))
-                    .map(|refit| refit.dimensions)
-                    .filter(|d| d.depth_cm.is_finite() && d.height_cm.is_finite())
-                    .unwrap_or(fit.dimensions);
-                self.depth.push(dimensions.depth_cm);
-                self.height.push(dimensions.height_cm);
+                    .filter(is_measurement)
+                    .unwrap_or(*fit);
+                self.depth
+                    .push(measurement.dimensions.depth_cm, DEPTH_SIGMA_CM);
+                self.height.push(
+                    measurement.dimensions.height_cm,
+                    measurement.height_sigma_cm.max(MIN_FIT_SIGMA_CM),
+                );
                 self.frames += 1;
                 measured = true;
             }
@@ -576,6 +603,31 @@ mod tests {
             velocity_mps: 0.0,
             epoch: 0,
         })
+    }
+
+    #[test]
+    fn a_frame_s_height_counts_by_its_fit_s_precision_and_every_depth_alike() {
+        // Ten fits read 17 cm with σ 0.5 and ten read 19 cm with σ 2, at
+        // the same riser; their depths disagree the other way round.
+        let mut tracker = StaircaseTracker::new(TrackingConfig::default());
+        let mut track = None;
+        for frame in 0..20 {
+            let precise = frame % 2 == 0;
+            let fit = StaircaseFit {
+                dimensions: StairDimensions {
+                    depth_cm: if precise { 29.0 } else { 30.0 },
+                    height_cm: if precise { 17.0 } else { 19.0 },
+                },
+                depth_sigma_cm: if precise { 2.0 } else { 0.5 },
+                height_sigma_cm: if precise { 0.5 } else { 2.0 },
+                ..fit_at(2.0)
+            };
+            track = tracker.update(Some(&fit), advanced(0.0));
+        }
+        let track = track.expect("a track");
+        assert!(track.dimensions.height_cm < 17.5, "{track:?}");
+        // The depth: the plain Huber estimate of 29 and 30 cm, midway.
+        assert!((track.dimensions.depth_cm - 29.5).abs() < 0.05, "{track:?}");
     }
 
     #[test]

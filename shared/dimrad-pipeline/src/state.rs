@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize, Serializer};
 use crate::frame::FramePipeline;
 
 /// Version of the encoding; bump it with every change of a saved type.
-pub const STATE_VERSION: u32 = 5;
+pub const STATE_VERSION: u32 = 6;
 
 /// Why a state could not be saved or restored.
 #[derive(Debug, thiserror::Error)]
