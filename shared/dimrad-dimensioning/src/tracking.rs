@@ -3,14 +3,14 @@
 //! to the first riser a moving one, re-identified in every frame that
 //! measures it and predicted in between.
 //!
-//! - Depth and height: weighted Huber M-estimates (k = 1.345, scale from
-//!   the median absolute deviation) over the track's frames, each frame
-//!   counted by the precision its fit reports relative to the others (the
-//!   `robust_window` module), with their sandwich variance
-//!   s²·Σv²ψ²/(Σ′v²)² times correlation_frames, plus a systematic floor
-//!   that no number of frames removes: the inclination's error δγ tilts
-//!   the whole flight, so the rise, measured over a going d, is off by
-//!   d·δγ and the going, over a rise h, by h·δγ.
+//! - Depth and height: Huber M-estimates (k = 1.345, scale from the
+//!   median absolute deviation) over the track's frames, each frame's
+//!   height counted by the precision its fit reports relative to the
+//!   others' (the `robust_window` module; depths count alike), with their
+//!   sandwich variance s²·Σv²ψ²/(Σ′v²)² times correlation_frames, plus a
+//!   systematic floor that no number of frames removes: the inclination's
+//!   error δγ tilts the whole flight, so the rise, measured over a going
+//!   d, is off by d·δγ and the going, over a rise h, by h·δγ.
 //! - Distance: a frame's first riser is re-identified against the
 //!   prediction (a whole number of risers off it); each hypothesis of
 //!   which riser is the first gains the likelihood of the fit's error
