@@ -294,23 +294,28 @@ const MIN_SPREAD_CM: f32 = 0.3;
 /// under the others.
 const DEPTH_SIGMA_CM: f32 = 1.0;
 
-/// A fit's height σ below this counts as this, cm: a guard against a degenerate
-/// fit's covariance, so that no single frame's weight runs away (the
-/// smallest σ of the reported per-frame fits on the validation split is
-/// 0.15 cm).
-const MIN_FIT_SIGMA_CM: f32 = 0.1;
+/// The σ a fit's height counts with lies within these, cm: a guard
+/// against a degenerate fit's covariance, so that no single frame's weight
+/// runs away (the smallest σ of the reported per-frame fits on the
+/// validation split is 0.15 cm), and a fit that gives no finite σ counts
+/// as little as the largest.
+const FIT_SIGMA_RANGE_CM: (f32, f32) = (0.1, 100.0);
 
-/// Whether `fit` can be a measurement: its dimensions and their σ are
-/// finite (one that is not would poison the windows).
+/// The σ `fit`'s height counts with in the window: its own, within
+/// [`FIT_SIGMA_RANGE_CM`].
+fn height_weight_sigma_cm(fit: &StaircaseFit) -> f32 {
+    let (least, most) = FIT_SIGMA_RANGE_CM;
+    if fit.height_sigma_cm.is_finite() {
+        fit.height_sigma_cm.clamp(least, most)
+    } else {
+        most
+    }
+}
+
+/// Whether `fit` can be a measurement: its dimensions are finite (one
+/// that is not would poison the windows).
 fn is_measurement(fit: &StaircaseFit) -> bool {
-    [
-        fit.dimensions.depth_cm,
-        fit.dimensions.height_cm,
-        fit.depth_sigma_cm,
-        fit.height_sigma_cm,
-    ]
-    .iter()
-    .all(|v| v.is_finite())
+    fit.dimensions.depth_cm.is_finite() && fit.dimensions.height_cm.is_finite()
 }
 
 impl StaircaseTracker {
@@ -410,7 +415,7 @@ impl StaircaseTracker {
                     .push(measurement.dimensions.depth_cm, DEPTH_SIGMA_CM);
                 self.height.push(
                     measurement.dimensions.height_cm,
-                    measurement.height_sigma_cm.max(MIN_FIT_SIGMA_CM),
+                    height_weight_sigma_cm(&measurement),
                 );
                 self.frames += 1;
                 measured = true;
@@ -628,6 +633,25 @@ mod tests {
         assert!(track.dimensions.height_cm < 17.5, "{track:?}");
         // The depth: the plain Huber estimate of 29 and 30 cm, midway.
         assert!((track.dimensions.depth_cm - 29.5).abs() < 0.05, "{track:?}");
+        // A fit without a finite σ still measures, and counts as little as
+        // the least precise.
+        let unsure = StaircaseFit {
+            dimensions: StairDimensions {
+                depth_cm: 29.5,
+                height_cm: 21.0,
+            },
+            height_sigma_cm: f32::NAN,
+            ..fit_at(2.0)
+        };
+        let after = tracker
+            .update(Some(&unsure), advanced(0.0))
+            .expect("a track");
+        assert!(
+            after.measured && after.frames == track.frames + 1,
+            "{after:?}"
+        );
+        assert!(after.dimensions.height_cm < 17.5, "{after:?}");
+        assert!(after.height_sigma_cm.is_finite(), "{after:?}");
     }
 
     #[test]
