@@ -366,8 +366,8 @@ impl RobustWindow {
     fn split(&self, median: f32, offset: f32, ks: f32, per_precision: f32) -> Split {
         let [psi_sum, within, psi_squared] = self.pass(per_precision, |x, v| {
             let r: [f32; LANES] = std::array::from_fn(|l| v[l] * (x[l] - median - offset));
-            // clamp(r, −k·s, k·s) as two choices, which vectorise (f32's
-            // min and max keep NaN apart lane by lane and do not).
+            // clamp(r, −k·s, k·s) as two choices, which vectorise; f32's
+            // min and max, which must pass NaN over, do not.
             let psi: [f32; LANES] = std::array::from_fn(|l| {
                 let upper = if r[l] > ks { ks } else { r[l] };
                 v[l] * if upper < -ks { -ks } else { upper }
