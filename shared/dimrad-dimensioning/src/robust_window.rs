@@ -15,6 +15,11 @@
 //! each other; the error comes from the window's own scatter, so fits
 //! whose σ are all too small or all too large change nothing.
 //!
+//! A window's [`Weighting`] says how its values count: [`ByPrecision`]
+//! keeps each value's precision beside it, [`Equal`] keeps nothing and
+//! passes over the window weigh every value alike, without the work of
+//! weights that are all 1.
+//!
 //! The window is kept twice: as ring buffers in arrival order (which value
 //! leaves next, and each value's precision) and its values sorted, so that
 //! the median and the median absolute deviation are read off without a
@@ -30,6 +35,7 @@
 //! Only the ring buffers and the capacity are saved (serde); the sorted
 //! values follow from them and are rebuilt when a window is read back.
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 /// Huber's tuning constant (95 % efficiency at the normal distribution).
@@ -50,15 +56,126 @@ pub(crate) struct Robust {
     pub spread: f32,
 }
 
+/// The lanes of a split's pass over the window: one vector register per
+/// sum (SSE2, NEON), so that the additions of one lane do not wait on
+/// those of another and the sums stay in registers.
+const LANES: usize = 4;
+
+/// How a window's values count against each other: what it keeps of each
+/// value besides the value, and the precisions a pass over the window
+/// weights by.
+pub(crate) trait Weighting:
+    std::fmt::Debug + Clone + Default + Serialize + DeserializeOwned
+{
+    /// Reserves room for `capacity` values in all.
+    fn reserve(&mut self, capacity: usize);
+    /// Forgets every value's weight.
+    fn clear(&mut self);
+    /// The mean and the least of the precisions of a window of `len`
+    /// values (not empty).
+    fn mean_and_least(&self, len: usize) -> (f32, f32);
+    /// The precisions of the values in groups of [`LANES`], and of the
+    /// last `left` values (fewer than [`LANES`]) padded with 0.
+    fn lanes(&self, left: usize) -> (impl Iterator<Item = [f32; LANES]>, [f32; LANES]);
+    /// Whether the weights a window of `len` values was saved with fit
+    /// it.
+    fn check(&self, len: usize) -> Result<(), SavedWindowError>;
+}
+
+/// Every value counts alike: the plain Huber estimate, and nothing kept
+/// beside the values.
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize)]
+pub(crate) struct Equal;
+
+impl Weighting for Equal {
+    fn reserve(&mut self, _: usize) {}
+
+    fn clear(&mut self) {}
+
+    fn mean_and_least(&self, _: usize) -> (f32, f32) {
+        (1.0, 1.0)
+    }
+
+    fn lanes(&self, left: usize) -> (impl Iterator<Item = [f32; LANES]>, [f32; LANES]) {
+        (
+            std::iter::repeat([1.0; LANES]),
+            std::array::from_fn(|l| if l < left { 1.0 } else { 0.0 }),
+        )
+    }
+
+    fn check(&self, _: usize) -> Result<(), SavedWindowError> {
+        Ok(())
+    }
+}
+
+/// Each value counts by its own precision 1/σ, relative to the window's
+/// mean precision; kept in the ring buffer's order.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(transparent)]
+pub(crate) struct ByPrecision(Vec<f32>);
+
+impl Weighting for ByPrecision {
+    fn reserve(&mut self, capacity: usize) {
+        self.0.reserve_exact(capacity.saturating_sub(self.0.len()));
+    }
+
+    fn clear(&mut self) {
+        self.0.clear();
+    }
+
+    /// In one pass of [`LANES`] lanes.
+    fn mean_and_least(&self, len: usize) -> (f32, f32) {
+        let (mut sum, mut least) = ([0.0f32; LANES], [f32::INFINITY; LANES]);
+        let (precisions, left) = self.0.as_chunks::<LANES>();
+        for p in precisions {
+            for l in 0..LANES {
+                sum[l] += p[l];
+                least[l] = if p[l] < least[l] { p[l] } else { least[l] };
+            }
+        }
+        for (l, &p) in left.iter().enumerate() {
+            sum[l] += p;
+            least[l] = if p < least[l] { p } else { least[l] };
+        }
+        let least = least.iter().copied().fold(f32::INFINITY, f32::min);
+        (total(sum) / len as f32, least)
+    }
+
+    fn lanes(&self, _: usize) -> (impl Iterator<Item = [f32; LANES]>, [f32; LANES]) {
+        let (precisions, left) = self.0.as_chunks::<LANES>();
+        let mut padded = [0.0; LANES];
+        padded[..left.len()].copy_from_slice(left);
+        (precisions.iter().copied(), padded)
+    }
+
+    fn check(&self, len: usize) -> Result<(), SavedWindowError> {
+        if self.0.len() != len {
+            return Err(SavedWindowError::Precisions {
+                len,
+                precisions: self.0.len(),
+            });
+        }
+        match self
+            .0
+            .iter()
+            .enumerate()
+            .find(|(_, p)| !(p.is_finite() && **p > 0.0))
+        {
+            Some((index, &precision)) => Err(SavedWindowError::BadPrecision { index, precision }),
+            None => Ok(()),
+        }
+    }
+}
+
 /// The window; allocation-free after construction, and after it is read
 /// back (its room is reserved then).
 #[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(try_from = "SavedWindow")]
-pub(crate) struct RobustWindow {
+#[serde(try_from = "SavedWindow<W>", bound(deserialize = "W: Weighting"))]
+pub(crate) struct RobustWindow<W: Weighting> {
     /// The values in arrival order.
     values: Vec<f32>,
-    /// Each value's precision 1/σ, in the same order.
-    precisions: Vec<f32>,
+    /// What each value counts by, in the same order.
+    weights: W,
     /// Where the next value goes: the oldest once the window is full, the
     /// end until then.
     next: usize,
@@ -71,9 +188,10 @@ pub(crate) struct RobustWindow {
 
 /// What a window saves: its ring buffers and capacity.
 #[derive(Deserialize)]
-struct SavedWindow {
+#[serde(bound(deserialize = "W: Weighting"))]
+struct SavedWindow<W> {
     values: Vec<f32>,
-    precisions: Vec<f32>,
+    weights: W,
     next: usize,
     capacity: usize,
 }
@@ -81,23 +199,25 @@ struct SavedWindow {
 /// Why a saved window cannot be read back.
 #[derive(Debug, thiserror::Error)]
 pub(crate) enum SavedWindowError {
-    /// The values, their precisions and the ring position do not fit the
-    /// capacity: more values than it, another number of precisions than
-    /// values, or a position other than the end of a window still filling
-    /// or inside a full one.
-    #[error(
-        "window of {len} values and {precisions} precisions at position {next} does not fit \
-         its capacity of {capacity}"
-    )]
+    /// The values and the ring position do not fit the capacity: more
+    /// values than it, or a position other than the end of a window still
+    /// filling or inside a full one.
+    #[error("window of {len} values at position {next} does not fit its capacity of {capacity}")]
     Shape {
         /// The saved values.
         len: usize,
-        /// The saved precisions.
-        precisions: usize,
         /// The saved position.
         next: usize,
         /// The saved capacity.
         capacity: usize,
+    },
+    /// A weighted window's precisions are not one per value.
+    #[error("window of {len} values has {precisions} precisions, not one per value")]
+    Precisions {
+        /// The saved values.
+        len: usize,
+        /// The saved precisions.
+        precisions: usize,
     },
     /// A value is not finite: no frame's estimate is.
     #[error("window value {index} is {value}, not a finite estimate")]
@@ -117,15 +237,15 @@ pub(crate) enum SavedWindowError {
     },
 }
 
-impl TryFrom<SavedWindow> for RobustWindow {
+impl<W: Weighting> TryFrom<SavedWindow<W>> for RobustWindow<W> {
     type Error = SavedWindowError;
 
-    /// The saved window, checked, with its sorted values and precisions rebuilt and its
+    /// The saved window, checked, with its sorted values rebuilt and its
     /// whole capacity reserved.
-    fn try_from(saved: SavedWindow) -> Result<Self, Self::Error> {
+    fn try_from(saved: SavedWindow<W>) -> Result<Self, Self::Error> {
         let SavedWindow {
             mut values,
-            mut precisions,
+            mut weights,
             next,
             capacity,
         } = saved;
@@ -135,33 +255,26 @@ impl TryFrom<SavedWindow> for RobustWindow {
         } else {
             next == len
         };
-        if capacity == 0 || len > capacity || precisions.len() != len || !position_fits {
+        if capacity == 0 || len > capacity || !position_fits {
             return Err(SavedWindowError::Shape {
                 len,
-                precisions: precisions.len(),
                 next,
                 capacity,
             });
         }
+        weights.check(len)?;
         if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(SavedWindowError::NotFinite { index, value });
         }
-        if let Some((index, &precision)) = precisions
-            .iter()
-            .enumerate()
-            .find(|(_, p)| !(p.is_finite() && **p > 0.0))
-        {
-            return Err(SavedWindowError::BadPrecision { index, precision });
-        }
         values.reserve_exact(capacity - len);
-        precisions.reserve_exact(capacity - len);
+        weights.reserve(capacity);
         let mut sorted = Vec::with_capacity(capacity);
         sorted.extend_from_slice(&values);
         sorted.sort_unstable_by(f32::total_cmp);
         Ok(Self {
             sorted,
             values,
-            precisions,
+            weights,
             next,
             capacity,
         })
@@ -186,11 +299,6 @@ impl Split {
         offset + self.psi_sum / self.within
     }
 }
-
-/// The lanes of a split's pass over the window: one vector register per
-/// sum (SSE2, NEON), so that the additions of one lane do not wait on
-/// those of another and the sums stay in registers.
-const LANES: usize = 4;
 
 /// The sum of a pass's lanes.
 fn total(lanes: [f32; LANES]) -> f32 {
@@ -232,13 +340,15 @@ const STEP_TOLERANCE: f32 = 4.0 * f32::EPSILON;
 /// would end well within.
 const MAX_STEPS: usize = 80;
 
-impl RobustWindow {
+impl<W: Weighting> RobustWindow<W> {
     /// An empty window of `capacity` values (at least 1).
     pub fn new(capacity: usize) -> Self {
         let capacity = capacity.max(1);
+        let mut weights = W::default();
+        weights.reserve(capacity);
         Self {
             values: Vec::with_capacity(capacity),
-            precisions: Vec::with_capacity(capacity),
+            weights,
             next: 0,
             capacity,
             sorted: Vec::with_capacity(capacity),
@@ -253,7 +363,7 @@ impl RobustWindow {
     /// Empties the window.
     pub fn clear(&mut self) {
         self.values.clear();
-        self.precisions.clear();
+        self.weights.clear();
         self.sorted.clear();
         self.next = 0;
     }
@@ -269,22 +379,24 @@ impl RobustWindow {
         (len > 0).then(|| self.values[(self.next + len - 1) % len])
     }
 
-    /// Adds `value` with its σ `sigma` (both finite, σ above 0: the
-    /// tracker passes no other), and once the window is full drops the
-    /// oldest.
-    pub fn push(&mut self, value: f32, sigma: f32) {
-        let precision = 1.0 / sigma;
-        if self.values.len() < self.capacity {
+    /// Adds `value` (finite: the tracker passes no other) in the ring
+    /// buffer's next slot and to the sorted values, and once the window
+    /// is full drops the oldest; the slot it took, or `None` if the
+    /// window was still filling and the value went to the end.
+    fn place(&mut self, value: f32) -> Option<usize> {
+        let slot = self.next;
+        self.next = (self.next + 1) % self.capacity;
+        let replaced = if self.values.len() < self.capacity {
             self.values.push(value);
-            self.precisions.push(precision);
+            None
         } else {
-            let evicted = std::mem::replace(&mut self.values[self.next], value);
-            self.precisions[self.next] = precision;
+            let evicted = std::mem::replace(&mut self.values[slot], value);
             self.sorted.remove(sorted_position(&self.sorted, evicted));
-        }
+            Some(slot)
+        };
         self.sorted
             .insert(sorted_position(&self.sorted, value), value);
-        self.next = (self.next + 1) % self.capacity;
+        replaced
     }
 
     /// The median of |value − `median`| over the window. The deviations
@@ -307,25 +419,6 @@ impl RobustWindow {
         }
     }
 
-    /// The mean and the least of the precisions (the window not empty),
-    /// in one pass of [`LANES`] lanes.
-    fn precision_mean_and_least(&self) -> (f32, f32) {
-        let (mut sum, mut least) = ([0.0f32; LANES], [f32::INFINITY; LANES]);
-        let (precisions, left) = self.precisions.as_chunks::<LANES>();
-        for p in precisions {
-            for l in 0..LANES {
-                sum[l] += p[l];
-                least[l] = if p[l] < least[l] { p[l] } else { least[l] };
-            }
-        }
-        for (l, &p) in left.iter().enumerate() {
-            sum[l] += p;
-            least[l] = if p < least[l] { p } else { least[l] };
-        }
-        let least = least.iter().copied().fold(f32::INFINITY, f32::min);
-        (total(sum) / self.precisions.len() as f32, least)
-    }
-
     /// One pass over the values x and their relative precisions v (the
     /// precisions times `per_precision`), [`LANES`] at a time: `terms`
     /// gives `K` terms per lane, and each term adds to its own sum per
@@ -346,17 +439,16 @@ impl RobustWindow {
             }
         }
         let mut sums = [[0.0f32; LANES]; K];
-        let relative = |p: &[f32; LANES]| p.map(|p| p * per_precision);
+        let relative = |p: [f32; LANES]| p.map(|p| p * per_precision);
         let (values, values_left) = self.values.as_chunks::<LANES>();
-        let (precisions, precisions_left) = self.precisions.as_chunks::<LANES>();
+        let (precisions, precisions_left) = self.weights.lanes(values_left.len());
         for (x, p) in values.iter().zip(precisions) {
             add(&mut sums, terms(x, &relative(p)));
         }
         if !values_left.is_empty() {
-            let (mut x, mut p) = ([values_left[0]; LANES], [0.0; LANES]);
+            let mut x = [values_left[0]; LANES];
             x[..values_left.len()].copy_from_slice(values_left);
-            p[..precisions_left.len()].copy_from_slice(precisions_left);
-            add(&mut sums, terms(&x, &relative(&p)));
+            add(&mut sums, terms(&x, &relative(precisions_left)));
         }
         sums.map(total)
     }
@@ -441,7 +533,7 @@ impl RobustWindow {
         if self.sorted.is_empty() {
             return None;
         }
-        let (mean_precision, least_precision) = self.precision_mean_and_least();
+        let (mean_precision, least_precision) = self.weights.mean_and_least(self.sorted.len());
         let per_precision = 1.0 / mean_precision;
         let median = median_of_sorted(&self.sorted);
         let spread = (MAD_TO_SIGMA * self.median_absolute_deviation(median)).max(min_spread);
@@ -458,6 +550,27 @@ impl RobustWindow {
             sigma,
             spread,
         })
+    }
+}
+
+impl RobustWindow<Equal> {
+    /// Adds `value` (finite: the tracker passes no other), and once the
+    /// window is full drops the oldest.
+    pub fn push(&mut self, value: f32) {
+        self.place(value);
+    }
+}
+
+impl RobustWindow<ByPrecision> {
+    /// Adds `value` with its σ `sigma` (both finite, σ above 0: the
+    /// tracker passes no other), and once the window is full drops the
+    /// oldest.
+    pub fn push(&mut self, value: f32, sigma: f32) {
+        let precision = 1.0 / sigma;
+        match self.place(value) {
+            Some(slot) => self.weights.0[slot] = precision,
+            None => self.weights.0.push(precision),
+        }
     }
 }
 
@@ -553,7 +666,7 @@ mod tests {
     fn the_sorted_window_gives_the_selected_median_and_deviation_bit_for_bit() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         for capacity in [1, 2, 7, 128] {
-            let mut window = RobustWindow::new(capacity);
+            let mut window = RobustWindow::<ByPrecision>::new(capacity);
             for frame in 0..3000 {
                 window.push(some_value(&mut rng), some_sigma(&mut rng));
                 let median = median_of_sorted(&window.sorted);
@@ -577,18 +690,18 @@ mod tests {
     fn the_estimate_is_the_root_of_the_weighted_psi_sum_with_its_variance() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         for capacity in [1, 2, 5, 128] {
-            let mut window = RobustWindow::new(capacity);
+            let mut window = RobustWindow::<ByPrecision>::new(capacity);
             for frame in 0..2000 {
                 window.push(some_value(&mut rng), some_sigma(&mut rng));
                 let estimate = window.estimate(0.3, 4.0).unwrap();
                 // Straight from the definitions, over the ring buffer.
-                let mean_precision = window.precisions.iter().map(|&p| f64::from(p)).sum::<f64>()
-                    / window.precisions.len() as f64;
+                let mean_precision = window.weights.0.iter().map(|&p| f64::from(p)).sum::<f64>()
+                    / window.weights.0.len() as f64;
                 let s = f64::from(estimate.spread);
                 let terms: Vec<(f64, f64)> = window
                     .values
                     .iter()
-                    .zip(&window.precisions)
+                    .zip(&window.weights.0)
                     .map(|(&x, &p)| {
                         let v = f64::from(p) / mean_precision;
                         let r = v * (f64::from(x) - f64::from(estimate.value)) / s;
@@ -627,31 +740,45 @@ mod tests {
     #[test]
     fn with_equal_sigmas_it_is_the_plain_huber_estimate_whatever_their_size() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let values: Vec<f32> = (0..60).map(|_| some_value(&mut rng)).collect();
-        let mut unit = RobustWindow::new(64);
-        let mut tenth = RobustWindow::new(64);
+        let values: Vec<f32> = (0..100).map(|_| some_value(&mut rng)).collect();
+        let mut unit = RobustWindow::<ByPrecision>::new(64);
+        let mut tenth = RobustWindow::<ByPrecision>::new(64);
+        let mut equal = RobustWindow::<Equal>::new(64);
         for &value in &values {
             unit.push(value, 1.0);
             tenth.push(value, 0.1);
+            equal.push(value);
+            // An equal window weighs as unit precisions do, to the bit.
+            assert_eq!(equal.estimate(0.3, 4.0), unit.estimate(0.3, 4.0));
         }
         let (a, b) = (
             unit.estimate(0.3, 4.0).unwrap(),
             tenth.estimate(0.3, 4.0).unwrap(),
         );
         assert!((a.value - b.value).abs() < 1e-4 && (a.sigma - b.sigma).abs() < 1e-4);
-        // The plain Huber estimate's ψ-sum vanishes there.
-        let psi_sum: f32 = values
+        // The plain Huber estimate's ψ-sum vanishes there, over the window.
+        let psi_sum: f32 = values[values.len() - 64..]
             .iter()
             .map(|&x| ((x - a.value) / a.spread).clamp(-1.345, 1.345))
             .sum();
         assert!(psi_sum.abs() < 1e-3, "{psi_sum}");
+        // An equal window saves its values alone, and reads back whole.
+        let saved = serde_json::to_string(&equal).unwrap();
+        assert!(!saved.contains("precision"), "{saved}");
+        let mut read: RobustWindow<Equal> = serde_json::from_str(&saved).unwrap();
+        for &value in &values[..10] {
+            assert_eq!(read.estimate(0.3, 4.0), equal.estimate(0.3, 4.0));
+            read.push(value);
+            equal.push(value);
+        }
+        assert_eq!(read.values, equal.values);
     }
 
     #[test]
     fn precise_values_outweigh_imprecise_ones_and_an_outlier_s_pull_is_bounded() {
         // Twenty fits at 17 cm with σ 0.5 and twenty at 19 cm with σ 2:
         // the estimate lies near the precise ones.
-        let mut window = RobustWindow::new(128);
+        let mut window = RobustWindow::<ByPrecision>::new(128);
         for _ in 0..20 {
             window.push(17.0, 0.5);
             window.push(19.0, 2.0);
@@ -673,12 +800,12 @@ mod tests {
     #[test]
     fn a_window_read_back_estimates_bit_for_bit_as_the_one_saved() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let mut window = RobustWindow::new(16);
+        let mut window = RobustWindow::<ByPrecision>::new(16);
         for _ in 0..40 {
             window.push(some_value(&mut rng), some_sigma(&mut rng));
         }
         let saved = serde_json::to_string(&window).unwrap();
-        let mut read: RobustWindow = serde_json::from_str(&saved).unwrap();
+        let mut read: RobustWindow<ByPrecision> = serde_json::from_str(&saved).unwrap();
         assert_eq!(read.capacity(), 16);
         for _ in 0..40 {
             assert_eq!(read.estimate(0.3, 4.0), window.estimate(0.3, 4.0));
@@ -688,12 +815,12 @@ mod tests {
             read.push(value, sigma);
         }
         // A window still filling keeps its capacity.
-        let mut filling = RobustWindow::new(16);
+        let mut filling = RobustWindow::<ByPrecision>::new(16);
         for value in [3.0, 1.0, 2.0] {
             filling.push(value, 1.0);
         }
         let saved = serde_json::to_string(&filling).unwrap();
-        let mut read: RobustWindow = serde_json::from_str(&saved).unwrap();
+        let mut read: RobustWindow<ByPrecision> = serde_json::from_str(&saved).unwrap();
         for value in 0..20 {
             assert_eq!(read.estimate(0.3, 4.0), filling.estimate(0.3, 4.0));
             read.push(value as f32, 0.5);
@@ -701,40 +828,40 @@ mod tests {
         }
         assert_eq!(read.len(), 16);
         assert_eq!(read.values, filling.values);
-        assert_eq!(read.precisions, filling.precisions);
+        assert_eq!(read.weights.0, filling.weights.0);
         for (corrupt, why) in [
             (
-                r#"{"values": [1.0, 2.0], "precisions": [1.0, 1.0], "next": 3, "capacity": 4}"#,
-                "2 values and 2 precisions at position 3",
+                r#"{"values": [1.0, 2.0], "weights": [1.0, 1.0], "next": 3, "capacity": 4}"#,
+                "2 values at position 3",
             ),
             (
-                r#"{"values": [1.0, 2.0], "precisions": [1.0, 1.0], "next": 0, "capacity": 4}"#,
+                r#"{"values": [1.0, 2.0], "weights": [1.0, 1.0], "next": 0, "capacity": 4}"#,
                 "at position 0",
             ),
             (
-                r#"{"values": [1.0, 2.0], "precisions": [1.0], "next": 2, "capacity": 4}"#,
-                "2 values and 1 precisions",
+                r#"{"values": [1.0, 2.0], "weights": [1.0], "next": 2, "capacity": 4}"#,
+                "2 values has 1 precisions",
             ),
             (
-                r#"{"values": [1.0, 2.0], "precisions": [1.0, 1.0], "next": 0, "capacity": 1}"#,
+                r#"{"values": [1.0, 2.0], "weights": [1.0, 1.0], "next": 0, "capacity": 1}"#,
                 "capacity of 1",
             ),
             (
-                r#"{"values": [], "precisions": [], "next": 0, "capacity": 0}"#,
+                r#"{"values": [], "weights": [], "next": 0, "capacity": 0}"#,
                 "capacity of 0",
             ),
             (
-                r#"{"values": [1.0], "precisions": [0.0], "next": 1, "capacity": 2}"#,
+                r#"{"values": [1.0], "weights": [0.0], "next": 1, "capacity": 2}"#,
                 "precision 0 is 0",
             ),
         ] {
-            let error = serde_json::from_str::<RobustWindow>(corrupt).unwrap_err();
+            let error = serde_json::from_str::<RobustWindow<ByPrecision>>(corrupt).unwrap_err();
             assert!(error.to_string().contains(why), "{corrupt}: {error}");
         }
         // JSON has no NaN; the chain's binary state does.
         let not_finite = SavedWindow {
             values: vec![1.0, f32::NAN],
-            precisions: vec![1.0, 1.0],
+            weights: ByPrecision(vec![1.0, 1.0]),
             next: 0,
             capacity: 2,
         };

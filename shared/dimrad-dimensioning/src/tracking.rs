@@ -57,7 +57,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::odometry::Odometry;
-use crate::robust_window::{Robust, RobustWindow};
+use crate::robust_window::{ByPrecision, Equal, Robust, RobustWindow};
 use crate::staircase::StaircaseFit;
 use crate::StairDimensions;
 
@@ -264,8 +264,14 @@ const LOG_LIKELIHOOD_DECAY: f32 = 0.8;
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct StaircaseTracker {
     config: TrackingConfig,
-    depth: RobustWindow,
-    height: RobustWindow,
+    /// The frames' depths, all alike. The comb's σ of its spacing does not
+    /// tell the frames' depth errors apart: weighting by it read the fused
+    /// depth worse under four of the nine physics of
+    /// `scripts/physics-sweep` (0.24–0.31 cm against 0.15–0.22) and no
+    /// better under the others.
+    depth: RobustWindow<Equal>,
+    /// The frames' heights, each by its fit's precision.
+    height: RobustWindow<ByPrecision>,
     distance: Option<DistanceState>,
     disagreeing_in_a_row: u32,
     frames: u32,
@@ -286,13 +292,6 @@ const TENTATIVE_FRAMES: u32 = 3;
 /// Spreads below these are not believed (per-frame noise is never that
 /// small): depth, height cm.
 const MIN_SPREAD_CM: f32 = 0.3;
-
-/// The σ every frame's depth counts with, cm: all alike. The comb's σ of
-/// its spacing does not tell the frames' depth errors apart; weighting by
-/// it read the fused depth worse under four of the nine physics of
-/// `scripts/physics-sweep` (0.24–0.31 cm against 0.15–0.22) and no better
-/// under the others.
-const DEPTH_SIGMA_CM: f32 = 1.0;
 
 /// The σ a fit's height counts with lies within these, cm: a guard
 /// against a degenerate fit's covariance, so that no single frame's weight
@@ -411,8 +410,7 @@ impl StaircaseTracker {
                     .and_then(|state| refit(state.x_m))
                     .filter(is_measurement)
                     .unwrap_or(*fit);
-                self.depth
-                    .push(measurement.dimensions.depth_cm, DEPTH_SIGMA_CM);
+                self.depth.push(measurement.dimensions.depth_cm);
                 self.height.push(
                     measurement.dimensions.height_cm,
                     height_weight_sigma_cm(&measurement),

@@ -17,7 +17,7 @@ use serde::{Deserialize, Serialize, Serializer};
 use crate::frame::FramePipeline;
 
 /// Version of the encoding; bump it with every change of a saved type.
-pub const STATE_VERSION: u32 = 6;
+pub const STATE_VERSION: u32 = 7;
 
 /// Why a state could not be saved or restored.
 #[derive(Debug, thiserror::Error)]
@@ -222,9 +222,11 @@ mod tests {
             "{error}"
         );
         assert!(fresh.restore_state(&bytes[..written / 2]).is_err());
+        // Another version (one varint byte while below 128).
+        let other_version = STATE_VERSION + 1;
         assert!(matches!(
-            fresh.restore_state(&[7, 0, 0]),
-            Err(StateError::Version { found: 7 })
+            fresh.restore_state(&[other_version as u8, 0, 0]),
+            Err(StateError::Version { found }) if found == other_version
         ));
         assert_eq!(before, format!("{:?}", fresh.saved_parts()));
         assert!(matches!(
