@@ -214,6 +214,8 @@ pub struct StaircaseFitter {
     /// The distinct riser indices of `on_comb`, increasing.
     riser_indices: Vec<i32>,
     candidates: Vec<Candidate>,
+    /// The choices of the first riser of the last `best_first_riser`.
+    choices: Vec<FirstRiserChoice>,
     /// What [`StaircaseFitter::refit_from_riser`] needs of the last fit.
     last_comb: Option<LastComb>,
 }
@@ -307,8 +309,10 @@ const IMPLAUSIBLE_SOFTNESSES: f32 = 2.0;
 /// a lower bound above the best cost by this much cannot win.
 const COST_ROUNDING: f32 = 1e-3;
 
-/// Most risers before the nearest one seen that may show no target (in
-/// swing the nearest risers leave the zero-Doppler bin first).
+/// Most risers before a riser seen that may show no target, from the
+/// first riser on (in swing the nearest risers leave the zero-Doppler bin
+/// first; a riser seen can be clutter, with the first riser unseen behind
+/// it).
 const MAX_UNSEEN_FIRST_RISERS: i32 = 3;
 
 /// σ of a peak's height about the model (blend jitter and noise), cm.
@@ -371,6 +375,7 @@ impl StaircaseFitter {
             height_outliers_from: Vec::with_capacity(max_targets),
             riser_indices: Vec::with_capacity(max_targets),
             candidates: Vec::with_capacity(max_targets),
+            choices: Vec::with_capacity(max_targets * (MAX_UNSEEN_FIRST_RISERS as usize + 1)),
             last_comb: None,
         }
     }
@@ -671,10 +676,16 @@ impl StaircaseFitter {
         (to - from) as u32
     }
 
-    /// Chooses the first riser among the comb's indices by the height fit.
-    fn best_first_riser(&self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
+    /// Chooses the first riser among the comb's indices by the height fit:
+    /// any riser seen, or up to [`MAX_UNSEEN_FIRST_RISERS`] unseen ones
+    /// before one, from which at least two risers are seen. Branch and
+    /// bound: each choice has a lower bound of its cost that needs no fit,
+    /// and the choices are fitted from the least bound up, so that the
+    /// likeliest set the best cost early and the bound spares fitting the
+    /// others. Equal costs go to the choice nearest the nearest riser
+    /// seen, the order does not change the choice.
+    fn best_first_riser(&mut self, floor_m: f32, depth_m: f32) -> Option<(i32, HeightFit)> {
         let lowest = self.on_comb.first()?.index;
-        let highest = self.on_comb.last()?.index;
         let config = &self.config;
         let depth_cost = soft_prior(
             depth_m * 100.0,
@@ -682,56 +693,83 @@ impl StaircaseFitter {
             config.depth_prior_max_cm,
             config.prior_softness_cm,
         );
-        let mut best: Option<(i32, HeightFit)> = None;
-        // The nearest riser seen first, then outwards from it, so that the
-        // likeliest choices set the bound that spares fitting the others.
-        let span = highest - lowest;
-        let choices = (0..=span.max(MAX_UNSEEN_FIRST_RISERS)).flat_map(|away| {
-            let before = (1..=MAX_UNSEEN_FIRST_RISERS)
-                .contains(&away)
-                .then_some(lowest - away);
-            let after = (away < span).then_some(lowest + away);
-            before.into_iter().chain(after)
-        });
-        for first in choices {
-            let risers = self.risers_from(first);
-            if risers < 2 {
-                continue;
-            }
-            // What this choice costs whatever the height fit makes of it:
-            // its unseen risers, the targets it leaves unexplained outright,
-            // and on each riser the targets too far apart in height for one
-            // peak to explain. A choice that cannot beat the best is not
-            // fitted.
-            let unseen = self.unseen_risers(first, risers);
-            let start = self.on_comb.partition_point(|p| p.index < first);
-            // Off the comb, or on it before the first riser.
-            let unexplained = (self.points.len() - self.on_comb.len() + start) as u32;
-            let least_cost = UNEXPLAINED_COST * (unseen + unexplained) as f32 + depth_cost;
-            let on_first = &self.on_comb[start..];
-            let height_outliers = self.height_outliers_from.get(start).map_or(0, |from| {
-                if self.on_comb[start].index == first {
-                    from.riser_first
-                } else {
-                    from.riser_later
+        self.choices.clear();
+        let mut next_first = i32::MIN;
+        for k in 0..self.riser_indices.len() {
+            let seen = self.riser_indices[k];
+            for first in (seen - MAX_UNSEEN_FIRST_RISERS).max(next_first)..=seen {
+                if let Some(choice) = self.first_riser_choice(first, lowest, depth_cost) {
+                    self.choices.push(choice);
                 }
-            });
+            }
+            next_first = seen + 1;
+        }
+        self.choices
+            .sort_unstable_by(|a, b| a.bound.total_cmp(&b.bound).then(a.rank.cmp(&b.rank)));
+        let mut best: Option<(FirstRiserChoice, HeightFit)> = None;
+        for k in 0..self.choices.len() {
+            let choice = self.choices[k];
             if best.is_some_and(|(_, b)| {
-                least_cost >= b.cost
-                    || least_cost + UNEXPLAINED_COST * height_outliers as f32
-                        > b.cost + COST_ROUNDING
+                choice.least_cost >= b.cost || choice.bound > b.cost + COST_ROUNDING
             }) {
                 continue;
             }
-            let Some(fit) = self.best_height_fit(first, floor_m, unseen, on_first) else {
+            let on_first = &self.on_comb[choice.start..];
+            let Some(fit) = self.best_height_fit(choice.first, floor_m, choice.unseen, on_first)
+            else {
                 continue;
             };
             let cost = fit.cost + depth_cost;
-            if best.is_none_or(|(_, b)| cost < b.cost) {
-                best = Some((first, HeightFit { cost, ..fit }));
+            if best.is_none_or(|(c, b)| cost < b.cost || (cost == b.cost && choice.rank < c.rank)) {
+                best = Some((choice, HeightFit { cost, ..fit }));
             }
         }
-        best
+        best.map(|(choice, fit)| (choice.first, fit))
+    }
+
+    /// Riser `first` as the first riser, with what it costs whatever the
+    /// height fit makes of it: its unseen risers, the targets it leaves
+    /// unexplained outright, the depth's prior, and on each riser the
+    /// targets too far apart in height for one peak to explain; `None`
+    /// when fewer than two risers are seen from it. `lowest` is the
+    /// nearest riser seen.
+    fn first_riser_choice(
+        &self,
+        first: i32,
+        lowest: i32,
+        depth_cost: f32,
+    ) -> Option<FirstRiserChoice> {
+        let risers = self.risers_from(first);
+        if risers < 2 {
+            return None;
+        }
+        let unseen = self.unseen_risers(first, risers);
+        let start = self.on_comb.partition_point(|p| p.index < first);
+        // Off the comb, or on it before the first riser.
+        let unexplained = (self.points.len() - self.on_comb.len() + start) as u32;
+        let least_cost = UNEXPLAINED_COST * (unseen + unexplained) as f32 + depth_cost;
+        let height_outliers = self.height_outliers_from.get(start).map_or(0, |from| {
+            if self.on_comb[start].index == first {
+                from.riser_first
+            } else {
+                from.riser_later
+            }
+        });
+        // The nearest riser seen first, then outwards from it, the one
+        // before ahead of the one after.
+        let rank = if first >= lowest {
+            2 * (first - lowest).unsigned_abs()
+        } else {
+            2 * (lowest - first).unsigned_abs() - 1
+        };
+        Some(FirstRiserChoice {
+            first,
+            unseen,
+            start,
+            least_cost,
+            bound: least_cost + UNEXPLAINED_COST * height_outliers as f32,
+            rank,
+        })
     }
 
     /// The comb's targets (those with an x weight), in order of their
@@ -1075,6 +1113,24 @@ fn lanes(value: impl Fn(usize) -> f32) -> Lanes {
     std::array::from_fn(value)
 }
 
+/// A choice of the first riser in [`StaircaseFitter::best_first_riser`].
+#[derive(Debug, Clone, Copy)]
+struct FirstRiserChoice {
+    /// The first riser's index on the comb.
+    first: i32,
+    /// Risers from the first to the furthest seen without a target.
+    unseen: u32,
+    /// Where the comb's targets from the first riser on start.
+    start: usize,
+    /// What the choice costs whatever its height fit: its unseen risers,
+    /// the targets it leaves unexplained outright and the depth's prior.
+    least_cost: f32,
+    /// That and the height outliers: a lower bound of the choice's cost.
+    bound: f32,
+    /// Its place in the order from the nearest riser seen outwards.
+    rank: u32,
+}
+
 /// Where one lane's height fit stands.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum LaneState {
@@ -1282,6 +1338,57 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn fitting_from_the_least_bound_up_chooses_the_cheapest_first_riser() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let mut fitter = StaircaseFitter::new(StaircaseConfig::default(), 32);
+        let mut checked = 0;
+        for _ in 0..400 {
+            let radar_m = rng.random_range(0.36f32..0.50);
+            let mut corners = flight(
+                rng.random_range(0.8f32..2.5),
+                rng.random_range(0.22f32..0.37),
+                rng.random_range(0.12f32..0.22),
+                radar_m,
+                rng.random_range(0.0f32..1.0),
+            );
+            // Clutter on the floor before the stairs and anywhere else.
+            for _ in 0..rng.random_range(0..5) {
+                let x_m = rng.random_range(0.2f32..4.0);
+                let y_m = if rng.random_bool(0.5) {
+                    -radar_m + rng.random_range(-0.02f32..0.02)
+                } else {
+                    rng.random_range(-0.8f32..0.6)
+                };
+                corners.push(corner(x_m, y_m));
+            }
+            corners.sort_by(|a, b| a.x_m.total_cmp(&b.x_m));
+            if fitter.fit(&corners, radar_m * 100.0).is_none() {
+                continue;
+            }
+            let chosen = fitter.last_comb.unwrap().first;
+            // Every choice fitted, none spared: the least cost (the depth's
+            // prior is the same for all), ties to the nearest.
+            let fits: Vec<(f32, u32, i32)> = fitter
+                .choices
+                .iter()
+                .filter_map(|c| {
+                    let on_first = &fitter.on_comb[c.start..];
+                    let fit = fitter.best_height_fit(c.first, -radar_m, c.unseen, on_first)?;
+                    Some((fit.cost, c.rank, c.first))
+                })
+                .collect();
+            let cheapest = fits
+                .iter()
+                .min_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)))
+                .unwrap();
+            assert_eq!(chosen, cheapest.2, "{fits:?}");
+            checked += 1;
+        }
+        assert!(checked > 300, "{checked}");
     }
 
     #[test]
