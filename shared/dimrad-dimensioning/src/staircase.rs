@@ -697,12 +697,12 @@ impl StaircaseFitter {
         let mut next_first = i32::MIN;
         for k in 0..self.riser_indices.len() {
             let seen = self.riser_indices[k];
-            for first in (seen - MAX_UNSEEN_FIRST_RISERS).max(next_first)..=seen {
+            for first in seen.saturating_sub(MAX_UNSEEN_FIRST_RISERS).max(next_first)..=seen {
                 if let Some(choice) = self.first_riser_choice(first, lowest, depth_cost) {
                     self.choices.push(choice);
                 }
             }
-            next_first = seen + 1;
+            next_first = seen.saturating_add(1);
         }
         self.choices
             .sort_unstable_by(|a, b| a.bound.total_cmp(&b.bound).then(a.rank.cmp(&b.rank)));
@@ -757,11 +757,8 @@ impl StaircaseFitter {
         });
         // The nearest riser seen first, then outwards from it, the one
         // before ahead of the one after.
-        let rank = if first >= lowest {
-            2 * (first - lowest).unsigned_abs()
-        } else {
-            2 * (lowest - first).unsigned_abs() - 1
-        };
+        let away = first.abs_diff(lowest).saturating_mul(2);
+        let rank = if first >= lowest { away } else { away - 1 };
         Some(FirstRiserChoice {
             first,
             unseen,
