@@ -695,8 +695,9 @@ mod tests {
 
     #[test]
     fn the_test_split_of_seed_1_is_pinned() {
-        // The README's figures come from the splits of seed 1: a change of
-        // the plan must be deliberate (and the figures measured again).
+        // The README's figures come from the splits of seeds 1 to 3: a
+        // change of the plan must be deliberate (and the figures measured
+        // again).
         let plan = DatasetPlan::new(1);
         let stair = &plan.staircases(Split::Test)[0];
         assert_eq!((stair.depth_m, stair.height_m), (0.321, 0.121));
