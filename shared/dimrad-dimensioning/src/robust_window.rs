@@ -1,6 +1,6 @@
 //! A sliding window of one static quantity's per-frame values (a track's
-//! depth or height), each with its own σ, and their weighted Huber
-//! M-estimate of location, solved exactly.
+//! depth or height), each alike or with its own σ, and their (weighted)
+//! Huber M-estimate of location, solved exactly.
 //!
 //! A frame's staircase fit knows how well it measured: a fit tied to the
 //! floor by a hidden riser's nosing, or over many risers, reads the rise
@@ -21,9 +21,9 @@
 //! weights that are all 1.
 //!
 //! The window is kept twice: as ring buffers in arrival order (which value
-//! leaves next, and each value's precision) and its values sorted, so that
-//! the median and the median absolute deviation are read off without a
-//! selection. The ψ-sum is continuous, decreasing and piecewise linear in
+//! leaves next, and in a weighted window each value's precision) and its
+//! values sorted, so that the median and the median absolute deviation
+//! are read off without a selection. The ψ-sum is continuous, decreasing and piecewise linear in
 //! μ, with kinks at xᵢ ± k·s/vᵢ. Newton's method, started at the median
 //! and bracketed (so that it cannot cycle), steps to the root of each
 //! piece's line, and ends once a step lands on the piece it was taken
@@ -71,9 +71,8 @@ pub(crate) trait Weighting:
     fn reserve(&mut self, capacity: usize);
     /// Forgets every value's weight.
     fn clear(&mut self);
-    /// The mean and the least of the precisions of a window of `len`
-    /// values (not empty).
-    fn mean_and_least(&self, len: usize) -> (f32, f32);
+    /// The mean and the least of the precisions (the window not empty).
+    fn mean_and_least(&self) -> (f32, f32);
     /// The precisions of the values in groups of [`LANES`], and of the
     /// last `left` values (fewer than [`LANES`]) padded with 0.
     fn lanes(&self, left: usize) -> (impl Iterator<Item = [f32; LANES]>, [f32; LANES]);
@@ -92,7 +91,7 @@ impl Weighting for Equal {
 
     fn clear(&mut self) {}
 
-    fn mean_and_least(&self, _: usize) -> (f32, f32) {
+    fn mean_and_least(&self) -> (f32, f32) {
         (1.0, 1.0)
     }
 
@@ -124,7 +123,7 @@ impl Weighting for ByPrecision {
     }
 
     /// In one pass of [`LANES`] lanes.
-    fn mean_and_least(&self, len: usize) -> (f32, f32) {
+    fn mean_and_least(&self) -> (f32, f32) {
         let (mut sum, mut least) = ([0.0f32; LANES], [f32::INFINITY; LANES]);
         let (precisions, left) = self.0.as_chunks::<LANES>();
         for p in precisions {
@@ -138,7 +137,7 @@ impl Weighting for ByPrecision {
             least[l] = if p < least[l] { p } else { least[l] };
         }
         let least = least.iter().copied().fold(f32::INFINITY, f32::min);
-        (total(sum) / len as f32, least)
+        (total(sum) / self.0.len() as f32, least)
     }
 
     fn lanes(&self, _: usize) -> (impl Iterator<Item = [f32; LANES]>, [f32; LANES]) {
@@ -533,7 +532,7 @@ impl<W: Weighting> RobustWindow<W> {
         if self.sorted.is_empty() {
             return None;
         }
-        let (mean_precision, least_precision) = self.weights.mean_and_least(self.sorted.len());
+        let (mean_precision, least_precision) = self.weights.mean_and_least();
         let per_precision = 1.0 / mean_precision;
         let median = median_of_sorted(&self.sorted);
         let spread = (MAD_TO_SIGMA * self.median_absolute_deviation(median)).max(min_spread);

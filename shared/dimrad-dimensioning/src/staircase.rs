@@ -1366,7 +1366,11 @@ mod tests {
             if fitter.fit(&corners, radar_m * 100.0).is_none() {
                 continue;
             }
-            let chosen = fitter.last_comb.unwrap().first;
+            let LastComb {
+                first: chosen,
+                floor_m,
+                ..
+            } = fitter.last_comb.unwrap();
             // Every choice fitted, none spared: the least cost (the depth's
             // prior is the same for all), ties to the nearest.
             let fits: Vec<(f32, u32, i32)> = fitter
@@ -1374,7 +1378,7 @@ mod tests {
                 .iter()
                 .filter_map(|c| {
                     let on_first = &fitter.on_comb[c.start..];
-                    let fit = fitter.best_height_fit(c.first, -radar_m, c.unseen, on_first)?;
+                    let fit = fitter.best_height_fit(c.first, floor_m, c.unseen, on_first)?;
                     Some((fit.cost, c.rank, c.first))
                 })
                 .collect();
